@@ -1,0 +1,56 @@
+"""The ``pcs`` command line.
+
+Each subcommand is a thin wrapper around a function that returns data; the
+wrapper writes JSON, CSV and figures.  Subcommands are registered by the
+module that owns them (``register(subparsers)``), so this file stays a list.
+"""
+
+import argparse
+import importlib
+import sys
+
+from pcs.errors import PcsError
+
+__all__ = ["main", "build_parser"]
+
+#: Modules that contribute subcommands, in help order.  Each has ``register(sub)``.
+COMMAND_MODULES = (
+    "pcs.codegen.cli",
+    "pcs.design.cli",
+    "pcs.plant.cli",
+)
+
+
+def build_parser():
+    """Return the top-level argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="pcs",
+        description="Precision Cooling Strategy: code-generated NMPC for automotive A/C.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv=None):
+    """Run the command line; return the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        rc = args.func(args)
+    except PcsError as exc:
+        print(f"pcs {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0 if rc is None else int(rc)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
