@@ -16,7 +16,7 @@ __all__ = ["main", "build_parser"]
 #: Modules that contribute subcommands, in help order.  Each has ``register(sub)``.
 COMMAND_MODULES = (
     "pcs.codegen.cli",
-    "pcs.design.cli",
+    "pcs.commands",
     "pcs.plant.cli",
 )
 

@@ -1,0 +1,389 @@
+/*
+ * pcs_common.c - the controller logic shared by every backend:
+ * calibration checks, input validation, warm start, fallback and the
+ * final clip that keeps every command inside the actuator and rate bounds.
+ *
+ * Contract (see pcs_mpc.h): whatever it is fed, pcs_step writes a finite
+ * command inside [T_targ_min, T_targ_max] and |dW_bl| <= dW_bl_max, with
+ * W_bl + dW_bl kept inside [W_bl_min, W_bl_max] whenever the measured W_bl
+ * is trustworthy, and returns a PCS_STATUS_* code.  No allocation, no I/O.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "pcs_internal.h"
+#include "pcs_nlp_funcs.h"
+
+#define PCS_MAGIC 0x50435331u /* "PCS1" */
+#define PCS_BOUND_TOL 1e-7
+
+static int finite_in(double x, double lo, double hi)
+{
+    return isfinite(x) && x >= lo && x <= hi;
+}
+
+static double clampd(double x, double lo, double hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
+
+static int calibration_ok(const pcs_calibration *c)
+{
+    const double *d = (const double *)c;
+    size_t i;
+    for (i = 0; i < sizeof(pcs_calibration) / sizeof(double); ++i) {
+        if (!isfinite(d[i])) {
+            return 0;
+        }
+    }
+    return c->c_p > 0.0 && c->alpha > 0.0 && c->rho_dW >= 0.0 && c->rho_dT >= 0.0 &&
+           c->W_bl_min >= 0.0 && c->W_bl_min <= c->W_bl_max && c->dW_bl_max > 0.0 &&
+           c->T_targ_min < c->T_targ_max;
+}
+
+void pcs_default_calibration(pcs_calibration *calib)
+{
+    if (calib != NULL) {
+        *calib = pcs_calibration_default;
+    }
+}
+
+const char *pcs_status_message(int status)
+{
+    if (status < 0 || status >= PCS_NSTATUS) {
+        return "unknown status";
+    }
+    return pcs_status_messages[status];
+}
+
+const char *pcs_backend_name(void)
+{
+    return pcs_backend_id;
+}
+
+void pcs_fill_bounds(pcs_workspace *ws)
+{
+    const pcs_calibration *c = &ws->calib;
+    int i;
+    for (i = 0; i < PCS_NP; ++i) {
+        ws->lbv[2 * i] = -c->dW_bl_max;
+        ws->ubv[2 * i] = c->dW_bl_max;
+        ws->lbv[2 * i + 1] = c->T_targ_min;
+        ws->ubv[2 * i + 1] = c->T_targ_max;
+        ws->lbg[i] = c->W_bl_min;
+        ws->ubg[i] = c->W_bl_max;
+        ws->lbg[PCS_NP + i] = c->T_evap_min;
+        ws->ubg[PCS_NP + i] = PCS_INF;
+        ws->lbg[2 * PCS_NP + i] = -PCS_INF;
+        ws->ubg[2 * PCS_NP + i] = 0.0;
+    }
+}
+
+/* Initial guess without a previous plan: no blower move, hold the target. */
+static void cold_guess(const pcs_workspace *ws, double *v)
+{
+    int i;
+    for (i = 0; i < PCS_NP; ++i) {
+        v[2 * i] = 0.0;
+        v[2 * i + 1] = clampd(ws->T_targ_prev, ws->calib.T_targ_min, ws->calib.T_targ_max);
+    }
+}
+
+/* The previous plan shifted one stage (last stage repeated), clipped. */
+static void shifted_plan(const pcs_workspace *ws, double *v)
+{
+    int i;
+    if (!ws->have_plan) {
+        cold_guess(ws, v);
+        return;
+    }
+    for (i = 0; i < PCS_NV; ++i) {
+        int src = i + PCS_NU < PCS_NV ? i + PCS_NU : i;
+        double x = ws->plan[src];
+        v[i] = isfinite(x) ? clampd(x, ws->lbv[i], ws->ubv[i]) : ws->lbv[i];
+    }
+    for (i = 1; i < PCS_NV; i += 2) {
+        if (!isfinite(ws->plan[i])) {
+            v[i] = ws->calib.T_targ_max;
+        }
+    }
+}
+
+void pcs_reset(pcs_workspace *ws)
+{
+    if (ws == NULL || ws->magic != PCS_MAGIC) {
+        return;
+    }
+    ws->have_plan = 0;
+    ws->T_targ_prev = 0.5 * (ws->calib.T_targ_min + ws->calib.T_targ_max);
+    memset(ws->plan, 0, sizeof(ws->plan));
+}
+
+int pcs_init(pcs_workspace *ws, const pcs_calibration *calib)
+{
+    if (ws == NULL) {
+        return PCS_STATUS_NULL_ARGUMENT;
+    }
+    if (ws->magic == PCS_MAGIC) {
+        pcs_backend_free(ws);
+    }
+    memset(ws, 0, sizeof(*ws));
+    ws->calib = calib != NULL ? *calib : pcs_calibration_default;
+    if (!calibration_ok(&ws->calib)) {
+        ws->calib = pcs_calibration_default;
+        return PCS_STATUS_BAD_CALIBRATION;
+    }
+    pcs_fill_bounds(ws);
+    if (pcs_backend_init(ws) != 0) {
+        pcs_backend_free(ws);
+        return PCS_STATUS_SOLVER_FAILED;
+    }
+    ws->magic = PCS_MAGIC;
+    pcs_reset(ws);
+    return PCS_STATUS_OK;
+}
+
+void pcs_free(pcs_workspace *ws)
+{
+    if (ws == NULL) {
+        return;
+    }
+    if (ws->magic == PCS_MAGIC) {
+        pcs_backend_free(ws);
+    }
+    ws->magic = 0;
+}
+
+void pcs_get_stats(const pcs_workspace *ws, pcs_stats *stats)
+{
+    if (stats == NULL) {
+        return;
+    }
+    if (ws == NULL || ws->magic != PCS_MAGIC) {
+        memset(stats, 0, sizeof(*stats));
+        return;
+    }
+    *stats = ws->stats;
+}
+
+static int measurement_ok(const pcs_measurement *m)
+{
+    return finite_in(m->T_evap, pcs_range_lo[PCS_RANGE_T_EVAP], pcs_range_hi[PCS_RANGE_T_EVAP]) &&
+           finite_in(m->W_bl, pcs_range_lo[PCS_RANGE_W_BL], pcs_range_hi[PCS_RANGE_W_BL]) &&
+           finite_in(m->T_cab, pcs_range_lo[PCS_RANGE_T_CAB], pcs_range_hi[PCS_RANGE_T_CAB]) &&
+           finite_in(m->T_amb, pcs_range_lo[PCS_RANGE_T_AMB], pcs_range_hi[PCS_RANGE_T_AMB]) &&
+           finite_in(m->COP, pcs_range_lo[PCS_RANGE_COP], pcs_range_hi[PCS_RANGE_COP]);
+}
+
+static int preview_ok(const pcs_workspace *ws, const pcs_preview *pv)
+{
+    int i;
+    for (i = 0; i < PCS_NPREV; ++i) {
+        if (!finite_in(pv->P_targ[i], pcs_range_lo[PCS_RANGE_P_TARG], pcs_range_hi[PCS_RANGE_P_TARG]) ||
+            !finite_in(pv->beta[i], pcs_range_lo[PCS_RANGE_BETA], pcs_range_hi[PCS_RANGE_BETA]) ||
+            !finite_in(pv->T_evap_max[i], pcs_range_lo[PCS_RANGE_T_EVAP_MAX],
+                       pcs_range_hi[PCS_RANGE_T_EVAP_MAX])) {
+            return 0;
+        }
+        if (i > 0 && pv->T_evap_max[i] < ws->calib.T_evap_min) {
+            return 0; /* empty state constraint set: infeasible by construction */
+        }
+    }
+    return 1;
+}
+
+static void fill_params(pcs_workspace *ws, const pcs_measurement *m, const pcs_preview *pv)
+{
+    double *p = ws->p;
+    const pcs_calibration *c = &ws->calib;
+    int i;
+    p[PCS_P_T_EVAP0] = m->T_evap;
+    p[PCS_P_W_BL0] = m->W_bl;
+    p[PCS_P_T_CAB] = m->T_cab;
+    p[PCS_P_T_AMB] = m->T_amb;
+    p[PCS_P_COP] = m->COP;
+    p[PCS_P_T_TARG_PREV] = ws->T_targ_prev;
+    for (i = 0; i < PCS_NPREV; ++i) {
+        p[PCS_P_P_TARG + i] = pv->P_targ[i];
+        p[PCS_P_BETA + i] = pv->beta[i];
+        p[PCS_P_T_EVAP_MAX + i] = pv->T_evap_max[i];
+    }
+    for (i = 0; i < PCS_NGAMMA; ++i) {
+        p[PCS_P_GAMMA + i] = c->gamma[i];
+    }
+    p[PCS_P_C_P] = c->c_p;
+    p[PCS_P_ALPHA] = c->alpha;
+    p[PCS_P_RHO_DW] = c->rho_dW;
+    p[PCS_P_RHO_DT] = c->rho_dT;
+    p[PCS_P_DW_BL_MAX] = c->dW_bl_max;
+    p[PCS_P_T_TARG_SPAN] = c->T_targ_max - c->T_targ_min;
+}
+
+int pcs_eval_predict(pcs_workspace *ws, const double *v, double *t_evap, double *w_bl,
+                     double *dacp, double *paper_cost)
+{
+    ws->arg[0] = v;
+    ws->arg[1] = ws->p;
+    ws->res[0] = t_evap;
+    ws->res[1] = w_bl;
+    ws->res[2] = dacp;
+    ws->res[3] = paper_cost;
+    return pcs_predict(ws->arg, ws->res, ws->iw, ws->w, 0);
+}
+
+/* A solution is accepted only if finite and inside the variable bounds. */
+static int plan_ok(const pcs_workspace *ws, const double *v, double cost)
+{
+    int i;
+    if (!isfinite(cost)) {
+        return 0;
+    }
+    for (i = 0; i < PCS_NV; ++i) {
+        if (!isfinite(v[i]) || v[i] < ws->lbv[i] - PCS_BOUND_TOL || v[i] > ws->ubv[i] + PCS_BOUND_TOL) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Rate- and range-safe blower move given the measured flow (if trusted). */
+static double safe_dw(const pcs_calibration *c, double w_meas, int w_trusted, double dw)
+{
+    double lo = -c->dW_bl_max;
+    double hi = c->dW_bl_max;
+    if (!isfinite(dw)) {
+        dw = 0.0;
+    }
+    if (!w_trusted) {
+        return clampd(0.0, lo, hi);
+    }
+    if (c->W_bl_min - w_meas > lo) {
+        lo = c->W_bl_min - w_meas;
+    }
+    if (c->W_bl_max - w_meas < hi) {
+        hi = c->W_bl_max - w_meas;
+    }
+    if (lo > hi) { /* measured flow outside its bounds by more than one move */
+        return w_meas < c->W_bl_min ? c->dW_bl_max : -c->dW_bl_max;
+    }
+    return clampd(dw, lo, hi);
+}
+
+static void write_output(pcs_workspace *ws, const pcs_measurement *m, int valid_inputs,
+                         const double *v, int status, int iterations, double cost, pcs_output *out)
+{
+    const pcs_calibration *c = &ws->calib;
+    int w_trusted = m != NULL && finite_in(m->W_bl, pcs_range_lo[PCS_RANGE_W_BL],
+                                           pcs_range_hi[PCS_RANGE_W_BL]);
+    int i;
+    double paper_cost = 0.0;
+    for (i = 0; i < PCS_NP; ++i) {
+        out->dW_plan[i] = clampd(isfinite(v[2 * i]) ? v[2 * i] : 0.0, -c->dW_bl_max, c->dW_bl_max);
+        out->T_evap_targ_plan[i] =
+            clampd(isfinite(v[2 * i + 1]) ? v[2 * i + 1] : c->T_targ_max, c->T_targ_min, c->T_targ_max);
+    }
+    out->dW_bl = safe_dw(c, w_trusted ? m->W_bl : 0.0, w_trusted, out->dW_plan[0]);
+    out->T_evap_targ = out->T_evap_targ_plan[0];
+    out->dW_plan[0] = out->dW_bl;
+    out->status = status;
+    out->iterations = iterations;
+    out->cost = isfinite(cost) ? cost : 0.0;
+    memset(out->T_evap_pred, 0, sizeof(out->T_evap_pred));
+    memset(out->W_bl_pred, 0, sizeof(out->W_bl_pred));
+    memset(out->DACP_pred, 0, sizeof(out->DACP_pred));
+    if (valid_inputs) {
+        double tmp_v[PCS_NV];
+        for (i = 0; i < PCS_NP; ++i) {
+            tmp_v[2 * i] = out->dW_plan[i];
+            tmp_v[2 * i + 1] = out->T_evap_targ_plan[i];
+        }
+        if (pcs_eval_predict(ws, tmp_v, out->T_evap_pred, out->W_bl_pred, out->DACP_pred, &paper_cost) != 0) {
+            memset(out->T_evap_pred, 0, sizeof(out->T_evap_pred));
+        }
+        for (i = 0; i < PCS_NPREV; ++i) {
+            if (!isfinite(out->T_evap_pred[i]) || !isfinite(out->W_bl_pred[i]) || !isfinite(out->DACP_pred[i])) {
+                out->T_evap_pred[i] = 0.0;
+                out->W_bl_pred[i] = 0.0;
+                out->DACP_pred[i] = 0.0;
+            }
+        }
+    }
+    out->paper_cost = isfinite(paper_cost) ? paper_cost : 0.0;
+    /* Remember what was commanded: the next warm start and fallback. */
+    for (i = 0; i < PCS_NP; ++i) {
+        ws->plan[2 * i] = out->dW_plan[i];
+        ws->plan[2 * i + 1] = out->T_evap_targ_plan[i];
+    }
+    ws->have_plan = 1;
+    ws->T_targ_prev = out->T_evap_targ;
+}
+
+static void hold_output(const pcs_measurement *m, int status, pcs_output *out)
+{
+    const pcs_calibration *c = &pcs_calibration_default;
+    int w_trusted = m != NULL && finite_in(m->W_bl, pcs_range_lo[PCS_RANGE_W_BL],
+                                           pcs_range_hi[PCS_RANGE_W_BL]);
+    int i;
+    memset(out, 0, sizeof(*out));
+    out->dW_bl = safe_dw(c, w_trusted ? m->W_bl : 0.0, w_trusted, 0.0);
+    out->T_evap_targ = c->T_targ_max;
+    for (i = 0; i < PCS_NP; ++i) {
+        out->T_evap_targ_plan[i] = c->T_targ_max;
+    }
+    out->dW_plan[0] = out->dW_bl;
+    out->status = status;
+}
+
+int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview,
+             pcs_output *out)
+{
+    double v[PCS_NV];
+    double cost = 0.0;
+    int iterations = 0;
+    int status;
+    int valid;
+    if (out == NULL) {
+        return PCS_STATUS_NULL_ARGUMENT;
+    }
+    if (ws == NULL || meas == NULL || preview == NULL) {
+        hold_output(meas, PCS_STATUS_NULL_ARGUMENT, out);
+        return PCS_STATUS_NULL_ARGUMENT;
+    }
+    if (ws->magic != PCS_MAGIC) {
+        hold_output(meas, PCS_STATUS_NOT_INITIALISED, out);
+        return PCS_STATUS_NOT_INITIALISED;
+    }
+    ws->stats.n_steps++;
+    shifted_plan(ws, v);
+    if (!measurement_ok(meas)) {
+        status = PCS_STATUS_BAD_MEASUREMENT;
+        valid = 0;
+    } else if (!preview_ok(ws, preview)) {
+        status = PCS_STATUS_BAD_PREVIEW;
+        valid = 0;
+    } else {
+        valid = 1;
+        fill_params(ws, meas, preview);
+        status = pcs_backend_solve(ws, v, &iterations, &cost);
+        if (status <= PCS_STATUS_ACCEPTABLE && !plan_ok(ws, v, cost)) {
+            status = PCS_STATUS_SOLVER_FAILED;
+        }
+        if (status > PCS_STATUS_ACCEPTABLE) {
+            shifted_plan(ws, v); /* fallback: the shifted previous plan */
+        }
+    }
+    if (status > PCS_STATUS_ACCEPTABLE) {
+        ws->stats.n_fallback++;
+    }
+    if (status >= 0 && status < PCS_NSTATUS) {
+        ws->stats.status_count[status]++;
+    }
+    ws->stats.last_status = status;
+    ws->stats.last_iterations = iterations;
+    if (iterations > ws->stats.max_iterations) {
+        ws->stats.max_iterations = iterations;
+    }
+    write_output(ws, meas, valid, v, status, iterations, cost, out);
+    return status;
+}

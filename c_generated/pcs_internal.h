@@ -1,0 +1,40 @@
+/*
+ * pcs_internal.h - declarations shared by the controller's C sources.
+ * Not part of the public API (that is pcs_mpc.h alone).
+ */
+#ifndef PCS_INTERNAL_H
+#define PCS_INTERNAL_H
+
+#include "pcs_mpc.h"
+
+/* Problem data written by the code generator (pcs_problem_data.c). */
+extern const int pcs_jac_row[PCS_NNZ_JAC];
+extern const int pcs_jac_col[PCS_NNZ_JAC];
+extern const int pcs_hess_row[PCS_NNZ_HESS];
+extern const int pcs_hess_col[PCS_NNZ_HESS];
+extern const pcs_calibration pcs_calibration_default;
+extern const double pcs_range_lo[PCS_NRANGE];
+extern const double pcs_range_hi[PCS_NRANGE];
+extern const char *const pcs_status_messages[PCS_NSTATUS];
+extern const double pcs_ipopt_tol;
+extern const int pcs_ipopt_max_iter;
+
+/* Common helpers (pcs_common.c). */
+void pcs_fill_bounds(pcs_workspace *ws);
+int pcs_eval_predict(pcs_workspace *ws, const double *v, double *t_evap, double *w_bl,
+                     double *dacp, double *paper_cost);
+
+/*
+ * The backend: one optimiser behind the common step logic.  Each backend
+ * source (pcs_ipopt.c, ...) defines these.
+ *   pcs_backend_init : after the calibration is accepted; 0 on success.
+ *   pcs_backend_solve: solve from the guess in v (overwritten with the
+ *                      solution); returns a PCS_STATUS_* code.
+ *   pcs_backend_free : release what init acquired (idempotent).
+ */
+int pcs_backend_init(pcs_workspace *ws);
+int pcs_backend_solve(pcs_workspace *ws, double *v, int *iterations, double *cost);
+void pcs_backend_free(pcs_workspace *ws);
+extern const char pcs_backend_id[];
+
+#endif /* PCS_INTERNAL_H */

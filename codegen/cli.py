@@ -1,0 +1,74 @@
+"""``pcs codegen`` and ``pcs build``."""
+
+import subprocess
+import sys
+
+from pcs.codegen.export import check, generate
+from pcs.design.problem import MpcProblem
+from pcs.errors import BuildError
+from pcs.paths import build_dir, c_generated_dir, project_root
+
+__all__ = ["register", "cmake_build"]
+
+
+def default_problem():
+    """The problem ``c_generated/`` is rendered from: the paper's NMPC.
+
+    gamma is runtime calibration (the ``plant`` preset is passed at init),
+    so the generated C does not depend on the identified values.
+    """
+    return MpcProblem()
+
+
+def cmd_codegen(args):
+    problem = default_problem()
+    if args.check:
+        diff = check(problem)
+        if diff:
+            print("c_generated/ differs from a fresh regeneration: " + ", ".join(diff), file=sys.stderr)
+            return 1
+        print("c_generated/ is up to date")
+        return 0
+    out = generate(problem)
+    print(f"wrote {out}")
+    return 0
+
+
+def cmake_build(build=None, options=(), jobs=2, quiet=False):
+    """Configure and build the C with CMake; return the build folder.
+
+    Raises
+    ------
+    BuildError
+        CMake failed (its output is in the message).
+    """
+    build = build or build_dir()
+    cmds = [
+        ["cmake", "-S", str(project_root()), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release", *options],
+        ["cmake", "--build", str(build), "-j", str(jobs)],
+    ]
+    for cmd in cmds:
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise BuildError(f"{' '.join(cmd)} failed:\n{proc.stdout[-4000:]}{proc.stderr[-4000:]}")
+        if not quiet:
+            print(proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else "")
+    return build
+
+
+def cmd_build(args):
+    if not (c_generated_dir() / "pcs_mpc.h").exists():
+        raise BuildError("c_generated/ is empty: run `pcs codegen` first")
+    out = cmake_build(options=args.cmake_option or ())
+    print(f"built into {out}/c_generated")
+    return 0
+
+
+def register(sub):
+    """Add ``codegen`` and ``build`` to the command line."""
+    p = sub.add_parser("codegen", help="regenerate c_generated/ from the problem description")
+    p.add_argument("--check", action="store_true", help="only check that c_generated/ is up to date")
+    p.set_defaults(func=cmd_codegen)
+    p = sub.add_parser("build", help="build c_generated/ with CMake into build/")
+    p.add_argument("--cmake-option", action="append", metavar="-DNAME=VALUE", help="extra CMake option")
+    p.set_defaults(func=cmd_build)
