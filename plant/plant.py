@@ -23,7 +23,8 @@ the cabin (``T_dis = T_cab + (T_x - T_cab) exp(-UA_duct / (W c_p))``).  The
 plant reports ``DACP = c_p (T_cab - T_discharge) W_bl`` (eq. 0).
 
 Low-level loops, as in the vehicle: a PI on compressor speed makes T_evap
-track the target (conditional-integration anti-windup, 800-8600 rpm, freeze
+track the target (conditional-integration anti-windup, 800-8600 rpm, an
+inverter power limit, freeze
 protection with hysteresis); first-order blower actuator; front-end fan
 duty from head pressure, relieved by vehicle speed.
 
@@ -33,7 +34,7 @@ The plant never uses the control model's equations (``pcs.design.model``).
 import math
 from dataclasses import dataclass
 
-from pcs.plant.cabin import h_moist, p_ws, t_from_hw, w_from_rh, rh_from_w, cabin_fluxes, P_ATM, H_FG0
+from pcs.plant.cabin import h_moist, p_ws, t_from_hw, w_from_rh, rh_from_w, cabin_fluxes, P_ATM, H_FG0, CP_V
 from pcs.plant.params import DEFAULT_PARAMS, SC03_SOAK, SoakState
 from pcs.plant.refrigerant import CycleState, Refrigerant
 
@@ -127,7 +128,7 @@ class Measurement:
     Q_evap_ref_W : float
         Heat absorbed by the refrigerant, W.
     Q_latent_W : float
-        Latent part: condensate flow times 2501 kJ/kg, W.
+        Latent part: condensate flow times its enthalpy of vaporization, W.
     T_amb_C : float
         Ambient temperature, degC.
     speed_kmh : float
@@ -205,6 +206,7 @@ class Plant:
         self.comp_on = True
         self.u_fan = p.u_fan_min
         self.p_high_g = 0.0
+        self.P_comp_last = 0.0
         self.ref.T_e = soak.T_evap_C + 273.15 - 3.0
         self.ref.T_c = soak.T_cond_C + 273.15 + 3.0
         self.ledger = dict.fromkeys(
@@ -261,8 +263,14 @@ class Plant:
         if self.comp_on:
             e = T_we - T_targ
             N_raw = self.I_N + p.Kp_rpm_K * e
-            if N_raw > p.N_max_rpm:
-                N_cmd = p.N_max_rpm
+            # inverter power limit: speed cap from the last step's power (P ~ N)
+            N_hi = p.N_max_rpm
+            if self.P_comp_last > p.P_comp_max_W:
+                N_cap = self.N * p.P_comp_max_W / self.P_comp_last
+                if N_cap < N_hi:
+                    N_hi = N_cap if N_cap > p.N_min_rpm else p.N_min_rpm
+            if N_raw > N_hi:
+                N_cmd = N_hi
                 if e < 0.0:
                     self.I_N += p.Ki_rpm_Ks * e * dt
             elif N_raw < p.N_min_rpm:
@@ -273,8 +281,8 @@ class Plant:
                 N_cmd = N_raw
                 self.I_N += p.Ki_rpm_Ks * e * dt
             # integrator itself stays within the actuator range
-            if self.I_N > p.N_max_rpm:
-                self.I_N = p.N_max_rpm
+            if self.I_N > N_hi:
+                self.I_N = N_hi
             elif self.I_N < p.N_min_rpm:
                 self.I_N = p.N_min_rpm
             N = self.N
@@ -329,7 +337,7 @@ class Plant:
             h_out = h_in - Q_wet / W
             T_co = t_from_hw(h_out, w_out)
             m_cond = W * (w_in - w_out)
-            Q_lat = m_cond * H_FG0
+            Q_lat = m_cond * (H_FG0 + CP_V * T_co)
             Q_air = Q_wet
         else:
             w_out = w_in
@@ -337,7 +345,8 @@ class Plant:
             m_cond = 0.0
             Q_lat = 0.0
             Q_air = Q_dry
-        Q_sens = W * cp * (T_cab - T_co)
+        # sensible part with the moist-air heat capacity (sens + lat = Q_air exactly on a wet coil)
+        Q_sens = W * (1006.0 + CP_V * w_in) * (T_cab - T_co)
 
         # ---- discharge air -------------------------------------------------
         P_bl = p.P_bl_max_W * (W / p.W_bl_max_kgps) ** 3
@@ -359,7 +368,9 @@ class Plant:
         # ---- walls -----------------------------------------------------------
         m_air_c = math.sqrt((p.C_ram * 0.5 * p.rho_air_kgm3 * v * v + p.dp_fan_max_Pa * u * u) / self._K_fe)
         NTU_c = p.UA_cond_air_W_K * (m_air_c / p.m_ref_UA_cond_kgps) ** p.UA_exp / (m_air_c * cp)
-        Q_air_c = (1.0 - math.exp(-NTU_c)) * m_air_c * cp * (T_wc - T_amb)
+        x = 1.0 - cond.speed_kmh / p.v_recirc_fade_kmh
+        T_in_c = T_amb + (p.dT_cond_recirc_K * x if x > 0.0 else 0.0)
+        Q_air_c = (1.0 - math.exp(-NTU_c)) * m_air_c * cp * (T_wc - T_in_c)
         dT_we = (Q_air - Q_ref_e) * dt / p.C_evap_J_K
         dT_wc = (Q_ref_c - Q_air_c) * dt / p.C_cond_J_K
 
@@ -401,5 +412,6 @@ class Plant:
         self.T_wc = T_wc + dT_wc
         self.W_bl = W + dt / p.tau_bl_s * (W_cmd - W)
         self.p_high_g = pg_new
+        self.P_comp_last = P_comp
         self.t += dt
         return meas

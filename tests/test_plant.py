@@ -1,0 +1,130 @@
+"""Physics of the A/C plant: energy balances, pressures, T_evap tracking, air-flow effect."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from pcs.plant.benchmark import BenchmarkController
+from pcs.plant.cycles import constant_cycle, load_cycle
+from pcs.plant.params import DEFAULT_PARAMS, SoakState
+from pcs.plant.plant import Conditions, Plant, PlantCommand
+from pcs.plant.run import run_cycle
+
+
+class Const:
+    """Constant command (target degC, blower kg/s)."""
+
+    dt_s = 0.1
+
+    def __init__(self, targ, w):
+        self.cmd = PlantCommand(targ, w)
+
+    def step(self, m, pv):
+        return self.cmd
+
+
+@pytest.fixture(scope="module")
+def sc03_run():
+    return run_cycle(BenchmarkController(), load_cycle("sc03"), duration_s=300.0)
+
+
+def test_cabin_energy_balance_closes(sc03_run):
+    pl = sc03_run["plant"]
+    L = pl.ledger
+    p = pl.p
+    soak = SoakState()
+    dU = p.C_air_J_K * (pl.T_cab - soak.T_cab_C) + p.C_int_J_K * (pl.T_int - soak.T_int_C)
+    inflow = L["cab_shell"] + L["cab_solar_air"] + L["cab_occ"] + L["cab_inf"] + L["cab_hvac"] + L["int_solar"]
+    # the interior-to-air exchange is internal: it cancels
+    assert abs(inflow - dU) <= 0.01 * (abs(L["cab_hvac"]))
+    # and the HVAC term is the DACP plus the blower and duct heat (positive) -> cabin cooling < DACE
+    ts = sc03_run["ts"]
+    E_dace = np.sum(ts["DACP_W"]) * p.dt_s
+    assert -L["cab_hvac"] < E_dace * 1.02 + np.sum(ts["P_blower_W"]) * p.dt_s
+
+
+def test_evaporator_energy_balance_closes(sc03_run):
+    pl = sc03_run["plant"]
+    L = pl.ledger
+    p = pl.p
+    dU = p.C_evap_J_K * (pl.T_we - SoakState().T_evap_C)
+    assert abs(L["evap_air"] - L["evap_ref"] - dU) <= 0.01 * L["evap_air"]
+    # the air side's enthalpy drop is its sensible plus latent parts (within 1 %)
+    assert abs(L["evap_sens"] + L["evap_latent"] - L["evap_air"]) <= 0.01 * L["evap_air"]
+    # refrigerant loop: condenser heat = evaporator heat + shaft work
+    assert L["cond_ref"] == pytest.approx(L["evap_ref"] + L["comp_shaft"], rel=1e-9)
+    assert L["evap_latent"] > 0.0  # the soaked, humid cabin condenses water on the coil
+
+
+def test_pressures_in_service_manual_band():
+    """35 degC ambient, idle, blower high, cabin at ambient (doors-open service check).
+
+    The manual's band is for a belt-driven system whose suction settles near
+    0.25 MPa g; the electric compressor is given the matching 7 degC target.
+    """
+    pl = Plant(soak=SoakState(T_cab_C=35.0, T_int_C=35.0, T_evap_C=10.0, T_cond_C=50.0, RH_cab=0.4))
+    cmd = PlantCommand(7.0, 0.15)
+    cond = Conditions(0.0, 35.0, 0.40, 0.0)
+    for _ in range(1200):
+        pl.T_cab = 35.0  # held by the open doors
+        pl.T_int = 35.0
+        m = pl.step(cmd, cond)
+    assert 1.50 <= m.p_high_MPa_g <= 1.82, m.p_high_MPa_g
+    assert 0.23 <= m.p_low_MPa_g <= 0.28, m.p_low_MPa_g
+
+
+def test_tevap_tracks_constant_target():
+    r = run_cycle(Const(6.0, 0.09), constant_cycle(30.0, 400.0),
+                  soak=SoakState(T_cab_C=30.0, T_int_C=30.0, T_evap_C=8.0, T_cond_C=45.0, RH_cab=0.3))
+    te = r["ts"]["T_evap_C"][-1000:]
+    assert np.max(np.abs(te - 6.0)) < 0.5
+
+
+def test_tevap_rises_when_air_flow_rises():
+    soak = SoakState(T_cab_C=30.0, T_int_C=30.0, T_evap_C=5.0, T_cond_C=45.0, RH_cab=0.3)
+    pl = Plant(soak=soak)
+    cond = Conditions(30.0)
+    for _ in range(1500):
+        m = pl.step(PlantCommand(5.0, 0.06), cond)
+    te0 = m.T_evap_C
+    peak = te0
+    for _ in range(300):
+        m = pl.step(PlantCommand(5.0, 0.14), cond)
+        peak = max(peak, m.T_evap_C)
+    assert peak > te0 + 0.5  # transient rise before the compressor loop catches up
+
+
+def test_more_ram_air_lowers_head_pressure_and_compressor_power():
+    soak = SoakState(T_cab_C=30.0, T_int_C=30.0, T_evap_C=3.0, T_cond_C=45.0, RH_cab=0.3)
+    out = {}
+    for v in (0.0, 90.0):
+        pl = Plant(soak=soak)
+        for _ in range(1500):
+            pl.T_cab = 30.0
+            m = pl.step(PlantCommand(3.0, 0.10), Conditions(v))
+        out[v] = m
+    assert out[90.0].m_air_cond_kgps > out[0.0].m_air_cond_kgps
+    assert out[90.0].p_high_MPa_g < out[0.0].p_high_MPa_g
+    assert out[90.0].P_comp_W + out[90.0].P_EDF_W < out[0.0].P_comp_W + out[0.0].P_EDF_W
+
+
+def test_r1234yf_selectable():
+    p = replace(DEFAULT_PARAMS, fluid="R1234yf")
+    r = run_cycle(Const(3.0, 0.12), constant_cycle(30.0, 120.0), params=p)
+    m = r["ts"]
+    assert m["T_evap_C"][-1] < 8.0
+    assert 0.1 < m["p_low_MPa_g"][-1] < 0.4
+    assert m["COP"][-1] > 1.0
+
+
+def test_freeze_protection_and_limits():
+    pl = Plant(soak=SoakState(T_cab_C=20.0, T_int_C=20.0, T_evap_C=5.0, T_cond_C=40.0, RH_cab=0.3))
+    cond = Conditions(50.0, 20.0, 0.4, 0.0)
+    ns = []
+    for _ in range(3000):
+        m = pl.step(PlantCommand(-10.0, 0.03), cond)  # target below the accepted range
+        ns.append(m.N_comp_rpm)
+        assert m.T_evap_C > DEFAULT_PARAMS.T_freeze_off_C - 0.5
+        assert m.T_evap_targ_C == DEFAULT_PARAMS.T_targ_min_C
+    assert max(ns) <= DEFAULT_PARAMS.N_max_rpm + 1e-9
