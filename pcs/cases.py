@@ -1,0 +1,129 @@
+"""Batch solving of MPC cases from JSON Lines (``pcs mpc-solve``).
+
+Input: one JSON object per line with ``T_evap``, ``W_bl``, ``T_cab``,
+``T_amb``, ``COP`` (numbers), ``P_targ``, ``beta``, ``T_evap_max`` (lists of
+N_p + 1 numbers, W / - / degC) and optional ``gamma`` (7 numbers; default:
+the active preset).  Blank lines are skipped.  Each case is solved from a
+cold start (cases are independent).  Output: one JSON object per case
+with ``line``, ``dW_bl``, ``T_evap_targ``, ``dW_plan``, ``T_evap_targ_plan``,
+``cost``, ``status``, ``iterations``, ``solve_time_s``; a malformed line
+yields ``{"line": n, "error": "..."}`` naming the field, and the other
+lines are still solved.
+"""
+
+import json
+import math
+from pathlib import Path
+
+from pcs.errors import InputFileError
+
+__all__ = ["parse_case", "iter_cases", "solve_cases"]
+
+_SCALARS = ("T_evap", "W_bl", "T_cab", "T_amb", "COP")
+_LISTS = ("P_targ", "beta", "T_evap_max")
+
+
+def _number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def parse_case(text, n):
+    """Parse one JSON line into ``(meas, preview, gamma_or_None)``.
+
+    Raises
+    ------
+    ValueError
+        Not JSON, not an object, a missing/non-numeric field, a list of the
+        wrong length; the message names the field.
+    """
+    try:
+        obj = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"not valid JSON ({exc.msg} at column {exc.colno})") from None
+    if not isinstance(obj, dict):
+        raise ValueError("expected a JSON object")
+    unknown = sorted(set(obj) - set(_SCALARS) - set(_LISTS) - {"gamma"})
+    if unknown:
+        raise ValueError(f"unknown field {unknown[0]!r}")
+    meas = {}
+    for key in _SCALARS:
+        if key not in obj:
+            raise ValueError(f"missing field {key!r}")
+        if not _number(obj[key]):
+            raise ValueError(f"field {key!r}: expected a number, got {obj[key]!r}")
+        meas[key] = float(obj[key])
+    preview = {}
+    for key in _LISTS:
+        if key not in obj:
+            raise ValueError(f"missing field {key!r}")
+        val = obj[key]
+        if not isinstance(val, list) or not all(_number(x) for x in val):
+            raise ValueError(f"field {key!r}: expected a list of numbers")
+        if len(val) != n + 1:
+            raise ValueError(f"field {key!r}: expected {n + 1} values (N_p + 1), got {len(val)}")
+        preview[key] = [float(x) for x in val]
+    gamma = None
+    if "gamma" in obj:
+        g = obj["gamma"]
+        if not isinstance(g, list) or len(g) != 7 or not all(_number(x) and math.isfinite(x) for x in g):
+            raise ValueError("field 'gamma': expected a list of 7 finite numbers")
+        gamma = tuple(float(x) for x in g)
+    return meas, preview, gamma
+
+
+def iter_cases(path):
+    """Yield ``(line_number, text)`` of the non-blank lines of a cases file.
+
+    Raises
+    ------
+    InputFileError
+        The file is missing or unreadable.
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as exc:
+        raise InputFileError(path, None, f"cannot read cases file: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise InputFileError(path, None, "not a UTF-8 text file") from None
+    for i, text in enumerate(lines, start=1):
+        if text.strip():
+            yield i, text
+
+
+def solve_cases(path, backend, problem, calib=None):
+    """Solve every case of a JSONL file; yield one result dict per line."""
+    from pcs.bindings import Controller
+
+    controllers = {}
+    try:
+        for line, text in iter_cases(path):
+            try:
+                meas, preview, gamma = parse_case(text, problem.N)
+            except ValueError as exc:
+                yield {"line": line, "error": f"{path}:{line}: {exc}"}
+                continue
+            key = gamma or "default"
+            if key not in controllers:
+                over = dict(calib or {})
+                if gamma:
+                    over["gamma"] = gamma
+                controllers[key] = Controller(backend, problem, over)
+            ctl = controllers[key]
+            ctl.reset()
+            res = ctl.step(meas, preview)
+            yield {
+                "line": line,
+                "dW_bl": res.dW_bl,
+                "T_evap_targ": res.T_evap_targ,
+                "dW_plan": res.dW_plan.tolist(),
+                "T_evap_targ_plan": res.T_evap_targ_plan.tolist(),
+                "DACP_pred": res.DACP_pred.tolist(),
+                "cost": res.cost,
+                "status": res.status,
+                "iterations": res.iterations,
+                "solve_time_s": res.solve_time_s,
+            }
+    finally:
+        for ctl in controllers.values():
+            ctl.close()

@@ -1,0 +1,98 @@
+"""Subcommands of the controller side: ``mpc-solve``, ``simple-loop``, ``bench``."""
+
+import json
+import os
+import sys
+from pathlib import Path
+
+from pcs.design.problem import MpcProblem
+from pcs.outdir import atomic_dir
+
+__all__ = ["register"]
+
+
+def _problem(args):
+    return MpcProblem(gamma_preset=args.preset)
+
+
+def cmd_mpc_solve(args):
+    from pcs.cases import solve_cases
+
+    n_err = 0
+    for row in solve_cases(args.cases, args.backend, _problem(args)):
+        n_err += "error" in row
+        print(json.dumps(row), flush=True)
+    if n_err:
+        print(f"pcs mpc-solve: {n_err} malformed line(s)", file=sys.stderr)
+    return 1 if n_err else 0
+
+
+def cmd_simple_loop(args):
+    from pcs.bindings import Controller
+    from pcs.simple_loop import plot_simple_loop, run_simple_loop, tracking_report
+
+    problem = _problem(args)
+    with Controller(args.backend, problem) as ctl:
+        run = run_simple_loop(ctl, problem.gamma)
+        report = tracking_report(run, ctl.calib)
+    report.update({"backend": args.backend, "gamma_preset": args.preset,
+                   "scenario": "T_cab 30 C, T_amb 35 C, COP 2, beta 1, targets 2000/1400/2300/1700 W"})
+    with atomic_dir(args.out) as tmp:
+        plot_simple_loop(run, ctl.calib, tmp / "fig7_simple_loop.png")
+        (tmp / "summary.json").write_text(json.dumps(report, indent=2) + "\n")
+        header = "t_s,T_evap_C,W_bl_kgps,dW_bl_kgps,T_evap_targ_C,DACP_W,P_targ_W,T_evap_max_C,status,iterations,solve_time_s"
+        keys = ("t_s", "T_evap", "W_bl", "dW_bl", "T_evap_targ", "DACP", "P_targ", "T_evap_max", "status",
+                "iterations", "solve_time_s")
+        with open(tmp / "timeseries.csv", "w") as fh:
+            fh.write(header + "\n")
+            for i in range(report["n_steps"]):
+                fh.write(",".join(repr(float(run[k][i])) if k not in ("status", "iterations") else str(int(run[k][i]))
+                                  for k in keys) + "\n")
+    out = Path(args.out)
+    print(f"simplified-model closed loop ({args.backend}): {report['n_steps']} steps, "
+          f"max tracking error after 5 steps {100 * report['max_rel_err_after_settle']:.3f} %, "
+          f"constraint violations {report['constraint_violations']}, "
+          f"solve time median {report['solve_us_median']:.0f} us / max {report['solve_us_max']:.0f} us")
+    print(f"wrote {out / 'fig7_simple_loop.png'}, {out / 'summary.json'}, {out / 'timeseries.csv'}")
+    return 0 if report["constraint_violations"] == 0 else 1
+
+
+def cmd_bench(args):
+    from pcs.bench import dumps, format_table, run_bench
+
+    backends = args.backends.split(",") if args.backends else None
+    result = run_bench(backends, n_steps=args.steps, problem=_problem(args), repeats=args.repeats)
+    print(format_table(result))
+    with atomic_dir(args.out) as tmp:
+        (tmp / "bench.json").write_text(dumps(result))
+    print(f"wrote {Path(args.out) / 'bench.json'}")
+    return 0
+
+
+def register(sub):
+    """Add the controller-side subcommands."""
+    preset = os.environ.get("PCS_GAMMA_PRESET", "paper")
+
+    def common(p, backend="ipopt"):
+        p.add_argument("--backend", default=backend, choices=("ipopt", "sqp", "casadi"),
+                       help=f"optimiser (default {backend})")
+        p.add_argument("--preset", default=preset,
+                       help="gamma preset for the calibration (default: $PCS_GAMMA_PRESET or 'paper')")
+
+    p = sub.add_parser("mpc-solve", help="solve a batch of MPC cases (JSON Lines) and print one JSON line each")
+    common(p)
+    p.add_argument("--cases", required=True, help="JSONL file of cases")
+    p.set_defaults(func=cmd_mpc_solve)
+
+    p = sub.add_parser("simple-loop", help="closed loop on the simplified model (paper Sec. IV-A, Fig. 7)")
+    common(p)
+    p.add_argument("--out", default="out/simple-loop", help="output folder (default out/simple-loop)")
+    p.set_defaults(func=cmd_simple_loop)
+
+    p = sub.add_parser("bench", help="time every backend over one closed loop; writes bench.json")
+    p.add_argument("--backends", help="comma-separated backends (default: all available)")
+    p.add_argument("--steps", type=int, default=240, help="control steps per loop (default 240)")
+    p.add_argument("--repeats", type=int, default=1, help="loops per backend (default 1)")
+    p.add_argument("--preset", default=preset, help="gamma preset")
+    p.add_argument("--out", default="out/bench", help="output folder (default out/bench)")
+    p.set_defaults(func=cmd_bench)

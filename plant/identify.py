@@ -1,0 +1,307 @@
+"""System identification of the control model, eq. (1) and (3), on the plant (paper Sec. III-B).
+
+Experiment (designed as a test engineer would, so the data is informative):
+
+* inputs: smooth random multisines, held at the 3 s sample (like the MPC):
+  blower command 0.06..0.12 kg/s and evaporator target 2.5..11.5 degC,
+  periods 90..600 s, random phases (seeded); larger blower swings (0.045..0.135
+  kg/s) were seen to add PI-loop transients eq. (1) cannot follow (R^2 0.87);
+* the cabin is held in a realistic 28..32 degC band by the climate chamber's
+  cabin heater (a PI on T_cab, :class:`CabinHeater`): a free-running cabin
+  overcools and pins the compressor at its minimum speed, which hides the
+  dynamics eq. (1) describes;
+* 35 degC, 40 % RH, 850 W/m2, constant 40 km/h;
+* separate seeds (and a separate run) for identification and validation.
+
+Fit: linear least squares on the regressors of :mod:`pcs.design.model`
+(``regressors_dtevap``, ``regressors_tdischarge``), so the equations exist
+once.  Metrics on the validation run: R^2 and NRMSE (RMSE over the range)
+of the one-step prediction of ΔT_evap(k) = T_evap(k+1) - T_evap(k) and of
+T_discharge(k); also a free-run simulation of T_evap (eq. 1-2 rolled out
+from the first sample, :func:`pcs.design.model.simulate`) for the figure.
+"""
+
+import json
+from datetime import datetime, timezone
+
+import numpy as np
+
+from pcs.design import model
+from pcs.plant.cycles import constant_cycle
+from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS, SoakState
+from pcs.plant.plant import PlantCommand
+from pcs.plant.run import run_cycle
+
+__all__ = ["Multisine", "CabinHeater", "excite", "samples", "fit", "metrics", "identify", "write_preset",
+           "TS_S", "IDENT_SOAK"]
+
+#: Sample time of the control model, s (paper Sec. III-B).
+TS_S = 3.0
+
+#: Initial state of the identification runs: cabin already in its band.
+IDENT_SOAK = SoakState(T_cab_C=30.0, T_int_C=31.0, T_evap_C=7.0, T_cond_C=45.0, RH_cab=0.35)
+
+
+class Multisine:
+    """Random-phase multisine input source, commands held for ``TS_S``.
+
+    Parameters
+    ----------
+    seed : int
+        Random seed.
+    W_mean_kgps, W_amp_kgps : float
+        Blower command centre and peak deviation, kg/s.
+    T_mean_C, T_amp_C : float
+        Evaporator target centre and peak deviation, degC.
+    n_sines : int
+        Sines per input.
+    period_range_s : (float, float)
+        Range of the random periods, s.
+    """
+
+    dt_s = TS_S
+
+    def __init__(self, seed, W_mean_kgps=0.09, W_amp_kgps=0.03, T_mean_C=7.0, T_amp_C=4.5,
+                 n_sines=3, period_range_s=(90.0, 600.0)):
+        rng = np.random.default_rng(seed)
+        self._w = self._make(rng, W_mean_kgps, W_amp_kgps, n_sines, period_range_s)
+        self._t = self._make(rng, T_mean_C, T_amp_C, n_sines, period_range_s)
+        self.k = 0
+
+    @staticmethod
+    def _make(rng, mean, amp, n, pr):
+        periods = np.exp(rng.uniform(np.log(pr[0]), np.log(pr[1]), n))
+        phases = rng.uniform(0, 2 * np.pi, n)
+        weights = rng.uniform(0.5, 1.0, n)
+        weights *= amp / weights.sum()
+        return mean, 2 * np.pi / periods, phases, weights
+
+    @staticmethod
+    def _eval(spec, t):
+        mean, om, ph, wt = spec
+        return mean + float(np.sum(wt * np.sin(om * t + ph)))
+
+    def step(self, measurement, preview=None):
+        """Command for the next 3 s (kg/s, degC), ignoring the measurement."""
+        t = self.k * self.dt_s
+        self.k += 1
+        return PlantCommand(self._eval(self._t, t), self._eval(self._w, t))
+
+
+class CabinHeater:
+    """Climate-chamber cabin heater: PI on T_cab toward a slowly swinging set point, 0..Q_max W.
+
+    The set point swings by ``swing_K`` around ``T_set_C`` (so that T_cab,
+    a regressor of eq. 3, varies inside the 28..32 degC band).
+
+    Parameters
+    ----------
+    T_set_C : float
+        Cabin temperature to hold, degC.
+    Kp_W_K, Ki_W_Ks : float
+        PI gains, W/K and W/(K s).
+    Q_max_W : float
+        Heater capacity, W.
+    swing_K, swing_period_s : float
+        Amplitude (K) and period (s) of the set-point swing.
+    dt_s : float
+        Plant step, s.
+    """
+
+    def __init__(self, T_set_C=30.0, Kp_W_K=800.0, Ki_W_Ks=20.0, Q_max_W=5000.0, dt_s=0.1,
+                 swing_K=1.5, swing_period_s=1100.0):
+        self.T_set_C, self.Kp, self.Ki, self.Q_max, self.dt = T_set_C, Kp_W_K, Ki_W_Ks, Q_max_W, dt_s
+        self.swing_K, self.om = swing_K, 2 * np.pi / swing_period_s
+        self.I = 1500.0
+
+    def __call__(self, m):
+        T_set = self.T_set_C + self.swing_K * np.sin(self.om * m.t_s)
+        e = T_set - m.T_cab_C
+        q = self.I + self.Kp * e
+        if 0.0 < q < self.Q_max or (q <= 0.0 < e) or (q >= self.Q_max > 0 > e):
+            self.I += self.Ki * e * self.dt
+        return min(max(q, 0.0), self.Q_max)
+
+
+def excite(seed, duration_s, params=DEFAULT_PARAMS, speed_kmh=40.0, hold_cabin=True, soak=IDENT_SOAK):
+    """Run one excitation experiment on the plant.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the multisines.
+    duration_s : float
+        Length, s.
+    params : PlantParams
+        Plant parameters.
+    speed_kmh : float
+        Constant vehicle speed, km/h.
+    hold_cabin : bool
+        Use the cabin heater to hold 28..32 degC (``False``: free-running cabin).
+    soak : SoakState
+        Initial state.
+
+    Returns
+    -------
+    dict
+        :func:`pcs.plant.run.run_cycle` result.
+    """
+    heater = CabinHeater(dt_s=params.dt_s) if hold_cabin else None
+    return run_cycle(Multisine(seed), constant_cycle(speed_kmh, duration_s), params=params, soak=soak,
+                     aux_heater=heater, duration_s=duration_s)
+
+
+def samples(run, params=DEFAULT_PARAMS):
+    """Down-sample a run to the 3 s grid of the control model.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``T_evap`` (degC), ``W_bl`` (kg/s, measured), ``dW_bl`` (command
+        minus measured flow at k, kg/s), ``T_targ`` (degC), ``T_amb``
+        (degC), ``T_cab``, ``T_dis`` (degC), ``at_limit`` (bool per
+        sample: compressor or blower at a limit during the sample).
+    """
+    ts = run["ts"]
+    stride = int(round(TS_S / params.dt_s))
+    n = len(ts["t_s"]) // stride
+    idx = np.arange(n) * stride
+    N = ts["N_comp_rpm"]
+    lim_fine = ((N <= params.N_min_rpm + 1.0) | (N >= params.N_max_rpm - 1.0)
+                | (ts["P_comp_W"] >= 0.99 * params.P_comp_max_W)
+                | (ts["W_bl_cmd_kgps"] <= params.W_bl_min_kgps) | (ts["W_bl_cmd_kgps"] >= params.W_bl_max_kgps)
+                | (ts["T_evap_targ_cmd_C"] < params.T_targ_min_C) | (ts["T_evap_targ_cmd_C"] > params.T_targ_max_C))
+    at_limit = lim_fine[: n * stride].reshape(n, stride).any(axis=1)
+    return {
+        "t": ts["t_s"][idx],
+        "T_evap": ts["T_evap_C"][idx],
+        "W_bl": ts["W_bl_kgps"][idx],
+        "dW_bl": ts["W_bl_cmd_kgps"][idx] - ts["W_bl_kgps"][idx],
+        "T_targ": ts["T_evap_targ_C"][idx],
+        "T_amb": ts["T_amb_C"][idx],
+        "T_cab": ts["T_cab_C"][idx],
+        "T_dis": ts["T_discharge_C"][idx],
+        "at_limit": at_limit,
+    }
+
+
+def _design(s, skip):
+    """Regression matrices of eq. (1) and (3) from 3-s samples (drop ``skip`` warm-up samples)."""
+    sl = slice(skip, len(s["t"]) - 1)
+    phi1 = np.column_stack(model.regressors_dtevap(s["T_evap"][sl], s["W_bl"][sl], s["dW_bl"][sl],
+                                                   s["T_targ"][sl], s["T_amb"][sl]))
+    y1 = s["T_evap"][skip + 1:] - s["T_evap"][sl]
+    sl3 = slice(skip, len(s["t"]))
+    phi3 = np.column_stack(model.regressors_tdischarge(s["T_evap"][sl3], s["T_cab"][sl3]))
+    y3 = s["T_dis"][sl3]
+    return phi1, y1, phi3, y3
+
+
+def fit(s, skip=20):
+    """Least-squares gamma (7 floats) from identification samples."""
+    phi1, y1, phi3, y3 = _design(s, skip)
+    g14 = np.linalg.lstsq(phi1, y1, rcond=None)[0]
+    g57 = np.linalg.lstsq(phi3, y3, rcond=None)[0]
+    return tuple(float(g) for g in np.concatenate([g14, g57]))
+
+
+def _r2(y, yh):
+    return float(1.0 - np.sum((y - yh) ** 2) / np.sum((y - np.mean(y)) ** 2))
+
+
+def _nrmse(y, yh):
+    return float(np.sqrt(np.mean((y - yh) ** 2)) / (np.max(y) - np.min(y)))
+
+
+def metrics(gamma, s, skip=20):
+    """R^2 / NRMSE of the one-step ΔT_evap and of T_discharge, plus a free-run T_evap.
+
+    Returns
+    -------
+    dict
+        ``r2_dTevap``, ``nrmse_dTevap``, ``r2_Tdischarge``, ``nrmse_Tdischarge``,
+        ``freerun_rmse_Tevap_K``, and the arrays ``pred_dTevap``,
+        ``meas_dTevap``, ``pred_Tdis``, ``meas_Tdis``, ``freerun_Tevap``.
+    """
+    phi1, y1, phi3, y3 = _design(s, skip)
+    g = np.asarray(gamma)
+    p1 = phi1 @ g[:4]
+    p3 = phi3 @ g[4:]
+    n = len(s["t"])
+    te_sim, _ = model.simulate(gamma, s["T_evap"][skip], s["W_bl"][skip], s["dW_bl"][skip:n - 1],
+                               s["T_targ"][skip:n - 1], float(s["T_amb"][0]))
+    te_sim = np.array([float(x) for x in te_sim])
+    return {
+        "r2_dTevap": _r2(y1, p1), "nrmse_dTevap": _nrmse(y1, p1),
+        "r2_Tdischarge": _r2(y3, p3), "nrmse_Tdischarge": _nrmse(y3, p3),
+        "freerun_rmse_Tevap_K": float(np.sqrt(np.mean((te_sim - s["T_evap"][skip:]) ** 2))),
+        "pred_dTevap": p1, "meas_dTevap": y1, "pred_Tdis": p3, "meas_Tdis": y3, "freerun_Tevap": te_sim,
+        "t": s["t"][skip:],
+    }
+
+
+def identify(params=DEFAULT_PARAMS, ident_s=3600.0, valid_s=1800.0, seed_ident=1, seed_valid=2,
+             hold_cabin=True):
+    """The whole identification: excite, fit, validate.
+
+    Returns
+    -------
+    dict
+        ``gamma``, validation metrics (see :func:`metrics`), identification-run
+        metrics under ``ident``, ``frac_at_limits`` (validation and
+        identification samples with an actuator at a limit),
+        ``T_cab_range_C``, ``gamma5_plus_gamma6``, the sample dicts
+        ``s_ident``, ``s_valid`` and the settings.
+    """
+    r_id = excite(seed_ident, ident_s, params, hold_cabin=hold_cabin)
+    r_va = excite(seed_valid, valid_s, params, hold_cabin=hold_cabin)
+    s_id = samples(r_id, params)
+    s_va = samples(r_va, params)
+    gamma = fit(s_id)
+    m_va = metrics(gamma, s_va)
+    m_id = metrics(gamma, s_id)
+    at = np.concatenate([s_id["at_limit"], s_va["at_limit"]])
+    tcab = np.concatenate([s_id["T_cab"], s_va["T_cab"]])
+    return {
+        "gamma": list(gamma),
+        "r2_dTevap": m_va["r2_dTevap"], "nrmse_dTevap": m_va["nrmse_dTevap"],
+        "r2_Tdischarge": m_va["r2_Tdischarge"], "nrmse_Tdischarge": m_va["nrmse_Tdischarge"],
+        "freerun_rmse_Tevap_K": m_va["freerun_rmse_Tevap_K"],
+        "ident": {k: v for k, v in m_id.items() if not isinstance(v, np.ndarray)},
+        "frac_at_limits": float(np.mean(at)),
+        "T_cab_range_C": [float(tcab[20:].min()), float(tcab[20:].max())],
+        "gamma5_plus_gamma6": gamma[4] + gamma[5],
+        "settings": {"ident_s": ident_s, "valid_s": valid_s, "seed_ident": seed_ident, "seed_valid": seed_valid,
+                     "Ts_s": TS_S, "hold_cabin": hold_cabin, "speed_kmh": 40.0, **SC03_CONDITIONS},
+        "valid_series": m_va, "s_ident": s_id, "s_valid": s_va,
+    }
+
+
+def write_preset(result, path, version=1):
+    """Write the identified gamma as the versioned ``plant`` preset (JSON).
+
+    Parameters
+    ----------
+    result : dict
+        :func:`identify` output.
+    path : path-like
+        Target file (``design/presets/plant.json``).
+    version : int
+        Preset version.
+    """
+    data = {
+        "version": int(version),
+        "gamma": [float(g) for g in result["gamma"]],
+        "source": ("pcs identify: least squares of eq. (1), (3) on the physics-based plant (pcs.plant), "
+                   "3 s samples of multisine excitation with the cabin held at 28-32 degC; "
+                   f"validation on a separate run (seed {result['settings']['seed_valid']})"),
+        "created_utc": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "r2_dTevap": result["r2_dTevap"], "nrmse_dTevap": result["nrmse_dTevap"],
+        "r2_Tdischarge": result["r2_Tdischarge"], "nrmse_Tdischarge": result["nrmse_Tdischarge"],
+        "frac_at_limits": result["frac_at_limits"],
+        "settings": result["settings"],
+    }
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=2)
+        fh.write("\n")
+    return data

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# run.sh - on a fresh Debian machine: install what is missing, create .venv,
+# install the project, generate and build the C, and run the main job.
+#   bash run.sh               everything, then the main job
+#   bash run.sh --setup-only  everything but the main job (used by .ci/run)
+set -euo pipefail
+cd "$(dirname "$0")"
+
+# 1. Debian packages (only the missing ones; apt-get needs root or sudo).
+pkgs=(coinor-libipopt-dev cmake pkg-config gcc make python3-venv)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+# python3-venv is only needed when the interpreter cannot make a venv by itself.
+if python3 -c "import venv, ensurepip" >/dev/null 2>&1; then
+  missing=("${missing[@]/python3-venv}")
+fi
+missing=(${missing[@]+"${missing[@]}"})
+if [ ${#missing[@]} -gt 0 ]; then
+  sudo_cmd=""
+  [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
+  echo "run.sh: installing Debian packages: ${missing[*]}"
+  $sudo_cmd apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# 2. The virtual environment and the project (pinned in pyproject.toml).
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install -q --disable-pip-version-check -e '.[test]' 2>&1 | grep -v '^WARNING: Location' || true
+.venv/bin/python -c "import pcs, casadi, cffi, CoolProp" || { echo "run.sh: install failed" >&2; exit 1; }
+
+# 3. Generate c_generated/ (deterministic: a no-op on a clean checkout) and build it.
+.venv/bin/pcs codegen
+.venv/bin/pcs build
+
+[ "${1:-}" = "--setup-only" ] && exit 0
+
+# 4. The main job.
+.venv/bin/pcs simple-loop --out out/simple-loop
+echo "run.sh: report in out/simple-loop/ (summary.json, fig7_simple_loop.png, timeseries.csv)"

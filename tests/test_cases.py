@@ -1,0 +1,51 @@
+"""``pcs mpc-solve``: JSONL in, one JSON line out per case; bad lines named."""
+
+import json
+
+import pytest
+
+from pcs.cases import parse_case
+from pcs.cli import main
+
+GOOD = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0,
+        "P_targ": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max": [10.0] * 11}
+
+
+@pytest.mark.parametrize(
+    "obj, message",
+    [
+        ("{not json", "not valid JSON"),
+        ("[1, 2]", "expected a JSON object"),
+        (dict(GOOD, COP="two"), "field 'COP': expected a number"),
+        ({k: v for k, v in GOOD.items() if k != "T_cab"}, "missing field 'T_cab'"),
+        (dict(GOOD, beta=[1.0] * 10), "field 'beta': expected 11 values"),
+        (dict(GOOD, P_targ=[1, "x"] + [0] * 9), "field 'P_targ': expected a list of numbers"),
+        (dict(GOOD, gamma=[1, 2, 3]), "field 'gamma'"),
+        (dict(GOOD, Tcab=3), "unknown field 'Tcab'"),
+    ],
+)
+def test_parse_errors_name_the_field(obj, message):
+    text = obj if isinstance(obj, str) else json.dumps(obj)
+    with pytest.raises(ValueError, match=message):
+        parse_case(text, 10)
+
+
+@pytest.mark.parametrize("backend", ["ipopt", "casadi"])
+def test_mpc_solve_keeps_going_after_a_bad_line(built_lib, tmp_path, capsys, backend):
+    path = tmp_path / "cases.jsonl"
+    rows = [json.dumps(GOOD), "{broken", "", json.dumps(dict(GOOD, gamma=[-0.084, -0.487, -1.121, -1.73, 0.729, 0.69, -11.457]))]
+    path.write_text("\n".join(rows) + "\n")
+    rc = main(["mpc-solve", "--backend", backend, "--cases", str(path)])
+    out = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert rc == 1
+    assert [o["line"] for o in out] == [1, 2, 4]
+    assert f"{path}:2: not valid JSON" in out[1]["error"]
+    for o in (out[0], out[2]):
+        assert o["status"] == 0 and len(o["dW_plan"]) == 10 and len(o["T_evap_targ_plan"]) == 10
+        assert set(o) >= {"dW_bl", "T_evap_targ", "cost", "iterations", "solve_time_s"}
+    assert out[0]["cost"] == pytest.approx(out[2]["cost"], rel=1e-9)
+
+
+def test_missing_cases_file(tmp_path, capsys):
+    assert main(["mpc-solve", "--cases", str(tmp_path / "none.jsonl")]) == 2
+    assert "none.jsonl: cannot read cases file" in capsys.readouterr().err

@@ -1,0 +1,77 @@
+"""Generation is deterministic, committed and self-contained."""
+
+import json
+import re
+import subprocess
+
+import casadi as ca
+
+from pcs.codegen import writers
+from pcs.codegen.export import check, render
+from pcs.paths import c_generated_dir
+
+
+def test_regeneration_is_byte_identical(tmp_path, problem):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    files = render(problem, a)
+    render(problem, b)
+    for name in files:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_committed_c_generated_is_up_to_date(problem):
+    assert check(problem) == []
+
+
+def test_no_absolute_paths_or_timestamps():
+    for path in c_generated_dir().iterdir():
+        text = path.read_text()
+        assert "/work/" not in text and "/tmp/" not in text and "/root" not in text, path.name
+        assert not re.search(r"\b20\d\d-\d\d-\d\d[ T]\d\d:\d\d", text), path.name
+
+
+def test_manifest_records_versions_and_hashes(problem):
+    m = json.loads((c_generated_dir() / "manifest.json").read_text())
+    assert m["casadi_version"] == ca.__version__ == "3.8.2"
+    assert m["problem_digest"] == problem.digest()
+    assert "pcs_mpc.h" in m["files"] and "pcs_nlp_funcs.c" in m["files"]
+
+
+def test_header_sizes_follow_the_problem(problem):
+    h = (c_generated_dir() / "pcs_mpc.h").read_text()
+    assert "#define PCS_NP 10 " in h and "#define PCS_NV 20 " in h and "#define PCS_NG 30 " in h
+    assert f"#define PCS_NPARAM {problem.n_param} " in h
+
+
+def test_writers_round_trip_doubles():
+    for x in (0.1, -1.121, 1e-20, 1e20, 3.0):
+        assert float(writers.c_number(x)) == x
+    assert writers.c_number(3) == "3"
+
+
+def test_c_generated_builds_on_its_own(tmp_path):
+    """The ECU deliverable builds from its own folder and its smoke test passes."""
+    build = tmp_path / "build"
+    subprocess.run(["cmake", "-S", str(c_generated_dir()), "-B", str(build)], check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(build), "-j", "2"], check=True, capture_output=True)
+    out = subprocess.run(["ctest", "--test-dir", str(build), "--output-on-failure"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "100% tests passed" in out.stdout
+
+
+def test_ipopt_driver_compiles_against_both_ipopt_c_apis():
+    """The type shim: Debian's 3.11 (coin/, Index/Number/Bool) and 3.14 (coin-or/,
+    ipindex/ipnumber/bool, shipped with the casadi wheel's headers)."""
+    import os
+
+    import casadi
+
+    inc314 = os.path.join(os.path.dirname(casadi.__file__), "include", "coin-or")
+    flags = ["gcc", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only",
+             "-Wno-unused-parameter", f"-I{c_generated_dir()}"]
+    src = str(c_generated_dir() / "pcs_ipopt.c")
+    for inc in ("/usr/include/coin", inc314):
+        proc = subprocess.run(flags + [f"-I{inc}", src], capture_output=True, text=True)
+        assert proc.returncode == 0, (inc, proc.stderr)
