@@ -87,19 +87,20 @@ class PlantParams:
     eta_motor: float = _p(0.92, "PMSM ~0.94 times inverter ~0.98 ([ref] motor ~0.9); calibrated")
 
     # ---------------------------------------------------------------- condenser
-    UA_cond_air_W_K: float = _p(650.0, "[ref] condenser UA ~650 W/K at 1 kg/s air")
+    UA_cond_air_W_K: float = _p(550.0, "[ref] condenser UA ~650 W/K at 1 kg/s air; calibrated down to 550 so the "
+                                "idle service check reaches the manual's 1.5 MPa g")
     m_ref_UA_cond_kgps: float = _p(1.0, "[ref] reference air flow of the condenser UA")
     UA_cond_ref_W_K: float = _p(2500.0, "refrigerant-side condensing UA (reason: ~3-4x the air side, microchannel); calibrated")
     C_cond_J_K: float = _p(4000.0, "[ref] condenser wall ~4 kJ/K")
     rho_air_kgm3: float = _p(1.145, "air density at 35 degC, 1 atm")
     cp_air_J_kgK: float = _p(1008.0, "paper, below eq. (4): c_p = 1008 J/(kg K) (also the DACP sensor definition)")
-    dT_cond_recirc_K: float = _p(3.0, "hot-air recirculation around the front end raises the condenser inlet by ~3 K "
+    dT_cond_recirc_K: float = _p(1.0, "hot-air recirculation around the front end raises the condenser inlet by ~1 K "
                                  "at standstill (reason: idle under-hood recirculation), fading out by v_recirc_fade_kmh")
     v_recirc_fade_kmh: float = _p(30.0, "speed where the front-end recirculation has vanished (reason)")
     C_ram: float = _p(0.25, "[ref] ram recovery 0.2-0.3 reproduces the paper's speed sensitivity")
     dp_fan_max_Pa: float = _p(200.0, "EDF static pressure at full speed (reason: 150-250 Pa for 400-600 W fans)")
     m_fan_full_kgps: float = _p(0.62, "air flow at full fan, standstill (reason: 0.30 m2 x 1.8 m/s x 1.145); calibrated to the service-manual pressures")
-    P_EDF_max_W: float = _p(550.0, "[ref] full-speed EDF power 350-600 W; calibrated toward the paper's 173 W SC03 average")
+    P_EDF_max_W: float = _p(450.0, "[ref] full-speed EDF power 350-600 W; calibrated toward the paper's 173 W SC03 average")
     u_fan_min: float = _p(0.33, "[ref] EDF minimum speed ~33 %")
     tau_fan_s: float = _p(2.0, "fan spin-up lag (reason)")
 
@@ -110,9 +111,10 @@ class PlantParams:
     T_targ_max_C: float = _p(15.0, "highest accepted evaporator target")
     T_freeze_off_C: float = _p(-0.5, "freeze protection: compressor off below this wall temperature")
     T_freeze_on_C: float = _p(1.5, "freeze protection: compressor back on above this")
-    p_fan_lo_MPa_g: float = _p(0.60, "head pressure where the fan leaves its minimum (production-style map)")
+    p_fan_lo_MPa_g: float = _p(0.70, "head pressure where the fan leaves its minimum (production-style map)")
     p_fan_hi_MPa_g: float = _p(1.70, "head pressure for full fan")
-    fan_speed_relief_per_kmh: float = _p(0.002, "fan duty reduction per km/h of ram air (production-style map)")
+    fan_speed_relief_per_kmh: float = _p(0.0005, "fan duty reduction per km/h of ram air (production-style map); "
+                                         "calibrated: with 0.002 the 0->90 km/h drop was 23.6 %, outside 10-17 %")
 
 
 @dataclass(frozen=True)

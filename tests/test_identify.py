@@ -1,0 +1,56 @@
+"""System identification of eq. (1), (3) on the plant: quality on validation data."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pcs.design import model
+from pcs.plant.identify import identify, write_preset
+
+
+@pytest.fixture(scope="module")
+def result():
+    return identify(ident_s=2400.0, valid_s=1200.0)
+
+
+def test_validation_r2_at_least_0_9(result):
+    assert result["r2_dTevap"] >= 0.9, result["r2_dTevap"]
+    assert result["r2_Tdischarge"] >= 0.9, result["r2_Tdischarge"]
+    assert result["nrmse_dTevap"] < 0.1
+    assert result["nrmse_Tdischarge"] < 0.05
+
+
+def test_experiment_is_informative(result):
+    lo, hi = result["T_cab_range_C"]
+    assert 27.5 <= lo and hi <= 32.5 and hi - lo > 2.0  # cabin held in its band, but moving
+    assert result["frac_at_limits"] < 0.05
+
+
+def test_gamma_is_physical(result):
+    g = result["gamma"]
+    assert len(g) == 7
+    assert -1.0 < g[0] < 0.0  # T_evap converges to its target
+    assert g[2] < 0.0  # more air now -> warmer coil at the next sample (negative: T_evap - T_amb < 0)
+    assert g[4] + g[5] == pytest.approx(1.0, abs=0.1)  # discharge air mixes coil-outlet and cabin air
+    # the model with these gamma follows the plant's T_evap in a free run
+    assert result["freerun_rmse_Tevap_K"] < 0.5
+
+
+def test_preset_written_and_loadable(result, tmp_path):
+    f = tmp_path / "plant.json"
+    data = write_preset(result, f)
+    back = json.loads(f.read_text())
+    assert back["version"] == 1 and back["gamma"] == data["gamma"]
+    for k in ("source", "r2_dTevap", "r2_Tdischarge", "frac_at_limits"):
+        assert k in back
+    # the gamma drive the shared model equations
+    te = model.t_evap_next(back["gamma"], 10.0, 0.1, 0.0, 5.0, 35.0)
+    assert te < 10.0
+
+
+def test_free_running_cabin_is_less_informative():
+    free = identify(ident_s=1800.0, valid_s=900.0, hold_cabin=False)
+    held = identify(ident_s=1800.0, valid_s=900.0)
+    assert free["r2_dTevap"] < held["r2_dTevap"]
+    assert np.isfinite(free["gamma"]).all()
