@@ -1,0 +1,219 @@
+"""``pcs`` subcommands of the plant: plant-run, speed-sensitivity, identify, cop-study.
+
+Each is a thin wrapper: the study function returns data; the wrapper writes
+JSON, CSV and figures into ``--out DIR``.
+"""
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pcs.paths import setup_caches, project_root
+
+__all__ = ["register", "cmd_plant_run", "cmd_speed_sensitivity", "cmd_identify", "cmd_cop_study"]
+
+
+def _plt():
+    setup_caches()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _out(args, default):
+    d = Path(args.out or default)
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def _dump(path, data):
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=2)
+        fh.write("\n")
+
+
+def cmd_plant_run(args):
+    """Benchmark ATC on a cycle: summary.json, timeseries.csv, plant_run.png."""
+    from pcs.plant.benchmark import BenchmarkController
+    from pcs.plant.cycles import load_cycle
+    from pcs.plant.run import run_cycle
+
+    cycle = load_cycle(args.cycle)
+    out = _out(args, f"out/plant-run-{cycle.name}")
+    r = run_cycle(BenchmarkController(T_set_C=args.t_set), cycle)
+    ts = r["ts"]
+    summ = dict(r["totals"])
+    summ.update({"cycle": cycle.name, "cycle_source": cycle.source, "T_set_C": args.t_set,
+                 "T_cab_end_C": float(ts["T_cab_C"][-1]), "p_high_max_MPa_g": float(ts["p_high_MPa_g"].max()),
+                 "paper_benchmark_kJ": {"E_DACE": 1378.4, "E_comp": 689.4, "E_EDF": 103.2}})
+    _dump(out / "summary.json", summ)
+    keys = list(ts)
+    with open(out / "timeseries.csv", "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(keys)
+        cols = [ts[k] for k in keys]
+        for i in range(0, len(ts["t_s"]), max(1, args.every)):
+            w.writerow([f"{c[i]:.6g}" for c in cols])
+    plt = _plt()
+    fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    t = ts["t_s"]
+    ax[0].plot(t, ts["speed_kmh"], "k")
+    ax[0].set_ylabel("speed [km/h]")
+    ax[1].plot(t, ts["T_cab_C"], label="T_cab")
+    ax[1].plot(t, ts["T_discharge_C"], label="T_discharge")
+    ax[1].plot(t, ts["T_evap_C"], label="T_evap")
+    ax[1].set_ylabel("[°C]")
+    ax[1].legend(loc="upper right")
+    ax[2].plot(t, ts["DACP_W"] / 1e3, label="DACP")
+    ax[2].plot(t, ts["P_comp_W"] / 1e3, label="P_comp")
+    ax[2].plot(t, ts["P_EDF_W"] / 1e3, label="P_EDF")
+    ax[2].set_ylabel("[kW]")
+    ax[2].legend(loc="upper right")
+    ax[3].plot(t, ts["W_bl_kgps"], label="W_bl [kg/s]")
+    ax[3].plot(t, ts["p_high_MPa_g"] / 10, label="p_high/10 [MPa g]")
+    ax[3].legend(loc="upper right")
+    ax[3].set_xlabel("time [s]")
+    fig.suptitle(f"Benchmark ATC on {cycle.name}: E_DACE {summ['E_DACE_kJ']:.0f} kJ, "
+                 f"E_comp {summ['E_comp_kJ']:.0f} kJ, E_EDF {summ['E_EDF_kJ']:.0f} kJ")
+    fig.tight_layout()
+    fig.savefig(out / "plant_run.png", dpi=120)
+    print(json.dumps({k: summ[k] for k in ("E_DACE_kJ", "E_comp_kJ", "E_EDF_kJ", "E_tot_kJ")}))
+    print(f"wrote {out}")
+
+
+def cmd_speed_sensitivity(args):
+    """Paper Fig. 3-4: speed_sensitivity.json, fig3_speed_traces.png, fig4_energy.png."""
+    from pcs.plant.studies import speed_sensitivity
+
+    out = _out(args, "out/speed-sensitivity")
+    r = speed_sensitivity()
+    data = {k: r[k] for k in ("speeds_kmh", "E_comp_kJ", "E_EDF_kJ", "E_tot_kJ", "DACP_max_dev_pct",
+                              "E_DACE_kJ", "E_tot_drop_pct", "DACP_max_dev_pct_each")}
+    data["paper_drop_pct"] = 13.6
+    _dump(out / "speed_sensitivity.json", data)
+    plt = _plt()
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for v, s in r["series"].items():
+        ax[0].plot(s["t_s"], s["DACP_W"] / 1e3, lw=0.8, label=f"{v:.0f} km/h")
+        ax[1].plot(s["t_s"], s["P_comp_W"] / 1e3, lw=0.8)
+        ax[2].plot(s["t_s"], s["P_EDF_W"] / 1e3, lw=0.8)
+    ax[0].set_ylabel("DACP [kW]")
+    ax[0].legend(ncol=5, fontsize=7)
+    ax[1].set_ylabel("P_comp [kW]")
+    ax[2].set_ylabel("P_EDF [kW]")
+    ax[2].set_xlabel("time [s]")
+    fig.suptitle(f"Same DACP (max dev {r['DACP_max_dev_pct']:.2f} %) at constant speeds")
+    fig.tight_layout()
+    fig.savefig(out / "fig3_speed_traces.png", dpi=120)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    idx = np.arange(1, len(r["speeds_kmh"]) + 1)
+    ax.bar(idx, r["E_comp_kJ"], label="E_comp")
+    ax.bar(idx, r["E_EDF_kJ"], bottom=r["E_comp_kJ"], label="E_EDF")
+    ax.set_xticks(idx)
+    ax.set_xlabel("case (speed 0, 10, ..., 90 km/h)")
+    ax.set_ylabel("energy [kJ]")
+    ax.set_title(f"E_tot falls {r['E_tot_drop_pct']:.1f} % from 0 to 90 km/h (paper 13.6 %)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "fig4_energy.png", dpi=120)
+    print(json.dumps({k: data[k] for k in ("E_tot_kJ", "E_tot_drop_pct", "DACP_max_dev_pct")}))
+    print(f"wrote {out}")
+
+
+def cmd_identify(args):
+    """Paper Sec. III-B / Fig. 5: identify.json, fig5_validation.png; optional preset."""
+    from pcs.plant.identify import identify, write_preset
+
+    out = _out(args, "out/identify")
+    r = identify(hold_cabin=not args.free_cabin)
+    keys = ("gamma", "r2_dTevap", "r2_Tdischarge", "frac_at_limits", "nrmse_dTevap", "nrmse_Tdischarge",
+            "freerun_rmse_Tevap_K", "T_cab_range_C", "gamma5_plus_gamma6", "ident", "settings")
+    data = {k: r[k] for k in keys}
+    data["paper_gamma"] = [-0.084, -0.487, -1.121, -1.730, 0.729, 0.690, -11.457]
+    _dump(out / "identify.json", data)
+    if args.write_preset:
+        p = project_root() / "design" / "presets" / "plant.json"
+        p.parent.mkdir(parents=True, exist_ok=True)
+        write_preset(r, p)
+        print(f"wrote preset {p}")
+    v = r["valid_series"]
+    s = r["s_valid"]
+    plt = _plt()
+    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    t = v["t"]
+    ax[0].plot(t, s["T_evap"][20:], "k", label="plant T_evap")
+    ax[0].plot(t, v["freerun_Tevap"], "r--", label="eq. (1) free run")
+    ax[0].plot(t, s["T_targ"][20:], "g:", label="T_evap,targ")
+    ax[0].set_ylabel("[°C]")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(t[:-1], v["meas_dTevap"], "k", label="plant ΔT_evap")
+    ax[1].plot(t[:-1], v["pred_dTevap"], "r--", label=f"eq. (1), R² {r['r2_dTevap']:.3f}")
+    ax[1].set_ylabel("ΔT_evap [K / 3 s]")
+    ax[1].legend(fontsize=8)
+    ax[2].plot(t, v["meas_Tdis"], "k", label="plant T_discharge")
+    ax[2].plot(t, v["pred_Tdis"], "r--", label=f"eq. (3), R² {r['r2_Tdischarge']:.3f}")
+    ax[2].set_ylabel("[°C]")
+    ax[2].set_xlabel("time [s] (validation run)")
+    ax[2].legend(fontsize=8)
+    fig.suptitle("Control model vs plant on validation data (cf. paper Fig. 5)")
+    fig.tight_layout()
+    fig.savefig(out / "fig5_validation.png", dpi=120)
+    print(json.dumps({k: data[k] for k in ("gamma", "r2_dTevap", "r2_Tdischarge", "frac_at_limits")}))
+    print(f"wrote {out}")
+
+
+def cmd_cop_study(args):
+    """Paper Fig. 6: cop_study.json, fig6_pcomp_estimate.png."""
+    from pcs.plant.studies import cop_study
+
+    out = _out(args, "out/cop-study")
+    c = cop_study(cycle=args.cycle)
+    data = {k: v for k, v in c.items() if not isinstance(v, np.ndarray)}
+    _dump(out / "cop_study.json", data)
+    plt = _plt()
+    fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    ax[0].plot(c["t_s"], c["P_comp_W"] / 1e3, "k", label="plant P_comp")
+    ax[0].plot(c["t_s"], c["P_comp_est_W"] / 1e3, "r--", label="eq. (4): DACP / COP(k)")
+    ax[0].set_ylabel("[kW]")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(c["t_s"], c["P_comp_est_W"] - c["P_comp_W"], "b")
+    ax[1].set_ylabel("error [W]")
+    ax[2].plot(c["t_s"], c["COP_ctrl"], "g")
+    ax[2].set_ylabel("COP = DACP/P_comp (3 s)")
+    ax[2].set_xlabel("time [s]")
+    fig.suptitle(f"Eq. (4) on the benchmark run: energy error {c['energy_err_pct']:+.2f} %, "
+                 f"RMSE {c['rmse_W']:.0f} W")
+    fig.tight_layout()
+    fig.savefig(out / "fig6_pcomp_estimate.png", dpi=120)
+    print(json.dumps(data))
+    print(f"wrote {out}")
+
+
+def register(sub):
+    """Add the plant's subcommands to the ``pcs`` parser's subparsers."""
+    p = sub.add_parser("plant-run", help="benchmark ATC on a drive cycle (summary.json, timeseries.csv, figure)")
+    p.add_argument("--cycle", default="sc03", help="bundled name (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
+    p.add_argument("--out", default=None, help="output folder (default out/plant-run-CYCLE)")
+    p.add_argument("--t-set", type=float, default=23.0, help="cabin set point, degC")
+    p.add_argument("--every", type=int, default=1, help="write every n-th 0.1 s sample to the CSV")
+    p.set_defaults(func=cmd_plant_run)
+
+    p = sub.add_parser("speed-sensitivity", help="paper Fig. 3-4: energy at constant speeds 0..90 km/h")
+    p.add_argument("--out", default=None, help="output folder (default out/speed-sensitivity)")
+    p.set_defaults(func=cmd_speed_sensitivity)
+
+    p = sub.add_parser("identify", help="paper Sec. III-B: identify gamma of eq. (1), (3) on the plant")
+    p.add_argument("--out", default=None, help="output folder (default out/identify)")
+    p.add_argument("--write-preset", action="store_true", help="write design/presets/plant.json")
+    p.add_argument("--free-cabin", action="store_true", help="let the cabin run free (for comparison)")
+    p.set_defaults(func=cmd_identify)
+
+    p = sub.add_parser("cop-study", help="paper Fig. 6: eq. (4) compressor-power estimate vs the plant")
+    p.add_argument("--cycle", default="sc03", help="drive cycle name or CSV")
+    p.add_argument("--out", default=None, help="output folder (default out/cop-study)")
+    p.set_defaults(func=cmd_cop_study)
