@@ -4,8 +4,11 @@ the same interface.
 ``Controller(backend)`` picks the optimiser by name:
 
 * ``"ipopt"``  -- the generated C driving Debian's Ipopt (``libpcs_ipopt.so``);
-* ``"sqp"``    -- the fixed-iteration SQP (same header, ``libpcs_sqp.so``),
-  once built;
+* ``"sqp"``    -- the fixed-iteration SQP with the dense QP (same header,
+  ``libpcs_sqp.so``): the allocation-free ECU route;
+* ``"sqp-float"`` -- the same SQP built in single precision
+  (``libpcs_sqp_float.so``, ``-DPCS_FLOAT``), as on an MCU without a
+  double-precision FPU;
 * ``"casadi"`` -- the Python reference (CasADi ``nlpsol('ipopt')``), with the
   same warm start, fallback and input checks as the C.
 
@@ -30,7 +33,7 @@ from pcs.paths import build_dir, c_generated_dir
 
 __all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi"]
 
-C_BACKENDS = ("ipopt", "sqp")
+C_BACKENDS = ("ipopt", "sqp", "sqp-float")
 BACKENDS = C_BACKENDS + ("casadi",)
 
 _MEAS_FIELDS = ("T_evap", "W_bl", "T_cab", "T_amb", "COP")
@@ -62,6 +65,10 @@ class StepResult:
         Predictions along the plan, degC, kg/s, W.
     solve_time_s : float
         Wall time of the step call, s.
+    message : str
+        The status message.
+    qp_iterations : int
+        QP active-set changes (sqp backend).
     """
 
     dW_bl: float
@@ -77,12 +84,13 @@ class StepResult:
     DACP_pred: np.ndarray
     solve_time_s: float = 0.0
     message: str = field(default="")
+    qp_iterations: int = 0
 
 
 def library_path(backend, lib_dir=None):
     """Path of the shared library of a C backend."""
     d = Path(lib_dir) if lib_dir else build_dir() / "c_generated"
-    return d / f"libpcs_{backend}.so"
+    return d / f"libpcs_{backend.replace('-', '_')}.so"
 
 
 def _cdef_text(header):
@@ -96,13 +104,22 @@ def _cdef_text(header):
     return text[start:end]
 
 
-def load_ffi(header=None):
-    """Return a cffi FFI with ``pcs_mpc.h``'s declarations (cached)."""
+def load_ffi(header=None, real="double"):
+    """Return a cffi FFI with ``pcs_mpc.h``'s declarations (cached).
+
+    Parameters
+    ----------
+    header : path, optional
+        Default ``c_generated/pcs_mpc.h``.
+    real : {"double", "float"}
+        The library's internal real type (``pcs_real``): "float" for a
+        ``-DPCS_FLOAT`` build.
+    """
     header = Path(header) if header else c_generated_dir() / "pcs_mpc.h"
-    key = str(header.resolve())
+    key = (str(header.resolve()), real)
     if key not in _FFI_CACHE:
         ffi = cffi.FFI()
-        ffi.cdef(_cdef_text(header))
+        ffi.cdef(f"typedef {real} pcs_real;\n" + _cdef_text(header))
         _FFI_CACHE[key] = ffi
     return _FFI_CACHE[key]
 
@@ -127,7 +144,7 @@ class Controller:
 
     Parameters
     ----------
-    backend : {"ipopt", "sqp", "casadi"}
+    backend : {"ipopt", "sqp", "sqp-float", "casadi"}
     problem : MpcProblem, optional
         Problem description (default ``MpcProblem()``).  For the C backends
         the sizes are those the library was generated with; the problem's
@@ -213,8 +230,10 @@ class _CBackend:
         path = library_path(backend, lib_dir)
         if not path.exists():
             raise BuildError(f"{path} not found: run `pcs build` (backend {backend!r})")
-        self.ffi = load_ffi()
+        self.ffi = load_ffi(real="float" if backend.endswith("-float") else "double")
         self.lib = self.ffi.dlopen(str(path))
+        if self.lib.pcs_sizeof_workspace() != self.ffi.sizeof("pcs_workspace"):
+            raise BuildError(f"{path} does not match c_generated/pcs_mpc.h (workspace size): run `pcs build`")
         if self.lib.PCS_NP != problem.N:
             raise BuildError(f"{path} was generated for N_p = {self.lib.PCS_NP}, problem has N = {problem.N}")
         self.ws = self.ffi.new("pcs_workspace *")
@@ -253,7 +272,7 @@ class _CBackend:
             cost=out.cost, paper_cost=out.paper_cost,
             dW_plan=arr("dW_plan", n), T_evap_targ_plan=arr("T_evap_targ_plan", n),
             T_evap_pred=arr("T_evap_pred", n + 1), W_bl_pred=arr("W_bl_pred", n + 1),
-            DACP_pred=arr("DACP_pred", n + 1), solve_time_s=dt,
+            DACP_pred=arr("DACP_pred", n + 1), solve_time_s=dt, qp_iterations=out.qp_iterations,
             message=ffi.string(self.lib.pcs_status_message(out.status)).decode(),
         )
 

@@ -28,6 +28,11 @@ static double clampd(double x, double lo, double hi)
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
+static pcs_real clampr(pcs_real x, pcs_real lo, pcs_real hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
+
 static int calibration_ok(const pcs_calibration *c)
 {
     const double *d = (const double *)c;
@@ -39,7 +44,8 @@ static int calibration_ok(const pcs_calibration *c)
     }
     return c->c_p > 0.0 && c->alpha > 0.0 && c->rho_dW >= 0.0 && c->rho_dT >= 0.0 &&
            c->W_bl_min >= 0.0 && c->W_bl_min <= c->W_bl_max && c->dW_bl_max > 0.0 &&
-           c->T_targ_min < c->T_targ_max;
+           c->T_targ_min < c->T_targ_max && c->sqp_iter >= 1.0 && c->sqp_iter <= PCS_SQP_MAX_ITER &&
+           c->sqp_iter == floor(c->sqp_iter) && c->soft_penalty > 0.0 && c->soft_l2 > 0.0;
 }
 
 void pcs_default_calibration(pcs_calibration *calib)
@@ -67,31 +73,31 @@ void pcs_fill_bounds(pcs_workspace *ws)
     const pcs_calibration *c = &ws->calib;
     int i;
     for (i = 0; i < PCS_NP; ++i) {
-        ws->lbv[2 * i] = -c->dW_bl_max;
-        ws->ubv[2 * i] = c->dW_bl_max;
-        ws->lbv[2 * i + 1] = c->T_targ_min;
-        ws->ubv[2 * i + 1] = c->T_targ_max;
-        ws->lbg[i] = c->W_bl_min;
-        ws->ubg[i] = c->W_bl_max;
-        ws->lbg[PCS_NP + i] = c->T_evap_min;
-        ws->ubg[PCS_NP + i] = PCS_INF;
-        ws->lbg[2 * PCS_NP + i] = -PCS_INF;
-        ws->ubg[2 * PCS_NP + i] = 0.0;
+        ws->lbv[2 * i] = (pcs_real)-c->dW_bl_max;
+        ws->ubv[2 * i] = (pcs_real)c->dW_bl_max;
+        ws->lbv[2 * i + 1] = (pcs_real)c->T_targ_min;
+        ws->ubv[2 * i + 1] = (pcs_real)c->T_targ_max;
+        ws->lbg[i] = (pcs_real)c->W_bl_min;
+        ws->ubg[i] = (pcs_real)c->W_bl_max;
+        ws->lbg[PCS_NP + i] = (pcs_real)c->T_evap_min;
+        ws->ubg[PCS_NP + i] = (pcs_real)PCS_INF;
+        ws->lbg[2 * PCS_NP + i] = (pcs_real)-PCS_INF;
+        ws->ubg[2 * PCS_NP + i] = 0;
     }
 }
 
 /* Initial guess without a previous plan: no blower move, hold the target. */
-static void cold_guess(const pcs_workspace *ws, double *v)
+static void cold_guess(const pcs_workspace *ws, pcs_real *v)
 {
     int i;
     for (i = 0; i < PCS_NP; ++i) {
         v[2 * i] = 0.0;
-        v[2 * i + 1] = clampd(ws->T_targ_prev, ws->calib.T_targ_min, ws->calib.T_targ_max);
+        v[2 * i + 1] = (pcs_real)clampd(ws->T_targ_prev, ws->calib.T_targ_min, ws->calib.T_targ_max);
     }
 }
 
 /* The previous plan shifted one stage (last stage repeated), clipped. */
-static void shifted_plan(const pcs_workspace *ws, double *v)
+static void shifted_plan(const pcs_workspace *ws, pcs_real *v)
 {
     int i;
     if (!ws->have_plan) {
@@ -100,12 +106,12 @@ static void shifted_plan(const pcs_workspace *ws, double *v)
     }
     for (i = 0; i < PCS_NV; ++i) {
         int src = i + PCS_NU < PCS_NV ? i + PCS_NU : i;
-        double x = ws->plan[src];
-        v[i] = isfinite(x) ? clampd(x, ws->lbv[i], ws->ubv[i]) : ws->lbv[i];
+        pcs_real x = ws->plan[src];
+        v[i] = isfinite(x) ? clampr(x, ws->lbv[i], ws->ubv[i]) : ws->lbv[i];
     }
     for (i = 1; i < PCS_NV; i += 2) {
         if (!isfinite(ws->plan[i])) {
-            v[i] = ws->calib.T_targ_max;
+            v[i] = (pcs_real)ws->calib.T_targ_max;
         }
     }
 }
@@ -118,6 +124,7 @@ void pcs_reset(pcs_workspace *ws)
     ws->have_plan = 0;
     ws->T_targ_prev = 0.5 * (ws->calib.T_targ_min + ws->calib.T_targ_max);
     memset(ws->plan, 0, sizeof(ws->plan));
+    ws->qp_iter = 0;
 }
 
 int pcs_init(pcs_workspace *ws, const pcs_calibration *calib)
@@ -195,33 +202,33 @@ static int preview_ok(const pcs_workspace *ws, const pcs_preview *pv)
 
 static void fill_params(pcs_workspace *ws, const pcs_measurement *m, const pcs_preview *pv)
 {
-    double *p = ws->p;
+    pcs_real *p = ws->p;
     const pcs_calibration *c = &ws->calib;
     int i;
-    p[PCS_P_T_EVAP0] = m->T_evap;
-    p[PCS_P_W_BL0] = m->W_bl;
-    p[PCS_P_T_CAB] = m->T_cab;
-    p[PCS_P_T_AMB] = m->T_amb;
-    p[PCS_P_COP] = m->COP;
-    p[PCS_P_T_TARG_PREV] = ws->T_targ_prev;
+    p[PCS_P_T_EVAP0] = (pcs_real)(m->T_evap);
+    p[PCS_P_W_BL0] = (pcs_real)(m->W_bl);
+    p[PCS_P_T_CAB] = (pcs_real)(m->T_cab);
+    p[PCS_P_T_AMB] = (pcs_real)(m->T_amb);
+    p[PCS_P_COP] = (pcs_real)(m->COP);
+    p[PCS_P_T_TARG_PREV] = (pcs_real)(ws->T_targ_prev);
     for (i = 0; i < PCS_NPREV; ++i) {
-        p[PCS_P_P_TARG + i] = pv->P_targ[i];
-        p[PCS_P_BETA + i] = pv->beta[i];
-        p[PCS_P_T_EVAP_MAX + i] = pv->T_evap_max[i];
+        p[PCS_P_P_TARG + i] = (pcs_real)pv->P_targ[i];
+        p[PCS_P_BETA + i] = (pcs_real)pv->beta[i];
+        p[PCS_P_T_EVAP_MAX + i] = (pcs_real)pv->T_evap_max[i];
     }
     for (i = 0; i < PCS_NGAMMA; ++i) {
-        p[PCS_P_GAMMA + i] = c->gamma[i];
+        p[PCS_P_GAMMA + i] = (pcs_real)c->gamma[i];
     }
-    p[PCS_P_C_P] = c->c_p;
-    p[PCS_P_ALPHA] = c->alpha;
-    p[PCS_P_RHO_DW] = c->rho_dW;
-    p[PCS_P_RHO_DT] = c->rho_dT;
-    p[PCS_P_DW_BL_MAX] = c->dW_bl_max;
-    p[PCS_P_T_TARG_SPAN] = c->T_targ_max - c->T_targ_min;
+    p[PCS_P_C_P] = (pcs_real)(c->c_p);
+    p[PCS_P_ALPHA] = (pcs_real)(c->alpha);
+    p[PCS_P_RHO_DW] = (pcs_real)(c->rho_dW);
+    p[PCS_P_RHO_DT] = (pcs_real)(c->rho_dT);
+    p[PCS_P_DW_BL_MAX] = (pcs_real)(c->dW_bl_max);
+    p[PCS_P_T_TARG_SPAN] = (pcs_real)(c->T_targ_max - c->T_targ_min);
 }
 
-int pcs_eval_predict(pcs_workspace *ws, const double *v, double *t_evap, double *w_bl,
-                     double *dacp, double *paper_cost)
+int pcs_eval_predict(pcs_workspace *ws, const pcs_real *v, pcs_real *t_evap, pcs_real *w_bl,
+                     pcs_real *dacp, pcs_real *paper_cost)
 {
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
@@ -233,14 +240,14 @@ int pcs_eval_predict(pcs_workspace *ws, const double *v, double *t_evap, double 
 }
 
 /* A solution is accepted only if finite and inside the variable bounds. */
-static int plan_ok(const pcs_workspace *ws, const double *v, double cost)
+static int plan_ok(const pcs_workspace *ws, const pcs_real *v, pcs_real cost)
 {
     int i;
     if (!isfinite(cost)) {
         return 0;
     }
     for (i = 0; i < PCS_NV; ++i) {
-        if (!isfinite(v[i]) || v[i] < ws->lbv[i] - PCS_BOUND_TOL || v[i] > ws->ubv[i] + PCS_BOUND_TOL) {
+        if (!isfinite(v[i]) || v[i] < ws->lbv[i] - (pcs_real)PCS_BOUND_TOL || v[i] > ws->ubv[i] + (pcs_real)PCS_BOUND_TOL) {
             return 0;
         }
     }
@@ -271,13 +278,13 @@ static double safe_dw(const pcs_calibration *c, double w_meas, int w_trusted, do
 }
 
 static void write_output(pcs_workspace *ws, const pcs_measurement *m, int valid_inputs,
-                         const double *v, int status, int iterations, double cost, pcs_output *out)
+                         const pcs_real *v, int status, int iterations, pcs_real cost, pcs_output *out)
 {
     const pcs_calibration *c = &ws->calib;
     int w_trusted = m != NULL && finite_in(m->W_bl, pcs_range_lo[PCS_RANGE_W_BL],
                                            pcs_range_hi[PCS_RANGE_W_BL]);
     int i;
-    double paper_cost = 0.0;
+    pcs_real paper_cost = 0;
     for (i = 0; i < PCS_NP; ++i) {
         out->dW_plan[i] = clampd(isfinite(v[2 * i]) ? v[2 * i] : 0.0, -c->dW_bl_max, c->dW_bl_max);
         out->T_evap_targ_plan[i] =
@@ -288,32 +295,32 @@ static void write_output(pcs_workspace *ws, const pcs_measurement *m, int valid_
     out->dW_plan[0] = out->dW_bl;
     out->status = status;
     out->iterations = iterations;
+    out->qp_iterations = ws->qp_iter;
     out->cost = isfinite(cost) ? cost : 0.0;
     memset(out->T_evap_pred, 0, sizeof(out->T_evap_pred));
     memset(out->W_bl_pred, 0, sizeof(out->W_bl_pred));
     memset(out->DACP_pred, 0, sizeof(out->DACP_pred));
     if (valid_inputs) {
-        double tmp_v[PCS_NV];
+        pcs_real tmp_v[PCS_NV], te[PCS_NPREV], wb[PCS_NPREV], pd[PCS_NPREV];
         for (i = 0; i < PCS_NP; ++i) {
-            tmp_v[2 * i] = out->dW_plan[i];
-            tmp_v[2 * i + 1] = out->T_evap_targ_plan[i];
+            tmp_v[2 * i] = (pcs_real)out->dW_plan[i];
+            tmp_v[2 * i + 1] = (pcs_real)out->T_evap_targ_plan[i];
         }
-        if (pcs_eval_predict(ws, tmp_v, out->T_evap_pred, out->W_bl_pred, out->DACP_pred, &paper_cost) != 0) {
-            memset(out->T_evap_pred, 0, sizeof(out->T_evap_pred));
-        }
-        for (i = 0; i < PCS_NPREV; ++i) {
-            if (!isfinite(out->T_evap_pred[i]) || !isfinite(out->W_bl_pred[i]) || !isfinite(out->DACP_pred[i])) {
-                out->T_evap_pred[i] = 0.0;
-                out->W_bl_pred[i] = 0.0;
-                out->DACP_pred[i] = 0.0;
+        if (pcs_eval_predict(ws, tmp_v, te, wb, pd, &paper_cost) == 0) {
+            for (i = 0; i < PCS_NPREV; ++i) {
+                if (isfinite(te[i]) && isfinite(wb[i]) && isfinite(pd[i])) {
+                    out->T_evap_pred[i] = te[i];
+                    out->W_bl_pred[i] = wb[i];
+                    out->DACP_pred[i] = pd[i];
+                }
             }
         }
     }
     out->paper_cost = isfinite(paper_cost) ? paper_cost : 0.0;
     /* Remember what was commanded: the next warm start and fallback. */
     for (i = 0; i < PCS_NP; ++i) {
-        ws->plan[2 * i] = out->dW_plan[i];
-        ws->plan[2 * i + 1] = out->T_evap_targ_plan[i];
+        ws->plan[2 * i] = (pcs_real)out->dW_plan[i];
+        ws->plan[2 * i + 1] = (pcs_real)out->T_evap_targ_plan[i];
     }
     ws->have_plan = 1;
     ws->T_targ_prev = out->T_evap_targ;
@@ -338,8 +345,8 @@ static void hold_output(const pcs_measurement *m, int status, pcs_output *out)
 int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview,
              pcs_output *out)
 {
-    double v[PCS_NV];
-    double cost = 0.0;
+    pcs_real v[PCS_NV];
+    pcs_real cost = 0;
     int iterations = 0;
     int status;
     int valid;
@@ -365,6 +372,7 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     } else {
         valid = 1;
         fill_params(ws, meas, preview);
+        ws->qp_iter = 0;
         status = pcs_backend_solve(ws, v, &iterations, &cost);
         if (status <= PCS_STATUS_ACCEPTABLE && !plan_ok(ws, v, cost)) {
             status = PCS_STATUS_SOLVER_FAILED;
@@ -386,4 +394,14 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     }
     write_output(ws, meas, valid, v, status, iterations, cost, out);
     return status;
+}
+
+size_t pcs_sizeof_workspace(void)
+{
+    return sizeof(pcs_workspace);
+}
+
+int pcs_sizeof_real(void)
+{
+    return (int)sizeof(pcs_real);
 }

@@ -16,6 +16,10 @@
 #include "pcs_ipopt_compat.h"
 #include "pcs_nlp_funcs.h"
 
+#ifdef PCS_FLOAT
+#error "the Ipopt backend is double precision only (Ipopt Number is double)"
+#endif
+
 const char pcs_backend_id[] = "ipopt";
 
 static pcs_workspace *as_ws(UserDataPtr user_data)
@@ -149,7 +153,7 @@ int pcs_backend_init(pcs_workspace *ws)
     return 0;
 }
 
-int pcs_backend_solve(pcs_workspace *ws, double *v, int *iterations, double *cost)
+int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real *cost)
 {
     enum ApplicationReturnStatus rc;
     double obj = 0.0;

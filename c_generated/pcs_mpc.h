@@ -34,9 +34,21 @@ extern "C" {
  * The planned sequences and the predictions are written for every status
  * (predictions are 0 when the inputs were invalid).
  *
- * Problem digest: d90f8e14fa9e970ba876c2075ae41a442ecc6a418d84ad3e7210707fcbf33c7a
+ * Problem digest: fa0a387034e667cf44ca9ae08b6602307fd1be8efb8794e761afd7d8ec82a2e5
  * CasADi: 3.8.2
  */
+
+#include <stddef.h>
+
+/*
+ * Internal real type: float with -DPCS_FLOAT (single-precision build), else double.
+ * The API structs (calibration, measurement, preview, output) are double in both.
+ */
+#ifdef PCS_FLOAT
+typedef float pcs_real;
+#else
+typedef double pcs_real;
+#endif
 
 /* PCS_CDEF_BEGIN (the bindings read from here to PCS_CDEF_END) */
 #define PCS_NP 10 /* prediction horizon N_p, control steps */
@@ -52,8 +64,12 @@ extern "C" {
 #define PCS_NNZ_HESS 210 /* nonzeros of tril(Hessian of the Lagrangian) */
 #define PCS_NSTATUS 9 /* number of status codes */
 #define PCS_NRANGE 8 /* number of input-range entries */
+#define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
+#define PCS_QP_N 21 /* QP variables: scaled input steps + one slack */
+#define PCS_QP_M1 40 /* QP one-sided soft (state) rows */
+#define PCS_QP_MAX_ITER 60 /* QP active-set changes cap */
 #define PCS_SZ_ARG 4 /* CasADi work size (arg) */
-#define PCS_SZ_RES 4 /* CasADi work size (res) */
+#define PCS_SZ_RES 5 /* CasADi work size (res) */
 #define PCS_SZ_IW 1 /* CasADi work size (iw) */
 #define PCS_SZ_W 306 /* CasADi work size (w) */
 #define PCS_RANGE_T_EVAP 0 /* index into the input-range table: T_evap */
@@ -111,6 +127,9 @@ typedef struct pcs_calibration {
     double dW_bl_max; /* rate bound |dW_bl| per step, kg/s */
     double T_targ_min; /* lower bound of T_evap_targ, degC */
     double T_targ_max; /* upper bound of T_evap_targ, degC */
+    double sqp_iter; /* SQP iterations per step K (integer 1..PCS_SQP_MAX_ITER; sqp backend) */
+    double soft_penalty; /* exact penalty on state-constraint violation, W per unit (sqp backend) */
+    double soft_l2; /* quadratic slack penalty, W per unit^2 (sqp backend) */
 } pcs_calibration;
 
 /*
@@ -140,7 +159,8 @@ typedef struct pcs_output {
     double dW_bl; /* command: blower flow increment, kg/s */
     double T_evap_targ; /* command: evaporator temperature target, degC */
     int status; /* PCS_STATUS_* */
-    int iterations; /* optimiser iterations this step */
+    int iterations; /* optimiser iterations this step (Ipopt; SQP: K) */
+    int qp_iterations; /* QP active-set changes this step (sqp backend) */
     double cost; /* objective at the solution (incl. move penalty), W */
     double paper_cost; /* the paper's objective along the output plan, W */
     double dW_plan[PCS_NP]; /* planned dW_bl(0..N_p-1), kg/s */
@@ -163,29 +183,60 @@ typedef struct pcs_stats {
 } pcs_stats;
 
 /*
+ * Workspace of the dense QP solver (sqp backend).
+ */
+typedef struct pcs_qp_workspace {
+    pcs_real H[PCS_QP_N * PCS_QP_N]; /* Hessian (column-major), factorised in place */
+    pcs_real g[PCS_QP_N]; /* linear term */
+    pcs_real lb[PCS_QP_N]; /* variable bounds */
+    pcs_real ub[PCS_QP_N];
+    pcs_real C[PCS_QP_M1 * PCS_QP_N]; /* one-sided rows C x >= b (row-major) */
+    pcs_real b[PCS_QP_M1];
+    pcs_real x[PCS_QP_N]; /* solution */
+    pcs_real J[PCS_QP_N * PCS_QP_N]; /* Goldfarb-Idnani basis, J J' = H^-1 */
+    pcs_real R[PCS_QP_N * PCS_QP_N]; /* upper-triangular factor of the active normals */
+    pcs_real d[PCS_QP_N]; /* work */
+    pcs_real z[PCS_QP_N];
+    pcs_real r[PCS_QP_N];
+    pcs_real u[PCS_QP_N + 1]; /* multipliers of the active set */
+    int active[PCS_QP_N + 1]; /* active constraint indices */
+    int is_active[2 * PCS_QP_N + PCS_QP_M1]; /* flags per one-sided constraint */
+    int n_active;
+    int iterations; /* active-set changes of the last solve */
+} pcs_qp_workspace;
+
+/*
  * Caller-owned workspace.  Treat as opaque; size is sizeof(pcs_workspace).
  */
 typedef struct pcs_workspace {
     unsigned int magic; /* set by pcs_init */
     int have_plan; /* 1 once a plan exists */
     int solver_iter; /* backend's iteration counter */
+    int qp_iter; /* QP iterations this step */
     pcs_calibration calib; /* accepted calibration */
     pcs_stats stats; /* counters */
     double T_targ_prev; /* last commanded T_evap_targ, degC */
-    double plan[PCS_NV]; /* last commanded plan */
-    double p[PCS_NPARAM]; /* NLP parameters */
-    double lbv[PCS_NV]; /* variable bounds */
-    double ubv[PCS_NV];
-    double lbg[PCS_NG]; /* constraint bounds */
-    double ubg[PCS_NG];
-    double g[PCS_NG]; /* constraint values */
-    double lam_g[PCS_NG]; /* constraint multipliers */
-    double z_l[PCS_NV]; /* bound multipliers */
-    double z_u[PCS_NV];
-    const double * arg[PCS_SZ_ARG]; /* CasADi argument pointers */
-    double * res[PCS_SZ_RES]; /* CasADi result pointers */
+    pcs_real plan[PCS_NV]; /* last commanded plan */
+    pcs_real p[PCS_NPARAM]; /* NLP parameters */
+    pcs_real lbv[PCS_NV]; /* variable bounds */
+    pcs_real ubv[PCS_NV];
+    pcs_real lbg[PCS_NG]; /* constraint bounds */
+    pcs_real ubg[PCS_NG];
+    pcs_real g[PCS_NG]; /* constraint values */
+    pcs_real lam_g[PCS_NG]; /* constraint multipliers */
+    pcs_real z_l[PCS_NV]; /* bound multipliers */
+    pcs_real z_u[PCS_NV];
+    pcs_real sqp_f; /* SQP: objective */
+    pcs_real sqp_grad[PCS_NV]; /* SQP: gradient */
+    pcs_real sqp_H[PCS_NV * PCS_NV]; /* SQP: Gauss-Newton Hessian (column-major) */
+    pcs_real sqp_g[PCS_NG]; /* SQP: constraints */
+    pcs_real sqp_jac[PCS_NG * PCS_NV]; /* SQP: constraint Jacobian (column-major) */
+    pcs_real sqp_D[PCS_NV]; /* SQP: variable scaling */
+    pcs_qp_workspace qp; /* SQP: QP solver workspace */
+    const pcs_real * arg[PCS_SZ_ARG]; /* CasADi argument pointers */
+    pcs_real * res[PCS_SZ_RES]; /* CasADi result pointers */
     int iw[PCS_SZ_IW]; /* CasADi integer work */
-    double w[PCS_SZ_W]; /* CasADi real work */
+    pcs_real w[PCS_SZ_W]; /* CasADi real work */
     void * solver; /* backend handle (Ipopt: IpoptProblem), owned by the workspace */
 } pcs_workspace;
 
@@ -206,6 +257,9 @@ void pcs_free(pcs_workspace *ws);
 const char *pcs_status_message(int status);
 /* Name of the optimiser this library was built with ("ipopt", "sqp"). */
 const char *pcs_backend_name(void);
+/* sizeof(pcs_workspace) and sizeof(pcs_real) in this build (binding checks). */
+size_t pcs_sizeof_workspace(void);
+int pcs_sizeof_real(void);
 /* PCS_CDEF_END */
 
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */

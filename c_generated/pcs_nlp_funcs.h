@@ -125,6 +125,24 @@ int pcs_predict_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *s
 #define pcs_predict_SZ_RES 4
 #define pcs_predict_SZ_IW 0
 #define pcs_predict_SZ_W 0
+int pcs_sqp_eval(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pcs_sqp_eval_checkout(void);
+void pcs_sqp_eval_release(int mem);
+void pcs_sqp_eval_incref(void);
+void pcs_sqp_eval_decref(void);
+casadi_int pcs_sqp_eval_n_in(void);
+casadi_int pcs_sqp_eval_n_out(void);
+casadi_real pcs_sqp_eval_default_in(casadi_int i);
+const char* pcs_sqp_eval_name_in(casadi_int i);
+const char* pcs_sqp_eval_name_out(casadi_int i);
+const casadi_int* pcs_sqp_eval_sparsity_in(casadi_int i);
+const casadi_int* pcs_sqp_eval_sparsity_out(casadi_int i);
+int pcs_sqp_eval_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pcs_sqp_eval_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pcs_sqp_eval_SZ_ARG 2
+#define pcs_sqp_eval_SZ_RES 5
+#define pcs_sqp_eval_SZ_IW 0
+#define pcs_sqp_eval_SZ_W 0
 void pcs_nlp_funcs_casadi_version(int* major, int* minor, int* patch);
 int pcs_nlp_funcs_casadi_int_size(void);
 int pcs_nlp_funcs_casadi_real_size(void);

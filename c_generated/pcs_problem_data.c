@@ -91,7 +91,10 @@ const pcs_calibration pcs_calibration_default = {
     0.15,
     0.05,
     2.0,
-    10.0
+    10.0,
+    2.0,
+    1000000.0,
+    100.0
 };
 
 const double pcs_range_lo[8] = {
@@ -117,3 +120,10 @@ const char *const pcs_status_messages[PCS_NSTATUS] = {
 const double pcs_ipopt_tol = 1e-08;
 
 const int pcs_ipopt_max_iter = 100;
+
+const pcs_real pcs_g_scale[30] = {
+    0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01,
+    0.01, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
+    1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
+    1.0, 1.0, 1.0, 1.0, 1.0, 1.0
+};

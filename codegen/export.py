@@ -31,7 +31,7 @@ import casadi as ca
 
 from pcs.codegen import writers as w
 from pcs.design.nlp import INF, build_nlp
-from pcs.design.problem import CALIB_FIELDS
+from pcs.design.problem import CALIB_FIELDS, SQP_MAX_ITER
 from pcs.design.status import STATUSES
 from pcs.errors import BuildError
 from pcs.paths import c_generated_dir
@@ -43,7 +43,7 @@ HANDWRITTEN_DIR = Path(__file__).resolve().parent / "c"
 #: Order of the input-range table in the C (PCS_RANGE_<NAME>).
 RANGE_NAMES = ("T_evap", "W_bl", "T_cab", "T_amb", "COP", "P_targ", "beta", "T_evap_max")
 
-_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "predict")
+_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "predict", "sqp_eval")
 
 _API_DOC = """\
 pcs_mpc.h - the whole C API of the pcs controller (Precision Cooling
@@ -93,6 +93,10 @@ def _problem_header(problem, nlp, sizes):
         w.c_define("PCS_NNZ_HESS", f["nlp_hess_l"].sparsity_out(0).nnz(), "nonzeros of tril(Hessian of the Lagrangian)"),
         w.c_define("PCS_NSTATUS", len(STATUSES), "number of status codes"),
         w.c_define("PCS_NRANGE", len(RANGE_NAMES), "number of input-range entries"),
+        w.c_define("PCS_SQP_MAX_ITER", SQP_MAX_ITER, "most SQP iterations a calibration may ask for"),
+        w.c_define("PCS_QP_N", problem.nv + 1, "QP variables: scaled input steps + one slack"),
+        w.c_define("PCS_QP_M1", _n_soft_rows(problem, nlp), "QP one-sided soft (state) rows"),
+        w.c_define("PCS_QP_MAX_ITER", problem.sqp.qp_max_iter, "QP active-set changes cap"),
     ]
     for key in ("arg", "res", "iw", "w"):
         defines.append(w.c_define(f"PCS_SZ_{key.upper()}", max(sizes[key], 1), f"CasADi work size ({key})"))
@@ -118,6 +122,9 @@ def _problem_header(problem, nlp, sizes):
         "dW_bl_max": "rate bound |dW_bl| per step, kg/s",
         "T_targ_min": "lower bound of T_evap_targ, degC",
         "T_targ_max": "upper bound of T_evap_targ, degC",
+        "sqp_iter": "SQP iterations per step K (integer 1..PCS_SQP_MAX_ITER; sqp backend)",
+        "soft_penalty": "exact penalty on state-constraint violation, W per unit (sqp backend)",
+        "soft_l2": "quadratic slack penalty, W per unit^2 (sqp backend)",
     }
     calib = w.c_struct(
         "pcs_calibration",
@@ -150,7 +157,8 @@ def _problem_header(problem, nlp, sizes):
             ("double", "dW_bl", None, "command: blower flow increment, kg/s"),
             ("double", "T_evap_targ", None, "command: evaporator temperature target, degC"),
             ("int", "status", None, "PCS_STATUS_*"),
-            ("int", "iterations", None, "optimiser iterations this step"),
+            ("int", "iterations", None, "optimiser iterations this step (Ipopt; SQP: K)"),
+            ("int", "qp_iterations", None, "QP active-set changes this step (sqp backend)"),
             ("double", "cost", None, "objective at the solution (incl. move penalty), W"),
             ("double", "paper_cost", None, "the paper's objective along the output plan, W"),
             ("double", "dW_plan", "PCS_NP", "planned dW_bl(0..N_p-1), kg/s"),
@@ -173,29 +181,60 @@ def _problem_header(problem, nlp, sizes):
         ],
         "Counters since pcs_init.",
     )
+    qp = w.c_struct(
+        "pcs_qp_workspace",
+        [
+            ("pcs_real", "H", "PCS_QP_N * PCS_QP_N", "Hessian (column-major), factorised in place"),
+            ("pcs_real", "g", "PCS_QP_N", "linear term"),
+            ("pcs_real", "lb", "PCS_QP_N", "variable bounds"),
+            ("pcs_real", "ub", "PCS_QP_N", ""),
+            ("pcs_real", "C", "PCS_QP_M1 * PCS_QP_N", "one-sided rows C x >= b (row-major)"),
+            ("pcs_real", "b", "PCS_QP_M1", ""),
+            ("pcs_real", "x", "PCS_QP_N", "solution"),
+            ("pcs_real", "J", "PCS_QP_N * PCS_QP_N", "Goldfarb-Idnani basis, J J' = H^-1"),
+            ("pcs_real", "R", "PCS_QP_N * PCS_QP_N", "upper-triangular factor of the active normals"),
+            ("pcs_real", "d", "PCS_QP_N", "work"),
+            ("pcs_real", "z", "PCS_QP_N", ""),
+            ("pcs_real", "r", "PCS_QP_N", ""),
+            ("pcs_real", "u", "PCS_QP_N + 1", "multipliers of the active set"),
+            ("int", "active", "PCS_QP_N + 1", "active constraint indices"),
+            ("int", "is_active", "2 * PCS_QP_N + PCS_QP_M1", "flags per one-sided constraint"),
+            ("int", "n_active", None, ""),
+            ("int", "iterations", None, "active-set changes of the last solve"),
+        ],
+        "Workspace of the dense QP solver (sqp backend).",
+    )
     ws = w.c_struct(
         "pcs_workspace",
         [
             ("unsigned int", "magic", None, "set by pcs_init"),
             ("int", "have_plan", None, "1 once a plan exists"),
             ("int", "solver_iter", None, "backend's iteration counter"),
+            ("int", "qp_iter", None, "QP iterations this step"),
             ("pcs_calibration", "calib", None, "accepted calibration"),
             ("pcs_stats", "stats", None, "counters"),
             ("double", "T_targ_prev", None, "last commanded T_evap_targ, degC"),
-            ("double", "plan", "PCS_NV", "last commanded plan"),
-            ("double", "p", "PCS_NPARAM", "NLP parameters"),
-            ("double", "lbv", "PCS_NV", "variable bounds"),
-            ("double", "ubv", "PCS_NV", ""),
-            ("double", "lbg", "PCS_NG", "constraint bounds"),
-            ("double", "ubg", "PCS_NG", ""),
-            ("double", "g", "PCS_NG", "constraint values"),
-            ("double", "lam_g", "PCS_NG", "constraint multipliers"),
-            ("double", "z_l", "PCS_NV", "bound multipliers"),
-            ("double", "z_u", "PCS_NV", ""),
-            ("const double *", "arg", "PCS_SZ_ARG", "CasADi argument pointers"),
-            ("double *", "res", "PCS_SZ_RES", "CasADi result pointers"),
+            ("pcs_real", "plan", "PCS_NV", "last commanded plan"),
+            ("pcs_real", "p", "PCS_NPARAM", "NLP parameters"),
+            ("pcs_real", "lbv", "PCS_NV", "variable bounds"),
+            ("pcs_real", "ubv", "PCS_NV", ""),
+            ("pcs_real", "lbg", "PCS_NG", "constraint bounds"),
+            ("pcs_real", "ubg", "PCS_NG", ""),
+            ("pcs_real", "g", "PCS_NG", "constraint values"),
+            ("pcs_real", "lam_g", "PCS_NG", "constraint multipliers"),
+            ("pcs_real", "z_l", "PCS_NV", "bound multipliers"),
+            ("pcs_real", "z_u", "PCS_NV", ""),
+            ("pcs_real", "sqp_f", None, "SQP: objective"),
+            ("pcs_real", "sqp_grad", "PCS_NV", "SQP: gradient"),
+            ("pcs_real", "sqp_H", "PCS_NV * PCS_NV", "SQP: Gauss-Newton Hessian (column-major)"),
+            ("pcs_real", "sqp_g", "PCS_NG", "SQP: constraints"),
+            ("pcs_real", "sqp_jac", "PCS_NG * PCS_NV", "SQP: constraint Jacobian (column-major)"),
+            ("pcs_real", "sqp_D", "PCS_NV", "SQP: variable scaling"),
+            ("pcs_qp_workspace", "qp", None, "SQP: QP solver workspace"),
+            ("const pcs_real *", "arg", "PCS_SZ_ARG", "CasADi argument pointers"),
+            ("pcs_real *", "res", "PCS_SZ_RES", "CasADi result pointers"),
             ("int", "iw", "PCS_SZ_IW", "CasADi integer work"),
-            ("double", "w", "PCS_SZ_W", "CasADi real work"),
+            ("pcs_real", "w", "PCS_SZ_W", "CasADi real work"),
             ("void *", "solver", None, "backend handle (Ipopt: IpoptProblem), owned by the workspace"),
         ],
         "Caller-owned workspace.  Treat as opaque; size is sizeof(pcs_workspace).",
@@ -218,16 +257,37 @@ def _problem_header(problem, nlp, sizes):
         "const char *pcs_status_message(int status);",
         "/* Name of the optimiser this library was built with (\"ipopt\", \"sqp\"). */",
         "const char *pcs_backend_name(void);",
+        "/* sizeof(pcs_workspace) and sizeof(pcs_real) in this build (binding checks). */",
+        "size_t pcs_sizeof_workspace(void);",
+        "int pcs_sizeof_real(void);",
     ])
-    cdef = "\n\n".join(["\n".join(defines), status, calib, meas, prev, out, stats, ws, protos])
+    cdef = "\n\n".join(["\n".join(defines), status, calib, meas, prev, out, stats, qp, ws, protos])
     body = (
         w.c_comment(_API_DOC + f"\n\nProblem digest: {problem.digest()}\nCasADi: {ca.__version__}")
-        + "\n\n/* PCS_CDEF_BEGIN (the bindings read from here to PCS_CDEF_END) */\n"
+        + "\n\n#include <stddef.h>\n\n"
+        + w.c_comment("Internal real type: float with -DPCS_FLOAT (single-precision build), else double.\n"
+                      "The API structs (calibration, measurement, preview, output) are double in both.")
+        + "\n#ifdef PCS_FLOAT\ntypedef float pcs_real;\n#else\ntypedef double pcs_real;\n#endif\n"
+        + "\n/* PCS_CDEF_BEGIN (the bindings read from here to PCS_CDEF_END) */\n"
         + cdef
         + "\n/* PCS_CDEF_END */\n\n"
         + w.c_define("PCS_INF", w.c_number(INF), "infinite bound, as Ipopt's nlp_*_bound_inf")
     )
     return w.guard("PCS_MPC_H", body)
+
+
+def _g_scale(problem, nlp):
+    """Unit of violation per constraint row: W_unit for W_bl rows, 1 degC else."""
+    n = problem.N
+    return [problem.sqp.W_unit] * n + [1.0] * (nlp.g.numel() - n)
+
+
+def _n_soft_rows(problem, nlp):
+    """Number of finite one-sided constraint bounds (the SQP's soft rows)."""
+    from pcs.design.nlp import INF, nlp_bounds
+
+    _, _, lbg, ubg = nlp_bounds(problem)
+    return int((lbg > -INF).sum() + (ubg < INF).sum())
 
 
 def _problem_data(problem, nlp):
@@ -260,6 +320,7 @@ def _problem_data(problem, nlp):
         + ",\n    ".join(json.dumps(msg) for _, _, msg in STATUSES) + "\n};",
         f"const double pcs_ipopt_tol = {w.c_number(problem.ipopt_tol)};",
         f"const int pcs_ipopt_max_iter = {problem.ipopt_max_iter};",
+        w.c_array("pcs_real", "pcs_g_scale", _g_scale(problem, nlp)),
     ]
     return "\n\n".join(parts) + "\n"
 

@@ -48,7 +48,8 @@ class Nlp:
     functions : dict of str -> ca.Function
         ``nlp_f(v,p)->f``, ``nlp_grad_f(v,p)->(f,grad)``, ``nlp_g(v,p)->g``,
         ``nlp_jac_g(v,p)->(g,jac)``, ``nlp_hess_l(v,p,sigma,lam)->tril(H)``,
-        ``predict(v,p)->(T_evap, W_bl, DACP, paper_cost)``.
+        ``predict(v,p)->(T_evap, W_bl, DACP, paper_cost)``,
+        ``sqp_eval(v,p)->(f, grad, H_gn, g, jac_g)`` (dense, column-major).
     """
 
     v: ca.SX
@@ -84,14 +85,17 @@ def build_nlp(problem):
     p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], q["T_cab"], q["c_p"]) for i in range(n + 1)]
 
     paper_cost = 0
+    err_kw = []
     for i in range(n + 1):
-        err_kw = (p_dacp[i] - q["beta"][i] * q["P_targ"][i]) / 1000.0
-        paper_cost += model.p_comp(p_dacp[i], q["COP"]) + q["alpha"] * err_kw**2
+        err_kw.append((p_dacp[i] - q["beta"][i] * q["P_targ"][i]) / 1000.0)
+        paper_cost += model.p_comp(p_dacp[i], q["COP"]) + q["alpha"] * err_kw[i] ** 2
     reg = 0
+    moves_t = []
     for i in range(n):
         prev = q["T_targ_prev"] if i == 0 else tt[i - 1]
+        moves_t.append(tt[i] - prev)
         reg += q["rho_dW"] * (dw[i] / q["dW_bl_max"]) ** 2
-        reg += q["rho_dT"] * ((tt[i] - prev) / q["T_targ_span"]) ** 2
+        reg += q["rho_dT"] * (moves_t[i] / q["T_targ_span"]) ** 2
     f = paper_cost + reg
 
     g = ca.vertcat(
@@ -106,7 +110,24 @@ def build_nlp(problem):
     grad = ca.gradient(f, v)
     jac = ca.jacobian(g, v)
 
+    # Gauss-Newton Hessian of f (for the SQP backend): the least-squares
+    # terms exactly, the compressor-power term P_DACP/COP without its
+    # curvature.  At a tracking optimum 1/COP + 2 alpha e/1e6 = 0 per stage,
+    # so the neglected curvature vanishes there: GN is locally exact.
+    j_e = ca.jacobian(ca.vertcat(*err_kw), v)
+    j_w = ca.jacobian(ca.vertcat(*dw), v)
+    j_t = ca.jacobian(ca.vertcat(*moves_t), v)
+    h_gn = 2 * (
+        q["alpha"] * ca.mtimes(j_e.T, j_e)
+        + q["rho_dW"] / q["dW_bl_max"] ** 2 * ca.mtimes(j_w.T, j_w)
+        + q["rho_dT"] / q["T_targ_span"] ** 2 * ca.mtimes(j_t.T, j_t)
+    )
+
     fn = {
+        "sqp_eval": ca.Function(
+            "pcs_sqp_eval", [v, p], [f, grad, ca.densify(h_gn), g, ca.densify(jac)],
+            ["v", "p"], ["f", "grad", "H_gn", "g", "jac_g"],
+        ),
         "nlp_f": ca.Function("pcs_nlp_f", [v, p], [f], ["v", "p"], ["f"]),
         "nlp_grad_f": ca.Function("pcs_nlp_grad_f", [v, p], [f, grad], ["v", "p"], ["f", "grad"]),
         "nlp_g": ca.Function("pcs_nlp_g", [v, p], [g], ["v", "p"], ["g"]),

@@ -36,7 +36,7 @@ from pcs.design.model import CP_AIR
 from pcs.design.presets import load_preset
 from pcs.errors import ProblemError
 
-__all__ = ["Bounds", "Weights", "InputRanges", "MpcProblem", "CALIB_FIELDS"]
+__all__ = ["Bounds", "Weights", "InputRanges", "SqpOptions", "MpcProblem", "CALIB_FIELDS"]
 
 
 @dataclass(frozen=True)
@@ -116,6 +116,33 @@ class InputRanges:
     T_evap_max: tuple = (-30.0, 60.0)
 
 
+@dataclass(frozen=True)
+class SqpOptions:
+    """Settings of the fixed-iteration SQP backend.
+
+    Attributes
+    ----------
+    iterations : int
+        SQP iterations per control step, K (1 = real-time iteration);
+        runtime calibration ``sqp_iter``.
+    qp_max_iter : int
+        Cap on the QP solver's active-set changes per QP (generation time).
+    soft_penalty : float
+        Exact (L-infinity) penalty on the state-constraint slack, W per
+        unit of violation (1 degC for T_evap, ``W_unit`` for W_bl).
+    soft_l2 : float
+        Quadratic slack penalty, W per unit^2 (keeps the QP strictly convex).
+    W_unit : float
+        Air-flow violation that counts as one unit, kg/s.
+    """
+
+    iterations: int = 2
+    qp_max_iter: int = 60
+    soft_penalty: float = 1e6
+    soft_l2: float = 100.0
+    W_unit: float = 0.01
+
+
 def _param_fields(n):
     """Layout of the NLP parameter vector p, ((name, length), ...).
 
@@ -135,7 +162,11 @@ CALIB_FIELDS = (
     ("gamma", 7), ("c_p", 1), ("alpha", 1), ("rho_dW", 1), ("rho_dT", 1),
     ("T_evap_min", 1), ("W_bl_min", 1), ("W_bl_max", 1), ("dW_bl_max", 1),
     ("T_targ_min", 1), ("T_targ_max", 1),
+    ("sqp_iter", 1), ("soft_penalty", 1), ("soft_l2", 1),
 )
+
+#: Most SQP iterations a calibration may ask for (PCS_SQP_MAX_ITER).
+SQP_MAX_ITER = 20
 
 
 @dataclass(frozen=True)
@@ -157,6 +188,7 @@ class MpcProblem:
     bounds : Bounds
     weights : Weights
     ranges : InputRanges
+    sqp : SqpOptions
     ipopt_tol : float
         Ipopt convergence tolerance (both Ipopt backends).
     ipopt_max_iter : int
@@ -171,6 +203,7 @@ class MpcProblem:
     bounds: Bounds = field(default_factory=Bounds)
     weights: Weights = field(default_factory=Weights)
     ranges: InputRanges = field(default_factory=InputRanges)
+    sqp: SqpOptions = field(default_factory=SqpOptions)
     ipopt_tol: float = 1e-8
     ipopt_max_iter: int = 100
 
@@ -208,6 +241,14 @@ class MpcProblem:
         for f in dataclasses.fields(self.ranges):
             lo, hi = getattr(self.ranges, f.name)
             _ordered(f"ranges.{f.name}[0]", lo, f"ranges.{f.name}[1]", hi)
+        q = self.sqp
+        if not isinstance(q.iterations, int) or not 1 <= q.iterations <= SQP_MAX_ITER:
+            raise ProblemError(f"field 'sqp.iterations': must be an integer in 1..{SQP_MAX_ITER}, got {q.iterations!r}")
+        if not isinstance(q.qp_max_iter, int) or q.qp_max_iter < 1:
+            raise ProblemError(f"field 'sqp.qp_max_iter': must be a positive integer, got {q.qp_max_iter!r}")
+        _positive("sqp.soft_penalty", q.soft_penalty)
+        _positive("sqp.soft_l2", q.soft_l2)
+        _positive("sqp.W_unit", q.W_unit)
         _positive("ipopt_tol", self.ipopt_tol)
         if not isinstance(self.ipopt_max_iter, int) or self.ipopt_max_iter < 1:
             raise ProblemError(f"field 'ipopt_max_iter': must be a positive integer")
@@ -246,6 +287,9 @@ class MpcProblem:
         }
         for name in ("T_evap_min", "W_bl_min", "W_bl_max", "dW_bl_max", "T_targ_min", "T_targ_max"):
             values[name] = getattr(b, name)
+        values["sqp_iter"] = float(self.sqp.iterations)
+        values["soft_penalty"] = self.sqp.soft_penalty
+        values["soft_l2"] = self.sqp.soft_l2
         return values
 
     def with_gamma(self, gamma):

@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "pcs.codegen.cli",
     "pcs.commands",
     "pcs.plant.cli",
+    "pcs.hil.cli",
 )
 
 

@@ -74,7 +74,7 @@ def register(sub):
     preset = os.environ.get("PCS_GAMMA_PRESET", "paper")
 
     def common(p, backend="ipopt"):
-        p.add_argument("--backend", default=backend, choices=("ipopt", "sqp", "casadi"),
+        p.add_argument("--backend", default=backend, choices=("ipopt", "sqp", "sqp-float", "casadi"),
                        help=f"optimiser (default {backend})")
         p.add_argument("--preset", default=preset,
                        help="gamma preset for the calibration (default: $PCS_GAMMA_PRESET or 'paper')")

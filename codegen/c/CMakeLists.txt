@@ -1,10 +1,16 @@
 # c_generated/CMakeLists.txt - builds the controller on its own:
 #   cmake -S c_generated -B build && cmake --build build && ctest --test-dir build
 # Written by `pcs codegen` (copied from codegen/c/); relative paths only.
+#
+# Libraries (one per backend, all behind pcs_mpc.h):
+#   libpcs_sqp.so        fixed-iteration SQP + dense QP, double   (ECU route)
+#   libpcs_sqp_float.so  the same in single precision (-DPCS_FLOAT) when PCS_FLOAT=ON
+#   libpcs_ipopt.so      Ipopt (Debian's coinor-libipopt-dev)    when PCS_BUILD_IPOPT=ON
 cmake_minimum_required(VERSION 3.16)
 project(pcs_controller C)
 
 option(PCS_BUILD_IPOPT "Build the Ipopt backend (needs coinor-libipopt-dev)" ON)
+option(PCS_FLOAT "Also build the single-precision SQP backend (libpcs_sqp_float)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -14,16 +20,34 @@ set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
-set(PCS_WARNINGS -Wall -Wextra -pedantic)
-
-# The problem: CasADi-generated functions and generated data.
-add_library(pcs_problem OBJECT pcs_nlp_funcs.c pcs_problem_data.c)
-target_compile_options(pcs_problem PRIVATE -Wno-unused-parameter)
-# The common controller logic (hand-written, from codegen/c/).
-add_library(pcs_common OBJECT pcs_common.c)
-target_compile_options(pcs_common PRIVATE ${PCS_WARNINGS} -Werror)
+# ECU rules for the step path: C99, warnings are errors.
+set(PCS_WARNINGS -Wall -Wextra -pedantic -Werror)
+set(PCS_PROBLEM_SOURCES pcs_nlp_funcs.c pcs_problem_data.c)
 
 enable_testing()
+
+# pcs_add_backend(NAME SOURCES... [FLOAT]) - one shared library, its smoke test.
+function(pcs_add_backend name)
+  cmake_parse_arguments(ARG "FLOAT" "" "SOURCES" ${ARGN})
+  add_library(${name} SHARED ${ARG_SOURCES} pcs_common.c ${PCS_PROBLEM_SOURCES})
+  # CasADi's generated code has unused parameters; everything else is clean.
+  set_source_files_properties(${PCS_PROBLEM_SOURCES} TARGET_DIRECTORY ${name}
+                              PROPERTIES COMPILE_OPTIONS "-Wno-unused-parameter")
+  target_compile_options(${name} PRIVATE ${PCS_WARNINGS})
+  if(ARG_FLOAT)
+    target_compile_definitions(${name} PRIVATE PCS_FLOAT casadi_real=float)
+  endif()
+  target_link_libraries(${name} PRIVATE m)
+  add_executable(${name}_main main_pcs.c)
+  target_compile_options(${name}_main PRIVATE ${PCS_WARNINGS})
+  target_link_libraries(${name}_main PRIVATE ${name} m)
+  add_test(NAME ${name}_smoke COMMAND ${name}_main)
+endfunction()
+
+pcs_add_backend(pcs_sqp SOURCES pcs_sqp.c pcs_qp.c)
+if(PCS_FLOAT)
+  pcs_add_backend(pcs_sqp_float SOURCES pcs_sqp.c pcs_qp.c FLOAT)
+endif()
 
 if(PCS_BUILD_IPOPT)
   find_package(PkgConfig REQUIRED)
@@ -31,12 +55,8 @@ if(PCS_BUILD_IPOPT)
   # Link libipopt alone: its own dependencies (MUMPS, LAPACK) come with it,
   # and Debian's ipopt.pc lists -llapack/-lblas whose dev links may be absent.
   find_library(PCS_IPOPT_LIBRARY NAMES ipopt HINTS ${IPOPT_LIBRARY_DIRS} REQUIRED)
-  add_library(pcs_ipopt SHARED pcs_ipopt.c $<TARGET_OBJECTS:pcs_problem> $<TARGET_OBJECTS:pcs_common>)
+  pcs_add_backend(pcs_ipopt SOURCES pcs_ipopt.c)
   target_include_directories(pcs_ipopt PRIVATE ${IPOPT_INCLUDE_DIRS})
-  target_compile_options(pcs_ipopt PRIVATE ${PCS_WARNINGS} ${IPOPT_CFLAGS_OTHER})
-  target_link_libraries(pcs_ipopt PRIVATE ${PCS_IPOPT_LIBRARY} m)
-  add_executable(pcs_main_ipopt main_pcs.c)
-  target_compile_options(pcs_main_ipopt PRIVATE ${PCS_WARNINGS} -Werror)
-  target_link_libraries(pcs_main_ipopt PRIVATE pcs_ipopt m)
-  add_test(NAME pcs_smoke_ipopt COMMAND pcs_main_ipopt)
+  target_compile_options(pcs_ipopt PRIVATE ${IPOPT_CFLAGS_OTHER})
+  target_link_libraries(pcs_ipopt PRIVATE ${PCS_IPOPT_LIBRARY})
 endif()

@@ -18,11 +18,12 @@ extern const double pcs_range_hi[PCS_NRANGE];
 extern const char *const pcs_status_messages[PCS_NSTATUS];
 extern const double pcs_ipopt_tol;
 extern const int pcs_ipopt_max_iter;
+extern const pcs_real pcs_g_scale[PCS_NG];
 
 /* Common helpers (pcs_common.c). */
 void pcs_fill_bounds(pcs_workspace *ws);
-int pcs_eval_predict(pcs_workspace *ws, const double *v, double *t_evap, double *w_bl,
-                     double *dacp, double *paper_cost);
+int pcs_eval_predict(pcs_workspace *ws, const pcs_real *v, pcs_real *t_evap, pcs_real *w_bl,
+                     pcs_real *dacp, pcs_real *paper_cost);
 
 /*
  * The backend: one optimiser behind the common step logic.  Each backend
@@ -33,7 +34,7 @@ int pcs_eval_predict(pcs_workspace *ws, const double *v, double *t_evap, double 
  *   pcs_backend_free : release what init acquired (idempotent).
  */
 int pcs_backend_init(pcs_workspace *ws);
-int pcs_backend_solve(pcs_workspace *ws, double *v, int *iterations, double *cost);
+int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real *cost);
 void pcs_backend_free(pcs_workspace *ws);
 extern const char pcs_backend_id[];
 

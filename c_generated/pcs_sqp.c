@@ -1,0 +1,144 @@
+/*
+ * pcs_sqp.c - the ECU backend: fixed-iteration SQP with a condensed,
+ * dense QP solved by pcs_qp.c.  No allocation, no recursion, no I/O;
+ * every loop has a fixed cap, so the work per step is bounded.
+ *
+ * Each of the K = calib.sqp_iter iterations (K = 1: real-time iteration,
+ * warm-started from the shifted previous plan) evaluates the generated
+ * pcs_sqp_eval at the current plan v -- objective gradient, Gauss-Newton
+ * Hessian, constraints and their Jacobian -- and solves, in scaled
+ * variables x_j = d_j / D_j (D = dW_bl_max for blower moves, the target
+ * span for targets) plus one L-infinity slack s >= 0,
+ *
+ *   min  1/2 x'(D H D)x + (D grad)'x + soft_penalty s + 1/2 soft_l2 s^2
+ *   s.t. lbv - v <= D x <= ubv - v                      (hard: actuators, rates)
+ *        lbg <= g + Jg D x  (+/- s * g_scale)  <= ubg   (soft: states)
+ *
+ * then takes the full step v += D x.  The state constraints are softened
+ * by the exact (L-infinity) penalty so every QP is feasible; the actuator
+ * and rate bounds stay hard.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "pcs_internal.h"
+#include "pcs_nlp_funcs.h"
+#include "pcs_qp.h"
+
+const char pcs_backend_id[] = "sqp";
+
+int pcs_backend_init(pcs_workspace *ws)
+{
+    (void)ws;
+    return 0;
+}
+
+void pcs_backend_free(pcs_workspace *ws)
+{
+    (void)ws;
+}
+
+static int eval_sqp(pcs_workspace *ws, const pcs_real *v)
+{
+    ws->arg[0] = v;
+    ws->arg[1] = ws->p;
+    ws->res[0] = &ws->sqp_f;
+    ws->res[1] = ws->sqp_grad;
+    ws->res[2] = ws->sqp_H;
+    ws->res[3] = ws->sqp_g;
+    ws->res[4] = ws->sqp_jac;
+    return pcs_sqp_eval(ws->arg, ws->res, ws->iw, ws->w, 0);
+}
+
+/* Fill the QP of one SQP iteration at v (scaling D in ws->sqp_D). */
+static void build_qp(pcs_workspace *ws, const pcs_real *v)
+{
+    pcs_qp_workspace *qp = &ws->qp;
+    const pcs_real *D = ws->sqp_D;
+    const int n = PCS_QP_N, s_ix = PCS_NV;
+    int i, j, row = 0;
+    for (j = 0; j < n; ++j) {
+        for (i = 0; i < n; ++i) {
+            pcs_real h = 0;
+            if (i < PCS_NV && j < PCS_NV) {
+                h = D[i] * ws->sqp_H[j * PCS_NV + i] * D[j];
+            }
+            qp->H[j * n + i] = h;
+        }
+    }
+    qp->H[s_ix * n + s_ix] = (pcs_real)ws->calib.soft_l2;
+    for (j = 0; j < PCS_NV; ++j) {
+        qp->g[j] = D[j] * ws->sqp_grad[j];
+        qp->lb[j] = (ws->lbv[j] - v[j]) / D[j];
+        qp->ub[j] = (ws->ubv[j] - v[j]) / D[j];
+    }
+    qp->g[s_ix] = (pcs_real)ws->calib.soft_penalty;
+    qp->lb[s_ix] = 0;
+    qp->ub[s_ix] = PCS_QP_INF;
+    /* one-sided soft rows: c'x >= b */
+    for (i = 0; i < PCS_NG; ++i) {
+        const pcs_real sc = pcs_g_scale[i];
+        int side;
+        for (side = 0; side < 2; ++side) {
+            pcs_real bound = side == 0 ? ws->lbg[i] : ws->ubg[i];
+            pcs_real sign = side == 0 ? (pcs_real)1 : (pcs_real)-1;
+            pcs_real *c;
+            if ((side == 0 && bound <= -(pcs_real)PCS_INF) || (side == 1 && bound >= (pcs_real)PCS_INF)) {
+                continue;
+            }
+            if (row >= PCS_QP_M1) {
+                return; /* cannot happen: PCS_QP_M1 counts the finite bounds */
+            }
+            c = qp->C + row * n;
+            for (j = 0; j < PCS_NV; ++j) {
+                c[j] = sign * ws->sqp_jac[j * PCS_NG + i] * D[j] / sc;
+            }
+            c[s_ix] = 1;
+            qp->b[row] = sign * (bound - ws->sqp_g[i]) / sc;
+            ++row;
+        }
+    }
+    for (; row < PCS_QP_M1; ++row) { /* unused rows (none for this problem) */
+        memset(qp->C + row * n, 0, sizeof(pcs_real) * (size_t)n);
+        qp->b[row] = -PCS_QP_INF;
+    }
+}
+
+int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real *cost)
+{
+    const int K = (int)ws->calib.sqp_iter;
+    int it, j;
+    pcs_real f = 0;
+    for (j = 0; j < PCS_NV; ++j) {
+        ws->sqp_D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max : ws->calib.T_targ_max - ws->calib.T_targ_min);
+    }
+    *iterations = 0;
+    for (it = 0; it < K && it < PCS_SQP_MAX_ITER; ++it) {
+        int rc;
+        if (eval_sqp(ws, v) != 0) {
+            return PCS_STATUS_SOLVER_FAILED;
+        }
+        build_qp(ws, v);
+        rc = pcs_qp_solve(&ws->qp, PCS_QP_MAX_ITER);
+        ws->qp_iter += ws->qp.iterations;
+        if (rc == PCS_QP_RC_MAX_ITER) {
+            return PCS_STATUS_MAX_ITER;
+        }
+        if (rc != PCS_QP_RC_OK) {
+            return PCS_STATUS_SOLVER_FAILED;
+        }
+        for (j = 0; j < PCS_NV; ++j) {
+            pcs_real x = v[j] + ws->sqp_D[j] * ws->qp.x[j];
+            v[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
+        }
+        *iterations = it + 1;
+    }
+    ws->arg[0] = v;
+    ws->arg[1] = ws->p;
+    ws->res[0] = &f;
+    if (pcs_nlp_f(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) {
+        return PCS_STATUS_SOLVER_FAILED;
+    }
+    *cost = f;
+    return PCS_STATUS_OK;
+}
