@@ -1,0 +1,1 @@
+"""Hardware-in-the-loop style validation: compiled controller + physics plant (``pcs.hil``)."""
