@@ -1,0 +1,159 @@
+"""``pcs simulate``: the HIL validation of paper Sec. IV-B on the plant (the project's main job).
+
+Writes into ``--out DIR`` (atomically): ``summary.json``, ``timeseries.csv``,
+``fig8_control.png``, ``fig9_beta.png``, ``fig10_energy.png``,
+``fig11_solve_time.png`` and ``report.md``.
+"""
+
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+from pcs.errors import BackendError, BuildError, PcsError
+
+__all__ = ["register", "cmd_simulate", "check_backend", "simulate"]
+
+
+def check_backend(backend):
+    """Raise a clear error when ``backend`` cannot run here.
+
+    Raises
+    ------
+    BackendError
+        Unknown backend name.
+    BuildError
+        The backend's C library is not built (tells the user to run ``pcs build``).
+    """
+    from pcs.bindings.controller import BACKENDS, C_BACKENDS, library_path
+
+    if backend not in BACKENDS:
+        raise BackendError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    if backend in C_BACKENDS:
+        lib = library_path(backend)
+        if not lib.exists():
+            raise BuildError(f"{lib} not found: the {backend!r} backend is not built; run `pcs build` "
+                             f"(or choose another with --backend)")
+
+
+def _parse_controllers(text):
+    from pcs.hil.loop import CONTROLLERS
+
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    if not names:
+        raise PcsError("--controllers: empty list")
+    for n in names:
+        if n not in CONTROLLERS:
+            raise PcsError(f"--controllers: unknown controller {n!r}; choose from {', '.join(CONTROLLERS)}")
+    return names
+
+
+class _Progress:
+    """Terminal progress: one line per controller, updated in place on a TTY."""
+
+    def __init__(self, stream=sys.stderr, every=20):
+        self.stream = stream
+        self.every = every
+        self.t0 = time.perf_counter()
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+
+    def __call__(self, name, k, n_k):
+        if k % self.every and k != n_k - 1:
+            return
+        msg = f"pcs simulate: {name:9s} control step {k + 1:4d}/{n_k} ({time.perf_counter() - self.t0:5.1f} s)"
+        if self.tty:
+            self.stream.write("\r" + msg + ("\n" if k == n_k - 1 else ""))
+        elif k == 0 or k == n_k - 1 or k % (self.every * 5) == 0:
+            self.stream.write(msg + "\n")
+        self.stream.flush()
+
+
+def simulate(cycle, controllers, config, out_dir, progress=None):
+    """Run the HIL loop and write every output into ``out_dir`` (atomically).
+
+    Returns
+    -------
+    dict
+        The summary (also written as ``summary.json``).
+    """
+    from pcs.design.presets import load_preset
+    from pcs.design.problem import MpcProblem
+    from pcs.hil.loop import run_hil
+    from pcs.hil.report import summarize, write_figures, write_report, write_timeseries, findings
+    from pcs.outdir import atomic_dir
+
+    check_backend(config.backend)
+    load_preset(config.gamma_preset)  # fail early on a bad preset
+    t0 = time.perf_counter()
+    result = run_hil(cycle, controllers, config, progress=progress)
+    wall = time.perf_counter() - t0
+    calib = MpcProblem().calibration()
+    summary = summarize(result, calib)
+    summary["wall_time_closed_loop_s"] = wall
+    summary["settings"]["T_evap_max_policy"] = dataclasses.asdict(config.tbar)
+    with atomic_dir(out_dir) as tmp:
+        tmp = Path(tmp)
+        with open(tmp / "summary.json", "w", encoding="utf-8") as fh:
+            json.dump(summary, fh, indent=2, default=str)
+            fh.write("\n")
+        write_timeseries(result, tmp / "timeseries.csv")
+        figs = write_figures(result, tmp, calib)
+        write_report(summary, figs, tmp / "report.md", notes=findings(summary, result))
+    return summary
+
+
+def cmd_simulate(args):
+    """``pcs simulate``: HIL run of the benchmark and the PCS controllers on a cycle."""
+    from pcs.hil.beta import BetaMap
+    from pcs.hil.loop import HilConfig, PreviewDegradation, TbarPolicy
+    from pcs.plant.cycles import load_cycle
+
+    controllers = _parse_controllers(args.controllers)
+    check_backend(args.backend)
+    cycle = load_cycle(args.cycle)
+    if args.preview_noise < 0:
+        raise PcsError(f"--preview-noise: must be >= 0 km/h, got {args.preview_noise:g}")
+    if args.preview_horizon is not None and args.preview_horizon < 0:
+        raise PcsError(f"--preview-horizon: must be >= 0 steps, got {args.preview_horizon}")
+    deg = PreviewDegradation(args.preview_noise, args.preview_horizon, args.seed)
+    kw = {k: v for k, v in (("amplitude", args.beta_amplitude), ("v_mid_kmh", args.beta_v_mid),
+                            ("v_scale_kmh", args.beta_v_scale)) if v is not None}
+    try:
+        beta = BetaMap(**kw)
+    except ValueError as exc:
+        raise PcsError(f"--beta-*: {exc}") from None
+    config = HilConfig(backend=args.backend, gamma_preset=args.preset, beta_map=beta, degradation=deg,
+                       tbar=TbarPolicy(), duration_s=args.duration, bias_gain=args.bias_gain)
+    out = Path(args.out or f"out/simulate-{cycle.name}")
+    progress = None if args.quiet else _Progress()
+    summary = simulate(cycle, controllers, config, out, progress=progress)
+    keys = ("E_tot_kJ", "E_tot_vs_benchmark_pct", "E_all_kJ", "E_all_vs_benchmark_pct", "E_DACE_vs_benchmark_pct",
+            "T_cab_final_C", "constraint_violations")
+    for name, s in summary["controllers"].items():
+        print(f"{name:10s} " + "  ".join(f"{k}={s[k]:.2f}" if isinstance(s[k], float) else f"{k}={s[k]}"
+                                         for k in keys))
+    print(f"closed loop {summary['wall_time_closed_loop_s']:.1f} s wall; report in {out}/report.md")
+
+
+def register(sub):
+    """Add ``simulate`` to the ``pcs`` parser's subparsers."""
+    p = sub.add_parser("simulate", help="HIL validation (paper Sec. IV-B): PCS vs benchmark on the plant, Table I, Fig. 8-11")
+    p.add_argument("--cycle", default="sc03", help="bundled cycle (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
+    p.add_argument("--controllers", default="benchmark,pcs-const,pcs-speed",
+                   help="comma-separated: benchmark, pcs-const, pcs-speed (the benchmark always runs: it gives the target)")
+    p.add_argument("--backend", default="sqp", help="controller backend: sqp (default), ipopt, casadi")
+    p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
+    p.add_argument("--preset", default="plant", help="gamma preset of the controller model (default: plant)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time, s (default: the cycle's)")
+    p.add_argument("--preview-noise", type=float, default=0.0,
+                   help="degraded speed preview: std of Gaussian noise on future speeds, km/h (default 0: perfect)")
+    p.add_argument("--preview-horizon", type=int, default=None,
+                   help="degraded speed preview: future 3 s steps known (default: the full N_p = 10)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the preview noise")
+    p.add_argument("--beta-amplitude", type=float, default=None, help="β map amplitude a (default 0.10)")
+    p.add_argument("--beta-v-mid", type=float, default=None, help="β map mid speed v0, km/h (default 35)")
+    p.add_argument("--beta-v-scale", type=float, default=None, help="β map width s, km/h (default 15)")
+    p.add_argument("--bias-gain", type=float, default=0.5, help="DACP model-error filter gain (0 disables)")
+    p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
+    p.set_defaults(func=cmd_simulate)

@@ -1,0 +1,476 @@
+"""Outputs of the HIL run: ``summary.json``, ``timeseries.csv``, Fig. 8-11, ``report.md``.
+
+Energies are the integrals of the plant's powers over the run (rectangle
+rule at the plant step, exactly as :func:`pcs.plant.run.energy_totals`):
+``E_tot = E_comp + E_EDF`` as the paper's Table I, ``E_all = E_comp + E_EDF
++ E_blower``.  The blower's electric power is the plant's cube law
+``P_bl = 250 W · (W_bl / 0.15 kg/s)³`` (fan affinity law, power ∝ flow³ at
+fixed system curve; 250 W at full flow from production HVAC blower data,
+~20 A at 13 V; ``plant/params.py`` ``P_bl_max_W``).
+"""
+
+import json
+import math
+
+import numpy as np
+
+from pcs.plant.params import DEFAULT_PARAMS
+
+__all__ = ["PAPER_TABLE_I", "summarize", "write_timeseries", "write_figures", "write_report",
+           "constraint_check", "SUMMARY_KEYS", "BUDGET_S"]
+
+#: The control period, s (budget of one solve, Fig. 11).
+BUDGET_S = 3.0
+
+#: Paper Table I (kJ), ACSim over SC03.
+PAPER_TABLE_I = {
+    "benchmark": {"E_DACE_kJ": 1378.4, "E_comp_kJ": 689.4, "E_EDF_kJ": 103.2, "E_tot_kJ": 792.6},
+    "pcs-const": {"E_DACE_kJ": 1377.7, "E_comp_kJ": 653.4, "E_EDF_kJ": 100.6, "E_tot_kJ": 754.0},
+    "pcs-speed": {"E_DACE_kJ": 1392.0, "E_comp_kJ": 647.2, "E_EDF_kJ": 100.6, "E_tot_kJ": 747.8},
+}
+
+#: Keys of every controller's entry in ``summary.json``.
+SUMMARY_KEYS = (
+    "E_DACE_kJ", "E_comp_kJ", "E_EDF_kJ", "E_blower_kJ", "E_tot_kJ", "E_tot_vs_benchmark_pct",
+    "E_all_kJ", "E_all_vs_benchmark_pct", "E_DACE_vs_benchmark_pct", "T_cab_final_C",
+    "T_cab_max_above_benchmark_C", "dacp_rmse_W", "constraint_violations", "solve_us_median", "solve_us_max",
+)
+
+_LABELS = {"benchmark": "benchmark", "pcs-const": "PCS, β = 1", "pcs-speed": "PCS, speed-dependent β"}
+_COLORS = {"benchmark": "k", "pcs-const": "tab:blue", "pcs-speed": "tab:red"}
+
+
+def _energy(ts, key, dt):
+    return float(np.sum(ts[key]) * dt / 1e3)
+
+
+def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K=0.0):
+    """Count constraint violations of one run at the control instants.
+
+    Checked at every control step k (3 s):
+
+    * commands: W_bl_min <= W_bl,cmd <= W_bl_max; |W_bl,cmd − W_bl,meas| <= ΔW_max;
+      T_targ_min <= T_evap,targ <= T_targ_max (tolerance ``tol``);
+    * plant state (from k >= 1): T_evap >= T_evap_min − ``tol_state_K``; for the
+      PCS controllers also T_evap(k) <= T̄_evap(1|k−1) + ``tol_state_K``
+      (the bound the controller imposed one step earlier).
+
+    Returns
+    -------
+    dict
+        ``total`` and the count per constraint.
+    """
+    c = run["ctrl"]
+    w_cmd = c["W_bl_cmd_kgps"]
+    w_meas = c["W_bl_meas_kgps"]
+    tt = c["T_evap_targ_C"]
+    te = c["T_evap_meas_C"]
+    out = {
+        "W_bl_cmd_range": int(np.sum((w_cmd < calib["W_bl_min"] - tol) | (w_cmd > calib["W_bl_max"] + tol))),
+        "dW_bl_rate": int(np.sum(np.abs(w_cmd - w_meas) > calib["dW_bl_max"] + tol)),
+        "T_evap_targ_range": int(np.sum((tt < calib["T_targ_min"] - tol) | (tt > calib["T_targ_max"] + tol))),
+        "T_evap_min": int(np.sum(te[1:] < calib["T_evap_min"] - tol_state_K)),
+    }
+    if "T_evap_max_1_C" in c:
+        out["T_evap_max"] = int(np.sum(te[1:] > c["T_evap_max_1_C"][:-1] + tol_state_K))
+    out["total"] = int(sum(out.values()))
+    return out
+
+
+def _dacp_rmse(run, p_targ_3s, dt_s):
+    from pcs.hil.loop import benchmark_target
+
+    d = benchmark_target(run["ts"]["DACP_W"], dt_s)
+    n = min(d.size, p_targ_3s.size)
+    return float(np.sqrt(np.mean((d[:n] - p_targ_3s[:n]) ** 2)))
+
+
+def summarize(result, calib):
+    """``summary.json`` content of a :func:`pcs.hil.loop.run_hil` result.
+
+    Parameters
+    ----------
+    result : dict
+        From :func:`~pcs.hil.loop.run_hil`.
+    calib : mapping
+        The controller's bounds (``MpcProblem().calibration()``).
+
+    Returns
+    -------
+    dict
+        ``controllers``: per controller the :data:`SUMMARY_KEYS` (kJ, %, degC,
+        W, µs) plus details; ``cycle``, ``settings``, ``paper_table_I``.
+    """
+    dt = DEFAULT_PARAMS.dt_s
+    runs = result["runs"]
+    bench = runs["benchmark"]["ts"]
+    e_b = {}
+    out = {}
+    for name in result["controllers"]:
+        ts = runs[name]["ts"]
+        e = {k: _energy(ts, f, dt) for k, f in (("E_DACE_kJ", "DACP_W"), ("E_comp_kJ", "P_comp_W"),
+                                                 ("E_EDF_kJ", "P_EDF_W"), ("E_blower_kJ", "P_blower_W"))}
+        e["E_tot_kJ"] = e["E_comp_kJ"] + e["E_EDF_kJ"]
+        e["E_all_kJ"] = e["E_tot_kJ"] + e["E_blower_kJ"]
+        if name == "benchmark":
+            e_b = e
+        s = dict(e)
+        for key in ("E_tot", "E_all", "E_DACE"):
+            s[f"{key}_vs_benchmark_pct"] = (e[f"{key}_kJ"] / e_b[f"{key}_kJ"] - 1.0) * 100.0
+        s["T_cab_final_C"] = float(ts["T_cab_C"][-1])
+        s["T_cab_final_above_benchmark_C"] = float(ts["T_cab_C"][-1] - bench["T_cab_C"][-1])
+        s["T_cab_max_above_benchmark_C"] = float(np.max(ts["T_cab_C"] - bench["T_cab_C"]))
+        s["dacp_rmse_W"] = _dacp_rmse(runs[name], result["p_targ_3s"], dt)
+        cc = constraint_check(runs[name], calib)
+        s["constraint_violations"] = cc["total"]
+        s["constraint_violations_by_kind"] = cc
+        c = runs[name]["ctrl"]
+        if name == "benchmark":
+            s["solve_us_median"] = s["solve_us_max"] = None
+            s["solve_note"] = "the benchmark ATC solves nothing (a blower-level schedule)"
+        else:
+            st = c["solve_time_s"] * 1e6
+            s["solve_us_median"] = float(np.median(st))
+            s["solve_us_max"] = float(st.max())
+            s["solve_us_p99"] = float(np.percentile(st, 99))
+            s["n_control_steps"] = int(st.size)
+            s["statuses"] = {str(int(v)): int(np.sum(c["status"] == v)) for v in np.unique(c["status"])}
+            s["iterations_max"] = int(c["iterations"].max())
+            s["mean_T_evap_targ_C"] = float(np.mean(c["T_evap_targ_C"]))
+            s["mean_W_bl_cmd_kgps"] = float(np.mean(c["W_bl_cmd_kgps"]))
+            s["mean_COP_est"] = float(np.mean(c["COP_est"]))
+        s["mean_T_evap_C"] = float(np.mean(ts["T_evap_C"]))
+        s["mean_W_bl_kgps"] = float(np.mean(ts["W_bl_kgps"]))
+        s["E_latent_kJ"] = _energy(ts, "Q_latent_W", dt)
+        out[name] = s
+    cfg = result["config"]
+    cyc = result["cycle"]
+    return {
+        "cycle": cyc.name, "cycle_source": cyc.source, "duration_s": float(len(bench["t_s"]) * dt),
+        "plant_dt_s": dt, "control_period_s": BUDGET_S,
+        "settings": {
+            "backend": cfg.backend, "gamma_preset": cfg.gamma_preset, "beta_map": cfg.beta_map.describe(),
+            "T_evap_max_policy": vars(cfg.tbar) if hasattr(cfg.tbar, "__dict__") else str(cfg.tbar),
+            "speed_preview": cfg.degradation.describe(), "conditions": cfg.conditions,
+            "dacp_bias_gain": cfg.bias_gain, "calib_overrides": cfg.calib,
+        },
+        "controllers": out,
+        "paper_table_I": PAPER_TABLE_I,
+    }
+
+
+def _unit(name):
+    for suffix, unit in (("_MPa_g", "MPa(g)"), ("_kgps", "kg/s"), ("_kmh", "km/h"), ("_rpm", "rpm"),
+                         ("_C", "degC"), ("_W", "W"), ("_s", "s")):
+        if name.endswith(suffix):
+            return name[: -len(suffix)], unit
+    return name, "-"
+
+
+def _zoh(ctrl_values, n, stride):
+    """Control-step values held over the plant steps."""
+    v = np.repeat(np.asarray(ctrl_values, dtype=float), stride)
+    if v.size < n:
+        v = np.concatenate([v, np.full(n - v.size, v[-1])])
+    return v[:n]
+
+
+def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
+    """Columns of ``timeseries.csv``: list of (header, array), one row per plant step."""
+    runs = result["runs"]
+    bench = runs["benchmark"]["ts"]
+    n = len(bench["t_s"])
+    stride = int(round(BUDGET_S / dt_s))
+    cols = [("t [s]", bench["t_s"]), ("speed [km/h]", bench["speed_kmh"]),
+            ("P_DACP_targ [W]", _zoh(result["p_targ_3s"], n, stride))]
+    for name in result["controllers"]:
+        ts = runs[name]["ts"]
+        for key, arr in ts.items():
+            if key in ("t_s", "speed_kmh", "Q_aux_W"):
+                continue
+            base, unit = _unit(key)
+            cols.append((f"{name}:{base} [{unit}]", arr))
+        cols.append((f"{name}:P_all [W]", ts["P_comp_W"] + ts["P_EDF_W"] + ts["P_blower_W"]))
+        c = runs[name]["ctrl"]
+        for key in ("COP_est", "beta", "P_targ_eff_W", "DACP_bias_W", "T_evap_max_C", "T_dew_cab_C",
+                    "DACP_pred_1_W", "status", "iterations", "solve_time_s"):
+            if key in c and len(c[key]):
+                base, unit = _unit(key)
+                cols.append((f"{name}:{base} (3 s ZOH) [{unit}]", _zoh(c[key], n, stride)))
+    return cols
+
+
+def write_timeseries(result, path):
+    """Write ``timeseries.csv`` (one row per plant step, units in the header)."""
+    cols = timeseries_columns(result)
+    data = np.column_stack([np.asarray(a, dtype=float) for _, a in cols])
+    header = ",".join(h for h, _ in cols)
+    np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.7g")
+
+
+def _plt():
+    from pcs.paths import setup_caches
+
+    setup_caches()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def write_figures(result, out_dir, calib):
+    """Fig. 8-11 like the paper's, as PNG files in ``out_dir``; returns their names."""
+    plt = _plt()
+    runs = result["runs"]
+    names = result["controllers"]
+    bt = runs["benchmark"]["ts"]
+    t = bt["t_s"]
+    files = {}
+
+    # Fig. 8: key control variables vs benchmark
+    fig, ax = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
+    ax[0].plot(t, bt["speed_kmh"], "k")
+    ax[0].set_ylabel("speed [km/h]")
+    tk = np.arange(result["p_targ_3s"].size) * BUDGET_S
+    ax[1].plot(tk, result["p_targ_3s"] / 1e3, "k--", lw=1.2, label="P_DACP,targ (benchmark, 3 s)")
+    for name in names:
+        if name == "benchmark":
+            continue
+        ts = runs[name]["ts"]
+        ax[1].plot(t, ts["DACP_W"] / 1e3, color=_COLORS[name], lw=0.8, label=_LABELS[name])
+    ax[1].set_ylabel("P_DACP [kW]")
+    ax[1].legend(fontsize=7, loc="upper right")
+    for name in names:
+        ts = runs[name]["ts"]
+        ax[2].plot(t, ts["W_bl_kgps"], color=_COLORS[name], lw=0.9, label=_LABELS[name])
+        ax[3].plot(t, ts["T_evap_C"], color=_COLORS[name], lw=0.9)
+        c = runs[name]["ctrl"]
+        ax[4].step(c["t_s"], c["T_evap_targ_C"], where="post", color=_COLORS[name], lw=0.9)
+        if "T_evap_max_C" in c and name == "pcs-const":
+            ax[3].step(c["t_s"], c["T_evap_max_C"], where="post", color="r", ls=":", lw=1, label="T̄_evap (pcs-const)")
+    for lim in (calib["W_bl_min"], calib["W_bl_max"]):
+        ax[2].axhline(lim, color="r", ls=":", lw=0.8)
+    ax[2].set_ylabel("W_bl [kg/s]")
+    ax[2].legend(fontsize=7, loc="upper right")
+    ax[3].axhline(calib["T_evap_min"], color="r", ls=":", lw=0.8)
+    ax[3].set_ylim(-1, 16)
+    ax[3].set_ylabel("T_evap [°C]")
+    ax[3].legend(fontsize=7, loc="upper right")
+    for lim in (calib["T_targ_min"], calib["T_targ_max"]):
+        ax[4].axhline(lim, color="r", ls=":", lw=0.8)
+    ax[4].set_ylabel("T_evap,targ [°C]")
+    ax[4].set_xlabel("time [s]")
+    fig.suptitle(f"Fig. 8 — PCS vs benchmark on the plant, {result['cycle'].name} (key control variables)")
+    fig.tight_layout()
+    files["fig8"] = "fig8_control.png"
+    fig.savefig(out_dir / files["fig8"], dpi=110)
+    plt.close(fig)
+
+    # Fig. 9: beta vs speed
+    cfg = result["config"]
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.6))
+    v = np.linspace(0, max(100.0, float(bt["speed_kmh"].max())), 200)
+    ax[0].plot(v, cfg.beta_map(v), "k")
+    ax[0].axhline(1.0, color="0.6", lw=0.8)
+    ax[0].set_xlabel("vehicle speed [km/h]")
+    ax[0].set_ylabel("β [-]")
+    ax[0].set_title(cfg.beta_map.describe(), fontsize=8)
+    if "pcs-speed" in runs:
+        c = runs["pcs-speed"]["ctrl"]
+        ax[0].plot(c["speed_kmh"], c["beta"], "r.", ms=3, label="β(0|k) used")
+        ax[0].legend(fontsize=7)
+        ax[1].step(c["t_s"], c["beta"], where="post", color="r")
+        ax2 = ax[1].twinx()
+        ax2.plot(t, bt["speed_kmh"], color="0.6", lw=0.8)
+        ax2.set_ylabel("speed [km/h]", color="0.4")
+    ax[1].set_xlabel("time [s]")
+    ax[1].set_ylabel("β(0|k) [-]")
+    fig.suptitle("Fig. 9 — speed-dependent β")
+    fig.tight_layout()
+    files["fig9"] = "fig9_beta.png"
+    fig.savefig(out_dir / files["fig9"], dpi=110)
+    plt.close(fig)
+
+    # Fig. 10: energies and temperatures
+    dt = DEFAULT_PARAMS.dt_s
+    fig, ax = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+    for name in names:
+        ts = runs[name]["ts"]
+        col = _COLORS[name]
+        ax[0].plot(t, ts["P_comp_W"] / 1e3, color=col, lw=0.8, label=_LABELS[name])
+        ax[1].plot(t, ts["P_EDF_W"], color=col, lw=0.8, label=f"P_EDF {_LABELS[name]}")
+        ax[1].plot(t, ts["P_blower_W"], color=col, lw=0.8, ls="--", label=f"P_blower {_LABELS[name]}")
+        ax[2].plot(t, ts["T_cab_C"], color=col, lw=0.9, label=f"T_cab {_LABELS[name]}")
+        ax[2].plot(t, ts["T_discharge_C"], color=col, lw=0.6, ls="--")
+        ax[3].plot(t, np.cumsum(ts["P_comp_W"] + ts["P_EDF_W"]) * dt / 1e3, color=col, lw=1.0,
+                   label=f"E_tot {_LABELS[name]}")
+        ax[3].plot(t, np.cumsum(ts["P_comp_W"] + ts["P_EDF_W"] + ts["P_blower_W"]) * dt / 1e3, color=col,
+                   lw=0.8, ls="--")
+    ax[0].set_ylabel("P_comp [kW]")
+    ax[0].legend(fontsize=7)
+    ax[1].set_ylabel("[W]")
+    ax[1].legend(fontsize=6, ncol=2)
+    ax[2].set_ylabel("T_cab (—), T_discharge (--) [°C]")
+    ax[2].legend(fontsize=7)
+    ax[3].set_ylabel("E_tot (—), E_all (--) [kJ]")
+    ax[3].legend(fontsize=7)
+    ax[3].set_xlabel("time [s]")
+    fig.suptitle("Fig. 10 — A/C energy and temperatures")
+    fig.tight_layout()
+    files["fig10"] = "fig10_energy.png"
+    fig.savefig(out_dir / files["fig10"], dpi=110)
+    plt.close(fig)
+
+    # Fig. 11: solve time of every control iteration
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    for name in names:
+        if name == "benchmark":
+            continue
+        c = runs[name]["ctrl"]
+        ax.semilogy(c["t_s"], c["solve_time_s"], ".", ms=3, color=_COLORS[name],
+                    label=f"{_LABELS[name]} (max {c['solve_time_s'].max() * 1e3:.1f} ms)")
+    ax.axhline(BUDGET_S, color="r", ls="--", label="3 s control period")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("solve time [s]")
+    ax.set_title(f"Fig. 11 — solve time per control iteration ({cfg.backend} backend)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    files["fig11"] = "fig11_solve_time.png"
+    fig.savefig(out_dir / files["fig11"], dpi=110)
+    plt.close(fig)
+    return files
+
+
+def _fmt(x, nd=1):
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}f}"
+
+
+def table_i(summary):
+    """Table I (markdown): this plant's numbers beside the paper's."""
+    rows = ["| | E_DACE [kJ] | E_comp [kJ] | E_EDF [kJ] | E_tot [kJ] | E_blower [kJ] | E_all [kJ] | T_cab final [°C] |",
+            "|---|---|---|---|---|---|---|---|"]
+    for name, s in summary["controllers"].items():
+        p = PAPER_TABLE_I.get(name)
+        dace = f"{s['E_DACE_kJ']:.1f} ({s['E_DACE_vs_benchmark_pct']:+.1f} %)"
+        tot = f"{s['E_tot_kJ']:.1f} ({s['E_tot_vs_benchmark_pct']:+.1f} %)"
+        alle = f"{s['E_all_kJ']:.1f} ({s['E_all_vs_benchmark_pct']:+.1f} %)"
+        rows.append(f"| **{_LABELS[name]}** — this plant | {dace} | {s['E_comp_kJ']:.1f} | {s['E_EDF_kJ']:.1f} | "
+                    f"{tot} | {s['E_blower_kJ']:.1f} | {alle} | {s['T_cab_final_C']:.2f} |")
+        if p:
+            pb = PAPER_TABLE_I["benchmark"]
+            pd = (p["E_DACE_kJ"] / pb["E_DACE_kJ"] - 1) * 100
+            pt = (p["E_tot_kJ"] / pb["E_tot_kJ"] - 1) * 100
+            rows.append(f"| {_LABELS[name]} — paper (ACSim) | {p['E_DACE_kJ']:.1f} ({pd:+.1f} %) | {p['E_comp_kJ']:.1f} | "
+                        f"{p['E_EDF_kJ']:.1f} | {p['E_tot_kJ']:.1f} ({pt:+.1f} %) | not reported | not reported | "
+                        f"{'< 1 °C above benchmark' if name == 'pcs-const' else '—'} |")
+    return "\n".join(rows)
+
+
+def write_report(summary, figures, path, notes=""):
+    """Write ``report.md``: Table I with the paper's numbers, the figures, and the findings.
+
+    Parameters
+    ----------
+    summary : dict
+        From :func:`summarize`.
+    figures : dict
+        From :func:`write_figures`.
+    path : path
+        Target file.
+    notes : str
+        Extra markdown (the findings, measured elsewhere) appended at the end.
+    """
+    s = summary
+    c = s["controllers"]
+    lines = [f"# HIL validation on the plant — paper Sec. IV-B, cycle {s['cycle']}", "",
+             f"Cycle `{s['cycle_source']}`, {s['duration_s']:.0f} s; plant at {s['plant_dt_s']} s, controller every "
+             f"{s['control_period_s']:.0f} s (ZOH); backend `{s['settings']['backend']}`; γ preset "
+             f"`{s['settings']['gamma_preset']}`; speed preview {s['settings']['speed_preview']}.", "",
+             "## Table I", "", table_i(s), "",
+             "E_tot = E_comp + E_EDF as in the paper; E_all adds the HVAC blower "
+             "(P_bl = 250 W·(W_bl/0.15 kg/s)³, fan affinity law; `plant/params.py` `P_bl_max_W`).", ""]
+    lines += ["## Checks", "", "| | ΔE_tot vs benchmark | ΔE_all vs benchmark | ΔE_DACE | T_cab final − benchmark | "
+              "max T_cab − benchmark | DACP RMSE vs target | violations | solve median / max |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for name, x in c.items():
+        solve = ("—" if x["solve_us_median"] is None
+                 else f"{x['solve_us_median'] / 1e3:.2f} / {x['solve_us_max'] / 1e3:.2f} ms")
+        lines.append(f"| {_LABELS[name]} | {x['E_tot_vs_benchmark_pct']:+.2f} % | {x['E_all_vs_benchmark_pct']:+.2f} % | "
+                     f"{x['E_DACE_vs_benchmark_pct']:+.2f} % | {x['T_cab_final_above_benchmark_C']:+.2f} K | "
+                     f"{x['T_cab_max_above_benchmark_C']:+.2f} K | {x['dacp_rmse_W']:.0f} W | "
+                     f"{x['constraint_violations']} | {solve} |")
+    names = list(c)
+    if all(n in c for n in ("benchmark", "pcs-const", "pcs-speed")):
+        e = [c[n]["E_tot_kJ"] for n in ("benchmark", "pcs-const", "pcs-speed")]
+        ea = [c[n]["E_all_kJ"] for n in ("benchmark", "pcs-const", "pcs-speed")]
+        lines += ["", f"Paper ordering E_tot(benchmark) > E_tot(pcs-const) > E_tot(pcs-speed): "
+                  f"**{'holds' if e[0] > e[1] > e[2] else 'does not hold'}** on this plant "
+                  f"({e[0]:.1f} / {e[1]:.1f} / {e[2]:.1f} kJ); with the blower (E_all): "
+                  f"**{'holds' if ea[0] > ea[1] > ea[2] else 'does not hold'}** ({ea[0]:.1f} / {ea[1]:.1f} / {ea[2]:.1f} kJ)."]
+    if "pcs-const" in c:
+        x = c["pcs-const"]
+        ok_d = abs(x["E_DACE_vs_benchmark_pct"]) <= 1.5
+        ok_t = x["T_cab_final_above_benchmark_C"] < 1.0
+        lines.append(f"pcs-const: E_DACE within ±1.5 % of the benchmark: **{'yes' if ok_d else 'no'}** "
+                     f"({x['E_DACE_vs_benchmark_pct']:+.2f} %); final cabin less than 1 °C above: "
+                     f"**{'yes' if ok_t else 'no'}** ({x['T_cab_final_above_benchmark_C']:+.2f} K).")
+    lines += ["", "## Figures", ""]
+    caps = {"fig8": "Fig. 8 — key control variables vs benchmark", "fig9": "Fig. 9 — β vs speed",
+            "fig10": "Fig. 10 — energies and temperatures", "fig11": "Fig. 11 — solve time vs the 3 s budget"}
+    for key, fname in figures.items():
+        lines += [f"![{caps[key]}]({fname})", "", f"*{caps[key]}*", ""]
+    lines += ["## Settings", "", "```json", json.dumps(s["settings"], indent=2, default=str), "```", ""]
+    if notes:
+        lines += [notes, ""]
+    del names
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write("\n".join(lines))
+
+
+def _phase_energy(ts, t_split_s, dt_s=DEFAULT_PARAMS.dt_s):
+    """E_tot and E_DACE (kJ) before and after ``t_split_s``."""
+    i = int(round(t_split_s / dt_s))
+    p = ts["P_comp_W"] + ts["P_EDF_W"]
+    return {"E_tot_early_kJ": float(p[:i].sum() * dt_s / 1e3), "E_tot_late_kJ": float(p[i:].sum() * dt_s / 1e3),
+            "E_DACE_early_kJ": float(ts["DACP_W"][:i].sum() * dt_s / 1e3),
+            "E_DACE_late_kJ": float(ts["DACP_W"][i:].sum() * dt_s / 1e3)}
+
+
+def findings(summary, result, t_split_s=120.0):
+    """Markdown: what matches the paper, what differs and why (numbers from this run)."""
+    c = summary["controllers"]
+    runs = result["runs"]
+    lines = ["## What matches the paper, what differs, and why", ""]
+    if "benchmark" not in c:
+        return ""
+    b = c["benchmark"]
+    pb = PAPER_TABLE_I["benchmark"]
+    lines.append(f"* **Benchmark.** E_DACE {b['E_DACE_kJ']:.0f} kJ (paper {pb['E_DACE_kJ']:.0f}), E_tot "
+                 f"{b['E_tot_kJ']:.0f} kJ (paper {pb['E_tot_kJ']:.0f}): the plant was calibrated towards the paper's "
+                 f"benchmark row (`plant/README.md`); the benchmark ATC is not tuned here.")
+    ph = {n: _phase_energy(runs[n]["ts"], t_split_s) for n in c}
+    for name in ("pcs-const", "pcs-speed"):
+        if name not in c:
+            continue
+        x = c[name]
+        d_early = ph[name]["E_tot_early_kJ"] - ph["benchmark"]["E_tot_early_kJ"]
+        d_late = ph[name]["E_tot_late_kJ"] - ph["benchmark"]["E_tot_late_kJ"]
+        dd_early = ph[name]["E_DACE_early_kJ"] - ph["benchmark"]["E_DACE_early_kJ"]
+        dd_late = ph[name]["E_DACE_late_kJ"] - ph["benchmark"]["E_DACE_late_kJ"]
+        lines.append(
+            f"* **{_LABELS[name]}.** ΔE_tot {x['E_tot_vs_benchmark_pct']:+.2f} % (E_all {x['E_all_vs_benchmark_pct']:+.2f} %), "
+            f"ΔE_DACE {x['E_DACE_vs_benchmark_pct']:+.2f} %. Of the E_tot difference, {d_early:+.1f} kJ fall in the "
+            f"first {t_split_s:.0f} s (pull-down; ΔE_DACE there {dd_early:+.1f} kJ) and {d_late:+.1f} kJ after "
+            f"(ΔE_DACE {dd_late:+.1f} kJ). Mean wall temperature {x['mean_T_evap_C']:.2f} °C (benchmark "
+            f"{b['mean_T_evap_C']:.2f} °C), mean blower flow {x['mean_W_bl_kgps']:.4f} kg/s (benchmark "
+            f"{b['mean_W_bl_kgps']:.4f}), latent heat removed {x['E_latent_kJ']:.0f} kJ (benchmark {b['E_latent_kJ']:.0f}); "
+            f"blower energy {x['E_blower_kJ']:.1f} kJ (benchmark {b['E_blower_kJ']:.1f}).")
+    if all(n in c for n in ("benchmark", "pcs-const", "pcs-speed")):
+        e = [c[n]["E_tot_kJ"] for n in ("benchmark", "pcs-const", "pcs-speed")]
+        if e[0] > e[1] > e[2]:
+            lines.append("* **Ordering.** The paper's ordering holds on this plant.")
+        else:
+            lines.append("* **Ordering.** The paper's ordering does not hold on this plant; see the analysis below.")
+    return "\n".join(lines)
