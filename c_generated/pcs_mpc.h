@@ -34,7 +34,7 @@ extern "C" {
  * The planned sequences and the predictions are written for every status
  * (predictions are 0 when the inputs were invalid).
  *
- * Problem digest: fa0a387034e667cf44ca9ae08b6602307fd1be8efb8794e761afd7d8ec82a2e5
+ * Problem digest: 3b035670a2db76c147ce9f4da459a4761d154141c86469e897eae20dc76a9168
  * CasADi: 3.8.2
  */
 
@@ -192,6 +192,7 @@ typedef struct pcs_qp_workspace {
     pcs_real ub[PCS_QP_N];
     pcs_real C[PCS_QP_M1 * PCS_QP_N]; /* one-sided rows C x >= b (row-major) */
     pcs_real b[PCS_QP_M1];
+    int row_len[PCS_QP_M1]; /* row r is zero in columns [row_len[r], PCS_QP_N - 1) */
     pcs_real x[PCS_QP_N]; /* solution */
     pcs_real J[PCS_QP_N * PCS_QP_N]; /* Goldfarb-Idnani basis, J J' = H^-1 */
     pcs_real R[PCS_QP_N * PCS_QP_N]; /* upper-triangular factor of the active normals */
@@ -230,7 +231,7 @@ typedef struct pcs_workspace {
     pcs_real sqp_grad[PCS_NV]; /* SQP: gradient */
     pcs_real sqp_H[PCS_NV * PCS_NV]; /* SQP: Gauss-Newton Hessian (column-major) */
     pcs_real sqp_g[PCS_NG]; /* SQP: constraints */
-    pcs_real sqp_jac[PCS_NG * PCS_NV]; /* SQP: constraint Jacobian (column-major) */
+    pcs_real sqp_jac[PCS_NG * PCS_NV]; /* SQP: constraint Jacobian, transposed (row i contiguous) */
     pcs_real sqp_D[PCS_NV]; /* SQP: variable scaling */
     pcs_qp_workspace qp; /* SQP: QP solver workspace */
     const pcs_real * arg[PCS_SZ_ARG]; /* CasADi argument pointers */

@@ -92,7 +92,7 @@ const pcs_calibration pcs_calibration_default = {
     0.05,
     2.0,
     10.0,
-    2.0,
+    4.0,
     1000000.0,
     100.0
 };
@@ -127,3 +127,5 @@ const pcs_real pcs_g_scale[30] = {
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0
 };
+
+const double pcs_sqp_step_tol = 1e-06;

@@ -7,6 +7,9 @@
  * moves primal x along z = J2 J2' n_p and the multipliers u along
  * r = R^-1 J1' n_p, adding p (full step) or dropping a blocking active
  * constraint (partial step).  Constraints are one-sided, c'x >= b:
+ * (a general row r has nonzeros in columns [0, row_len[r]) and in the
+ * last column only: the SQP's state rows are causal in the inputs and
+ * the last variable is the slack)
  *   index i < n        : x_i >= lb_i
  *   index n <= i < 2n  : -x_(i-n) >= -ub_(i-n)
  *   index 2n + r       : C_r x >= b_r
@@ -71,13 +74,19 @@ static pcs_real slack(const pcs_qp_workspace *qp, int i, const pcs_real *x)
         return qp->ub[i - N] - x[i - N];
     }
     {
-        const pcs_real *c = qp->C + (i - 2 * N) * N;
-        pcs_real s = -qp->b[i - 2 * N];
+        const int r = i - 2 * N;
+        const pcs_real *c = qp->C + r * N;
+        const int len = qp->row_len[r];
+        pcs_real s0 = 0, s1 = 0;
         int k;
-        for (k = 0; k < N; ++k) {
-            s += c[k] * x[k];
+        for (k = 0; k + 1 < len; k += 2) {
+            s0 += c[k] * x[k];
+            s1 += c[k + 1] * x[k + 1];
         }
-        return s;
+        if (k < len) {
+            s0 += c[k] * x[k];
+        }
+        return s0 + s1 + c[N - 1] * x[N - 1] - qp->b[r];
     }
 }
 
@@ -94,14 +103,20 @@ static void jt_normal(const pcs_qp_workspace *qp, int i, pcs_real *out)
         return;
     }
     {
-        const pcs_real *c = qp->C + (i - 2 * N) * N;
+        const int r = i - 2 * N;
+        const pcs_real *c = qp->C + r * N;
+        const int len = qp->row_len[r];
         for (j = 0; j < N; ++j) {
             const pcs_real *col = qp->J + j * N;
-            pcs_real s = 0;
-            for (k = 0; k < N; ++k) {
-                s += col[k] * c[k];
+            pcs_real s0 = col[N - 1] * c[N - 1], s1 = 0;
+            for (k = 0; k + 1 < len; k += 2) {
+                s0 += col[k] * c[k];
+                s1 += col[k + 1] * c[k + 1];
             }
-            out[j] = s;
+            if (k < len) {
+                s0 += col[k] * c[k];
+            }
+            out[j] = s0 + s1;
         }
     }
 }
@@ -116,47 +131,61 @@ static pcs_real normal_dot(const pcs_qp_workspace *qp, int i, const pcs_real *z)
         return -z[i - N];
     }
     {
-        const pcs_real *c = qp->C + (i - 2 * N) * N;
-        pcs_real s = 0;
+        const int r = i - 2 * N;
+        const pcs_real *c = qp->C + r * N;
+        const int len = qp->row_len[r];
+        pcs_real s = c[N - 1] * z[N - 1];
         int k;
-        for (k = 0; k < N; ++k) {
+        for (k = 0; k < len; ++k) {
             s += c[k] * z[k];
         }
         return s;
     }
 }
 
-/* Cholesky H = L L' in place (lower triangle), then J = L^-T.  0 on success. */
+/* Cholesky H = L L' in place (lower triangle, column-major, left-looking
+   with contiguous column updates), then J = L^-T.  0 on success. */
 static int factor(pcs_qp_workspace *qp)
 {
     pcs_real *H = qp->H, *J = qp->J;
     int i, j, k;
     for (j = 0; j < N; ++j) {
-        pcs_real s = AT(H, j, j);
+        pcs_real *cj = H + j * N;
+        pcs_real piv;
         for (k = 0; k < j; ++k) {
-            s -= AT(H, j, k) * AT(H, j, k);
+            const pcs_real *ck = H + k * N;
+            const pcs_real a = ck[j];
+            for (i = j; i < N; ++i) {
+                cj[i] -= ck[i] * a;
+            }
         }
-        if (!(s > 0)) {
+        if (!(cj[j] > 0)) {
             return -1;
         }
-        s = QP_SQRT(s);
-        AT(H, j, j) = s;
-        for (i = j + 1; i < N; ++i) {
-            pcs_real t = AT(H, i, j);
-            for (k = 0; k < j; ++k) {
-                t -= AT(H, i, k) * AT(H, j, k);
-            }
-            AT(H, i, j) = t / s;
+        piv = QP_SQRT(cj[j]);
+        for (i = j; i < N; ++i) {
+            cj[i] /= piv;
         }
     }
-    /* J = L^-T: solve L' J = I column by column (J upper triangular). */
-    for (j = 0; j < N; ++j) {
-        for (i = N - 1; i >= 0; --i) {
-            pcs_real t = (i == j) ? (pcs_real)1 : (pcs_real)0;
-            for (k = i + 1; k < N; ++k) {
-                t -= AT(H, k, i) * AT(J, k, j);
+    /* Columns of J = L^-T are the rows of L^-1:
+       J[:,i] = (e_i - sum_{k<i} L[i,k] J[:,k]) / L[i,i]; J[:,k] is zero below row k. */
+    for (i = 0; i < N; ++i) {
+        pcs_real *ji = J + i * N;
+        const pcs_real inv = 1 / AT(H, i, i);
+        for (k = 0; k < N; ++k) {
+            ji[k] = 0;
+        }
+        ji[i] = 1;
+        for (k = 0; k < i; ++k) {
+            const pcs_real *jk = J + k * N;
+            const pcs_real a = AT(H, i, k);
+            int r;
+            for (r = 0; r <= k; ++r) {
+                ji[r] -= a * jk[r];
             }
-            AT(J, i, j) = t / AT(H, i, i);
+        }
+        for (k = 0; k <= i; ++k) {
+            ji[k] *= inv;
         }
     }
     return 0;
@@ -244,19 +273,21 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
         return PCS_QP_RC_NOT_CONVEX;
     }
     /* unconstrained minimiser x = -J J' g */
-    for (j = 0; j < N; ++j) {
+    for (j = 0; j < N; ++j) { /* J is upper triangular here */
         pcs_real s = 0;
-        for (k = 0; k < N; ++k) {
+        for (k = 0; k <= j; ++k) {
             s += AT(qp->J, k, j) * qp->g[k];
         }
         d[j] = s;
     }
     for (k = 0; k < N; ++k) {
-        pcs_real s = 0;
-        for (j = 0; j < N; ++j) {
-            s += AT(qp->J, k, j) * d[j];
+        x[k] = 0;
+    }
+    for (j = 0; j < N; ++j) { /* x = -J d, column by column */
+        const pcs_real *col = qp->J + j * N;
+        for (k = 0; k <= j; ++k) {
+            x[k] -= col[k] * d[j];
         }
-        x[k] = -s;
     }
     for (;;) {
         /* Step 1: the most violated constraint (scaled by its row norm). */
@@ -290,11 +321,14 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
             }
             jt_normal(qp, p, d);
             for (k = 0; k < N; ++k) {
-                pcs_real s = 0;
-                for (j = q; j < N; ++j) {
-                    s += AT(qp->J, k, j) * d[j];
+                z[k] = 0;
+            }
+            for (j = q; j < N; ++j) { /* z = J2 d2, column by column */
+                const pcs_real *col = qp->J + j * N;
+                const pcs_real dj = d[j];
+                for (k = 0; k < N; ++k) {
+                    z[k] += col[k] * dj;
                 }
-                z[k] = s;
             }
             for (j = q - 1; j >= 0; --j) {
                 pcs_real s = d[j];

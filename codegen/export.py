@@ -190,6 +190,7 @@ def _problem_header(problem, nlp, sizes):
             ("pcs_real", "ub", "PCS_QP_N", ""),
             ("pcs_real", "C", "PCS_QP_M1 * PCS_QP_N", "one-sided rows C x >= b (row-major)"),
             ("pcs_real", "b", "PCS_QP_M1", ""),
+            ("int", "row_len", "PCS_QP_M1", "row r is zero in columns [row_len[r], PCS_QP_N - 1)"),
             ("pcs_real", "x", "PCS_QP_N", "solution"),
             ("pcs_real", "J", "PCS_QP_N * PCS_QP_N", "Goldfarb-Idnani basis, J J' = H^-1"),
             ("pcs_real", "R", "PCS_QP_N * PCS_QP_N", "upper-triangular factor of the active normals"),
@@ -228,7 +229,7 @@ def _problem_header(problem, nlp, sizes):
             ("pcs_real", "sqp_grad", "PCS_NV", "SQP: gradient"),
             ("pcs_real", "sqp_H", "PCS_NV * PCS_NV", "SQP: Gauss-Newton Hessian (column-major)"),
             ("pcs_real", "sqp_g", "PCS_NG", "SQP: constraints"),
-            ("pcs_real", "sqp_jac", "PCS_NG * PCS_NV", "SQP: constraint Jacobian (column-major)"),
+            ("pcs_real", "sqp_jac", "PCS_NG * PCS_NV", "SQP: constraint Jacobian, transposed (row i contiguous)"),
             ("pcs_real", "sqp_D", "PCS_NV", "SQP: variable scaling"),
             ("pcs_qp_workspace", "qp", None, "SQP: QP solver workspace"),
             ("const pcs_real *", "arg", "PCS_SZ_ARG", "CasADi argument pointers"),
@@ -321,6 +322,7 @@ def _problem_data(problem, nlp):
         f"const double pcs_ipopt_tol = {w.c_number(problem.ipopt_tol)};",
         f"const int pcs_ipopt_max_iter = {problem.ipopt_max_iter};",
         w.c_array("pcs_real", "pcs_g_scale", _g_scale(problem, nlp)),
+        f"const double pcs_sqp_step_tol = {w.c_number(problem.sqp.step_tol)};",
     ]
     return "\n\n".join(parts) + "\n"
 

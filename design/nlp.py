@@ -49,7 +49,8 @@ class Nlp:
         ``nlp_f(v,p)->f``, ``nlp_grad_f(v,p)->(f,grad)``, ``nlp_g(v,p)->g``,
         ``nlp_jac_g(v,p)->(g,jac)``, ``nlp_hess_l(v,p,sigma,lam)->tril(H)``,
         ``predict(v,p)->(T_evap, W_bl, DACP, paper_cost)``,
-        ``sqp_eval(v,p)->(f, grad, H_gn, g, jac_g)`` (dense, column-major).
+        ``sqp_eval(v,p)->(f, grad, H_gn, g, jac_g_T)`` (dense, column-major;
+        the Jacobian transposed so each constraint's row is contiguous).
     """
 
     v: ca.SX
@@ -125,8 +126,8 @@ def build_nlp(problem):
 
     fn = {
         "sqp_eval": ca.Function(
-            "pcs_sqp_eval", [v, p], [f, grad, ca.densify(h_gn), g, ca.densify(jac)],
-            ["v", "p"], ["f", "grad", "H_gn", "g", "jac_g"],
+            "pcs_sqp_eval", [v, p], [f, grad, ca.densify(h_gn), g, ca.densify(jac.T)],
+            ["v", "p"], ["f", "grad", "H_gn", "g", "jac_g_T"],
         ),
         "nlp_f": ca.Function("pcs_nlp_f", [v, p], [f], ["v", "p"], ["f"]),
         "nlp_grad_f": ca.Function("pcs_nlp_grad_f", [v, p], [f, grad], ["v", "p"], ["f", "grad"]),

@@ -134,13 +134,17 @@ class SqpOptions:
         Quadratic slack penalty, W per unit^2 (keeps the QP strictly convex).
     W_unit : float
         Air-flow violation that counts as one unit, kg/s.
+    step_tol : float
+        The SQP stops before K iterations once the largest scaled step
+        (fraction of dW_bl_max or of the target span) is below this.
     """
 
-    iterations: int = 2
+    iterations: int = 4
     qp_max_iter: int = 60
     soft_penalty: float = 1e6
     soft_l2: float = 100.0
     W_unit: float = 0.01
+    step_tol: float = 1e-6
 
 
 def _param_fields(n):
@@ -249,6 +253,7 @@ class MpcProblem:
         _positive("sqp.soft_penalty", q.soft_penalty)
         _positive("sqp.soft_l2", q.soft_l2)
         _positive("sqp.W_unit", q.W_unit)
+        _positive("sqp.step_tol", q.step_tol)
         _positive("ipopt_tol", self.ipopt_tol)
         if not isinstance(self.ipopt_max_iter, int) or self.ipopt_max_iter < 1:
             raise ProblemError(f"field 'ipopt_max_iter': must be a positive integer")

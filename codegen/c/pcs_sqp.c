@@ -14,7 +14,8 @@
  *   s.t. lbv - v <= D x <= ubv - v                      (hard: actuators, rates)
  *        lbg <= g + Jg D x  (+/- s * g_scale)  <= ubg   (soft: states)
  *
- * then takes the full step v += D x.  The state constraints are softened
+ * then takes the full step v += D x.  K is a cap: the loop stops early once
+ * the scaled step is below pcs_sqp_step_tol (converged).  The state constraints are softened
  * by the exact (L-infinity) penalty so every QP is feasible; the actuator
  * and rate bounds stay hard.
  */
@@ -50,21 +51,22 @@ static int eval_sqp(pcs_workspace *ws, const pcs_real *v)
     return pcs_sqp_eval(ws->arg, ws->res, ws->iw, ws->w, 0);
 }
 
-/* Fill the QP of one SQP iteration at v (scaling D in ws->sqp_D). */
+/* Fill the QP of one SQP iteration at v (scaling D in ws->sqp_D).
+   sqp_jac holds the constraint Jacobian transposed (row i contiguous). */
 static void build_qp(pcs_workspace *ws, const pcs_real *v)
 {
     pcs_qp_workspace *qp = &ws->qp;
     const pcs_real *D = ws->sqp_D;
     const int n = PCS_QP_N, s_ix = PCS_NV;
     int i, j, row = 0;
-    for (j = 0; j < n; ++j) {
-        for (i = 0; i < n; ++i) {
-            pcs_real h = 0;
-            if (i < PCS_NV && j < PCS_NV) {
-                h = D[i] * ws->sqp_H[j * PCS_NV + i] * D[j];
-            }
-            qp->H[j * n + i] = h;
+    for (j = 0; j < PCS_NV; ++j) {
+        const pcs_real *hj = ws->sqp_H + j * PCS_NV;
+        pcs_real *qj = qp->H + j * n;
+        for (i = 0; i < PCS_NV; ++i) {
+            qj[i] = D[i] * hj[i] * D[j];
         }
+        qj[s_ix] = 0;
+        qp->H[s_ix * n + j] = 0;
     }
     qp->H[s_ix * n + s_ix] = (pcs_real)ws->calib.soft_l2;
     for (j = 0; j < PCS_NV; ++j) {
@@ -77,11 +79,16 @@ static void build_qp(pcs_workspace *ws, const pcs_real *v)
     qp->ub[s_ix] = PCS_QP_INF;
     /* one-sided soft rows: c'x >= b */
     for (i = 0; i < PCS_NG; ++i) {
-        const pcs_real sc = pcs_g_scale[i];
-        int side;
+        const pcs_real *jr = ws->sqp_jac + i * PCS_NV;
+        int side, len = 0;
+        for (j = 0; j < PCS_NV; ++j) {
+            if (jr[j] != 0) {
+                len = j + 1;
+            }
+        }
         for (side = 0; side < 2; ++side) {
             pcs_real bound = side == 0 ? ws->lbg[i] : ws->ubg[i];
-            pcs_real sign = side == 0 ? (pcs_real)1 : (pcs_real)-1;
+            pcs_real f = (side == 0 ? (pcs_real)1 : (pcs_real)-1) / pcs_g_scale[i];
             pcs_real *c;
             if ((side == 0 && bound <= -(pcs_real)PCS_INF) || (side == 1 && bound >= (pcs_real)PCS_INF)) {
                 continue;
@@ -90,16 +97,21 @@ static void build_qp(pcs_workspace *ws, const pcs_real *v)
                 return; /* cannot happen: PCS_QP_M1 counts the finite bounds */
             }
             c = qp->C + row * n;
-            for (j = 0; j < PCS_NV; ++j) {
-                c[j] = sign * ws->sqp_jac[j * PCS_NG + i] * D[j] / sc;
+            for (j = 0; j < len; ++j) {
+                c[j] = f * jr[j] * D[j];
+            }
+            for (; j < PCS_NV; ++j) {
+                c[j] = 0;
             }
             c[s_ix] = 1;
-            qp->b[row] = sign * (bound - ws->sqp_g[i]) / sc;
+            qp->row_len[row] = len;
+            qp->b[row] = f * (bound - ws->sqp_g[i]);
             ++row;
         }
     }
     for (; row < PCS_QP_M1; ++row) { /* unused rows (none for this problem) */
         memset(qp->C + row * n, 0, sizeof(pcs_real) * (size_t)n);
+        qp->row_len[row] = 0;
         qp->b[row] = -PCS_QP_INF;
     }
 }
@@ -108,7 +120,7 @@ int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real 
 {
     const int K = (int)ws->calib.sqp_iter;
     int it, j;
-    pcs_real f = 0;
+    pcs_real f = 0, step;
     for (j = 0; j < PCS_NV; ++j) {
         ws->sqp_D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max : ws->calib.T_targ_max - ws->calib.T_targ_min);
     }
@@ -127,11 +139,17 @@ int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real 
         if (rc != PCS_QP_RC_OK) {
             return PCS_STATUS_SOLVER_FAILED;
         }
+        step = 0;
         for (j = 0; j < PCS_NV; ++j) {
             pcs_real x = v[j] + ws->sqp_D[j] * ws->qp.x[j];
+            pcs_real a = ws->qp.x[j] < 0 ? -ws->qp.x[j] : ws->qp.x[j];
             v[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
+            step = a > step ? a : step;
         }
         *iterations = it + 1;
+        if (step < (pcs_real)pcs_sqp_step_tol) {
+            break; /* converged: K is a cap, not a quota */
+        }
     }
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
