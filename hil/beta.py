@@ -10,18 +10,24 @@ given numerically; the one used here is a smooth, monotone map
 
 clipped to [1 − a, 1 + a], with ``v`` the previewed speed in km/h.
 
-Defaults and how they were tuned (``docs`` of the choice, measured in
-``out/`` runs recorded in the HIL report):
+Defaults and how they were tuned (SC03, sqp backend, perfect preview,
+evaporator target 3-10 degC; ΔE_tot of pcs-speed vs the benchmark, with
+pcs-const at −4.50 % / ΔE_DACE −0.82 % for reference):
 
-* ``v₀ = 35 km/h``: near the SC03 mean running speed (SC03: 0–88 km/h,
-  mean 34.8 km/h over the cycle), so the scaling is roughly energy-neutral
-  over the cycle (the paper's pcs-speed gives +1.0 % E_DACE);
-* ``s = 15 km/h``: the map saturates between standstill and ~60 km/h, the
-  range where this plant's E_tot falls most with speed (the plant's speed
-  study: −14.4 % from 0 to 90 km/h);
-* ``a = 0.10``: ±10 % of the target; larger amplitudes moved more DACE out
-  of the idle phases but degraded comfort tracking (DACP RMSE) without
-  further E_tot gains on this plant (see the report's tuning note).
+* shape: ``v₀ = 35 km/h`` is near SC03's mean speed (34.8 km/h), so the
+  scaling is roughly neutral in cooling energy over the cycle (the paper's
+  pcs-speed gives +1.0 % E_DACE); ``s = 15 km/h`` saturates the map
+  between standstill and ~60 km/h, where this plant's E_tot falls most with
+  speed (plant speed study: −14.4 % from 0 to 90 km/h);
+* amplitude sweep at v₀ = 35: a = 0.05 → −0.90 % (ΔE_DACE −0.66 %),
+  a = 0.10 → −0.41 % (−0.52 %), a = 0.15 → +0.43 % (−0.37 %);
+* mid-speed sweep at a = 0.10: v₀ = 30 → +1.30 % (ΔE_DACE +0.62 %),
+  40 → −2.22 % (−1.76 %), 45 → −4.09 % (−3.07 %): the apparent savings at
+  high v₀ are less cooling (the cabin ends 0.4-0.6 K warmer), not load
+  shifting;
+* chosen: a = 0.05, v₀ = 35 km/h, s = 15 km/h, the best E_tot among the
+  settings that keep E_DACE within 1 % of pcs-const.  No setting tried
+  beats pcs-const on this plant; the HIL report explains why.
 """
 
 from dataclasses import dataclass
@@ -45,7 +51,7 @@ class BetaMap:
         s, width of the transition, km/h.
     """
 
-    amplitude: float = 0.10
+    amplitude: float = 0.05
     v_mid_kmh: float = 35.0
     v_scale_kmh: float = 15.0
 

@@ -88,7 +88,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None):
     t0 = time.perf_counter()
     result = run_hil(cycle, controllers, config, progress=progress)
     wall = time.perf_counter() - t0
-    calib = MpcProblem().calibration()
+    calib = dict(MpcProblem().calibration(), **config.calib)
     summary = summarize(result, calib)
     summary["wall_time_closed_loop_s"] = wall
     summary["settings"]["T_evap_max_policy"] = dataclasses.asdict(config.tbar)
@@ -151,7 +151,7 @@ def register(sub):
     p.add_argument("--preview-horizon", type=int, default=None,
                    help="degraded speed preview: future 3 s steps known (default: the full N_p = 10)")
     p.add_argument("--seed", type=int, default=0, help="seed of the preview noise")
-    p.add_argument("--beta-amplitude", type=float, default=None, help="β map amplitude a (default 0.10)")
+    p.add_argument("--beta-amplitude", type=float, default=None, help="β map amplitude a (default 0.05)")
     p.add_argument("--beta-v-mid", type=float, default=None, help="β map mid speed v0, km/h (default 35)")
     p.add_argument("--beta-v-scale", type=float, default=None, help="β map width s, km/h (default 15)")
     p.add_argument("--bias-gain", type=float, default=0.5, help="DACP model-error filter gain (0 disables)")

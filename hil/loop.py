@@ -51,7 +51,7 @@ from pcs.plant.plant import PlantCommand
 from pcs.plant.run import run_cycle
 
 __all__ = [
-    "CONTROLLERS", "TbarPolicy", "PreviewDegradation", "MpcAdapter", "HilConfig",
+    "CONTROLLERS", "HIL_CALIB", "TbarPolicy", "PreviewDegradation", "MpcAdapter", "HilConfig",
     "benchmark_target", "run_controller", "run_hil", "dew_point_C",
 ]
 
@@ -335,6 +335,14 @@ def benchmark_target(dacp_W, plant_dt_s=DEFAULT_PARAMS.dt_s, Ts_s=3.0):
     return out
 
 
+#: Calibration overrides of the HIL runs (on top of ``MpcProblem().calibration()`` and γ):
+#: the evaporator target is not allowed below the benchmark's fixed 3 degC (paper: 2 degC).
+#: Measured on SC03 (sqp, perfect preview): with 2 degC pcs-const saves 3.7 % E_tot and
+#: pcs-speed loses 2.5 %, because the solution drifts to colder coils that the cost of
+#: eq. (4) cannot tell apart from warm ones (see the report); with 3 degC: -4.5 % / -0.9 %.
+HIL_CALIB = {"T_targ_min": 3.0}
+
+
 @dataclass(frozen=True)
 class HilConfig:
     """Settings of one HIL run (shared by all controllers).
@@ -356,7 +364,8 @@ class HilConfig:
     duration_s : float or None
         Simulated time, s (default: the cycle's).
     calib : dict
-        Further controller calibration overrides (keys of ``MpcProblem.calibration()``).
+        Controller calibration overrides (keys of ``MpcProblem.calibration()``);
+        default :data:`HIL_CALIB`.
     bias_gain : float
         Gain (0..1) of the DACP model-error filter (offset-free tracking); 0 disables it.
     """
@@ -368,7 +377,7 @@ class HilConfig:
     degradation: PreviewDegradation = field(default_factory=PreviewDegradation)
     conditions: dict = field(default_factory=lambda: dict(SC03_CONDITIONS))
     duration_s: float = None
-    calib: dict = field(default_factory=dict)
+    calib: dict = field(default_factory=lambda: dict(HIL_CALIB))
     bias_gain: float = 0.5
 
 

@@ -257,7 +257,8 @@ def write_figures(result, out_dir, calib):
     ax[3].axhline(calib["T_evap_min"], color="r", ls=":", lw=0.8)
     ax[3].set_ylim(-1, 16)
     ax[3].set_ylabel("T_evap [°C]")
-    ax[3].legend(fontsize=7, loc="upper right")
+    if ax[3].get_legend_handles_labels()[0]:
+        ax[3].legend(fontsize=7, loc="upper right")
     for lim in (calib["T_targ_min"], calib["T_targ_max"]):
         ax[4].axhline(lim, color="r", ls=":", lw=0.8)
     ax[4].set_ylabel("T_evap,targ [°C]")

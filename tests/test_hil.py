@@ -152,7 +152,7 @@ def test_beta_map_below_one_slow_above_one_fast():
     v = np.linspace(0, 120, 121)
     beta = b(v)
     assert np.all(np.diff(beta) > 0)
-    assert beta[0] < 0.95 and beta[-1] > 1.05
+    assert beta[0] < 1 - 0.9 * b.amplitude and beta[-1] > 1 + 0.9 * b.amplitude and b.amplitude > 0
     assert b(b.v_mid_kmh) == pytest.approx(1.0)
     assert np.all(np.abs(beta - 1) <= b.amplitude)
     assert np.all(BetaMap(amplitude=0.0)(v) == 1.0)
