@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 # 1. Debian packages (only the missing ones; apt-get needs root or sudo).
-pkgs=(coinor-libipopt-dev cmake pkg-config gcc make python3-venv)
+pkgs=(coinor-libipopt-dev cmake pkg-config gcc make valgrind binutils python3-venv)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -36,6 +36,7 @@ fi
 
 [ "${1:-}" = "--setup-only" ] && exit 0
 
-# 4. The main job.
-.venv/bin/pcs simple-loop --out out/simple-loop
-echo "run.sh: report in out/simple-loop/ (summary.json, fig7_simple_loop.png, timeseries.csv)"
+# 4. The main job: hardware-in-the-loop validation on the physics plant over SC03
+#    (benchmark, pcs-const, pcs-speed; sqp backend), paper Sec. IV-B.
+.venv/bin/pcs simulate --cycle sc03 --out out/simulate-sc03
+echo "run.sh: report in out/simulate-sc03/ (report.md, summary.json, timeseries.csv, fig8-fig11 PNGs)"

@@ -34,7 +34,7 @@ extern "C" {
  * The planned sequences and the predictions are written for every status
  * (predictions are 0 when the inputs were invalid).
  *
- * Problem digest: 3b035670a2db76c147ce9f4da459a4761d154141c86469e897eae20dc76a9168
+ * Problem digest: c003e843aeec44e7644ecfd464b7dfe577692770e7eeb47c551472d17db5b67c
  * CasADi: 3.8.2
  */
 
@@ -67,7 +67,7 @@ typedef double pcs_real;
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
 #define PCS_QP_N 21 /* QP variables: scaled input steps + one slack */
 #define PCS_QP_M1 40 /* QP one-sided soft (state) rows */
-#define PCS_QP_MAX_ITER 60 /* QP active-set changes cap */
+#define PCS_QP_MAX_ITER 100 /* QP active-set changes cap */
 #define PCS_SZ_ARG 4 /* CasADi work size (arg) */
 #define PCS_SZ_RES 5 /* CasADi work size (res) */
 #define PCS_SZ_IW 1 /* CasADi work size (iw) */

@@ -140,7 +140,7 @@ class SqpOptions:
     """
 
     iterations: int = 4
-    qp_max_iter: int = 60
+    qp_max_iter: int = 100
     soft_penalty: float = 1e6
     soft_l2: float = 100.0
     W_unit: float = 0.01

@@ -60,8 +60,14 @@ def cmd_simple_loop(args):
 def cmd_bench(args):
     from pcs.bench import dumps, format_table, run_bench
 
+    from pcs.bench import run_instructions
+
     backends = args.backends.split(",") if args.backends else None
-    result = run_bench(backends, n_steps=args.steps, problem=_problem(args), repeats=args.repeats)
+    problem = _problem(args)
+    result = run_bench(backends, n_steps=args.steps, problem=problem, repeats=args.repeats, peer=not args.no_peer)
+    if args.instructions:
+        sqp = [b for b in (backends or ("sqp", "sqp-float")) if b.startswith("sqp")]
+        result["instructions"] = run_instructions(sqp, n_steps=args.steps, problem=problem)
     print(format_table(result))
     with atomic_dir(args.out) as tmp:
         (tmp / "bench.json").write_text(dumps(result))
@@ -94,5 +100,8 @@ def register(sub):
     p.add_argument("--steps", type=int, default=240, help="control steps per loop (default 240)")
     p.add_argument("--repeats", type=int, default=1, help="loops per backend (default 1)")
     p.add_argument("--preset", default=preset, help="gamma preset")
+    p.add_argument("--no-peer", action="store_true", help="skip the CasADi sqpmethod+qrqp peer baseline")
+    p.add_argument("--instructions", action="store_true",
+                   help="also count instructions per step of the sqp backends under valgrind's callgrind")
     p.add_argument("--out", default="out/bench", help="output folder (default out/bench)")
     p.set_defaults(func=cmd_bench)

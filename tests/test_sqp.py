@@ -1,0 +1,135 @@
+"""The ECU backend: fixed-iteration SQP with the dense QP, double and float.
+
+Agreement with the Python Ipopt reference (issue acceptance): cost within
+1e-4 relative, predicted DACP within 1 W and the first dW_bl within 1e-3 of
+its range in >= 99 % of steps, on >= 1000 random feasible cases (cold
+start) and along a >= 200-step closed loop (warm start), for the default K.
+"""
+
+import math
+import subprocess
+
+import numpy as np
+import pytest
+
+from pcs.agreement import TOLERANCES, compare_cases, compare_closed_loop, random_feasible_cases, summarise
+from pcs.bindings import Controller
+from pcs.bindings.controller import library_path
+from pcs.design.status import STATUS_BY_NAME
+from pcs.simple_loop import run_simple_loop, tracking_report
+
+MEAS = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0}
+PREVIEW = {"P_targ": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max": [10.0] * 11}
+
+
+@pytest.fixture(scope="module")
+def sqp(built_lib, problem):
+    with Controller("sqp", problem) as c:
+        yield c
+
+
+def test_default_k_agrees_with_reference_on_1000_random_cases(sqp, problem):
+    cases = random_feasible_cases(problem, 1000, seed=11)
+    s = summarise(compare_cases(sqp, cases))
+    assert s["n"] == 1000
+    assert s["frac_within_all"] >= 0.99, s
+
+
+def test_default_k_agrees_with_reference_along_closed_loop(sqp):
+    s = summarise(compare_closed_loop(sqp, n_steps=240))
+    assert s["n"] == 240
+    assert s["frac_within_all"] >= 0.99, s
+
+
+def test_more_iterations_agree_better(built_lib, problem):
+    cases = random_feasible_cases(problem, 60, seed=5)
+    frac = {}
+    for k in (1, 4):
+        with Controller("sqp", problem, {"sqp_iter": float(k)}) as c:
+            frac[k] = summarise(compare_cases(c, cases))["frac_within_all"]
+    assert frac[1] < 0.5 < 0.95 <= frac[4]
+
+
+@pytest.mark.parametrize("backend", ["sqp", "sqp-float"])
+def test_simplified_loop_tracks_and_holds_every_bound(built_lib, problem, backend):
+    with Controller(backend, problem) as c:
+        run = run_simple_loop(c, problem.gamma)
+        rep = tracking_report(run, c.calib)
+    assert rep["constraint_violations"] == 0
+    assert rep["max_rel_err_after_settle"] < 0.01
+    assert set(np.unique(run["status"])) == {0}
+
+
+def _assert_in_bounds(res, calib, w=None):
+    assert math.isfinite(res.dW_bl) and math.isfinite(res.T_evap_targ)
+    assert abs(res.dW_bl) <= calib["dW_bl_max"] + 1e-7
+    assert calib["T_targ_min"] - 1e-6 <= res.T_evap_targ <= calib["T_targ_max"] + 1e-6
+    if w is not None:
+        assert calib["W_bl_min"] - 1e-6 <= w + res.dW_bl <= calib["W_bl_max"] + 1e-6
+    for arr in (res.dW_plan, res.T_evap_targ_plan, res.T_evap_pred, res.W_bl_pred, res.DACP_pred):
+        assert np.all(np.isfinite(arr))
+    assert np.all(np.abs(res.dW_plan) <= calib["dW_bl_max"] + 1e-7)
+    assert np.all((res.T_evap_targ_plan >= calib["T_targ_min"] - 1e-6) & (res.T_evap_targ_plan <= calib["T_targ_max"] + 1e-6))
+
+
+@pytest.mark.parametrize("backend", ["sqp", "sqp-float"])
+def test_every_output_respects_every_actuator_bound(built_lib, problem, backend):
+    rng = np.random.default_rng(7)
+    specials = [float("nan"), float("inf"), -float("inf"), 1e300, -1e300, 5e-324, 0.0]
+    with Controller(backend, problem) as c:
+        for meas, preview in random_feasible_cases(problem, 150, seed=9):
+            res = c.step(meas, preview)
+            assert res.status == 0
+            _assert_in_bounds(res, c.calib, meas["W_bl"])
+        for _ in range(300):  # adversarial: wide ranges, specials
+            meas = {k: float(rng.choice(specials)) if rng.random() < 0.2 else float(rng.uniform(-100, 100))
+                    for k in MEAS}
+            meas["W_bl"] = float(rng.uniform(-0.2, 0.4)) if rng.random() < 0.7 else meas["W_bl"]
+            preview = {k: [float(rng.choice(specials)) if rng.random() < 0.05 else float(rng.uniform(-50, 5000))
+                           for _ in range(11)] for k in PREVIEW}
+            res = c.step(meas, preview)
+            w_ok = math.isfinite(meas["W_bl"]) and 0.0 <= meas["W_bl"] <= 0.5
+            _assert_in_bounds(res, c.calib, meas["W_bl"] if w_ok and 0.0 <= meas["W_bl"] <= 0.2 else None)
+        assert c.step(MEAS, PREVIEW).status == 0  # and it recovers
+
+
+def test_state_constraints_are_soft(sqp):
+    """T_evap far above its bound: Ipopt finds the problem infeasible; the SQP's
+    slack keeps every QP feasible, and the actuator bounds stay hard."""
+    sqp.reset()
+    res = sqp.step(dict(MEAS, T_evap=40.0), dict(PREVIEW, T_evap_max=[1.0] * 11))
+    assert res.status == STATUS_BY_NAME["OK"]
+    assert res.T_evap_targ == pytest.approx(2.0)  # coldest target: pull the coil down
+    _assert_in_bounds(res, sqp.calib, MEAS["W_bl"])
+    assert sqp.step(MEAS, PREVIEW).status == 0
+
+
+def test_c_replay_matches_reference(built_lib, problem, tmp_path):
+    """Python writes the reference run; the C replay driver checks against it."""
+    from pcs.replay import record_loop, write_replay
+
+    with Controller("casadi", problem) as ref:
+        rows = record_loop(ref, 60)
+    path = tmp_path / "golden.txt"
+    write_replay(rows, path)
+    exe = library_path("sqp").parent / "pcs_sqp_replay"
+    proc = subprocess.run([str(exe), str(path)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert len(proc.stdout.splitlines()) == 60
+
+
+def test_instruction_counts_are_deterministic(built_lib, problem, tmp_path):
+    from pcs.replay import callgrind_per_step, record_loop, write_replay
+
+    with Controller("casadi", problem) as ref:
+        rows = record_loop(ref, 8)
+    path = tmp_path / "r.txt"
+    write_replay(rows, path, with_expected=False)
+    a = callgrind_per_step("sqp", path)
+    b = callgrind_per_step("sqp", path)
+    assert len(a) == 8 and np.all(a > 1000)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_tolerances_are_the_issue_s():
+    assert TOLERANCES == {"cost_rel": 1e-4, "dacp_W": 1.0, "dw_frac": 1e-3}
