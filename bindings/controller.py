@@ -27,7 +27,7 @@ import numpy as np
 
 from pcs.design.nlp import shift_plan
 from pcs.design.problem import CALIB_FIELDS, MpcProblem
-from pcs.design.status import STATUS_BY_NAME, status_message
+from pcs.design.status import FALLBACK_BY_NAME, SAFE_RULE, STATUS_BY_NAME, status_message
 from pcs.errors import BackendError, BuildError
 from pcs.paths import build_dir, c_generated_dir
 
@@ -69,6 +69,10 @@ class StepResult:
         The status message.
     qp_iterations : int
         QP active-set changes (sqp backend).
+    fallback : int
+        Which command of the fallback chain was returned (``PCS_FALLBACK_*``,
+        :data:`pcs.design.status.FALLBACKS`): 0 fresh solution, 1 shifted
+        previous plan, 2 safe rule, 3 hold.
     """
 
     dW_bl: float
@@ -85,6 +89,24 @@ class StepResult:
     solve_time_s: float = 0.0
     message: str = field(default="")
     qp_iterations: int = 0
+    fallback: int = 0
+
+
+def _as_float(x):
+    """``float(x)``, or NaN for anything that is not a real number (None, strings, ...)."""
+    try:
+        return float(x)
+    except (TypeError, ValueError, OverflowError):
+        return math.nan
+
+
+def _as_vector(x):
+    """1-D float array of ``x``, or None when it is not a sequence of real numbers."""
+    try:
+        arr = np.asarray(x, dtype=float).ravel()
+    except (TypeError, ValueError, OverflowError):
+        return None
+    return arr
 
 
 def library_path(backend, lib_dir=None):
@@ -190,21 +212,49 @@ class Controller:
         -------
         StepResult
 
+        Any value is accepted: a measurement that is not a finite number
+        in its range gives ``BAD_MEASUREMENT``, a preview value that is not,
+        or a preview of the wrong length (the C never sees it: the preview
+        is replaced by NaN), gives ``BAD_PREVIEW``; both with a fallback
+        command (``StepResult.fallback``) and the reason in ``message``.
+
         Raises
         ------
         ValueError
-            A missing field, or a preview of the wrong length (names it).
+            A missing field (names it): a programming error, not an input value.
         """
         m = _as_mapping(meas, _MEAS_FIELDS, "measurement")
         pv = _as_mapping(preview, _PREVIEW_FIELDS, "preview")
+        problems = []
         for name in _PREVIEW_FIELDS:
-            arr = np.asarray(pv[name], dtype=float).ravel()
-            if arr.size != self.N + 1:
-                raise ValueError(f"preview field {name!r}: expected {self.N + 1} values (N_p + 1), got {arr.size}")
+            arr = _as_vector(pv[name])
+            if arr is None:
+                problems.append(f"preview field {name!r}: not a sequence of numbers")
+                arr = np.full(self.N + 1, math.nan)
+            elif arr.size != self.N + 1:
+                problems.append(f"preview field {name!r}: expected {self.N + 1} values (N_p + 1), got {arr.size}")
+                arr = np.full(self.N + 1, math.nan)
             pv[name] = arr
         for name in _MEAS_FIELDS:
-            m[name] = float(m[name])
-        return self._impl.step(m, pv)
+            m[name] = _as_float(m[name])
+        res = self._impl.step(m, pv)
+        if problems:
+            res.message = f"{res.message}: {'; '.join(problems)}"
+        return res
+
+    def inject_solver_failure(self, n_steps):
+        """Fault injection (tests only): the next ``n_steps`` optimiser calls fail.
+
+        The C's ``pcs_inject_solver_failure``: each of the next ``n_steps``
+        steps with valid inputs reports ``SOLVER_FAILED`` without running
+        the optimiser, so the fallback chain runs.  ``n_steps <= 0`` clears.
+
+        Parameters
+        ----------
+        n_steps : int
+            Number of optimiser calls to fail.
+        """
+        self._impl.inject_solver_failure(int(n_steps))
 
     def reset(self):
         """Forget the previous plan (next step cold-starts)."""
@@ -273,8 +323,12 @@ class _CBackend:
             dW_plan=arr("dW_plan", n), T_evap_targ_plan=arr("T_evap_targ_plan", n),
             T_evap_pred=arr("T_evap_pred", n + 1), W_bl_pred=arr("W_bl_pred", n + 1),
             DACP_pred=arr("DACP_pred", n + 1), solve_time_s=dt, qp_iterations=out.qp_iterations,
-            message=ffi.string(self.lib.pcs_status_message(out.status)).decode(),
+            message=ffi.string(self.lib.pcs_status_message(out.status)).decode(), fallback=out.fallback,
         )
+
+    def inject_solver_failure(self, n_steps):
+        if self.lib.pcs_inject_solver_failure(self.ws, n_steps) != 0:
+            raise BuildError("pcs_inject_solver_failure: not available (built with -DPCS_NO_FAULT_INJECTION?)")
 
     def reset(self):
         self.lib.pcs_reset(self.ws)
@@ -317,12 +371,39 @@ class _ReferenceBackend:
         self.n = problem.N
         self._counts = [0] * 9
         self._fallback = 0
+        self._inject = 0
         self.reset()
 
     def reset(self):
         c = self.calib
         self.plan = None
+        self.run = 0
         self.t_prev = 0.5 * (c["T_targ_min"] + c["T_targ_max"])
+
+    def inject_solver_failure(self, n_steps):
+        self._inject = max(int(n_steps), 0)
+
+    def _safe_rule(self, m):
+        """Python twin of the C's safe rule (``safe_rule_plan``): inputs (dW, T_targ) per stage."""
+        c, r, sr = self.calib, self.problem.ranges, SAFE_RULE
+
+        def ok(x, rng):
+            return math.isfinite(x) and rng[0] <= x <= rng[1]
+
+        t_targ = min(max(sr["T_evap_targ_C"], c["T_targ_min"]), c["T_targ_max"])
+        dw = np.zeros(self.n)
+        if ok(m["W_bl"], r.W_bl) and ok(m["T_cab"], r.T_cab):
+            x = (m["T_cab"] - sr["T_set_C"] - sr["err_lo_K"]) / (sr["err_hi_K"] - sr["err_lo_K"])
+            goal = sr["W_lo_kgps"] + (sr["W_hi_kgps"] - sr["W_lo_kgps"]) * min(max(x, 0.0), 1.0)
+            goal = min(max(goal, c["W_bl_min"]), c["W_bl_max"])
+            w = m["W_bl"]
+            for i in range(self.n):
+                dw[i] = min(max(goal - w, -c["dW_bl_max"]), c["dW_bl_max"])
+                w += dw[i]
+        v = np.empty(2 * self.n)
+        v[0::2] = dw
+        v[1::2] = t_targ
+        return v
 
     def _inputs_ok(self, m, pv):
         r = self.problem.ranges
@@ -348,14 +429,26 @@ class _ReferenceBackend:
         t0 = time.perf_counter()
         status = self._inputs_ok(m, pv)
         res = None
-        if status == 0:
+        if status == 0 and self._inject > 0:
+            self._inject -= 1
+            status = STATUS_BY_NAME["SOLVER_FAILED"]
+        elif status == 0:
             res = s.solve(dict(m, T_targ_prev=self.t_prev), pv, v0=v0)
             status = res["status"]
             v = res["v"]
             if status <= 1 and not (np.all(np.isfinite(v)) and np.all(v >= s.lbv - 1e-7) and np.all(v <= s.ubv + 1e-7)):
                 status = STATUS_BY_NAME["SOLVER_FAILED"]
         dt = time.perf_counter() - t0
-        v = res["v"] if status <= 1 else v0
+        fallback = FALLBACK_BY_NAME["NONE"]
+        if status <= 1:
+            v = res["v"]
+            self.run = 0
+        else:
+            self.run = min(self.run + 1, self.n)
+            if self.plan is not None and self.run < self.n:
+                v, fallback = v0, FALLBACK_BY_NAME["PLAN"]
+            else:
+                v, fallback = self._safe_rule(m), FALLBACK_BY_NAME["SAFE_RULE"]
         v = np.clip(v, s.lbv, s.ubv)
         dw = v[0::2].copy()
         tt = v[1::2].copy()
@@ -377,7 +470,7 @@ class _ReferenceBackend:
             iterations=res["iterations"] if res else 0,
             cost=res["cost"] if res else 0.0, paper_cost=float(paper),
             dW_plan=dw, T_evap_targ_plan=tt, T_evap_pred=t_evap, W_bl_pred=w_bl, DACP_pred=dacp,
-            solve_time_s=dt, message=status_message(status),
+            solve_time_s=dt, message=status_message(status), fallback=fallback,
         )
 
     def stats(self):

@@ -7,6 +7,11 @@
  * command inside [T_targ_min, T_targ_max] and |dW_bl| <= dW_bl_max, with
  * W_bl + dW_bl kept inside [W_bl_min, W_bl_max] whenever the measured W_bl
  * is trustworthy, and returns a PCS_STATUS_* code.  No allocation, no I/O.
+ *
+ * Fallback chain (out->fallback): fresh solution -> the previous plan
+ * shifted (PLAN, fewer than PCS_NP fallbacks in a row) -> the safe rule
+ * (SAFE_RULE: benchmark blower law on the cabin error, evaporator target
+ * at 3 degC, clipped) -> HOLD (only without a usable workspace).
  */
 #include <math.h>
 #include <stddef.h>
@@ -44,6 +49,9 @@ static int calibration_ok(const pcs_calibration *c)
     }
     return c->c_p > 0.0 && c->alpha > 0.0 && c->rho_dW >= 0.0 && c->rho_dT >= 0.0 &&
            c->W_bl_min >= 0.0 && c->W_bl_min <= c->W_bl_max && c->dW_bl_max > 0.0 &&
+           c->T_targ_min > 0.0 /* freeze protection: the target stays above 0 degC */ &&
+           c->T_targ_max <= pcs_range_hi[PCS_RANGE_T_EVAP] && c->W_bl_max <= pcs_range_hi[PCS_RANGE_W_BL] &&
+           c->dW_bl_max <= pcs_range_hi[PCS_RANGE_W_BL] &&
            c->T_targ_min < c->T_targ_max && c->sqp_iter >= 1.0 && c->sqp_iter <= PCS_SQP_MAX_ITER &&
            c->sqp_iter == floor(c->sqp_iter) && c->soft_penalty > 0.0 && c->soft_l2 > 0.0;
 }
@@ -116,12 +124,54 @@ static void shifted_plan(const pcs_workspace *ws, pcs_real *v)
     }
 }
 
+/* Indices into pcs_safe_rule (pcs_problem_data.c, from pcs.design.status.SAFE_RULE). */
+#define SR_T_SET 0
+#define SR_ERR_LO 1
+#define SR_ERR_HI 2
+#define SR_W_LO 3
+#define SR_W_HI 4
+#define SR_T_TARG 5
+
+/*
+ * The safe rule: the benchmark ATC (pcs.plant.benchmark) simplified to a
+ * continuous law.  Blower flow towards W_lo + (W_hi - W_lo) * clip((T_cab -
+ * T_set - err_lo) / (err_hi - err_lo), 0, 1), clipped to [W_bl_min,
+ * W_bl_max] and moved at most dW_bl_max per stage; held (dW_bl = 0) when
+ * T_cab or W_bl is not trusted.  Evaporator target: the benchmark's fixed
+ * 3 degC clipped to [T_targ_min, T_targ_max].  Needs nothing but the
+ * calibration, so it works whatever the inputs are.
+ */
+static void safe_rule_plan(const pcs_workspace *ws, const pcs_measurement *m, pcs_real *v)
+{
+    const pcs_calibration *c = &ws->calib;
+    const double t_targ = clampd(pcs_safe_rule[SR_T_TARG], c->T_targ_min, c->T_targ_max);
+    int w_ok = finite_in(m->W_bl, pcs_range_lo[PCS_RANGE_W_BL], pcs_range_hi[PCS_RANGE_W_BL]);
+    int t_ok = finite_in(m->T_cab, pcs_range_lo[PCS_RANGE_T_CAB], pcs_range_hi[PCS_RANGE_T_CAB]);
+    double w = w_ok ? m->W_bl : 0.0;
+    double w_goal = w;
+    int i;
+    if (w_ok && t_ok) {
+        double x = (m->T_cab - pcs_safe_rule[SR_T_SET] - pcs_safe_rule[SR_ERR_LO]) /
+                   (pcs_safe_rule[SR_ERR_HI] - pcs_safe_rule[SR_ERR_LO]);
+        x = clampd(x, 0.0, 1.0);
+        w_goal = pcs_safe_rule[SR_W_LO] + (pcs_safe_rule[SR_W_HI] - pcs_safe_rule[SR_W_LO]) * x;
+        w_goal = clampd(w_goal, c->W_bl_min, c->W_bl_max);
+    }
+    for (i = 0; i < PCS_NP; ++i) {
+        double dw = (w_ok && t_ok) ? clampd(w_goal - w, -c->dW_bl_max, c->dW_bl_max) : 0.0;
+        w += dw;
+        v[2 * i] = (pcs_real)dw;
+        v[2 * i + 1] = (pcs_real)t_targ;
+    }
+}
+
 void pcs_reset(pcs_workspace *ws)
 {
     if (ws == NULL || ws->magic != PCS_MAGIC) {
         return;
     }
     ws->have_plan = 0;
+    ws->fallback_run = 0;
     ws->T_targ_prev = 0.5 * (ws->calib.T_targ_min + ws->calib.T_targ_max);
     memset(ws->plan, 0, sizeof(ws->plan));
     ws->qp_iter = 0;
@@ -278,7 +328,8 @@ static double safe_dw(const pcs_calibration *c, double w_meas, int w_trusted, do
 }
 
 static void write_output(pcs_workspace *ws, const pcs_measurement *m, int valid_inputs,
-                         const pcs_real *v, int status, int iterations, pcs_real cost, pcs_output *out)
+                         const pcs_real *v, int status, int fallback, int iterations, pcs_real cost,
+                         pcs_output *out)
 {
     const pcs_calibration *c = &ws->calib;
     int w_trusted = m != NULL && finite_in(m->W_bl, pcs_range_lo[PCS_RANGE_W_BL],
@@ -294,6 +345,7 @@ static void write_output(pcs_workspace *ws, const pcs_measurement *m, int valid_
     out->T_evap_targ = out->T_evap_targ_plan[0];
     out->dW_plan[0] = out->dW_bl;
     out->status = status;
+    out->fallback = fallback;
     out->iterations = iterations;
     out->qp_iterations = ws->qp_iter;
     out->cost = isfinite(cost) ? cost : 0.0;
@@ -340,6 +392,22 @@ static void hold_output(const pcs_measurement *m, int status, pcs_output *out)
     }
     out->dW_plan[0] = out->dW_bl;
     out->status = status;
+    out->fallback = PCS_FALLBACK_HOLD;
+}
+
+int pcs_inject_solver_failure(pcs_workspace *ws, int n_steps)
+{
+#ifdef PCS_NO_FAULT_INJECTION
+    (void)ws;
+    (void)n_steps;
+    return -1;
+#else
+    if (ws == NULL || ws->magic != PCS_MAGIC) {
+        return -1;
+    }
+    ws->inject_fail = n_steps > 0 ? n_steps : 0;
+    return 0;
+#endif
 }
 
 int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview,
@@ -349,6 +417,7 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     pcs_real cost = 0;
     int iterations = 0;
     int status;
+    int fallback = PCS_FALLBACK_NONE;
     int valid;
     if (out == NULL) {
         return PCS_STATUS_NULL_ARGUMENT;
@@ -373,16 +442,36 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
         valid = 1;
         fill_params(ws, meas, preview);
         ws->qp_iter = 0;
-        status = pcs_backend_solve(ws, v, &iterations, &cost);
+#ifndef PCS_NO_FAULT_INJECTION
+        if (ws->inject_fail > 0) {
+            ws->inject_fail--;
+            status = PCS_STATUS_SOLVER_FAILED; /* fault injection: the optimiser is not called */
+        } else
+#endif
+        {
+            status = pcs_backend_solve(ws, v, &iterations, &cost);
+        }
         if (status <= PCS_STATUS_ACCEPTABLE && !plan_ok(ws, v, cost)) {
             status = PCS_STATUS_SOLVER_FAILED;
         }
-        if (status > PCS_STATUS_ACCEPTABLE) {
-            shifted_plan(ws, v); /* fallback: the shifted previous plan */
+        if (status < 0 || status >= PCS_NSTATUS) {
+            status = PCS_STATUS_SOLVER_FAILED; /* a backend code outside the enum */
         }
     }
     if (status > PCS_STATUS_ACCEPTABLE) {
         ws->stats.n_fallback++;
+        if (ws->fallback_run < PCS_NP) {
+            ws->fallback_run++;
+        }
+        if (ws->have_plan && ws->fallback_run < PCS_NP) {
+            fallback = PCS_FALLBACK_PLAN;
+            shifted_plan(ws, v);
+        } else {
+            fallback = PCS_FALLBACK_SAFE_RULE;
+            safe_rule_plan(ws, meas, v);
+        }
+    } else {
+        ws->fallback_run = 0;
     }
     if (status >= 0 && status < PCS_NSTATUS) {
         ws->stats.status_count[status]++;
@@ -392,7 +481,7 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     if (iterations > ws->stats.max_iterations) {
         ws->stats.max_iterations = iterations;
     }
-    write_output(ws, meas, valid, v, status, iterations, cost, out);
+    write_output(ws, meas, valid, v, status, fallback, iterations, cost, out);
     return status;
 }
 

@@ -18,20 +18,39 @@ extern "C" {
  * Units: temperatures degC, air flow kg/s, powers W, c_p J/(kg K),
  * alpha 1/kW^2 (P_comp in W, DACP tracking error in kW).
  *
- * Contract of pcs_step, whatever it is fed (NaN, Inf, out-of-range values,
- * NULL pointers, an uninitialised workspace):
- *   - it returns a PCS_STATUS_* code (also in out->status) and never crashes;
+ * Contract of pcs_step, whatever it is fed (NaN, +-Inf, huge or denormal
+ * values, out-of-range measurements or previews, NULL pointers, calls before
+ * pcs_init or after a rejected pcs_init):
+ *   - it returns a PCS_STATUS_* code (also in out->status), never crashes,
+ *     never loops without bound (every loop has a fixed cap), never reads or
+ *     writes outside its arguments and the workspace, never allocates (sqp);
  *   - the command is finite, T_targ_min <= T_evap_targ <= T_targ_max and
  *     |dW_bl| <= dW_bl_max; when the measured W_bl is finite and inside its
  *     physical range, W_bl + dW_bl is moved into [W_bl_min, W_bl_max] as far
  *     as the rate bound allows (otherwise dW_bl = 0);
- *   - statuses OK and ACCEPTABLE carry a fresh optimiser solution; every
- *     other status carries the fallback: the previous plan shifted one stage
- *     and clipped (hold dW_bl = 0 and T_evap_targ = T_targ_max when there is
- *     none, or before pcs_init);
+ *   - statuses OK and ACCEPTABLE carry a fresh optimiser solution
+ *     (out->fallback = PCS_FALLBACK_NONE); every other status carries a
+ *     fallback, and out->fallback says which, in the order of the chain:
+ *       PLAN      the previous plan shifted one stage, clipped (while fewer
+ *                 than PCS_NP steps in a row fell back);
+ *       SAFE_RULE no usable plan (none yet, or PCS_NP fallbacks in a row):
+ *                 the benchmark's logic simplified -- blower flow towards the
+ *                 benchmark's law on the cabin error (0.07 kg/s at 5 K to
+ *                 0.15 kg/s at 17 K above 23 degC; held when T_cab is not
+ *                 trusted), rate-limited, evaporator target 3 degC, all
+ *                 clipped to the calibration;
+ *       HOLD      the workspace cannot be used (NULL, not initialised):
+ *                 dW_bl = 0, T_evap_targ = T_targ_max of the defaults;
+ *   - freeze protection: pcs_init rejects T_targ_min <= 0 degC, so the target
+ *     sent to the compressor loop is always above the coil's freezing point;
  *   - the next valid call solves normally (a failure never poisons the
  *     workspace).
  * The planned sequences and the predictions are written for every status
+ * (predictions are 0 when the inputs were invalid).
+ *
+ * Fault injection (tests only, off by default): pcs_inject_solver_failure(ws,
+ * n) makes the next n optimiser calls report SOLVER_FAILED without solving;
+ * pcs_init clears it; compiled out (returns -1) with -DPCS_NO_FAULT_INJECTION.
  * (predictions are 0 when the inputs were invalid).
  *
  * Problem digest: c003e843aeec44e7644ecfd464b7dfe577692770e7eeb47c551472d17db5b67c
@@ -103,13 +122,23 @@ typedef double pcs_real;
 enum pcs_status {
     PCS_STATUS_OK = 0, /* solved to tolerance */
     PCS_STATUS_ACCEPTABLE = 1, /* solved to the acceptable tolerance */
-    PCS_STATUS_MAX_ITER = 2, /* optimiser hit its iteration cap; fallback: shifted previous plan */
-    PCS_STATUS_SOLVER_FAILED = 3, /* optimiser failed (infeasible or numerical trouble); fallback: shifted previous plan */
-    PCS_STATUS_BAD_MEASUREMENT = 4, /* a measurement is not finite or outside its physical range; fallback: shifted previous plan */
-    PCS_STATUS_BAD_PREVIEW = 5, /* a preview value is not finite or outside its range; fallback: shifted previous plan */
+    PCS_STATUS_MAX_ITER = 2, /* optimiser hit its iteration cap; fallback (see out->fallback) */
+    PCS_STATUS_SOLVER_FAILED = 3, /* optimiser failed (infeasible or numerical trouble); fallback (see out->fallback) */
+    PCS_STATUS_BAD_MEASUREMENT = 4, /* a measurement is not finite or outside its physical range; fallback (see out->fallback) */
+    PCS_STATUS_BAD_PREVIEW = 5, /* a preview value is not finite or outside its range; fallback (see out->fallback) */
     PCS_STATUS_NOT_INITIALISED = 6, /* workspace not initialised (call pcs_init first); safe hold command */
-    PCS_STATUS_BAD_CALIBRATION = 7, /* calibration inconsistent (bound order, non-positive c_p/alpha, non-finite) */
+    PCS_STATUS_BAD_CALIBRATION = 7, /* calibration inconsistent (bound order, non-positive c_p/alpha, T_targ_min <= 0 degC, non-finite) */
     PCS_STATUS_NULL_ARGUMENT = 8 /* a required pointer argument is NULL */
+};
+
+/*
+ * Which command pcs_step returned (pcs_output.fallback): the fallback chain, in order.
+ */
+enum pcs_fallback {
+    PCS_FALLBACK_NONE = 0, /* fresh optimiser solution */
+    PCS_FALLBACK_PLAN = 1, /* the previous plan shifted one stage and clipped */
+    PCS_FALLBACK_SAFE_RULE = 2, /* safe rule: benchmark blower law on the cabin error (else hold the flow), evaporator target at the benchmark's 3 degC, clipped to the calibration */
+    PCS_FALLBACK_HOLD = 3 /* hold: dW_bl = 0 (rate- and range-safe), evaporator target at its upper bound */
 };
 
 /*
@@ -159,6 +188,7 @@ typedef struct pcs_output {
     double dW_bl; /* command: blower flow increment, kg/s */
     double T_evap_targ; /* command: evaporator temperature target, degC */
     int status; /* PCS_STATUS_* */
+    int fallback; /* PCS_FALLBACK_*: which command of the fallback chain was returned */
     int iterations; /* optimiser iterations this step (Ipopt; SQP: K) */
     int qp_iterations; /* QP active-set changes this step (sqp backend) */
     double cost; /* objective at the solution (incl. move penalty), W */
@@ -239,6 +269,8 @@ typedef struct pcs_workspace {
     int iw[PCS_SZ_IW]; /* CasADi integer work */
     pcs_real w[PCS_SZ_W]; /* CasADi real work */
     void * solver; /* backend handle (Ipopt: IpoptProblem), owned by the workspace */
+    int fallback_run; /* steps in a row that fell back (PLAN until PCS_NP, then SAFE_RULE) */
+    int inject_fail; /* fault injection: optimiser calls still to fail (0 = off) */
 } pcs_workspace;
 
 /* Fill a calibration with the generation-time defaults. */
@@ -261,6 +293,10 @@ const char *pcs_backend_name(void);
 /* sizeof(pcs_workspace) and sizeof(pcs_real) in this build (binding checks). */
 size_t pcs_sizeof_workspace(void);
 int pcs_sizeof_real(void);
+/* Fault injection (tests only): the next n_steps optimiser calls report SOLVER_FAILED
+   without solving (n_steps <= 0 clears).  Returns 0, -1 without an initialised workspace or
+   when compiled with -DPCS_NO_FAULT_INJECTION. */
+int pcs_inject_solver_failure(pcs_workspace *ws, int n_steps);
 /* PCS_CDEF_END */
 
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */

@@ -108,12 +108,12 @@ const double pcs_range_hi[8] = {
 const char *const pcs_status_messages[PCS_NSTATUS] = {
     "solved to tolerance",
     "solved to the acceptable tolerance",
-    "optimiser hit its iteration cap; fallback: shifted previous plan",
-    "optimiser failed (infeasible or numerical trouble); fallback: shifted previous plan",
-    "a measurement is not finite or outside its physical range; fallback: shifted previous plan",
-    "a preview value is not finite or outside its range; fallback: shifted previous plan",
+    "optimiser hit its iteration cap; fallback (see out->fallback)",
+    "optimiser failed (infeasible or numerical trouble); fallback (see out->fallback)",
+    "a measurement is not finite or outside its physical range; fallback (see out->fallback)",
+    "a preview value is not finite or outside its range; fallback (see out->fallback)",
     "workspace not initialised (call pcs_init first); safe hold command",
-    "calibration inconsistent (bound order, non-positive c_p/alpha, non-finite)",
+    "calibration inconsistent (bound order, non-positive c_p/alpha, T_targ_min <= 0 degC, non-finite)",
     "a required pointer argument is NULL"
 };
 
@@ -129,3 +129,7 @@ const pcs_real pcs_g_scale[30] = {
 };
 
 const double pcs_sqp_step_tol = 1e-06;
+
+const double pcs_safe_rule[6] = {
+    23.0, 5.0, 17.0, 0.07, 0.15, 3.0
+};

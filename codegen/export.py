@@ -32,7 +32,7 @@ import casadi as ca
 from pcs.codegen import writers as w
 from pcs.design.nlp import INF, build_nlp
 from pcs.design.problem import CALIB_FIELDS, SQP_MAX_ITER
-from pcs.design.status import STATUSES
+from pcs.design.status import FALLBACKS, SAFE_RULE, STATUSES
 from pcs.errors import BuildError
 from pcs.paths import c_generated_dir
 
@@ -58,20 +58,39 @@ globals.
 Units: temperatures degC, air flow kg/s, powers W, c_p J/(kg K),
 alpha 1/kW^2 (P_comp in W, DACP tracking error in kW).
 
-Contract of pcs_step, whatever it is fed (NaN, Inf, out-of-range values,
-NULL pointers, an uninitialised workspace):
-  - it returns a PCS_STATUS_* code (also in out->status) and never crashes;
+Contract of pcs_step, whatever it is fed (NaN, +-Inf, huge or denormal
+values, out-of-range measurements or previews, NULL pointers, calls before
+pcs_init or after a rejected pcs_init):
+  - it returns a PCS_STATUS_* code (also in out->status), never crashes,
+    never loops without bound (every loop has a fixed cap), never reads or
+    writes outside its arguments and the workspace, never allocates (sqp);
   - the command is finite, T_targ_min <= T_evap_targ <= T_targ_max and
     |dW_bl| <= dW_bl_max; when the measured W_bl is finite and inside its
     physical range, W_bl + dW_bl is moved into [W_bl_min, W_bl_max] as far
     as the rate bound allows (otherwise dW_bl = 0);
-  - statuses OK and ACCEPTABLE carry a fresh optimiser solution; every
-    other status carries the fallback: the previous plan shifted one stage
-    and clipped (hold dW_bl = 0 and T_evap_targ = T_targ_max when there is
-    none, or before pcs_init);
+  - statuses OK and ACCEPTABLE carry a fresh optimiser solution
+    (out->fallback = PCS_FALLBACK_NONE); every other status carries a
+    fallback, and out->fallback says which, in the order of the chain:
+      PLAN      the previous plan shifted one stage, clipped (while fewer
+                than PCS_NP steps in a row fell back);
+      SAFE_RULE no usable plan (none yet, or PCS_NP fallbacks in a row):
+                the benchmark's logic simplified -- blower flow towards the
+                benchmark's law on the cabin error (0.07 kg/s at 5 K to
+                0.15 kg/s at 17 K above 23 degC; held when T_cab is not
+                trusted), rate-limited, evaporator target 3 degC, all
+                clipped to the calibration;
+      HOLD      the workspace cannot be used (NULL, not initialised):
+                dW_bl = 0, T_evap_targ = T_targ_max of the defaults;
+  - freeze protection: pcs_init rejects T_targ_min <= 0 degC, so the target
+    sent to the compressor loop is always above the coil's freezing point;
   - the next valid call solves normally (a failure never poisons the
     workspace).
 The planned sequences and the predictions are written for every status
+(predictions are 0 when the inputs were invalid).
+
+Fault injection (tests only, off by default): pcs_inject_solver_failure(ws,
+n) makes the next n optimiser calls report SOLVER_FAILED without solving;
+pcs_init clears it; compiled out (returns -1) with -DPCS_NO_FAULT_INJECTION.
 (predictions are 0 when the inputs were invalid)."""
 
 
@@ -109,6 +128,11 @@ def _problem_header(problem, nlp, sizes):
         "pcs_status",
         [(f"PCS_STATUS_{name}", code, msg) for code, name, msg in STATUSES],
         "Status of pcs_init / pcs_step.  OK and ACCEPTABLE: fresh solution; others: fallback.",
+    )
+    fallback = w.c_enum(
+        "pcs_fallback",
+        [(f"PCS_FALLBACK_{name}", code, msg) for code, name, msg in FALLBACKS],
+        "Which command pcs_step returned (pcs_output.fallback): the fallback chain, in order.",
     )
     calib_doc = {
         "gamma": "model parameters gamma1..gamma7, eq. (1), (3)",
@@ -157,6 +181,7 @@ def _problem_header(problem, nlp, sizes):
             ("double", "dW_bl", None, "command: blower flow increment, kg/s"),
             ("double", "T_evap_targ", None, "command: evaporator temperature target, degC"),
             ("int", "status", None, "PCS_STATUS_*"),
+            ("int", "fallback", None, "PCS_FALLBACK_*: which command of the fallback chain was returned"),
             ("int", "iterations", None, "optimiser iterations this step (Ipopt; SQP: K)"),
             ("int", "qp_iterations", None, "QP active-set changes this step (sqp backend)"),
             ("double", "cost", None, "objective at the solution (incl. move penalty), W"),
@@ -237,6 +262,8 @@ def _problem_header(problem, nlp, sizes):
             ("int", "iw", "PCS_SZ_IW", "CasADi integer work"),
             ("pcs_real", "w", "PCS_SZ_W", "CasADi real work"),
             ("void *", "solver", None, "backend handle (Ipopt: IpoptProblem), owned by the workspace"),
+            ("int", "fallback_run", None, "steps in a row that fell back (PLAN until PCS_NP, then SAFE_RULE)"),
+            ("int", "inject_fail", None, "fault injection: optimiser calls still to fail (0 = off)"),
         ],
         "Caller-owned workspace.  Treat as opaque; size is sizeof(pcs_workspace).",
     )
@@ -261,8 +288,12 @@ def _problem_header(problem, nlp, sizes):
         "/* sizeof(pcs_workspace) and sizeof(pcs_real) in this build (binding checks). */",
         "size_t pcs_sizeof_workspace(void);",
         "int pcs_sizeof_real(void);",
+        "/* Fault injection (tests only): the next n_steps optimiser calls report SOLVER_FAILED",
+        "   without solving (n_steps <= 0 clears).  Returns 0, -1 without an initialised workspace or",
+        "   when compiled with -DPCS_NO_FAULT_INJECTION. */",
+        "int pcs_inject_solver_failure(pcs_workspace *ws, int n_steps);",
     ])
-    cdef = "\n\n".join(["\n".join(defines), status, calib, meas, prev, out, stats, qp, ws, protos])
+    cdef = "\n\n".join(["\n".join(defines), status, fallback, calib, meas, prev, out, stats, qp, ws, protos])
     body = (
         w.c_comment(_API_DOC + f"\n\nProblem digest: {problem.digest()}\nCasADi: {ca.__version__}")
         + "\n\n#include <stddef.h>\n\n"
@@ -323,6 +354,8 @@ def _problem_data(problem, nlp):
         f"const int pcs_ipopt_max_iter = {problem.ipopt_max_iter};",
         w.c_array("pcs_real", "pcs_g_scale", _g_scale(problem, nlp)),
         f"const double pcs_sqp_step_tol = {w.c_number(problem.sqp.step_tol)};",
+        w.c_array("double", "pcs_safe_rule", [SAFE_RULE[k] for k in (
+            "T_set_C", "err_lo_K", "err_hi_K", "W_lo_kgps", "W_hi_kgps", "T_evap_targ_C")]),
     ]
     return "\n\n".join(parts) + "\n"
 

@@ -4,18 +4,19 @@ Every call of ``step`` returns one of these and a command that is finite and
 inside every actuator and rate bound, whatever the status.
 """
 
-__all__ = ["STATUSES", "STATUS_BY_NAME", "status_message", "FALLBACK_STATUSES"]
+__all__ = ["STATUSES", "STATUS_BY_NAME", "status_message", "FALLBACK_STATUSES", "FALLBACKS",
+           "FALLBACK_BY_NAME", "SAFE_RULE"]
 
 #: (code, C name suffix, message).  C names are ``PCS_STATUS_<suffix>``.
 STATUSES = (
     (0, "OK", "solved to tolerance"),
     (1, "ACCEPTABLE", "solved to the acceptable tolerance"),
-    (2, "MAX_ITER", "optimiser hit its iteration cap; fallback: shifted previous plan"),
-    (3, "SOLVER_FAILED", "optimiser failed (infeasible or numerical trouble); fallback: shifted previous plan"),
-    (4, "BAD_MEASUREMENT", "a measurement is not finite or outside its physical range; fallback: shifted previous plan"),
-    (5, "BAD_PREVIEW", "a preview value is not finite or outside its range; fallback: shifted previous plan"),
+    (2, "MAX_ITER", "optimiser hit its iteration cap; fallback (see out->fallback)"),
+    (3, "SOLVER_FAILED", "optimiser failed (infeasible or numerical trouble); fallback (see out->fallback)"),
+    (4, "BAD_MEASUREMENT", "a measurement is not finite or outside its physical range; fallback (see out->fallback)"),
+    (5, "BAD_PREVIEW", "a preview value is not finite or outside its range; fallback (see out->fallback)"),
     (6, "NOT_INITIALISED", "workspace not initialised (call pcs_init first); safe hold command"),
-    (7, "BAD_CALIBRATION", "calibration inconsistent (bound order, non-positive c_p/alpha, non-finite)"),
+    (7, "BAD_CALIBRATION", "calibration inconsistent (bound order, non-positive c_p/alpha, T_targ_min <= 0 degC, non-finite)"),
     (8, "NULL_ARGUMENT", "a required pointer argument is NULL"),
 )
 
@@ -23,6 +24,27 @@ STATUS_BY_NAME = {name: code for code, name, _ in STATUSES}
 
 #: Statuses whose command does not come from a fresh optimiser solution.
 FALLBACK_STATUSES = frozenset(code for code, name, _ in STATUSES if code >= 2)
+
+
+#: Which command a step returned (``pcs_output.fallback``, ``enum pcs_fallback``):
+#: (code, C name suffix, meaning).  The chain, in order: a fresh solution; the
+#: shifted previous plan (while it is younger than N_p steps); the safe rule;
+#: the hold (only when the workspace cannot be trusted: NULL, not initialised).
+FALLBACKS = (
+    (0, "NONE", "fresh optimiser solution"),
+    (1, "PLAN", "the previous plan shifted one stage and clipped"),
+    (2, "SAFE_RULE", "safe rule: benchmark blower law on the cabin error (else hold the flow), "
+                     "evaporator target at the benchmark's 3 degC, clipped to the calibration"),
+    (3, "HOLD", "hold: dW_bl = 0 (rate- and range-safe), evaporator target at its upper bound"),
+)
+
+FALLBACK_BY_NAME = {name: code for code, name, _ in FALLBACKS}
+
+#: Constants of the safe rule (the benchmark ATC of ``pcs.plant.benchmark``, simplified to a
+#: continuous, rate-limited law): cabin set point degC, cabin error K at the lowest and
+#: highest flow, lowest and highest flow kg/s, evaporator target degC.
+SAFE_RULE = {"T_set_C": 23.0, "err_lo_K": 5.0, "err_hi_K": 17.0, "W_lo_kgps": 0.07, "W_hi_kgps": 0.15,
+             "T_evap_targ_C": 3.0}
 
 
 def status_message(code):

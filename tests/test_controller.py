@@ -106,10 +106,11 @@ def test_measured_flow_outside_bounds_is_driven_back(pair):
     assert res.dW_bl == pytest.approx(-c.calib["dW_bl_max"])
 
 
-def test_preview_of_wrong_length_is_a_clear_error(pair):
+def test_preview_of_wrong_length_is_a_clear_status(pair):
     c, _ = pair
-    with pytest.raises(ValueError, match="preview field 'beta': expected 11 values"):
-        c.step(MEAS, dict(PREVIEW, beta=[1.0] * 10))
+    res = c.step(MEAS, dict(PREVIEW, beta=[1.0] * 10))
+    assert res.status == STATUS_BY_NAME["BAD_PREVIEW"]
+    assert "preview field 'beta': expected 11 values" in res.message
     with pytest.raises(ValueError, match="missing field 'COP'"):
         c.step({k: v for k, v in MEAS.items() if k != "COP"}, PREVIEW)
 

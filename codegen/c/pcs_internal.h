@@ -20,6 +20,7 @@ extern const double pcs_ipopt_tol;
 extern const int pcs_ipopt_max_iter;
 extern const pcs_real pcs_g_scale[PCS_NG];
 extern const double pcs_sqp_step_tol;
+extern const double pcs_safe_rule[6];
 
 /* Common helpers (pcs_common.c). */
 void pcs_fill_bounds(pcs_workspace *ws);

@@ -1,0 +1,128 @@
+"""Reliability contract of the controller (issue 6): fallback chain, fault hook,
+freeze protection at init, recovery, malformed files and options, atomic outputs."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pcs.bindings import Controller
+from pcs.design.status import FALLBACK_BY_NAME, SAFE_RULE, STATUS_BY_NAME
+
+MEAS = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0}
+PREVIEW = {"P_targ": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max": [10.0] * 11}
+ALL = ("ipopt", "sqp", "sqp-float", "casadi")
+C_ONLY = ("ipopt", "sqp", "sqp-float")
+
+
+def in_bounds(res, calib, w_meas):
+    """True when the command is finite and inside every actuator and rate bound."""
+    ok = math.isfinite(res.dW_bl) and math.isfinite(res.T_evap_targ)
+    ok = ok and abs(res.dW_bl) <= calib["dW_bl_max"] + 1e-12
+    ok = ok and calib["T_targ_min"] - 1e-12 <= res.T_evap_targ <= calib["T_targ_max"] + 1e-12
+    if w_meas is not None and math.isfinite(w_meas) and 0.0 <= w_meas <= 0.5:
+        lo, hi = calib["W_bl_min"], calib["W_bl_max"]
+        if lo - calib["dW_bl_max"] <= w_meas <= hi + calib["dW_bl_max"]:
+            ok = ok and lo - 1e-9 <= w_meas + res.dW_bl <= hi + 1e-9
+    return ok
+
+
+@pytest.fixture(scope="module", params=ALL)
+def ctl(request, built_lib, problem):
+    with Controller(request.param, problem) as c:
+        yield c
+
+
+def test_forced_failure_walks_the_fallback_chain_and_recovers(ctl):
+    ctl.reset()
+    assert ctl.step(MEAS, PREVIEW).status == 0
+    ctl.inject_solver_failure(ctl.N + 2)
+    seen = []
+    for _ in range(ctl.N + 2):
+        res = ctl.step(MEAS, PREVIEW)
+        assert res.status == STATUS_BY_NAME["SOLVER_FAILED"]
+        assert in_bounds(res, ctl.calib, MEAS["W_bl"])
+        seen.append(res.fallback)
+    plan, rule = FALLBACK_BY_NAME["PLAN"], FALLBACK_BY_NAME["SAFE_RULE"]
+    # N_p - 1 shifted plans, then the safe rule
+    assert seen == [plan] * (ctl.N - 1) + [rule] * 3
+    assert res.T_evap_targ == pytest.approx(SAFE_RULE["T_evap_targ_C"])
+    res = ctl.step(MEAS, PREVIEW)
+    assert res.status == 0 and res.fallback == FALLBACK_BY_NAME["NONE"]
+
+
+def test_safe_rule_without_plan_follows_the_benchmark_law(ctl):
+    ctl.reset()
+    ctl.inject_solver_failure(1)
+    hot = dict(MEAS, T_cab=23.0 + 17.0 + 5.0, W_bl=0.08)
+    res = ctl.step(hot, PREVIEW)
+    assert res.fallback == FALLBACK_BY_NAME["SAFE_RULE"]
+    assert res.dW_bl == pytest.approx(ctl.calib["dW_bl_max"])  # towards 0.15 kg/s, rate-limited
+    ctl.reset()
+    ctl.inject_solver_failure(1)
+    res = ctl.step(dict(MEAS, T_cab=23.0, W_bl=0.12), PREVIEW)
+    assert res.dW_bl == pytest.approx(-0.05)  # towards 0.07 kg/s
+    ctl.reset()
+    ctl.inject_solver_failure(0)
+
+
+def test_bad_inputs_before_any_plan_use_the_safe_rule(ctl):
+    ctl.reset()
+    res = ctl.step(dict(MEAS, T_cab=math.nan), PREVIEW)
+    assert res.status == STATUS_BY_NAME["BAD_MEASUREMENT"]
+    assert res.fallback == FALLBACK_BY_NAME["SAFE_RULE"]
+    assert res.dW_bl == 0.0  # T_cab not trusted: hold the flow
+    assert res.T_evap_targ == pytest.approx(SAFE_RULE["T_evap_targ_C"])
+    assert ctl.step(MEAS, PREVIEW).status == 0
+
+
+def test_wrong_length_and_non_numeric_inputs_give_a_status(ctl):
+    ctl.reset()
+    assert ctl.step(MEAS, PREVIEW).status == 0
+    for bad in ([], [1.0] * 3, [1.0] * 30, "abc", None, [[1.0, 2.0]] * 11):
+        res = ctl.step(MEAS, dict(PREVIEW, P_targ=bad))
+        assert res.status == STATUS_BY_NAME["BAD_PREVIEW"], bad
+        assert res.fallback == FALLBACK_BY_NAME["PLAN"]
+        assert in_bounds(res, ctl.calib, MEAS["W_bl"])
+    res = ctl.step(dict(MEAS, COP="two"), PREVIEW)
+    assert res.status == STATUS_BY_NAME["BAD_MEASUREMENT"]
+    assert ctl.step(MEAS, PREVIEW).status == 0
+
+
+@pytest.mark.parametrize("backend", C_ONLY)
+@pytest.mark.parametrize("over", [{"T_targ_min": 0.0}, {"T_targ_min": -1.0}, {"T_targ_min": 11.0},
+                                  {"W_bl_min": 0.2}, {"c_p": 0.0}, {"c_p": -1008.0}, {"alpha": 0.0},
+                                  {"dW_bl_max": 0.0}, {"c_p": math.nan}, {"T_targ_max": math.inf},
+                                  {"sqp_iter": 2.5}, {"sqp_iter": 0.0}, {"T_targ_max": 1e300}])
+def test_inconsistent_calibration_is_rejected(built_lib, problem, backend, over):
+    with pytest.raises(ValueError, match="calibration inconsistent"):
+        Controller(backend, problem, over)
+
+
+@pytest.mark.parametrize("backend", C_ONLY)
+def test_uninitialised_and_rejected_workspaces_hold(built_lib, backend):
+    from pcs.bindings.controller import library_path, load_ffi
+
+    ffi = load_ffi(real="float" if backend.endswith("float") else "double")
+    lib = ffi.dlopen(str(library_path(backend)))
+    ws = ffi.new("pcs_workspace *")
+    m, pv, out = ffi.new("pcs_measurement *"), ffi.new("pcs_preview *"), ffi.new("pcs_output *")
+    m.W_bl = 0.1
+    assert lib.pcs_step(ws, m, pv, out) == STATUS_BY_NAME["NOT_INITIALISED"]
+    assert out.fallback == FALLBACK_BY_NAME["HOLD"] and out.dW_bl == 0.0 and out.T_evap_targ == 10.0
+    assert lib.pcs_inject_solver_failure(ws, 3) == -1
+    calib = ffi.new("pcs_calibration *")
+    lib.pcs_default_calibration(calib)
+    calib.T_targ_min = 0.0
+    assert lib.pcs_init(ws, calib) == STATUS_BY_NAME["BAD_CALIBRATION"]
+    assert lib.pcs_step(ws, m, pv, out) == STATUS_BY_NAME["NOT_INITIALISED"]
+    assert lib.pcs_step(ffi.NULL, m, pv, out) == STATUS_BY_NAME["NULL_ARGUMENT"]
+    assert out.fallback == FALLBACK_BY_NAME["HOLD"]
+    assert lib.pcs_step(ws, m, pv, ffi.NULL) == STATUS_BY_NAME["NULL_ARGUMENT"]
+    lib.pcs_free(ws)
+    lib.pcs_free(ffi.NULL)
+
+
+def test_freeze_protection_default_target_floor(problem):
+    calib = problem.calibration()
+    assert calib["T_targ_min"] >= 2.0
