@@ -126,3 +126,52 @@ def test_uninitialised_and_rejected_workspaces_hold(built_lib, backend):
 def test_freeze_protection_default_target_floor(problem):
     calib = problem.calibration()
     assert calib["T_targ_min"] >= 2.0
+
+
+# --- the C drivers: fuzz (unsanitised here; .ci/sanitize runs it under ASan+UBSan), valgrind, no-allocation ---
+
+def _exe(built_lib, backend, kind):
+    path = built_lib / f"pcs_{backend.replace('-', '_')}_{kind}"
+    assert path.exists(), f"{path} not built: run `pcs build`"
+    return str(path)
+
+
+def _run(cmd, timeout=600):
+    import subprocess
+
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("backend,n", [("sqp", 100000), ("sqp-float", 100000), ("ipopt", 2000)])
+def test_fuzz_driver_finds_no_contract_violation(built_lib, backend, n):
+    r = _run([_exe(built_lib, backend, "fuzz"), str(n), "11"])
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"inputs {n} " in r.stdout and "violations 0" in r.stdout
+    status = [int(x) for x in r.stdout.split(" status ")[1].split(" fallback")[0].split()]
+    assert status[0] > n // 50  # the optimiser was reached many times, not only the input checks
+
+
+@pytest.mark.parametrize("backend", ["sqp", "sqp-float"])
+def test_sqp_step_path_does_not_allocate(built_lib, backend):
+    r = _run([_exe(built_lib, backend, "noalloc"), "240"])
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "0 heap calls between pcs_init and the end of the loop" in r.stdout
+
+
+def test_noalloc_interposer_sees_ipopt_allocating(built_lib):
+    """The interposer is not vacuous: the Ipopt backend allocates on its step path."""
+    r = _run([_exe(built_lib, "ipopt", "noalloc"), "5"])
+    assert r.returncode == 1 and " 0 heap calls" not in r.stdout, r.stdout
+
+
+@pytest.mark.parametrize("backend,steps", [("sqp", 240), ("sqp-float", 240), ("ipopt", 25)])
+def test_valgrind_memcheck_closed_loop_is_clean(built_lib, backend, steps):
+    import shutil
+
+    assert shutil.which("valgrind"), "valgrind is not installed (run.sh installs it)"
+    r = _run(["valgrind", "-q", "--tool=memcheck", "--leak-check=full",
+              "--show-leak-kinds=definite,indirect,possible", "--errors-for-leak-kinds=definite,indirect,possible",
+              "--error-exitcode=3", _exe(built_lib, backend, "memcheck"), str(steps)])
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert f"{steps} steps" in r.stdout and "0 commands out of bounds" in r.stdout
+    assert "==" not in r.stderr  # valgrind -q prints nothing when clean
