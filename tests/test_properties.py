@@ -1,0 +1,152 @@
+"""Property-based tests (hypothesis) of the controller contract through the cffi class.
+
+Over the whole input space -- any float (NaN, +-Inf, huge, denormal, -0),
+non-numbers, previews of any length, any sequence of such calls, any
+calibration -- for the compiled backends (``ipopt``, ``sqp`` in double and
+``sqp-float`` in single precision) and the Python reference:
+
+* ``step`` returns a documented status and fallback code, and a command
+  that is finite and inside every actuator and rate bound, with the
+  evaporator target above 0 degC (freeze protection);
+* after any sequence of bad calls, valid calls solve normally again;
+* ``init`` either rejects a calibration (``ValueError``) or accepts one
+  whose bounds are consistent and whose target floor is above 0 degC.
+
+The examples are derandomised (reproducible in CI); no test is timed.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pcs.bindings import Controller
+from pcs.design.status import FALLBACK_BY_NAME, FALLBACKS, STATUSES
+
+BACKENDS = ("ipopt", "sqp", "sqp-float", "casadi")
+N = 10
+MEAS = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0}
+PREVIEW = {"P_targ": [2000.0] * (N + 1), "beta": [1.0] * (N + 1), "T_evap_max": [10.0] * (N + 1)}
+RANGES = {"T_evap": (-30.0, 60.0), "W_bl": (0.0, 0.5), "T_cab": (-40.0, 85.0), "T_amb": (-40.0, 60.0),
+          "COP": (0.2, 20.0), "P_targ": (-2000.0, 20000.0), "beta": (0.0, 5.0), "T_evap_max": (-30.0, 60.0)}
+NOMINAL = {"T_evap": (-1.0, 20.0), "W_bl": (0.03, 0.2), "T_cab": (15.0, 50.0), "T_amb": (-5.0, 45.0),
+           "COP": (0.5, 8.0), "P_targ": (0.0, 3500.0), "beta": (0.8, 1.2), "T_evap_max": (3.0, 12.0)}
+
+PROFILE = settings(max_examples=150, deadline=None, derandomize=True, database=None,
+                   suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+def any_value(name):
+    """Values for one field: nominal, anywhere in the accepted range, just outside, or any float at all."""
+    lo, hi = RANGES[name]
+    nlo, nhi = NOMINAL[name]
+    return st.one_of(
+        st.floats(nlo, nhi),
+        st.floats(lo, hi),
+        st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True),
+        st.sampled_from([math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, -0.0,
+                         lo - 1e-9, hi + 1e-9, lo, hi]),
+    )
+
+
+def any_preview_field(name):
+    return st.one_of(
+        st.lists(st.floats(*NOMINAL[name]), min_size=N + 1, max_size=N + 1),
+        st.lists(any_value(name), min_size=N + 1, max_size=N + 1),
+        st.lists(any_value(name), min_size=0, max_size=2 * N + 3),  # wrong lengths too
+        st.sampled_from([None, "x", [[1.0, 2.0]] * (N + 1)]),
+    )
+
+
+measurements = st.fixed_dictionaries({k: any_value(k) for k in MEAS})
+previews = st.fixed_dictionaries({k: any_preview_field(k) for k in PREVIEW})
+# a step: an input pair, sometimes a forced optimiser failure first, sometimes a reset
+steps = st.tuples(measurements, previews, st.integers(0, 12), st.booleans())
+
+
+def check_contract(res, calib, w_meas):
+    codes = {c for c, _, _ in STATUSES}
+    assert res.status in codes
+    assert res.fallback in {c for c, _, _ in FALLBACKS}
+    assert (res.status <= 1) == (res.fallback == FALLBACK_BY_NAME["NONE"])
+    assert math.isfinite(res.dW_bl) and math.isfinite(res.T_evap_targ)
+    assert abs(res.dW_bl) <= calib["dW_bl_max"] + 1e-12
+    assert calib["T_targ_min"] - 1e-12 <= res.T_evap_targ <= calib["T_targ_max"] + 1e-12
+    assert res.T_evap_targ > 0.0  # freeze protection
+    assert np.all(np.isfinite(res.dW_plan)) and np.all(np.isfinite(res.T_evap_targ_plan))
+    assert np.all(np.abs(res.dW_plan) <= calib["dW_bl_max"] + 1e-12)
+    assert np.all((res.T_evap_targ_plan >= calib["T_targ_min"] - 1e-12)
+                  & (res.T_evap_targ_plan <= calib["T_targ_max"] + 1e-12))
+    w = w_meas if isinstance(w_meas, float) else math.nan
+    if math.isfinite(w) and 0.0 <= w <= 0.5:
+        lo, hi, d = calib["W_bl_min"], calib["W_bl_max"], calib["dW_bl_max"]
+        if lo - d <= w <= hi + d:
+            assert lo - 1e-9 <= w + res.dW_bl <= hi + 1e-9
+        else:
+            assert (w < lo and res.dW_bl > 0) or (w > hi and res.dW_bl < 0)
+    else:
+        assert res.dW_bl == 0.0
+
+
+@pytest.fixture(scope="module", params=BACKENDS)
+def ctl(request, built_lib, problem):
+    with Controller(request.param, problem) as c:
+        yield c
+
+
+def _step(ctl, m, pv, fail, reset):
+    if reset:
+        ctl.reset()
+    if fail:
+        ctl.inject_solver_failure(fail)
+    res = ctl.step(m, pv)
+    check_contract(res, ctl.calib, m["W_bl"])
+    return res
+
+
+@PROFILE
+@given(seq=st.lists(steps, min_size=1, max_size=6))
+def test_any_sequence_of_inputs_keeps_the_contract_and_recovers(ctl, seq):
+    for m, pv, fail, reset in seq:
+        _step(ctl, m, pv, fail if fail < 4 else 0, reset)
+    ctl.inject_solver_failure(0)
+    # the workspace is never poisoned: valid calls solve normally again
+    statuses = [_step(ctl, MEAS, PREVIEW, 0, False).status for _ in range(3)]
+    assert statuses[-1] <= 1, statuses
+
+
+@PROFILE
+@given(m=measurements, pv=previews)
+def test_single_cold_step_keeps_the_contract(ctl, m, pv):
+    res = _step(ctl, m, pv, 0, True)
+    nominal = all(isinstance(m[k], float) and RANGES[k][0] <= m[k] <= RANGES[k][1] for k in m)
+    if not nominal:
+        assert res.status == 4  # BAD_MEASUREMENT
+
+
+calibrations = st.fixed_dictionaries({}, optional={
+    "T_targ_min": any_value("T_evap"), "T_targ_max": any_value("T_evap"),
+    "W_bl_min": any_value("W_bl"), "W_bl_max": any_value("W_bl"), "dW_bl_max": any_value("W_bl"),
+    "c_p": st.one_of(st.floats(-2000.0, 2000.0), st.floats()), "alpha": st.floats(),
+    "T_evap_min": any_value("T_evap"), "sqp_iter": st.one_of(st.integers(-2, 25).map(float), st.floats()),
+})
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(over=calibrations, m=measurements, pv=previews)
+@pytest.mark.parametrize("backend", ["ipopt", "sqp", "sqp-float"])
+def test_init_rejects_or_accepts_a_consistent_calibration(built_lib, problem, backend, over, m, pv):
+    try:
+        c = Controller(backend, problem, over)
+    except ValueError as exc:
+        assert "calibration inconsistent" in str(exc)
+        return
+    with c:
+        cal = c.calib
+        assert 0.0 < cal["T_targ_min"] < cal["T_targ_max"]
+        assert 0.0 <= cal["W_bl_min"] <= cal["W_bl_max"] and cal["dW_bl_max"] > 0.0 and cal["c_p"] > 0.0
+        for _ in range(2):
+            check_contract(c.step(m, pv), cal, m["W_bl"])
+        check_contract(c.step(MEAS, PREVIEW), cal, MEAS["W_bl"])
