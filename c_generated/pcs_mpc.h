@@ -53,7 +53,7 @@ extern "C" {
  * pcs_init clears it; compiled out (returns -1) with -DPCS_NO_FAULT_INJECTION.
  * (predictions are 0 when the inputs were invalid).
  *
- * Problem digest: c003e843aeec44e7644ecfd464b7dfe577692770e7eeb47c551472d17db5b67c
+ * Problem digest: c1460b6d8cf2281cff5c0d2c374296e9ad7026391c135a83abe1607989f55357
  * CasADi: 3.8.2
  */
 
@@ -233,6 +233,9 @@ typedef struct pcs_qp_workspace {
     int active[PCS_QP_N + 1]; /* active constraint indices */
     int is_active[2 * PCS_QP_N + PCS_QP_M1]; /* flags per one-sided constraint */
     int n_active;
+    int warm[PCS_QP_N]; /* in: constraints to start active (warm start) */
+    int n_warm; /* in: their number (0: cold start) */
+    int warm_used; /* out: 1 if the warm start was a valid start */
     int iterations; /* active-set changes of the last solve */
 } pcs_qp_workspace;
 
@@ -263,6 +266,9 @@ typedef struct pcs_workspace {
     pcs_real sqp_g[PCS_NG]; /* SQP: constraints */
     pcs_real sqp_jac[PCS_NG * PCS_NV]; /* SQP: constraint Jacobian, transposed (row i contiguous) */
     pcs_real sqp_D[PCS_NV]; /* SQP: variable scaling */
+    int sqp_row_of[2 * PCS_NG]; /* SQP: QP row of (constraint, side), -1 if none */
+    int sqp_row_g[PCS_QP_M1]; /* SQP: constraint of each QP row */
+    int sqp_row_side[PCS_QP_M1]; /* SQP: side (0 lower, 1 upper) of each QP row */
     pcs_qp_workspace qp; /* SQP: QP solver workspace */
     const pcs_real * arg[PCS_SZ_ARG]; /* CasADi argument pointers */
     pcs_real * res[PCS_SZ_RES]; /* CasADi result pointers */

@@ -128,7 +128,12 @@ const pcs_real pcs_g_scale[30] = {
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0
 };
 
-const double pcs_sqp_step_tol = 1e-06;
+const double pcs_sqp_step_tol = 0.0001;
+
+const int pcs_g_row_len[30] = {
+    1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 2, 4, 6, 8, 10, 12,
+    14, 16, 18, 20, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20
+};
 
 const double pcs_safe_rule[6] = {
     23.0, 5.0, 17.0, 0.07, 0.15, 3.0

@@ -144,10 +144,10 @@ static pcs_real normal_dot(const pcs_qp_workspace *qp, int i, const pcs_real *z)
 }
 
 /* Cholesky H = L L' in place (lower triangle, column-major, left-looking
-   with contiguous column updates), then J = L^-T.  0 on success. */
-static int factor(pcs_qp_workspace *qp)
+   with contiguous column updates).  0 on success. */
+static int cholesky(pcs_qp_workspace *qp)
 {
-    pcs_real *H = qp->H, *J = qp->J;
+    pcs_real *H = qp->H;
     int i, j, k;
     for (j = 0; j < N; ++j) {
         pcs_real *cj = H + j * N;
@@ -167,8 +167,17 @@ static int factor(pcs_qp_workspace *qp)
             cj[i] /= piv;
         }
     }
-    /* Columns of J = L^-T are the rows of L^-1:
-       J[:,i] = (e_i - sum_{k<i} L[i,k] J[:,k]) / L[i,i]; J[:,k] is zero below row k. */
+    return 0;
+}
+
+/* J = L^-T (columns of J are the rows of L^-1):
+   J[:,i] = (e_i - sum_{k<i} L[i,k] J[:,k]) / L[i,i]; J[:,k] is zero below row k.
+   Then the unconstrained minimiser x = -J J' g; no constraint active. */
+static void start_cold(pcs_qp_workspace *qp)
+{
+    const pcs_real *H = qp->H;
+    pcs_real *J = qp->J, *x = qp->x, *d = qp->d;
+    int i, j, k;
     for (i = 0; i < N; ++i) {
         pcs_real *ji = J + i * N;
         const pcs_real inv = 1 / AT(H, i, i);
@@ -188,7 +197,26 @@ static int factor(pcs_qp_workspace *qp)
             ji[k] *= inv;
         }
     }
-    return 0;
+    for (j = 0; j < N; ++j) { /* d = J' g (J upper triangular) */
+        pcs_real s = 0;
+        for (k = 0; k <= j; ++k) {
+            s += AT(J, k, j) * qp->g[k];
+        }
+        d[j] = s;
+    }
+    for (k = 0; k < N; ++k) {
+        x[k] = 0;
+    }
+    for (j = 0; j < N; ++j) { /* x = -J d, column by column */
+        const pcs_real *col = J + j * N;
+        for (k = 0; k <= j; ++k) {
+            x[k] -= col[k] * d[j];
+        }
+    }
+    qp->n_active = 0;
+    for (i = 0; i < MTOT; ++i) {
+        qp->is_active[i] = 0;
+    }
 }
 
 /* Add constraint p (with d = J' n_p): rotate d[q+1..n-1] into d[q]. */
@@ -259,42 +287,118 @@ static void drop_constraint(pcs_qp_workspace *qp, int l)
     qp->n_active = q - 1;
 }
 
+/* z = J2 d2 (columns q..n-1), r = R^-1 d1 for the current d. */
+static void directions(pcs_qp_workspace *qp)
+{
+    const int q = qp->n_active;
+    pcs_real *z = qp->z, *r = qp->r;
+    const pcs_real *d = qp->d;
+    int j, k;
+    for (k = 0; k < N; ++k) {
+        z[k] = 0;
+    }
+    for (j = q; j < N; ++j) {
+        const pcs_real *col = qp->J + j * N;
+        const pcs_real dj = d[j];
+        for (k = 0; k < N; ++k) {
+            z[k] += col[k] * dj;
+        }
+    }
+    for (j = q - 1; j >= 0; --j) {
+        pcs_real s = d[j];
+        for (k = j + 1; k < q; ++k) {
+            s -= AT(qp->R, j, k) * r[k];
+        }
+        r[j] = s / AT(qp->R, j, j);
+    }
+}
+
+/* Warm start: make the constraints of qp->warm active one by one (each a
+   Goldfarb-Idnani full step, whatever the sign of its multiplier), giving
+   the minimiser on that set with its multipliers.  It is a valid start
+   (an "S-pair") only if every multiplier is >= 0; otherwise return -1 and
+   the caller starts cold.  Skips absent or dependent constraints. */
+static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
+{
+    pcs_real *x = qp->x, *z = qp->z, *r = qp->r, *u = qp->u;
+    pcs_real umax = 0;
+    int w, j, k;
+    for (w = 0; w < qp->n_warm && qp->n_active < N; ++w) {
+        const int p = qp->warm[w];
+        const int q = qp->n_active;
+        pcs_real zn, t;
+        if (p < 0 || p >= MTOT || qp->is_active[p] || !present(qp, p)) {
+            continue;
+        }
+        if (++(*iter) > max_iter) {
+            return -1;
+        }
+        jt_normal(qp, p, qp->d);
+        directions(qp);
+        zn = normal_dot(qp, p, z);
+        if (QP_FABS(zn) <= QP_EPS) {
+            continue; /* dependent on the constraints already active */
+        }
+        t = -slack(qp, p, x) / zn;
+        for (k = 0; k < N; ++k) {
+            x[k] += t * z[k];
+        }
+        for (j = 0; j < q; ++j) {
+            u[j] -= t * r[j];
+        }
+        u[q] = t;
+        add_constraint(qp, p);
+    }
+    for (j = 0; j < qp->n_active; ++j) {
+        const pcs_real a = QP_FABS(u[j]);
+        umax = a > umax ? a : umax;
+    }
+    for (j = 0; j < qp->n_active; ++j) {
+        if (u[j] < -QP_FEAS_TOL * (1 + umax)) {
+            return -1;
+        }
+        if (u[j] < 0) {
+            u[j] = 0;
+        }
+    }
+    return 0;
+}
+
 int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
 {
     pcs_real *x = qp->x, *d = qp->d, *z = qp->z, *r = qp->r, *u = qp->u;
     int i, j, k;
     int iter = 0;
-    qp->n_active = 0;
     qp->iterations = 0;
-    for (i = 0; i < MTOT; ++i) {
-        qp->is_active[i] = 0;
-    }
-    if (factor(qp) != 0) {
+    qp->warm_used = 0;
+    if (cholesky(qp) != 0) {
         return PCS_QP_RC_NOT_CONVEX;
     }
-    /* unconstrained minimiser x = -J J' g */
-    for (j = 0; j < N; ++j) { /* J is upper triangular here */
-        pcs_real s = 0;
-        for (k = 0; k <= j; ++k) {
-            s += AT(qp->J, k, j) * qp->g[k];
-        }
-        d[j] = s;
-    }
-    for (k = 0; k < N; ++k) {
-        x[k] = 0;
-    }
-    for (j = 0; j < N; ++j) { /* x = -J d, column by column */
-        const pcs_real *col = qp->J + j * N;
-        for (k = 0; k <= j; ++k) {
-            x[k] -= col[k] * d[j];
+    start_cold(qp);
+    if (qp->n_warm > 0) {
+        if (start_warm(qp, &iter, max_iter) == 0) {
+            qp->warm_used = 1;
+        } else {
+            start_cold(qp); /* J was rotated: rebuild it from L */
         }
     }
     for (;;) {
-        /* Step 1: the most violated constraint (scaled by its row norm). */
+        /* Step 1: the most violated constraint (rows are scaled to one unit). */
         int p = -1;
         pcs_real worst = -QP_FEAS_TOL;
         pcs_real sp, u_plus = 0;
-        for (i = 0; i < MTOT; ++i) {
+        for (i = 0; i < N; ++i) { /* bounds: absent ones are +-PCS_QP_INF, never violated */
+            const pcs_real sl = x[i] - qp->lb[i], su = qp->ub[i] - x[i];
+            if (sl < worst && !qp->is_active[i]) {
+                worst = sl;
+                p = i;
+            }
+            if (su < worst && !qp->is_active[N + i]) {
+                worst = su;
+                p = N + i;
+            }
+        }
+        for (i = 2 * N; i < MTOT; ++i) {
             pcs_real s;
             if (qp->is_active[i] || !present(qp, i)) {
                 continue;
@@ -320,23 +424,7 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
                 return PCS_QP_RC_MAX_ITER;
             }
             jt_normal(qp, p, d);
-            for (k = 0; k < N; ++k) {
-                z[k] = 0;
-            }
-            for (j = q; j < N; ++j) { /* z = J2 d2, column by column */
-                const pcs_real *col = qp->J + j * N;
-                const pcs_real dj = d[j];
-                for (k = 0; k < N; ++k) {
-                    z[k] += col[k] * dj;
-                }
-            }
-            for (j = q - 1; j >= 0; --j) {
-                pcs_real s = d[j];
-                for (k = j + 1; k < q; ++k) {
-                    s -= AT(qp->R, j, k) * r[k];
-                }
-                r[j] = s / AT(qp->R, j, j);
-            }
+            directions(qp);
             for (j = 0; j < q; ++j) {
                 if (r[j] > 0) {
                     pcs_real tj = u[j] / r[j];

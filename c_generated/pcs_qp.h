@@ -23,6 +23,11 @@
 /* A bound with |value| >= PCS_QP_INF is absent. */
 #define PCS_QP_INF ((pcs_real)1e19)
 
+/* Structural row lengths of the constraint Jacobian (pcs_problem_data.c). */
+extern const int pcs_g_row_len[PCS_NG];
+
+/* Solve; a non-empty qp->warm (constraint indices) is tried as the initial
+   active set and used if it is a valid start.  Returns PCS_QP_RC_*. */
 int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter);
 
 #endif /* PCS_QP_H */

@@ -226,6 +226,9 @@ def _problem_header(problem, nlp, sizes):
             ("int", "active", "PCS_QP_N + 1", "active constraint indices"),
             ("int", "is_active", "2 * PCS_QP_N + PCS_QP_M1", "flags per one-sided constraint"),
             ("int", "n_active", None, ""),
+            ("int", "warm", "PCS_QP_N", "in: constraints to start active (warm start)"),
+            ("int", "n_warm", None, "in: their number (0: cold start)"),
+            ("int", "warm_used", None, "out: 1 if the warm start was a valid start"),
             ("int", "iterations", None, "active-set changes of the last solve"),
         ],
         "Workspace of the dense QP solver (sqp backend).",
@@ -256,6 +259,9 @@ def _problem_header(problem, nlp, sizes):
             ("pcs_real", "sqp_g", "PCS_NG", "SQP: constraints"),
             ("pcs_real", "sqp_jac", "PCS_NG * PCS_NV", "SQP: constraint Jacobian, transposed (row i contiguous)"),
             ("pcs_real", "sqp_D", "PCS_NV", "SQP: variable scaling"),
+            ("int", "sqp_row_of", "2 * PCS_NG", "SQP: QP row of (constraint, side), -1 if none"),
+            ("int", "sqp_row_g", "PCS_QP_M1", "SQP: constraint of each QP row"),
+            ("int", "sqp_row_side", "PCS_QP_M1", "SQP: side (0 lower, 1 upper) of each QP row"),
             ("pcs_qp_workspace", "qp", None, "SQP: QP solver workspace"),
             ("const pcs_real *", "arg", "PCS_SZ_ARG", "CasADi argument pointers"),
             ("pcs_real *", "res", "PCS_SZ_RES", "CasADi result pointers"),
@@ -314,6 +320,16 @@ def _g_scale(problem, nlp):
     return [problem.sqp.W_unit] * n + [1.0] * (nlp.g.numel() - n)
 
 
+def _g_row_len(nlp):
+    """Per constraint row: 1 + the last input column with a structural nonzero."""
+    jac = nlp.functions["nlp_jac_g"].sparsity_out(1)
+    rows, cols = jac.get_triplet()
+    length = [0] * jac.size1()
+    for r, c in zip(rows, cols):
+        length[r] = max(length[r], c + 1)
+    return length
+
+
 def _n_soft_rows(problem, nlp):
     """Number of finite one-sided constraint bounds (the SQP's soft rows)."""
     from pcs.design.nlp import INF, nlp_bounds
@@ -354,6 +370,7 @@ def _problem_data(problem, nlp):
         f"const int pcs_ipopt_max_iter = {problem.ipopt_max_iter};",
         w.c_array("pcs_real", "pcs_g_scale", _g_scale(problem, nlp)),
         f"const double pcs_sqp_step_tol = {w.c_number(problem.sqp.step_tol)};",
+        w.c_array("int", "pcs_g_row_len", _g_row_len(nlp), 16),
         w.c_array("double", "pcs_safe_rule", [SAFE_RULE[k] for k in (
             "T_set_C", "err_lo_K", "err_hi_K", "W_lo_kgps", "W_hi_kgps", "T_evap_targ_C")]),
     ]

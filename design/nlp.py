@@ -124,22 +124,24 @@ def build_nlp(problem):
         + q["rho_dT"] / q["T_targ_span"] ** 2 * ca.mtimes(j_t.T, j_t)
     )
 
+    # Common-subexpression elimination keeps the generated C small and fast.
+    opt = {"cse": True}
     fn = {
         "sqp_eval": ca.Function(
             "pcs_sqp_eval", [v, p], [f, grad, ca.densify(h_gn), g, ca.densify(jac.T)],
-            ["v", "p"], ["f", "grad", "H_gn", "g", "jac_g_T"],
+            ["v", "p"], ["f", "grad", "H_gn", "g", "jac_g_T"], opt,
         ),
-        "nlp_f": ca.Function("pcs_nlp_f", [v, p], [f], ["v", "p"], ["f"]),
-        "nlp_grad_f": ca.Function("pcs_nlp_grad_f", [v, p], [f, grad], ["v", "p"], ["f", "grad"]),
-        "nlp_g": ca.Function("pcs_nlp_g", [v, p], [g], ["v", "p"], ["g"]),
-        "nlp_jac_g": ca.Function("pcs_nlp_jac_g", [v, p], [g, jac], ["v", "p"], ["g", "jac"]),
+        "nlp_f": ca.Function("pcs_nlp_f", [v, p], [f], ["v", "p"], ["f"], opt),
+        "nlp_grad_f": ca.Function("pcs_nlp_grad_f", [v, p], [f, grad], ["v", "p"], ["f", "grad"], opt),
+        "nlp_g": ca.Function("pcs_nlp_g", [v, p], [g], ["v", "p"], ["g"], opt),
+        "nlp_jac_g": ca.Function("pcs_nlp_jac_g", [v, p], [g, jac], ["v", "p"], ["g", "jac"], opt),
         "nlp_hess_l": ca.Function(
-            "pcs_nlp_hess_l", [v, p, sigma, lam], [hess], ["v", "p", "sigma", "lam"], ["hess"]
+            "pcs_nlp_hess_l", [v, p, sigma, lam], [hess], ["v", "p", "sigma", "lam"], ["hess"], opt
         ),
         "predict": ca.Function(
             "pcs_predict", [v, p],
             [ca.vertcat(*t_evap), ca.vertcat(*w_bl), ca.vertcat(*p_dacp), paper_cost],
-            ["v", "p"], ["T_evap", "W_bl", "DACP", "paper_cost"],
+            ["v", "p"], ["T_evap", "W_bl", "DACP", "paper_cost"], opt,
         ),
     }
     return Nlp(v=v, p=p, f=f, g=g, functions=fn)

@@ -144,7 +144,7 @@ class SqpOptions:
     soft_penalty: float = 1e6
     soft_l2: float = 100.0
     W_unit: float = 0.01
-    step_tol: float = 1e-6
+    step_tol: float = 1e-4
 
 
 def _param_fields(n):

@@ -78,14 +78,13 @@ static void build_qp(pcs_workspace *ws, const pcs_real *v)
     qp->lb[s_ix] = 0;
     qp->ub[s_ix] = PCS_QP_INF;
     /* one-sided soft rows: c'x >= b */
+    for (i = 0; i < 2 * PCS_NG; ++i) {
+        ws->sqp_row_of[i] = -1;
+    }
     for (i = 0; i < PCS_NG; ++i) {
         const pcs_real *jr = ws->sqp_jac + i * PCS_NV;
-        int side, len = 0;
-        for (j = 0; j < PCS_NV; ++j) {
-            if (jr[j] != 0) {
-                len = j + 1;
-            }
-        }
+        const int len = pcs_g_row_len[i]; /* structural: from the Jacobian's sparsity */
+        int side;
         for (side = 0; side < 2; ++side) {
             pcs_real bound = side == 0 ? ws->lbg[i] : ws->ubg[i];
             pcs_real f = (side == 0 ? (pcs_real)1 : (pcs_real)-1) / pcs_g_scale[i];
@@ -97,14 +96,14 @@ static void build_qp(pcs_workspace *ws, const pcs_real *v)
                 return; /* cannot happen: PCS_QP_M1 counts the finite bounds */
             }
             c = qp->C + row * n;
-            for (j = 0; j < len; ++j) {
+            for (j = 0; j < len; ++j) { /* columns len.. are never read (row_len) */
                 c[j] = f * jr[j] * D[j];
-            }
-            for (; j < PCS_NV; ++j) {
-                c[j] = 0;
             }
             c[s_ix] = 1;
             qp->row_len[row] = len;
+            ws->sqp_row_of[2 * i + side] = row;
+            ws->sqp_row_g[row] = i;
+            ws->sqp_row_side[row] = side;
             qp->b[row] = f * (bound - ws->sqp_g[i]);
             ++row;
         }
@@ -113,7 +112,41 @@ static void build_qp(pcs_workspace *ws, const pcs_real *v)
         memset(qp->C + row * n, 0, sizeof(pcs_real) * (size_t)n);
         qp->row_len[row] = 0;
         qp->b[row] = -PCS_QP_INF;
+        ws->sqp_row_g[row] = -1;
+        ws->sqp_row_side[row] = 0;
     }
+}
+
+/* The previous step's final active set, shifted one stage like the plan:
+   stage i's constraints become stage i-1's; stage 0's are dropped.  Used
+   as the first QP's warm start (the slack bound keeps its index). */
+static void shift_warm_set(pcs_workspace *ws)
+{
+    pcs_qp_workspace *qp = &ws->qp;
+    const int n = PCS_QP_N;
+    int w, m = 0;
+    for (w = 0; w < qp->n_warm; ++w) {
+        const int p = qp->warm[w];
+        int q = -1;
+        if (p >= 0 && p < 2 * n) {
+            const int var = p % n, off = p - var;
+            if (var == PCS_NV) {
+                q = p;
+            } else if (var >= PCS_NU) {
+                q = off + var - PCS_NU;
+            }
+        } else if (p >= 2 * n && p < 2 * n + PCS_QP_M1) {
+            const int g = ws->sqp_row_g[p - 2 * n];
+            if (g >= 0 && g % PCS_NP != 0) {
+                const int r = ws->sqp_row_of[2 * (g - 1) + ws->sqp_row_side[p - 2 * n]];
+                q = r >= 0 ? 2 * n + r : -1;
+            }
+        }
+        if (q >= 0) {
+            qp->warm[m++] = q;
+        }
+    }
+    qp->n_warm = m;
 }
 
 int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real *cost)
@@ -125,6 +158,11 @@ int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real 
         ws->sqp_D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max : ws->calib.T_targ_max - ws->calib.T_targ_min);
     }
     *iterations = 0;
+    if (ws->have_plan) {
+        shift_warm_set(ws);
+    } else {
+        ws->qp.n_warm = 0; /* cold start: no previous active set */
+    }
     for (it = 0; it < K && it < PCS_SQP_MAX_ITER; ++it) {
         int rc;
         if (eval_sqp(ws, v) != 0) {
@@ -134,11 +172,18 @@ int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real 
         rc = pcs_qp_solve(&ws->qp, PCS_QP_MAX_ITER);
         ws->qp_iter += ws->qp.iterations;
         if (rc == PCS_QP_RC_MAX_ITER) {
+            ws->qp.n_warm = 0;
             return PCS_STATUS_MAX_ITER;
         }
         if (rc != PCS_QP_RC_OK) {
+            ws->qp.n_warm = 0;
             return PCS_STATUS_SOLVER_FAILED;
         }
+        /* the next QP (next iteration or next step) starts from this active set */
+        for (j = 0; j < ws->qp.n_active; ++j) {
+            ws->qp.warm[j] = ws->qp.active[j];
+        }
+        ws->qp.n_warm = ws->qp.n_active;
         step = 0;
         for (j = 0; j < PCS_NV; ++j) {
             pcs_real x = v[j] + ws->sqp_D[j] * ws->qp.x[j];
