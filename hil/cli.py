@@ -2,7 +2,10 @@
 
 Writes into ``--out DIR`` (atomically): ``summary.json``, ``timeseries.csv``,
 ``fig8_control.png``, ``fig9_beta.png``, ``fig10_energy.png``,
-``fig11_solve_time.png`` and ``report.md``.
+``fig11_solve_time.png`` and ``report.md``; with ``--faults SPEC`` also
+``faults.json`` and ``faults.md`` (one faulted closed loop per fault against
+the fault-free run: coil minimum, bounds, recovery, energy and comfort), whose
+table is appended to ``report.md``.
 """
 
 import dataclasses
@@ -69,8 +72,32 @@ class _Progress:
         self.stream.flush()
 
 
-def simulate(cycle, controllers, config, out_dir, progress=None):
+def _faults_markdown(campaign, cycle_name):
+    rows = ["# Fault injection (`pcs simulate --faults`)", "",
+            f"Controller `{campaign['controller']}` on `{cycle_name}`; each fault in its own closed loop, "
+            "compared with the fault-free run.  Coil: minimum plant evaporator wall; bounds: commands outside "
+            "the target, rate or flow bounds; recovery: control steps after the fault's end until a fresh "
+            "solution; comfort: cabin air vs the fault-free run.", "",
+            "| fault | coil min degC | froze | bound viol. | fallbacks plan/rule/hold | recovered (steps) "
+            "| dE_tot % | T_cab RMS dev K | T_cab max dev K |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for o in campaign["outcomes"]:
+        fb = o["fallback_steps"]
+        rows.append(f"| `{o['fault']}` | {o['coil_min_C']:.2f} | {'YES' if o['coil_froze'] else 'no'} | "
+                    f"{o['bound_violations']} | {fb['plan']}/{fb['safe_rule']}/{fb['hold']} | "
+                    f"{ {True: 'yes', False: 'NO', None: 'n/a'}[o['recovered']] } ({o['recovery_steps']}) | {o['dE_tot_pct']:+.2f} | "
+                    f"{o['T_cab_rms_dev_K']:.3f} | {o['T_cab_max_dev_K']:.3f} |")
+    return "\n".join(rows) + "\n"
+
+
+def simulate(cycle, controllers, config, out_dir, progress=None, faults=None):
     """Run the HIL loop and write every output into ``out_dir`` (atomically).
+
+    Parameters
+    ----------
+    faults : list of pcs.hil.faults.Fault, optional
+        Fault campaign on the first PCS controller of ``controllers``
+        (``pcs-const`` if none): ``summary["faults"]``, ``faults.json``, ``faults.md``.
 
     Returns
     -------
@@ -92,6 +119,15 @@ def simulate(cycle, controllers, config, out_dir, progress=None):
     summary = summarize(result, calib)
     summary["wall_time_closed_loop_s"] = wall
     summary["settings"]["T_evap_max_policy"] = dataclasses.asdict(config.tbar)
+    campaign = None
+    if faults:
+        from pcs.hil.loop import run_faults
+
+        pcs_names = [c for c in result["controllers"] if c != "benchmark"] or ["pcs-const"]
+        name = pcs_names[0]
+        campaign = run_faults(cycle, faults, config, name, result["p_targ_3s"],
+                              reference=result["runs"].get(name), progress=progress)
+        summary["faults"] = {"controller": name, "outcomes": campaign["outcomes"]}
     with atomic_dir(out_dir) as tmp:
         tmp = Path(tmp)
         with open(tmp / "summary.json", "w", encoding="utf-8") as fh:
@@ -100,6 +136,14 @@ def simulate(cycle, controllers, config, out_dir, progress=None):
         write_timeseries(result, tmp / "timeseries.csv")
         figs = write_figures(result, tmp, calib)
         write_report(summary, figs, tmp / "report.md", notes=findings(summary, result))
+        if campaign is not None:
+            md = _faults_markdown(campaign, cycle.name)
+            (tmp / "faults.md").write_text(md, encoding="utf-8")
+            with open(tmp / "faults.json", "w", encoding="utf-8") as fh:
+                json.dump(summary["faults"], fh, indent=2)
+                fh.write("\n")
+            with open(tmp / "report.md", "a", encoding="utf-8") as fh:
+                fh.write("\n" + md.replace("# Fault injection", "## Fault injection", 1))
     return summary
 
 
@@ -125,15 +169,25 @@ def cmd_simulate(args):
         raise PcsError(f"--beta-*: {exc}") from None
     config = HilConfig(backend=args.backend, gamma_preset=args.preset, beta_map=beta, degradation=deg,
                        tbar=TbarPolicy(), duration_s=args.duration, bias_gain=args.bias_gain)
+    from pcs.hil.faults import parse_faults
+
+    faults = parse_faults(args.faults)
     out = Path(args.out or f"out/simulate-{cycle.name}")
     progress = None if args.quiet else _Progress()
-    summary = simulate(cycle, controllers, config, out, progress=progress)
+    summary = simulate(cycle, controllers, config, out, progress=progress, faults=faults)
     keys = ("E_tot_kJ", "E_tot_vs_benchmark_pct", "E_all_kJ", "E_all_vs_benchmark_pct", "E_DACE_vs_benchmark_pct",
             "T_cab_final_C", "constraint_violations")
     for name, s in summary["controllers"].items():
         print(f"{name:10s} " + "  ".join(f"{k}={s[k]:.2f}" if isinstance(s[k], float) else f"{k}={s[k]}"
                                          for k in keys))
+    for o in summary.get("faults", {}).get("outcomes", []):
+        print(f"fault {o['fault']:22s} coil_min={o['coil_min_C']:.2f}C froze={o['coil_froze']} "
+              f"bound_violations={o['bound_violations']} recovered={o['recovered']} "
+              f"dE_tot={o['dE_tot_pct']:+.2f}% T_cab_rms_dev={o['T_cab_rms_dev_K']:.3f}K")
     print(f"closed loop {summary['wall_time_closed_loop_s']:.1f} s wall; report in {out}/report.md")
+    bad = [o for o in summary.get("faults", {}).get("outcomes", [])
+           if o["coil_froze"] or o["bound_violations"] or o["recovered"] is False]
+    return 1 if bad else None
 
 
 def register(sub):
@@ -155,5 +209,8 @@ def register(sub):
     p.add_argument("--beta-v-mid", type=float, default=None, help="β map mid speed v0, km/h (default 35)")
     p.add_argument("--beta-v-scale", type=float, default=None, help="β map width s, km/h (default 15)")
     p.add_argument("--bias-gain", type=float, default=0.5, help="DACP model-error filter gain (0 disables)")
+    p.add_argument("--faults", default=None, metavar="SPEC",
+                   help="fault campaign: comma-separated KIND@T0[+DURATION][=VALUE] (kinds: tevap-stuck, tevap-nan, "
+                        "tcab-nan, spikes, tcab-bias, solver-fail, preview-lost) or 'all'; see pcs.hil.faults")
     p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
     p.set_defaults(func=cmd_simulate)

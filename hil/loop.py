@@ -44,6 +44,7 @@ import numpy as np
 
 from pcs.design import model
 from pcs.hil.beta import DEFAULT_BETA_MAP, BetaMap
+from pcs.hil.faults import Fault, FaultInjector
 from pcs.plant.benchmark import BenchmarkController
 from pcs.plant.cabin import t_dew, w_from_rh
 from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS, SC03_SOAK
@@ -52,7 +53,7 @@ from pcs.plant.run import run_cycle
 
 __all__ = [
     "CONTROLLERS", "HIL_CALIB", "TbarPolicy", "PreviewDegradation", "MpcAdapter", "HilConfig",
-    "benchmark_target", "run_controller", "run_hil", "dew_point_C",
+    "benchmark_target", "run_controller", "run_hil", "dew_point_C", "run_faults", "fault_outcome",
 ]
 
 #: Controller names accepted by :func:`run_hil`.
@@ -179,10 +180,14 @@ class MpcAdapter:
     degradation : PreviewDegradation
     plant_dt_s, Ts_s : float
         Plant step and control period, s.
+    bias_gain : float
+        Gain of the DACP model-error filter.
+    faults : FaultInjector, optional
+        Fault injection on the controller's side (sensors, preview, optimiser).
     """
 
     def __init__(self, controller, p_targ_3s, beta_map=None, tbar=None, degradation=None,
-                 plant_dt_s=DEFAULT_PARAMS.dt_s, Ts_s=3.0, bias_gain=0.5):
+                 plant_dt_s=DEFAULT_PARAMS.dt_s, Ts_s=3.0, bias_gain=0.5, faults=None):
         self.ctrl = controller
         self.N = controller.N
         self.calib = controller.calib
@@ -204,11 +209,12 @@ class MpcAdapter:
         self.cmd = None
         self.bias_gain = float(bias_gain)
         self.bias = 0.0
+        self.faults = faults or FaultInjector()
         self.log = {key: [] for key in (
             "t_s", "T_evap_meas_C", "W_bl_meas_kgps", "T_cab_meas_C", "T_amb_C", "COP_est", "T_dew_cab_C",
             "speed_kmh", "speed_prev_1_kmh", "P_targ_W", "beta", "T_evap_max_C", "T_evap_max_1_C",
             "dW_bl_kgps", "T_evap_targ_C", "W_bl_cmd_kgps", "status", "iterations", "solve_time_s",
-            "DACP_pred_0_W", "DACP_pred_1_W", "DACP_bias_W", "P_targ_eff_W")}
+            "DACP_pred_0_W", "DACP_pred_1_W", "DACP_bias_W", "P_targ_eff_W", "fallback")}
 
     def speed_preview(self, pv):
         """Speeds at t, t + Ts, ..., t + N Ts from a plant-rate Preview, km/h (N+1 values)."""
@@ -247,18 +253,24 @@ class MpcAdapter:
         k = self.k
         self.k += 1
         N = self.N
+        t_s = k * self.Ts
+        m = self.faults.measurement(m, t_s, k)  # what the controller's sensors report
         v = self.speed_preview(pv)
         beta = np.ones(N + 1) if self.beta_map is None else np.clip(self.beta_map(v), 0.0, 5.0)
         p_targ = np.clip(self.target_preview(k), -2000.0, 20000.0)
         # offset-free tracking: filtered error of eq. (0)+(3) against the measured DACP
+        # (frozen while a sensor it needs is not finite, so a dropout cannot poison it)
         model_dacp = model.dacp(self.gamma, m.T_evap_C, m.W_bl_kgps, m.T_cab_C, self.calib["c_p"])
-        self.bias += self.bias_gain * ((m.DACP_W - model_dacp) - self.bias)
+        if math.isfinite(model_dacp) and math.isfinite(m.DACP_W):
+            self.bias += self.bias_gain * ((m.DACP_W - model_dacp) - self.bias)
         p_targ = np.clip(p_targ - self.bias / np.maximum(beta, 1e-3), -2000.0, 20000.0)
-        T_dew = dew_point_C(m.T_cab_C, m.RH_cab)
+        T_dew = dew_point_C(m.T_cab_C, m.RH_cab) if math.isfinite(m.T_cab_C) else math.nan
         tbar = self.tbar.preview(m.T_evap_C, T_dew, N)
         meas = {"T_evap": m.T_evap_C, "W_bl": m.W_bl_kgps, "T_cab": m.T_cab_C, "T_amb": m.T_amb_C,
                 "COP": self.cop}
-        res = self.ctrl.step(meas, {"P_targ": p_targ, "beta": beta, "T_evap_max": tbar})
+        self.faults.before_step(self.ctrl, t_s)
+        preview = self.faults.preview({"P_targ": p_targ, "beta": beta, "T_evap_max": tbar}, t_s)
+        res = self.ctrl.step(meas, preview)
         w_cmd = m.W_bl_kgps + res.dW_bl
         self.cmd = PlantCommand(res.T_evap_targ, w_cmd)
         L = self.log
@@ -270,6 +282,7 @@ class MpcAdapter:
             ("T_evap_targ_C", res.T_evap_targ), ("W_bl_cmd_kgps", w_cmd), ("status", res.status),
             ("iterations", res.iterations), ("solve_time_s", res.solve_time_s),
             ("DACP_pred_0_W", res.DACP_pred[0]), ("DACP_pred_1_W", res.DACP_pred[1]),
+            ("fallback", res.fallback),
         ):
             L[key].append(val)
         return self.cmd
@@ -368,6 +381,8 @@ class HilConfig:
         default :data:`HIL_CALIB`.
     bias_gain : float
         Gain (0..1) of the DACP model-error filter (offset-free tracking); 0 disables it.
+    fault : Fault or None
+        Fault injected into the PCS controllers' loop (:mod:`pcs.hil.faults`); None: none.
     """
 
     backend: str = "sqp"
@@ -379,6 +394,7 @@ class HilConfig:
     duration_s: float = None
     calib: dict = field(default_factory=lambda: dict(HIL_CALIB))
     bias_gain: float = 0.5
+    fault: Fault = None
 
 
 def make_controller(config):
@@ -419,7 +435,7 @@ def run_controller(name, cycle, config, p_targ_3s=None, progress=None):
             raise ValueError("run_controller: p_targ_3s is required for the PCS controllers")
         beta = config.beta_map if name == "pcs-speed" else None
         ctl = MpcAdapter(make_controller(config), p_targ_3s, beta, config.tbar, config.degradation, dt,
-                          bias_gain=config.bias_gain)
+                          bias_gain=config.bias_gain, faults=FaultInjector(config.fault))
     else:
         raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
     if progress is not None:
@@ -467,3 +483,104 @@ def run_hil(cycle, controllers=CONTROLLERS, config=None, progress=None):
             runs[name] = run_controller(name, cycle, config, p_targ, progress=progress)
     return {"runs": runs, "p_targ_3s": p_targ, "cycle": cycle, "config": config,
             "controllers": ["benchmark"] + [c for c in controllers if c != "benchmark"]}
+
+
+def fault_outcome(run, ref, fault, calib, Ts_s=3.0):
+    """Outcome of one faulted run against the fault-free run of the same controller.
+
+    Parameters
+    ----------
+    run, ref : dict
+        :func:`run_controller` results with and without the fault.
+    fault : Fault
+    calib : dict
+        The controller's calibration (bounds).
+
+    Returns
+    -------
+    dict
+        ``coil_min_C`` (plant wall, degC) and ``coil_froze`` (< 0 degC);
+        ``bound_violations`` (commands outside T_targ / rate / flow bounds);
+        ``fault_steps``, ``fallback_steps`` by kind (``plan``, ``safe_rule``, ``hold``);
+        ``recovery_steps`` (control steps after the fault's end until a fresh
+        solution; 0 if it never fell back after the end) and ``recovered``
+        (<= 3 steps and fallbacks in < 10 % of the later steps; None when the
+        run ends before the fault does);
+        ``E_tot_kJ``, ``dE_tot_pct`` (vs fault-free), ``T_cab_rms_dev_K``,
+        ``T_cab_max_dev_K`` (cabin air vs the fault-free run, the comfort
+        cost), ``T_cab_final_delta_K``.
+    """
+    c, ts, tr = run["ctrl"], run["ts"], ref["ts"]
+    tol = 1e-9
+    t = c["t_s"]
+    tt, dw, wc, wm = c["T_evap_targ_C"], c["dW_bl_kgps"], c["W_bl_cmd_kgps"], c["W_bl_meas_kgps"]
+    viol = (tt < calib["T_targ_min"] - tol) | (tt > calib["T_targ_max"] + tol) | ~np.isfinite(tt)
+    viol |= (np.abs(dw) > calib["dW_bl_max"] + tol) | ~np.isfinite(dw)
+    reach = (wm >= calib["W_bl_min"] - calib["dW_bl_max"]) & (wm <= calib["W_bl_max"] + calib["dW_bl_max"])
+    viol |= reach & ((wc < calib["W_bl_min"] - tol) | (wc > calib["W_bl_max"] + tol))
+    fb = c["fallback"].astype(int)
+    end = fault.end_s(Ts_s)
+    after = t >= end
+    idx_after = np.flatnonzero(after)
+    rec = 0
+    if idx_after.size:
+        fresh = np.flatnonzero(fb[idx_after] == 0)
+        rec = int(fresh[0]) if fresh.size else int(idx_after.size)
+        tail = fb[idx_after][rec:]
+        recovered = bool(rec <= 3 and (tail.size == 0 or float(np.mean(tail != 0)) < 0.1))
+    else:
+        recovered = None  # the run ends before the fault does: not judged
+    n = min(len(ts["T_cab_C"]), len(tr["T_cab_C"]))
+    dev = ts["T_cab_C"][:n] - tr["T_cab_C"][:n]
+    e, e0 = run["totals"]["E_tot_kJ"], ref["totals"]["E_tot_kJ"]
+    return {
+        "fault": fault.label, "kind": fault.kind,
+        "coil_min_C": float(np.min(ts["T_evap_C"])), "coil_froze": bool(np.min(ts["T_evap_C"]) < 0.0),
+        "bound_violations": int(np.sum(viol)),
+        "fault_steps": int(np.sum((t >= fault.t0_s) & (t < end))),
+        "fallback_steps": {"plan": int(np.sum(fb == 1)), "safe_rule": int(np.sum(fb == 2)),
+                           "hold": int(np.sum(fb == 3))},
+        "recovery_steps": rec, "recovered": recovered,
+        "E_tot_kJ": e, "E_tot_ref_kJ": e0, "dE_tot_pct": 100.0 * (e - e0) / e0,
+        "T_cab_rms_dev_K": float(np.sqrt(np.mean(dev ** 2))), "T_cab_max_dev_K": float(np.max(np.abs(dev))),
+        "T_cab_final_delta_K": float(dev[-1]),
+    }
+
+
+def run_faults(cycle, faults, config=None, controller="pcs-const", p_targ_3s=None, reference=None, progress=None):
+    """Fault campaign: one closed loop per fault, each against the fault-free run.
+
+    Parameters
+    ----------
+    cycle : pcs.plant.cycles.Cycle
+    faults : list of Fault
+    config : HilConfig
+    controller : {"pcs-const", "pcs-speed"}
+    p_targ_3s : numpy.ndarray, optional
+        The PCS target (default: from a benchmark run), W.
+    reference : dict, optional
+        The fault-free :func:`run_controller` result (default: run it).
+
+    Returns
+    -------
+    dict
+        ``outcomes`` (list of :func:`fault_outcome` dicts), ``runs`` (label -> run),
+        ``reference``, ``controller``.
+    """
+    from dataclasses import replace as _replace
+
+    from pcs.design.problem import MpcProblem
+
+    config = config or HilConfig()
+    if controller not in ("pcs-const", "pcs-speed"):
+        raise ValueError(f"fault campaign: controller must be pcs-const or pcs-speed, got {controller!r}")
+    if p_targ_3s is None:
+        p_targ_3s = benchmark_target(run_controller("benchmark", cycle, config)["ts"]["DACP_W"])
+    ref = reference or run_controller(controller, cycle, _replace(config, fault=None), p_targ_3s, progress=progress)
+    calib = dict(MpcProblem().calibration(), **config.calib)
+    outcomes, runs = [], {}
+    for f in faults:
+        r = run_controller(controller, cycle, _replace(config, fault=f), p_targ_3s, progress=progress)
+        runs[f.label] = r
+        outcomes.append(fault_outcome(r, ref, f, calib))
+    return {"outcomes": outcomes, "runs": runs, "reference": ref, "controller": controller}

@@ -1,0 +1,202 @@
+"""Fault injection in the HIL loop (``pcs simulate --faults SPEC``).
+
+A fault acts on what the controller sees (the ECU side of
+:class:`pcs.hil.loop.MpcAdapter`): its sensors, its preview, or its optimiser.
+The plant's own compressor loop keeps its own wall sensor (the inverter's
+freeze protection), so a faulty T_evap reading reaches the plant only
+through the controller's commands -- which is what is under test.
+
+SPEC is a comma-separated list; each item is one fault, run in its own
+closed loop and compared with the fault-free run::
+
+    KIND@T0[+DURATION][=VALUE]
+
+``T0`` and ``DURATION`` in s of cycle time (``DURATION`` default 30 s),
+``VALUE`` as below.  ``all`` is the standard campaign
+(:data:`STANDARD_CAMPAIGN`).
+
+=================  ==========================================================
+KIND               effect while active
+=================  ==========================================================
+``tevap-stuck``    T_evap reading frozen at its value at T0
+``tevap-nan``      T_evap reading NaN (dropout)
+``tcab-nan``       T_cab reading NaN (dropout)
+``spikes``         every 3rd control step a spike of VALUE K (default 25) on
+                   T_evap and of VALUE K on T_cab, alternately
+``tcab-bias``      T_cab reading + VALUE K (default 3)
+``solver-fail``    the optimiser is forced to fail for VALUE consecutive
+                   control steps (default 10; DURATION ignored)
+``preview-lost``   no preview reaches the controller (empty P_targ / beta /
+                   T_evap_max: status BAD_PREVIEW)
+=================  ==========================================================
+"""
+
+import math
+import re
+from dataclasses import dataclass, replace
+
+from pcs.errors import PcsError
+
+__all__ = ["Fault", "FaultInjector", "parse_faults", "FAULT_KINDS", "STANDARD_CAMPAIGN"]
+
+#: Fault kinds and the default VALUE of each (None: no value).
+FAULT_KINDS = {
+    "tevap-stuck": None, "tevap-nan": None, "tcab-nan": None, "spikes": 25.0,
+    "tcab-bias": 3.0, "solver-fail": 10.0, "preview-lost": None,
+}
+
+#: ``--faults all``: the issue's campaign, every fault starting at 120 s.
+STANDARD_CAMPAIGN = ("tevap-stuck@120+60,tevap-nan@120+30,tcab-nan@120+30,spikes@120+60=25,"
+                     "tcab-bias@120+180=3,solver-fail@120=10,preview-lost@120+60")
+
+_ITEM = re.compile(r"^(?P<kind>[a-z-]+)@(?P<t0>[^+=]+)(\+(?P<dur>[^=]+))?(=(?P<val>.+))?$")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`FAULT_KINDS`.
+    t0_s : float
+        Start, s of cycle time.
+    duration_s : float
+        Length, s (``solver-fail``: VALUE control steps instead).
+    value : float or None
+        Spike size / bias, K; number of failing optimiser calls.
+    """
+
+    kind: str
+    t0_s: float
+    duration_s: float = 30.0
+    value: float = None
+
+    @property
+    def label(self):
+        """Short text, e.g. ``tcab-bias@120+180=3``."""
+        v = "" if self.value is None else f"={self.value:g}"
+        d = "" if self.kind == "solver-fail" else f"+{self.duration_s:g}"
+        return f"{self.kind}@{self.t0_s:g}{d}{v}"
+
+    def end_s(self, Ts_s=3.0):
+        """End of the fault, s."""
+        if self.kind == "solver-fail":
+            return self.t0_s + self.value * Ts_s
+        return self.t0_s + self.duration_s
+
+    def active(self, t_s):
+        """True while the fault acts at cycle time ``t_s`` (s)."""
+        return self.t0_s <= t_s < self.end_s()
+
+
+def _num(text, what, item):
+    try:
+        x = float(text)
+    except ValueError:
+        raise PcsError(f"--faults: item {item!r}: {what} is not a number: {text!r}") from None
+    if not math.isfinite(x):
+        raise PcsError(f"--faults: item {item!r}: {what} must be finite, got {text!r}")
+    return x
+
+
+def parse_faults(spec):
+    """Parse ``--faults SPEC`` into a list of :class:`Fault`.
+
+    Raises
+    ------
+    PcsError
+        An unknown kind, a malformed item, a negative time, a non-positive
+        duration or value; the message names the item and the field.
+    """
+    if spec is None:
+        return []
+    text = spec.strip()
+    if text == "all":
+        text = STANDARD_CAMPAIGN
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if not items:
+        raise PcsError("--faults: empty list (e.g. 'tevap-nan@120+30' or 'all')")
+    out = []
+    for item in items:
+        mt = _ITEM.match(item)
+        if not mt:
+            raise PcsError(f"--faults: item {item!r}: expected KIND@T0[+DURATION][=VALUE]")
+        kind = mt["kind"]
+        if kind not in FAULT_KINDS:
+            raise PcsError(f"--faults: item {item!r}: unknown kind {kind!r}; choose from {', '.join(FAULT_KINDS)}")
+        t0 = _num(mt["t0"], "T0", item)
+        if t0 < 0:
+            raise PcsError(f"--faults: item {item!r}: T0 must be >= 0 s, got {t0:g}")
+        dur = _num(mt["dur"], "DURATION", item) if mt["dur"] is not None else 30.0
+        if dur <= 0:
+            raise PcsError(f"--faults: item {item!r}: DURATION must be > 0 s, got {dur:g}")
+        default = FAULT_KINDS[kind]
+        if mt["val"] is not None and default is None:
+            raise PcsError(f"--faults: item {item!r}: kind {kind!r} takes no VALUE")
+        val = _num(mt["val"], "VALUE", item) if mt["val"] is not None else default
+        if kind in ("spikes", "solver-fail") and val <= 0:
+            raise PcsError(f"--faults: item {item!r}: VALUE must be > 0, got {val:g}")
+        if kind == "solver-fail" and val != int(val):
+            raise PcsError(f"--faults: item {item!r}: VALUE (control steps) must be an integer, got {val:g}")
+        out.append(Fault(kind, t0, dur, val))
+    return out
+
+
+class FaultInjector:
+    """Applies one :class:`Fault` at the controller's side of the adapter.
+
+    Parameters
+    ----------
+    fault : Fault or None
+        None: no fault (the adapter's behaviour is unchanged).
+    """
+
+    def __init__(self, fault=None):
+        self.fault = fault
+        self.stuck = None
+        self.injected = False
+        self.n_active_steps = 0
+
+    def measurement(self, m, t_s, k):
+        """The plant Measurement as the controller's sensors report it at control step ``k``."""
+        f = self.fault
+        if f is None or f.kind in ("solver-fail", "preview-lost"):
+            return m
+        if f.kind == "tevap-stuck" and self.stuck is None and t_s >= f.t0_s:
+            self.stuck = m.T_evap_C
+        if not f.active(t_s):
+            return m
+        self.n_active_steps += 1
+        if f.kind == "tevap-stuck":
+            return replace(m, T_evap_C=self.stuck)
+        if f.kind == "tevap-nan":
+            return replace(m, T_evap_C=math.nan)
+        if f.kind == "tcab-nan":
+            return replace(m, T_cab_C=math.nan)
+        if f.kind == "tcab-bias":
+            return replace(m, T_cab_C=m.T_cab_C + f.value)
+        if f.kind == "spikes":
+            if k % 6 == 0:
+                return replace(m, T_evap_C=m.T_evap_C + f.value)
+            if k % 6 == 3:
+                return replace(m, T_cab_C=m.T_cab_C + f.value)
+        return m
+
+    def before_step(self, controller, t_s):
+        """Arm the optimiser failure once the fault starts."""
+        f = self.fault
+        if f is not None and f.kind == "solver-fail" and not self.injected and t_s >= f.t0_s:
+            controller.inject_solver_failure(int(f.value))
+            self.injected = True
+        if f is not None and f.kind == "solver-fail" and f.active(t_s):
+            self.n_active_steps += 1
+
+    def preview(self, preview, t_s):
+        """The preview as it reaches the controller."""
+        f = self.fault
+        if f is not None and f.kind == "preview-lost" and f.active(t_s):
+            self.n_active_steps += 1
+            return {"P_targ": [], "beta": [], "T_evap_max": []}
+        return preview
