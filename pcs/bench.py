@@ -20,7 +20,7 @@ import numpy as np
 from pcs.bindings.controller import BACKENDS, Controller, library_path
 from pcs.simple_loop import Scenario, run_simple_loop
 
-__all__ = ["run_bench", "run_instructions", "available_backends", "format_table", "BUDGET_S"]
+__all__ = ["run_bench", "run_instructions", "run_c_timing", "available_backends", "format_table", "BUDGET_S"]
 
 #: The control period, s: the budget of one step.
 BUDGET_S = 3.0
@@ -123,19 +123,53 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
     with Controller(REFERENCE, problem) as ref:
         rows = record_loop(ref, n_steps)
     out = {"mcu_hz": MCU_HZ, "n_steps": n_steps, "backends": {}}
+    if iterations is None:
+        iterations = problem.sqp.iterations
     with tempfile.TemporaryDirectory(prefix="pcs-replay-") as tmp:
         path = Path(tmp) / "replay.txt"
         write_replay(rows, path)
         for name in backends:
             counts = callgrind_per_step(name, path, iterations)
             out["backends"][name] = {
-                "sqp_iter": iterations or problem.sqp.iterations,
+                "sqp_iter": iterations,
                 "median": int(np.median(counts)), "p99": int(np.percentile(counts, 99)), "max": int(counts.max()),
                 "worst_step": int(np.argmax(counts)),
                 "mcu_us_median": float(np.median(counts) / MCU_HZ * 1e6),
                 "mcu_us_max": float(counts.max() / MCU_HZ * 1e6),
                 "footprint_bytes": static_footprint(name),
                 "n_steps": int(counts.size),
+            }
+    return out
+
+
+def run_c_timing(backends=("sqp", "sqp-float"), n_steps=240, problem=None, repeats=5):
+    """Per-step time measured in C on the replayed closed loop.
+
+    Returns
+    -------
+    dict
+        Per backend: ``median_us``, ``p99_us``, ``max_us`` of the per-step
+        minimum over ``repeats`` runs, and ``raw_max_us`` of one run.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from pcs.design.problem import MpcProblem
+    from pcs.replay import record_loop, replay_times_ns, write_replay
+
+    problem = problem or MpcProblem()
+    with Controller(REFERENCE, problem) as ref:
+        rows = record_loop(ref, n_steps)
+    out = {"repeats": repeats, "n_steps": n_steps, "backends": {}}
+    with tempfile.TemporaryDirectory(prefix="pcs-replay-") as tmp:
+        path = Path(tmp) / "replay.txt"
+        write_replay(rows, path)
+        for name in backends:
+            best, raw = replay_times_ns(name, path, repeats)
+            out["backends"][name] = {
+                "median_us": float(np.median(best) / 1e3), "p99_us": float(np.percentile(best, 99) / 1e3),
+                "max_us": float(best.max() / 1e3), "raw_max_us": float(raw.max() / 1e3),
+                "worst_step": int(np.argmax(best)), "n_steps": int(best.size),
             }
     return out
 
@@ -148,6 +182,10 @@ def format_table(result):
                      f"{b['n_steps']:6d} {b['worst_frac_of_budget']:9.2e}")
     for name, r in result.get("ratios_reference_over_backend", {}).items():
         lines.append(f"reference/{name}: median x{r['median']:.1f}, worst x{r['worst']:.1f}")
+    for name, b in result.get("c_timing", {}).get("backends", {}).items():
+        lines.append(f"{name} (timed in C, per-step min of {result['c_timing']['repeats']} runs): median "
+                     f"{b['median_us']:.1f} us, p99 {b['p99_us']:.1f} us, max {b['max_us']:.1f} us "
+                     f"(one run's raw max {b['raw_max_us']:.1f} us)")
     for name, b in result.get("instructions", {}).get("backends", {}).items():
         fp = b["footprint_bytes"]
         lines.append(f"{name}: instructions/step median {b['median']}, max {b['max']} "

@@ -60,13 +60,21 @@ def cmd_simple_loop(args):
 def cmd_bench(args):
     from pcs.bench import dumps, format_table, run_bench
 
-    from pcs.bench import run_instructions
+    from pcs.bench import run_c_timing, run_instructions
+    from pcs.bindings.controller import library_path
 
     backends = args.backends.split(",") if args.backends else None
     problem = _problem(args)
     result = run_bench(backends, n_steps=args.steps, problem=problem, repeats=args.repeats, peer=not args.no_peer)
+    sqp = [b for b in (backends or ("sqp", "sqp-float")) if b.startswith("sqp") and library_path(b).exists()]
+    if sqp:
+        result["c_timing"] = run_c_timing(sqp, n_steps=args.steps, problem=problem)
+        ref = result["backends"].get("casadi")
+        if ref:
+            result["ratios_reference_over_c_timing"] = {
+                name: {"median": ref["median_us"] / b["median_us"], "worst": ref["max_us"] / b["max_us"]}
+                for name, b in result["c_timing"]["backends"].items()}
     if args.instructions:
-        sqp = [b for b in (backends or ("sqp", "sqp-float")) if b.startswith("sqp")]
         result["instructions"] = run_instructions(sqp, n_steps=args.steps, problem=problem)
     print(format_table(result))
     with atomic_dir(args.out) as tmp:

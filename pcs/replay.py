@@ -21,7 +21,7 @@ from pcs.errors import BuildError
 from pcs.paths import build_dir
 from pcs.simple_loop import Scenario, run_simple_loop
 
-__all__ = ["record_loop", "write_replay", "callgrind_per_step", "static_footprint", "MCU_HZ"]
+__all__ = ["record_loop", "write_replay", "callgrind_per_step", "replay_times_ns", "static_footprint", "MCU_HZ"]
 
 #: Clock of the single-issue MCU core used for the time estimate, Hz.
 MCU_HZ = 300e6
@@ -98,6 +98,31 @@ def callgrind_per_step(backend, replay_file, sqp_iter=None):
             if m:
                 counts.append(int(m.group(1)))
     return np.asarray(counts, dtype=np.int64)
+
+
+def replay_times_ns(backend, replay_file, repeats=5, sqp_iter=None):
+    """Wall time of ``pcs_step`` per replayed step, measured in C.
+
+    The replay driver times each call with ``CLOCK_MONOTONIC``; it is run
+    ``repeats`` times and the per-step minimum is kept, which removes the
+    interference of other processes on a shared machine (it estimates the
+    execution time, not the scheduling jitter).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        Per step: minimum over repeats, and the raw times of the first run, ns.
+    """
+    exe = _replay_exe(backend)
+    runs = []
+    for _ in range(repeats):
+        cmd = [str(exe), str(replay_file)] + ([str(float(sqp_iter))] if sqp_iter is not None else [])
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode not in (0, 1):
+            raise BuildError(f"{exe} failed: {proc.stderr[-2000:]}")
+        runs.append([int(line.split()[7]) for line in proc.stdout.splitlines()])
+    arr = np.asarray(runs, dtype=np.int64)
+    return arr.min(axis=0), arr[0]
 
 
 def static_footprint(backend):
