@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 # 1. Debian packages (only the missing ones; apt-get needs root or sudo).
-pkgs=(coinor-libipopt-dev cmake pkg-config gcc make valgrind binutils python3-venv)
+pkgs=(coinor-libipopt-dev cmake pkg-config gcc make valgrind binutils cppcheck python3-venv)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
