@@ -175,3 +175,110 @@ def test_valgrind_memcheck_closed_loop_is_clean(built_lib, backend, steps):
     assert r.returncode == 0, r.stdout + r.stderr
     assert f"{steps} steps" in r.stdout and "0 commands out of bounds" in r.stdout
     assert "==" not in r.stderr  # valgrind -q prints nothing when clean
+
+
+# --- files and command line: errors name the file, line and field; outputs are atomic ---
+
+@pytest.mark.parametrize("text,line,match", [
+    ("time,speed\n0,1\n", 1, "header must be 'time_s,speed_kmh'"),
+    ("time_s,speed_kmh\n0,1\n1,\n", 3, "field 'speed_kmh' is missing"),
+    ("time_s,speed_kmh\n0,1\nabc,2\n", 3, "field 'time_s' is not a number"),
+    ("time_s,speed_kmh\n0,1\n1,nan\n", 3, "field 'speed_kmh' is not finite"),
+])
+def test_malformed_cycle_csv_names_file_line_field(tmp_path, text, line, match):
+    from pcs.errors import InputFileError
+    from pcs.plant.cycles import load_cycle
+
+    f = tmp_path / "bad.csv"
+    f.write_text(text)
+    with pytest.raises(InputFileError, match=match) as exc:
+        load_cycle(f)
+    assert str(exc.value).startswith(f"{f}:{line}: ")
+
+
+def test_malformed_cases_lines_name_file_line_field(tmp_path, capsys, built_lib):
+    from pcs.cli import main
+
+    good = '{"T_evap": 5, "W_bl": 0.1, "T_cab": 30, "T_amb": 35, "COP": 2, "P_targ": [2000] * 11}'
+    lines = ["{not json", '{"T_evap": "hot"}', '[1, 2]',
+             '{"T_evap": 5, "W_bl": 0.1, "T_cab": 30, "T_amb": 35, "COP": 2, "P_targ": [1], "beta": [1], '
+             '"T_evap_max": [1]}', '{"bogus": 1}']
+    f = tmp_path / "cases.jsonl"
+    f.write_text("\n".join(lines) + "\n")
+    assert main(["mpc-solve", "--backend", "sqp", "--cases", str(f)]) == 1
+    import json
+
+    rows = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [r["line"] for r in rows] == [1, 2, 3, 4, 5]
+    expect = ["not valid JSON", "field 'T_evap': expected a number", "expected a JSON object",
+              "field 'P_targ': expected 11 values", "unknown field 'bogus'"]
+    for r, e in zip(rows, expect):
+        assert r["error"].startswith(f"{f}:{r['line']}: ") and e in r["error"]
+    del good
+
+
+def test_missing_cases_file_is_named(tmp_path, capsys):
+    from pcs.cli import main
+
+    assert main(["mpc-solve", "--backend", "sqp", "--cases", str(tmp_path / "none.jsonl")]) == 2
+    assert f"{tmp_path / 'none.jsonl'}: cannot read cases file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["simulate", "--preview-noise", "-1"], "--preview-noise: must be >= 0"),
+    (["simulate", "--preview-horizon", "-2"], "--preview-horizon: must be >= 0"),
+    (["simulate", "--controllers", "pid"], "--controllers: unknown controller 'pid'"),
+    (["simulate", "--backend", "nope"], "unknown backend 'nope'"),
+    (["simulate", "--cycle", "/nonexistent.csv"], "/nonexistent.csv: drive cycle file not found"),
+])
+def test_bad_options_are_named(tmp_path, capsys, argv, match):
+    from pcs.cli import main
+
+    out = tmp_path / "o"
+    assert main(argv + ["--quiet", "--out", str(out)]) == 2
+    assert match in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_unparsable_option_value_is_named(capsys):
+    from pcs.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--duration", "ten"])
+    assert exc.value.code == 2
+    assert "--duration: invalid float value: 'ten'" in capsys.readouterr().err
+
+
+def test_failed_run_leaves_no_half_written_folder(tmp_path):
+    from pcs.outdir import atomic_dir
+
+    target = tmp_path / "out"
+    with pytest.raises(RuntimeError):
+        with atomic_dir(target) as tmp:
+            (tmp / "summary.json").write_text("{}")
+            raise RuntimeError("midway")
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+    target.mkdir()
+    (target / "old.txt").write_text("previous run")
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_dir(target) as tmp:
+            (tmp / "new.txt").write_text("half")
+            raise KeyboardInterrupt
+    assert [p.name for p in target.iterdir()] == ["old.txt"] and len(list(tmp_path.iterdir())) == 1
+    with atomic_dir(target) as tmp:
+        (tmp / "new.txt").write_text("complete")
+    assert [p.name for p in target.iterdir()] == ["new.txt"] and len(list(tmp_path.iterdir())) == 1
+
+
+def test_simulate_failing_midway_writes_nothing(tmp_path, monkeypatch, built_lib):
+    import pcs.hil.report as report
+    from pcs.cli import main
+
+    def boom(*a, **k):
+        raise RuntimeError("figure writer failed")
+
+    monkeypatch.setattr(report, "write_figures", boom)
+    out = tmp_path / "sim"
+    with pytest.raises(RuntimeError, match="figure writer failed"):
+        main(["simulate", "--duration", "30", "--controllers", "pcs-const", "--quiet", "--out", str(out)])
+    assert not out.exists() and list(tmp_path.iterdir()) == []
