@@ -282,7 +282,7 @@ class MpcAdapter:
             ("T_evap_targ_C", res.T_evap_targ), ("W_bl_cmd_kgps", w_cmd), ("status", res.status),
             ("iterations", res.iterations), ("solve_time_s", res.solve_time_s),
             ("DACP_pred_0_W", res.DACP_pred[0]), ("DACP_pred_1_W", res.DACP_pred[1]),
-            ("fallback", res.fallback),
+            ("fallback", getattr(res, "fallback", 0)),
         ):
             L[key].append(val)
         return self.cmd
