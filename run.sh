@@ -26,6 +26,8 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 # 2. The virtual environment and the project (pinned in pyproject.toml).
+#    pip's download cache stays in the project's ignored .cache/, not in $HOME.
+export PIP_CACHE_DIR="$PWD/.cache/pip"
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --disable-pip-version-check -e '.[test]' 2>&1 | grep -v '^WARNING: Location' || true
 .venv/bin/python -c "import pcs, casadi, cffi, CoolProp" || { echo "run.sh: install failed" >&2; exit 1; }
