@@ -26,7 +26,7 @@ import cffi
 import numpy as np
 
 from pcs.design.nlp import shift_plan
-from pcs.design.problem import CALIB_FIELDS, MpcProblem
+from pcs.design.problem import CALIB_FIELDS, MpcProblem, check_calibration
 from pcs.design.status import FALLBACK_BY_NAME, SAFE_RULE, STATUS_BY_NAME, status_message
 from pcs.errors import BackendError, BuildError
 from pcs.paths import build_dir, c_generated_dir
@@ -92,21 +92,34 @@ class StepResult:
     fallback: int = 0
 
 
+def _is_real(x):
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
 def _as_float(x):
-    """``float(x)``, or NaN for anything that is not a real number (None, strings, ...)."""
+    """``float(x)`` for a real number; NaN for anything else (None, strings such as "30", ...)."""
+    if not _is_real(x):
+        return math.nan
     try:
         return float(x)
-    except (TypeError, ValueError, OverflowError):
+    except OverflowError:  # an int beyond double range
         return math.nan
 
 
 def _as_vector(x):
     """1-D float array of ``x``, or None when it is not a sequence of real numbers."""
+    if isinstance(x, np.ndarray):
+        if x.dtype.kind not in "iuf":
+            return None
+        return x.astype(float).ravel()
+    if isinstance(x, (str, bytes)) or not hasattr(x, "__len__"):
+        return None
+    if not all(_is_real(v) for v in x):
+        return None
     try:
-        arr = np.asarray(x, dtype=float).ravel()
+        return np.asarray(x, dtype=float).ravel()
     except (TypeError, ValueError, OverflowError):
         return None
-    return arr
 
 
 def library_path(backend, lib_dir=None):
@@ -192,6 +205,7 @@ class Controller:
         self.backend = backend
         self.problem = problem or MpcProblem()
         self.calib = dict(self.problem.calibration(), **(calib or {}))
+        check_calibration(self.calib, self.problem.ranges)  # names the field; same rules as pcs_init
         self.N = self.problem.N
         if backend == "casadi":
             self._impl = _ReferenceBackend(self.problem, self.calib)

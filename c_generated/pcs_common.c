@@ -43,8 +43,13 @@ static int calibration_ok(const pcs_calibration *c)
     const double *d = (const double *)c;
     size_t i;
     for (i = 0; i < sizeof(pcs_calibration) / sizeof(double); ++i) {
-        if (!isfinite(d[i])) {
-            return 0;
+        if (!isfinite(d[i]) || fabs(d[i]) > PCS_CALIB_ABS_MAX) {
+            return 0; /* also keeps every field inside float range */
+        }
+    }
+    for (i = 0; i < PCS_NGAMMA; ++i) {
+        if (fabs(c->gamma[i]) > PCS_GAMMA_MAX) {
+            return 0; /* the model cannot overflow over the horizon */
         }
     }
     return c->c_p > 0.0 && c->alpha > 0.0 && c->rho_dW >= 0.0 && c->rho_dT >= 0.0 &&
@@ -112,15 +117,9 @@ static void shifted_plan(const pcs_workspace *ws, pcs_real *v)
         cold_guess(ws, v);
         return;
     }
-    for (i = 0; i < PCS_NV; ++i) {
+    for (i = 0; i < PCS_NV; ++i) { /* the stored plan is finite (write_output clips it) */
         int src = i + PCS_NU < PCS_NV ? i + PCS_NU : i;
-        pcs_real x = ws->plan[src];
-        v[i] = isfinite(x) ? clampr(x, ws->lbv[i], ws->ubv[i]) : ws->lbv[i];
-    }
-    for (i = 1; i < PCS_NV; i += 2) {
-        if (!isfinite(ws->plan[i])) {
-            v[i] = (pcs_real)ws->calib.T_targ_max;
-        }
+        v[i] = clampr(ws->plan[src], ws->lbv[i], ws->ubv[i]);
     }
 }
 
@@ -175,6 +174,7 @@ void pcs_reset(pcs_workspace *ws)
     ws->T_targ_prev = 0.5 * (ws->calib.T_targ_min + ws->calib.T_targ_max);
     memset(ws->plan, 0, sizeof(ws->plan));
     ws->qp_iter = 0;
+    ws->qp.n_warm = 0; /* cold start: forget the QP's active set too */
 }
 
 int pcs_init(pcs_workspace *ws, const pcs_calibration *calib)
@@ -182,11 +182,18 @@ int pcs_init(pcs_workspace *ws, const pcs_calibration *calib)
     if (ws == NULL) {
         return PCS_STATUS_NULL_ARGUMENT;
     }
+    pcs_calibration given = calib != NULL ? *calib : pcs_calibration_default; /* calib may point into ws */
     if (ws->magic == PCS_MAGIC) {
         pcs_backend_free(ws);
     }
     memset(ws, 0, sizeof(*ws));
-    ws->calib = calib != NULL ? *calib : pcs_calibration_default;
+    if (pcs_nlp_funcs_casadi_real_size() != (int)sizeof(pcs_real) ||
+        pcs_nlp_funcs_casadi_int_size() != (int)sizeof(int)) {
+        /* pcs_nlp_funcs.c was compiled with another precision than this file
+           (build it with -DPCS_FLOAT -Dcasadi_real=float, or neither) */
+        return PCS_STATUS_BAD_CALIBRATION;
+    }
+    ws->calib = given;
     if (!calibration_ok(&ws->calib)) {
         ws->calib = pcs_calibration_default;
         return PCS_STATUS_BAD_CALIBRATION;
@@ -313,7 +320,7 @@ static double safe_dw(const pcs_calibration *c, double w_meas, int w_trusted, do
         dw = 0.0;
     }
     if (!w_trusted) {
-        return clampd(0.0, lo, hi);
+        return 0.0;
     }
     if (c->W_bl_min - w_meas > lo) {
         lo = c->W_bl_min - w_meas;
@@ -378,9 +385,12 @@ static void write_output(pcs_workspace *ws, const pcs_measurement *m, int valid_
     ws->T_targ_prev = out->T_evap_targ;
 }
 
-static void hold_output(const pcs_measurement *m, int status, pcs_output *out)
+/* The hold command: the workspace's calibration when it is initialised,
+   the generation-time defaults otherwise. */
+static void hold_output(const pcs_workspace *ws, const pcs_measurement *m, int status, pcs_output *out)
 {
-    const pcs_calibration *c = &pcs_calibration_default;
+    const pcs_calibration *c =
+        (ws != NULL && ws->magic == PCS_MAGIC) ? &ws->calib : &pcs_calibration_default;
     int w_trusted = m != NULL && finite_in(m->W_bl, pcs_range_lo[PCS_RANGE_W_BL],
                                            pcs_range_hi[PCS_RANGE_W_BL]);
     int i;
@@ -423,28 +433,31 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
         return PCS_STATUS_NULL_ARGUMENT;
     }
     if (ws == NULL || meas == NULL || preview == NULL) {
-        hold_output(meas, PCS_STATUS_NULL_ARGUMENT, out);
+        hold_output(ws, meas, PCS_STATUS_NULL_ARGUMENT, out);
         return PCS_STATUS_NULL_ARGUMENT;
     }
     if (ws->magic != PCS_MAGIC) {
-        hold_output(meas, PCS_STATUS_NOT_INITIALISED, out);
+        hold_output(ws, meas, PCS_STATUS_NOT_INITIALISED, out);
         return PCS_STATUS_NOT_INITIALISED;
     }
     ws->stats.n_steps++;
+    ws->qp_iter = 0;
     shifted_plan(ws, v);
     if (!measurement_ok(meas)) {
         status = PCS_STATUS_BAD_MEASUREMENT;
         valid = 0;
+        ws->qp.n_warm = 0; /* the plan moves on without a solve: its QP active set no longer fits */
     } else if (!preview_ok(ws, preview)) {
         status = PCS_STATUS_BAD_PREVIEW;
         valid = 0;
+        ws->qp.n_warm = 0;
     } else {
         valid = 1;
         fill_params(ws, meas, preview);
-        ws->qp_iter = 0;
 #ifndef PCS_NO_FAULT_INJECTION
         if (ws->inject_fail > 0) {
             ws->inject_fail--;
+            ws->qp.n_warm = 0;
             status = PCS_STATUS_SOLVER_FAILED; /* fault injection: the optimiser is not called */
         } else
 #endif

@@ -7,6 +7,18 @@
 
 #include "pcs_mpc.h"
 
+/* The generated functions use casadi_real: it must be pcs_real in every build. */
+#ifdef PCS_FLOAT
+#ifndef casadi_real
+#define casadi_real float
+#endif
+#endif
+
+/* Calibration magnitude limits checked by pcs_init (mirrored in
+   pcs.design.problem.check_calibration). */
+#define PCS_CALIB_ABS_MAX 1e9
+#define PCS_GAMMA_MAX 1e3
+
 /* Problem data written by the code generator (pcs_problem_data.c). */
 extern const int pcs_jac_row[PCS_NNZ_JAC];
 extern const int pcs_jac_col[PCS_NNZ_JAC];

@@ -40,7 +40,8 @@ extern "C" {
  *                 trusted), rate-limited, evaporator target 3 degC, all
  *                 clipped to the calibration;
  *       HOLD      the workspace cannot be used (NULL, not initialised):
- *                 dW_bl = 0, T_evap_targ = T_targ_max of the defaults;
+ *                 dW_bl = 0, T_evap_targ = T_targ_max (the workspace's
+ *                 calibration if it is initialised, else the defaults);
  *   - freeze protection: pcs_init rejects T_targ_min <= 0 degC, so the target
  *     sent to the compressor loop is always above the coil's freezing point;
  *   - the next valid call solves normally (a failure never poisons the
@@ -51,7 +52,6 @@ extern "C" {
  * Fault injection (tests only, off by default): pcs_inject_solver_failure(ws,
  * n) makes the next n optimiser calls report SOLVER_FAILED without solving;
  * pcs_init clears it; compiled out (returns -1) with -DPCS_NO_FAULT_INJECTION.
- * (predictions are 0 when the inputs were invalid).
  *
  * Problem digest: c1460b6d8cf2281cff5c0d2c374296e9ad7026391c135a83abe1607989f55357
  * CasADi: 3.8.2
@@ -189,7 +189,7 @@ typedef struct pcs_output {
     double T_evap_targ; /* command: evaporator temperature target, degC */
     int status; /* PCS_STATUS_* */
     int fallback; /* PCS_FALLBACK_*: which command of the fallback chain was returned */
-    int iterations; /* optimiser iterations this step (Ipopt; SQP: K) */
+    int iterations; /* optimiser iterations this step (Ipopt; SQP: iterations run, <= K) */
     int qp_iterations; /* QP active-set changes this step (sqp backend) */
     double cost; /* objective at the solution (incl. move penalty), W */
     double paper_cost; /* the paper's objective along the output plan, W */

@@ -26,6 +26,15 @@
 #include "pcs_nlp_funcs.h"
 #include "pcs_qp.h"
 
+/* Relative Levenberg damping of the scaled Hessian (see build_qp). */
+#ifdef PCS_FLOAT
+#define PCS_SQP_LEVENBERG 1e-6f
+#define PCS_SQP_SLACK_TOL 1e-4f
+#else
+#define PCS_SQP_LEVENBERG 1e-9
+#define PCS_SQP_SLACK_TOL 1e-6
+#endif
+
 const char pcs_backend_id[] = "sqp";
 
 int pcs_backend_init(pcs_workspace *ws)
@@ -59,14 +68,31 @@ static void build_qp(pcs_workspace *ws, const pcs_real *v)
     const pcs_real *D = ws->sqp_D;
     const int n = PCS_QP_N, s_ix = PCS_NV;
     int i, j, row = 0;
+    pcs_real hmax = 0;
     for (j = 0; j < PCS_NV; ++j) {
         const pcs_real *hj = ws->sqp_H + j * PCS_NV;
         pcs_real *qj = qp->H + j * n;
         for (i = 0; i < PCS_NV; ++i) {
             qj[i] = D[i] * hj[i] * D[j];
         }
+        hmax = qj[j] > hmax ? qj[j] : hmax;
         qj[s_ix] = 0;
         qp->H[s_ix * n + j] = 0;
+    }
+    /* Levenberg term: the move penalties give the scaled Hessian a curvature of
+       at least 2 min(rho_dW, rho_dT) along the flat direction of the paper's
+       cost; when that is below PCS_SQP_LEVENBERG * max diag (penalties 0 or
+       tiny: singular or too ill-conditioned for the precision), the missing
+       part is added to the diagonal.  It damps the step, not the solution.
+       With the default penalties it is 0. */
+    {
+        const double rho = ws->calib.rho_dW < ws->calib.rho_dT ? ws->calib.rho_dW : ws->calib.rho_dT;
+        const pcs_real need = PCS_SQP_LEVENBERG * hmax + PCS_SQP_LEVENBERG - (pcs_real)(2.0 * rho);
+        if (need > 0) {
+            for (j = 0; j < PCS_NV; ++j) {
+                qp->H[j * n + j] += need;
+            }
+        }
     }
     qp->H[s_ix * n + s_ix] = (pcs_real)ws->calib.soft_l2;
     for (j = 0; j < PCS_NV; ++j) {
@@ -152,7 +178,7 @@ static void shift_warm_set(pcs_workspace *ws)
 int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real *cost)
 {
     const int K = (int)ws->calib.sqp_iter;
-    int it, j;
+    int it, j, converged = 0;
     pcs_real f = 0, step;
     for (j = 0; j < PCS_NV; ++j) {
         ws->sqp_D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max : ws->calib.T_targ_max - ws->calib.T_targ_min);
@@ -166,6 +192,14 @@ int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real 
     for (it = 0; it < K && it < PCS_SQP_MAX_ITER; ++it) {
         int rc;
         if (eval_sqp(ws, v) != 0) {
+            return PCS_STATUS_SOLVER_FAILED;
+        }
+        /* NaN/Inf in the QP data would make comparisons false (a constraint
+           silently ignored).  Inputs are validated and |gamma| <= PCS_GAMMA_MAX
+           (pcs_init), so the polynomial model cannot overflow; a non-finite
+           objective is the sign that it did anyway. */
+        if (!isfinite(ws->sqp_f)) {
+            ws->qp.n_warm = 0;
             return PCS_STATUS_SOLVER_FAILED;
         }
         build_qp(ws, v);
@@ -192,8 +226,9 @@ int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real 
             step = a > step ? a : step;
         }
         *iterations = it + 1;
-        if (step < (pcs_real)pcs_sqp_step_tol) {
-            break; /* converged: K is a cap, not a quota */
+        converged = step < (pcs_real)pcs_sqp_step_tol;
+        if (converged) {
+            break; /* K is a cap, not a quota */
         }
     }
     ws->arg[0] = v;
@@ -203,5 +238,11 @@ int pcs_backend_solve(pcs_workspace *ws, pcs_real *v, int *iterations, pcs_real 
         return PCS_STATUS_SOLVER_FAILED;
     }
     *cost = f;
+    /* OK: the last step was below the tolerance and no state bound needed its
+       slack; ACCEPTABLE: the iteration cap K was reached first, or a state
+       bound is violated by the softened optimum (still a fresh solution). */
+    if (!converged || ws->qp.x[PCS_NV] > (pcs_real)PCS_SQP_SLACK_TOL) {
+        return PCS_STATUS_ACCEPTABLE;
+    }
     return PCS_STATUS_OK;
 }

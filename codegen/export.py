@@ -80,7 +80,8 @@ pcs_init or after a rejected pcs_init):
                 trusted), rate-limited, evaporator target 3 degC, all
                 clipped to the calibration;
       HOLD      the workspace cannot be used (NULL, not initialised):
-                dW_bl = 0, T_evap_targ = T_targ_max of the defaults;
+                dW_bl = 0, T_evap_targ = T_targ_max (the workspace's
+                calibration if it is initialised, else the defaults);
   - freeze protection: pcs_init rejects T_targ_min <= 0 degC, so the target
     sent to the compressor loop is always above the coil's freezing point;
   - the next valid call solves normally (a failure never poisons the
@@ -90,8 +91,7 @@ The planned sequences and the predictions are written for every status
 
 Fault injection (tests only, off by default): pcs_inject_solver_failure(ws,
 n) makes the next n optimiser calls report SOLVER_FAILED without solving;
-pcs_init clears it; compiled out (returns -1) with -DPCS_NO_FAULT_INJECTION.
-(predictions are 0 when the inputs were invalid)."""
+pcs_init clears it; compiled out (returns -1) with -DPCS_NO_FAULT_INJECTION."""
 
 
 def _problem_header(problem, nlp, sizes):
@@ -182,7 +182,7 @@ def _problem_header(problem, nlp, sizes):
             ("double", "T_evap_targ", None, "command: evaporator temperature target, degC"),
             ("int", "status", None, "PCS_STATUS_*"),
             ("int", "fallback", None, "PCS_FALLBACK_*: which command of the fallback chain was returned"),
-            ("int", "iterations", None, "optimiser iterations this step (Ipopt; SQP: K)"),
+            ("int", "iterations", None, "optimiser iterations this step (Ipopt; SQP: iterations run, <= K)"),
             ("int", "qp_iterations", None, "QP active-set changes this step (sqp backend)"),
             ("double", "cost", None, "objective at the solution (incl. move penalty), W"),
             ("double", "paper_cost", None, "the paper's objective along the output plan, W"),
@@ -432,18 +432,21 @@ def generate(problem, outdir=None):
     target = Path(outdir) if outdir else c_generated_dir()
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".pcs-codegen-", dir=target.parent))
+    old = None
     try:
         render(problem, tmp)
-        old = None
         if target.exists():
             old = target.parent / (tmp.name + "-old")
             target.rename(old)
         tmp.rename(target)
-        if old is not None:
-            shutil.rmtree(old)
     except BaseException:
+        if old is not None and not target.exists():
+            old.rename(target)  # put the previous folder back
+            old = None
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    if old is not None:
+        shutil.rmtree(old)
     return target
 
 

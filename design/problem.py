@@ -36,7 +36,7 @@ from pcs.design.model import CP_AIR
 from pcs.design.presets import load_preset
 from pcs.errors import ProblemError
 
-__all__ = ["Bounds", "Weights", "InputRanges", "SqpOptions", "MpcProblem", "CALIB_FIELDS"]
+__all__ = ["Bounds", "Weights", "InputRanges", "SqpOptions", "MpcProblem", "CALIB_FIELDS", "check_calibration"]
 
 
 @dataclass(frozen=True)
@@ -171,6 +171,65 @@ CALIB_FIELDS = (
 
 #: Most SQP iterations a calibration may ask for (PCS_SQP_MAX_ITER).
 SQP_MAX_ITER = 20
+#: Magnitude limits of calibration fields and of gamma (PCS_CALIB_ABS_MAX, PCS_GAMMA_MAX).
+CALIB_ABS_MAX = 1e9
+GAMMA_MAX = 1e3
+
+
+def check_calibration(calib, ranges=None):
+    """Check a runtime calibration exactly as the C's ``pcs_init`` does.
+
+    Parameters
+    ----------
+    calib : mapping
+        Every key of :data:`CALIB_FIELDS` (gamma a sequence of 7).
+    ranges : InputRanges, optional
+        Physical ranges bounding the actuator bounds (default ``InputRanges()``).
+
+    Raises
+    ------
+    ProblemError
+        Naming the field: unknown or missing keys, wrong gamma length,
+        non-finite or huge values, bounds out of order, T_targ_min <= 0 degC
+        (freeze protection), non-positive weights, bad sqp_iter.
+    """
+    ranges = ranges or InputRanges()
+    names = [n for n, _ in CALIB_FIELDS]
+    unknown = sorted(set(calib) - set(names))
+    if unknown:
+        raise ProblemError(f"calibration field {unknown[0]!r}: unknown (fields: {', '.join(names)})")
+    for name, length in CALIB_FIELDS:
+        if name not in calib:
+            raise ProblemError(f"calibration field {name!r}: missing")
+        vals = calib[name]
+        vals = list(vals) if length > 1 else [vals]
+        if len(vals) != length:
+            raise ProblemError(f"calibration field {name!r}: expected {length} values, got {len(vals)}")
+        for v in vals:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or abs(v) > CALIB_ABS_MAX:
+                raise ProblemError(f"calibration field {name!r}: {v!r} is not a finite number of magnitude <= {CALIB_ABS_MAX:g}")
+    if any(abs(g) > GAMMA_MAX for g in calib["gamma"]):
+        raise ProblemError(f"calibration field 'gamma': |gamma| must be <= {GAMMA_MAX:g}")
+    c = calib
+    rules = (
+        ("c_p", c["c_p"] > 0, "must be > 0"),
+        ("alpha", c["alpha"] > 0, "must be > 0"),
+        ("rho_dW", c["rho_dW"] >= 0, "must be >= 0"),
+        ("rho_dT", c["rho_dT"] >= 0, "must be >= 0"),
+        ("W_bl_min", 0 <= c["W_bl_min"] <= c["W_bl_max"], "must satisfy 0 <= W_bl_min <= W_bl_max"),
+        ("W_bl_max", c["W_bl_max"] <= ranges.W_bl[1], f"must be <= {ranges.W_bl[1]} kg/s"),
+        ("dW_bl_max", 0 < c["dW_bl_max"] <= ranges.W_bl[1], f"must be in (0, {ranges.W_bl[1]}] kg/s"),
+        ("T_targ_min", c["T_targ_min"] > 0, "must be > 0 degC (freeze protection)"),
+        ("T_targ_min", c["T_targ_min"] < c["T_targ_max"], f"must be < T_targ_max = {c['T_targ_max']!r}"),
+        ("T_targ_max", c["T_targ_max"] <= ranges.T_evap[1], f"must be <= {ranges.T_evap[1]} degC"),
+        ("sqp_iter", 1 <= c["sqp_iter"] <= SQP_MAX_ITER and float(c["sqp_iter"]).is_integer(),
+         f"must be an integer in 1..{SQP_MAX_ITER}"),
+        ("soft_penalty", c["soft_penalty"] > 0, "must be > 0"),
+        ("soft_l2", c["soft_l2"] > 0, "must be > 0"),
+    )
+    for name, ok, why in rules:
+        if not ok:
+            raise ProblemError(f"calibration field {name!r} = {c[name]!r}: {why}")
 
 
 @dataclass(frozen=True)
@@ -255,6 +314,7 @@ class MpcProblem:
         _positive("sqp.W_unit", q.W_unit)
         _positive("sqp.step_tol", q.step_tol)
         _positive("ipopt_tol", self.ipopt_tol)
+        check_calibration(self.calibration(), self.ranges)
         if not isinstance(self.ipopt_max_iter, int) or self.ipopt_max_iter < 1:
             raise ProblemError(f"field 'ipopt_max_iter': must be a positive integer")
 

@@ -24,7 +24,14 @@ _LISTS = ("P_targ", "beta", "T_evap_max")
 
 
 def _number(x):
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
+    """A JSON number that is a finite-or-infinite double (huge integers are not)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        float(x)
+    except OverflowError:
+        return False
+    return True
 
 
 def parse_case(text, n):

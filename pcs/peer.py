@@ -49,7 +49,7 @@ def build_peer(problem, iterations, out_dir=None):
     cg = ca.CodeGenerator("pcs_peer.c", {"with_header": True, "casadi_int": "int"})
     cg.add(solver)
     cg.generate(str(out_dir) + "/")
-    lib = out_dir / f"libpcs_peer_k{iterations}.so"
+    lib = out_dir / f"libpcs_peer_{problem.digest()[:12]}_k{iterations}.so"  # one file per problem: dlopen caches by path
     cmd = ["cc", *PEER_CFLAGS, "-o", str(lib), str(out_dir / "pcs_peer.c"), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:

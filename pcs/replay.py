@@ -44,8 +44,13 @@ class _Recorder:
 
 
 def record_loop(controller, n_steps=240):
-    """Run the simplified-model loop, return [(inputs, expected)] per step."""
+    """Run the simplified-model loop, return [(inputs, expected)] per step.
+
+    The first row is ``("#calib", gamma)``: the replay re-initialises the C
+    controller with that gamma, so it replays the recorded controller.
+    """
     rec = _Recorder(controller)
+    rec.rows.append(("#calib", tuple(controller.calib["gamma"])))
     scenario = Scenario(segment_steps=max(1, -(-n_steps // 4)))
     run_simple_loop(rec, controller.calib["gamma"], scenario, n_steps=n_steps)
     return rec.rows
@@ -57,6 +62,9 @@ def write_replay(rows, path, with_expected=True):
         fh.write("# pcs replay: T_evap W_bl T_cab T_amb COP P_targ[N+1] beta[N+1] T_evap_max[N+1]"
                  " [dW_bl T_evap_targ DACP_pred1]\n")
         for inputs, expected in rows:
+            if inputs == "#calib":
+                fh.write("#calib " + " ".join(repr(float(g)) for g in expected) + "\n")
+                continue
             vals = list(inputs) + (list(expected) if with_expected else [])
             fh.write(" ".join(repr(float(v)) for v in vals) + "\n")
 

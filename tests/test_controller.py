@@ -116,10 +116,31 @@ def test_preview_of_wrong_length_is_a_clear_status(pair):
 
 
 def test_inconsistent_calibration_is_rejected(built_lib, problem):
-    with pytest.raises(ValueError, match="calibration inconsistent"):
+    """The bindings name the field; the C's pcs_init applies the same rules."""
+    from pcs.bindings.controller import library_path, load_ffi
+
+    with pytest.raises(ValueError, match="calibration field 'W_bl_min' = 0.2"):
         Controller("ipopt", problem, {"W_bl_min": 0.2})
-    with pytest.raises(ValueError, match="calibration inconsistent"):
-        Controller("ipopt", problem, {"c_p": 0.0})
+    with pytest.raises(ValueError, match="calibration field 'c_p' = 0.0: must be > 0"):
+        Controller("casadi", problem, {"c_p": 0.0})
+    with pytest.raises(ValueError, match="calibration field 'T_targ_mn': unknown"):
+        Controller("sqp", problem, {"T_targ_mn": 5.0})
+    with pytest.raises(ValueError, match="calibration field 'gamma': expected 7 values, got 6"):
+        Controller("sqp", problem, {"gamma": [0.1] * 6})
+    ffi = load_ffi()
+    lib = ffi.dlopen(str(library_path("sqp")))
+    ws, calib = ffi.new("pcs_workspace *"), ffi.new("pcs_calibration *")
+    for field, value in (("W_bl_min", 0.2), ("c_p", 0.0), ("T_targ_min", 0.0), ("alpha", float("nan"))):
+        lib.pcs_default_calibration(calib)
+        setattr(calib, field, value)
+        assert lib.pcs_init(ws, calib) == STATUS_BY_NAME["BAD_CALIBRATION"], field
+    lib.pcs_default_calibration(calib)
+    calib.gamma[2] = 1e4  # |gamma| <= 1e3: the model cannot overflow
+    assert lib.pcs_init(ws, calib) == STATUS_BY_NAME["BAD_CALIBRATION"]
+    lib.pcs_default_calibration(calib)
+    assert lib.pcs_init(ws, calib) == 0
+    assert lib.pcs_init(ws, ffi.addressof(ws, "calib")) == 0  # re-init from its own calibration
+    lib.pcs_free(ws)
 
 
 def test_uninitialised_workspace_holds_safely(built_lib):

@@ -141,7 +141,7 @@ def test_init_rejects_or_accepts_a_consistent_calibration(built_lib, problem, ba
     try:
         c = Controller(backend, problem, over)
     except ValueError as exc:
-        assert "calibration inconsistent" in str(exc)
+        assert "calibration field" in str(exc) or "calibration inconsistent" in str(exc)
         return
     with c:
         cal = c.calib

@@ -95,7 +95,8 @@ def test_wrong_length_and_non_numeric_inputs_give_a_status(ctl):
                                   {"dW_bl_max": 0.0}, {"c_p": math.nan}, {"T_targ_max": math.inf},
                                   {"sqp_iter": 2.5}, {"sqp_iter": 0.0}, {"T_targ_max": 1e300}])
 def test_inconsistent_calibration_is_rejected(built_lib, problem, backend, over):
-    with pytest.raises(ValueError, match="calibration inconsistent"):
+    field = next(iter(over))
+    with pytest.raises(ValueError, match=f"calibration field '{field}'"):
         Controller(backend, problem, over)
 
 
@@ -148,7 +149,7 @@ def test_fuzz_driver_finds_no_contract_violation(built_lib, backend, n):
     assert r.returncode == 0, r.stdout + r.stderr
     assert f"inputs {n} " in r.stdout and "violations 0" in r.stdout
     status = [int(x) for x in r.stdout.split(" status ")[1].split(" fallback")[0].split()]
-    assert status[0] > n // 50  # the optimiser was reached many times, not only the input checks
+    assert status[0] + status[1] > n // 50  # fresh solutions (OK, ACCEPTABLE): the optimiser was reached
 
 
 @pytest.mark.parametrize("backend", ["sqp", "sqp-float"])

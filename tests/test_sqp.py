@@ -57,7 +57,7 @@ def test_simplified_loop_tracks_and_holds_every_bound(built_lib, problem, backen
         rep = tracking_report(run, c.calib)
     assert rep["constraint_violations"] == 0
     assert rep["max_rel_err_after_settle"] < 0.01
-    assert set(np.unique(run["status"])) == {0}
+    assert set(np.unique(run["status"])) <= {0, 1}  # fresh solutions (1: K reached first)
 
 
 def _assert_in_bounds(res, calib, w=None):
@@ -79,7 +79,7 @@ def test_every_output_respects_every_actuator_bound(built_lib, problem, backend)
     with Controller(backend, problem) as c:
         for meas, preview in random_feasible_cases(problem, 150, seed=9):
             res = c.step(meas, preview)
-            assert res.status == 0
+            assert res.status in (0, 1)
             _assert_in_bounds(res, c.calib, meas["W_bl"])
         for _ in range(300):  # adversarial: wide ranges, specials
             meas = {k: float(rng.choice(specials)) if rng.random() < 0.2 else float(rng.uniform(-100, 100))
@@ -90,7 +90,7 @@ def test_every_output_respects_every_actuator_bound(built_lib, problem, backend)
             res = c.step(meas, preview)
             w_ok = math.isfinite(meas["W_bl"]) and 0.0 <= meas["W_bl"] <= 0.5
             _assert_in_bounds(res, c.calib, meas["W_bl"] if w_ok and 0.0 <= meas["W_bl"] <= 0.2 else None)
-        assert c.step(MEAS, PREVIEW).status == 0  # and it recovers
+        assert c.step(MEAS, PREVIEW).status in (0, 1)  # and it recovers
 
 
 def test_state_constraints_are_soft(sqp):
@@ -98,10 +98,10 @@ def test_state_constraints_are_soft(sqp):
     slack keeps every QP feasible, and the actuator bounds stay hard."""
     sqp.reset()
     res = sqp.step(dict(MEAS, T_evap=40.0), dict(PREVIEW, T_evap_max=[1.0] * 11))
-    assert res.status == STATUS_BY_NAME["OK"]
+    assert res.status == STATUS_BY_NAME["ACCEPTABLE"]  # a fresh solution with a softened state bound
     assert res.T_evap_targ == pytest.approx(2.0)  # coldest target: pull the coil down
     _assert_in_bounds(res, sqp.calib, MEAS["W_bl"])
-    assert sqp.step(MEAS, PREVIEW).status == 0
+    assert sqp.step(MEAS, PREVIEW).status in (0, 1)
 
 
 def test_c_replay_matches_reference(built_lib, problem, tmp_path):

@@ -6,7 +6,8 @@
  * FILE is text written by Python (pcs.replay): one control step per line,
  *   T_evap W_bl T_cab T_amb COP P_targ[NPREV] beta[NPREV] T_evap_max[NPREV]
  *   [dW_bl_expected T_evap_targ_expected DACP1_expected]
- * Lines starting with '#' are comments.  For each step it prints
+ * Lines starting with '#' are comments, except "#calib g1 .. g7", which
+ * sets gamma and re-initialises the controller before the next data line.  For each step it prints
  *   k status iterations qp_iterations dW_bl T_evap_targ DACP_pred[1] ns
  * where ns is the wall time of pcs_step (CLOCK_MONOTONIC).  With expected
  * values present it checks |dW_bl - e| <= 1e-3 * (2 dW_bl_max) and
@@ -31,7 +32,7 @@ int main(int argc, char **argv)
     pcs_output out;
     FILE *fh;
     static char line[16384];
-    int k = 0, bad = 0;
+    int k = 0, bad = 0, need_init = 1;
     if (argc < 2) {
         fprintf(stderr, "usage: %s FILE [SQP_ITER]\n", argv[0]);
         return 2;
@@ -56,7 +57,7 @@ int main(int argc, char **argv)
             if (sscanf(line, "#calib %lf %lf %lf %lf %lf %lf %lf", &calib.gamma[0], &calib.gamma[1],
                        &calib.gamma[2], &calib.gamma[3], &calib.gamma[4], &calib.gamma[5],
                        &calib.gamma[6]) == 7) {
-                pcs_free(&ws);
+                need_init = 1; /* (re-)initialise before the next data line */
             }
             continue;
         }
@@ -69,9 +70,12 @@ int main(int argc, char **argv)
         if (n < need) {
             continue;
         }
-        if (k == 0 && pcs_init(&ws, &calib) != PCS_STATUS_OK) {
-            fprintf(stderr, "pcs_init failed\n");
-            return 2;
+        if (need_init) {
+            if (pcs_init(&ws, &calib) != PCS_STATUS_OK) {
+                fprintf(stderr, "pcs_init failed\n");
+                return 2;
+            }
+            need_init = 0;
         }
         m.T_evap = vals[pos++];
         m.W_bl = vals[pos++];
