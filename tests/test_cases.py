@@ -22,6 +22,7 @@ GOOD = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0,
         (dict(GOOD, P_targ=[1, "x"] + [0] * 9), "field 'P_targ': expected a list of numbers"),
         (dict(GOOD, gamma=[1, 2, 3]), "field 'gamma'"),
         (dict(GOOD, Tcab=3), "unknown field 'Tcab'"),
+        ('{"T_evap": 1' + "0" * 400 + "}", "field 'T_evap': expected a number"),
     ],
 )
 def test_parse_errors_name_the_field(obj, message):

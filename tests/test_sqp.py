@@ -133,3 +133,31 @@ def test_instruction_counts_are_deterministic(built_lib, problem, tmp_path):
 
 def test_tolerances_are_the_issue_s():
     assert TOLERANCES == {"cost_rel": 1e-4, "dacp_W": 1.0, "dw_frac": 1e-3}
+
+
+@pytest.mark.parametrize("backend", ["sqp", "sqp-float"])
+def test_zero_move_penalties_still_solve(built_lib, problem, backend):
+    """The paper's problem exactly (rho = 0): the Levenberg term keeps each QP convex."""
+    with Controller(backend, problem, {"rho_dW": 0.0, "rho_dT": 0.0}) as c:
+        for _ in range(4):
+            res = c.step(MEAS, PREVIEW)
+            assert res.status in (0, 1)
+        np.testing.assert_allclose(res.DACP_pred[2:], 2000.0 - 2.5, atol=1.0)
+
+
+@pytest.mark.parametrize("backend", ["sqp", "ipopt"])
+def test_null_argument_hold_respects_the_workspace_calibration(built_lib, problem, backend):
+    calib = {"T_targ_min": 2.0, "T_targ_max": 6.0, "dW_bl_max": 0.01, "W_bl_min": 0.08}
+    with Controller(backend, problem, calib) as c:
+        impl = c._impl
+        m = impl.ffi.new("pcs_measurement *")
+        m.W_bl = 0.02
+        out = impl.ffi.new("pcs_output *")
+        assert impl.lib.pcs_step(impl.ws, m, impl.ffi.NULL, out) == STATUS_BY_NAME["NULL_ARGUMENT"]
+        assert out.T_evap_targ == 6.0 and abs(out.dW_bl) <= 0.01 + 1e-12
+
+
+def test_numeric_strings_are_bad_inputs(sqp):
+    assert sqp.step(dict(MEAS, T_cab="30"), PREVIEW).status == STATUS_BY_NAME["BAD_MEASUREMENT"]
+    res = sqp.step(MEAS, dict(PREVIEW, beta=["1"] * 11))
+    assert res.status == STATUS_BY_NAME["BAD_PREVIEW"] and "not a sequence of numbers" in res.message

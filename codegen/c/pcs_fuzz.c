@@ -236,6 +236,9 @@ int main(int argc, char **argv)
             if ((w0 || m0 || p0 || o0) && status != PCS_STATUS_NULL_ARGUMENT) violations++;
             if (!o0 && (w0 || m0 || p0) && (out.fallback != PCS_FALLBACK_HOLD || !isfinite(out.dW_bl) ||
                                             out.T_evap_targ <= 0.0)) violations++;
+            if (!o0 && !w0 && initialised && !m0) { /* the hold respects the workspace's own bounds */
+                if (check_output(&active, &m, status, &out)) violations++;
+            }
             continue;
         }
         status = pcs_step(&ws, &m, &pv, &out);
