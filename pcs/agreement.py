@@ -94,7 +94,7 @@ def compare_closed_loop(controller, n_steps=240, reference=None):
     ref = reference or ReferenceSolver(controller.problem, controller.calib)
     c = controller.calib
     rng = 2 * c["dW_bl_max"]
-    scenario = Scenario(segment_steps=max(1, -(-n_steps // 4)))
+    scenario = Scenario.for_steps(n_steps)
     plant = SimplifiedPlant(c["gamma"])
     N = controller.N
     controller.reset()

@@ -72,7 +72,7 @@ def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True):
 
     problem = problem or MpcProblem()
     backends = list(backends or available_backends())
-    scenario = Scenario(segment_steps=max(1, -(-n_steps // 4)))
+    scenario = Scenario.for_steps(n_steps)
     out = {"budget_s": BUDGET_S, "machine": platform.processor() or platform.machine(),
            "sqp_iterations": problem.sqp.iterations, "backends": {}}
     makers = [(name, lambda name=name: Controller(name, problem)) for name in backends]

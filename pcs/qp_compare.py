@@ -34,7 +34,7 @@ def collect_qps(n_steps=240):
     ffi, ws = impl.ffi, impl.ws
     n = impl.lib.PCS_QP_N
     m1 = impl.lib.PCS_QP_M1
-    scen = Scenario(segment_steps=max(1, -(-n_steps // 4)))
+    scen = Scenario.for_steps(n_steps)
     plant = SimplifiedPlant(ctl.calib["gamma"])
     qps = []
     for k in range(n_steps):

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pcs.bindings.controller import library_path
 from pcs.errors import BuildError
-from pcs.paths import build_dir
 from pcs.simple_loop import Scenario, run_simple_loop
 
 __all__ = ["record_loop", "write_replay", "callgrind_per_step", "replay_times_ns", "static_footprint", "MCU_HZ"]
@@ -51,7 +51,7 @@ def record_loop(controller, n_steps=240):
     """
     rec = _Recorder(controller)
     rec.rows.append(("#calib", tuple(controller.calib["gamma"])))
-    scenario = Scenario(segment_steps=max(1, -(-n_steps // 4)))
+    scenario = Scenario.for_steps(n_steps)
     run_simple_loop(rec, controller.calib["gamma"], scenario, n_steps=n_steps)
     return rec.rows
 
@@ -70,7 +70,7 @@ def write_replay(rows, path, with_expected=True):
 
 
 def _replay_exe(backend):
-    exe = build_dir() / "c_generated" / f"pcs_{backend.replace('-', '_')}_replay"
+    exe = library_path(backend).parent / f"pcs_{backend.replace('-', '_')}_replay"
     if not exe.exists():
         raise BuildError(f"{exe} not found: run `pcs build`")
     return exe
@@ -135,7 +135,7 @@ def replay_times_ns(backend, replay_file, repeats=5, sqp_iter=None):
 
 def static_footprint(backend):
     """``size`` of the controller library: .text, .data, .bss in bytes."""
-    lib = build_dir() / "c_generated" / f"libpcs_{backend.replace('-', '_')}.so"
+    lib = library_path(backend)
     proc = subprocess.run(["size", "-A", str(lib)], capture_output=True, text=True, check=True)
     sizes = {}
     for line in proc.stdout.splitlines():

@@ -94,7 +94,13 @@ class Scenario:
 
     @property
     def n_steps(self):
+        """Control steps of all segments."""
         return self.segment_steps * len(self.levels_W)
+
+    @classmethod
+    def for_steps(cls, n_steps):
+        """The default scenario stretched so its segments cover ``n_steps``."""
+        return cls(segment_steps=max(1, -(-n_steps // 4)))
 
     def target(self, k):
         """DACP target at control step k (held after the last segment), W."""
