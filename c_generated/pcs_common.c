@@ -58,7 +58,7 @@ static int calibration_ok(const pcs_calibration *c)
            c->T_targ_max <= pcs_range_hi[PCS_RANGE_T_EVAP] && c->W_bl_max <= pcs_range_hi[PCS_RANGE_W_BL] &&
            c->dW_bl_max <= pcs_range_hi[PCS_RANGE_W_BL] &&
            c->T_targ_min < c->T_targ_max && c->sqp_iter >= 1.0 && c->sqp_iter <= PCS_SQP_MAX_ITER &&
-           c->sqp_iter == floor(c->sqp_iter) && c->soft_penalty > 0.0 && c->soft_l2 > 0.0;
+           c->sqp_iter == floor(c->sqp_iter) && c->soft_penalty > 0.0 && c->soft_l2 > 0.0 && c->kappa_T >= 0.0;
 }
 
 void pcs_default_calibration(pcs_calibration *calib)
@@ -282,6 +282,8 @@ static void fill_params(pcs_workspace *ws, const pcs_measurement *m, const pcs_p
     p[PCS_P_RHO_DT] = (pcs_real)(c->rho_dT);
     p[PCS_P_DW_BL_MAX] = (pcs_real)(c->dW_bl_max);
     p[PCS_P_T_TARG_SPAN] = (pcs_real)(c->T_targ_max - c->T_targ_min);
+    p[PCS_P_KAPPA_T] = (pcs_real)(c->kappa_T);
+    p[PCS_P_T_TARG_MAX] = (pcs_real)(c->T_targ_max);
 }
 
 int pcs_eval_predict(pcs_workspace *ws, const pcs_real *v, pcs_real *t_evap, pcs_real *w_bl,

@@ -53,7 +53,7 @@ extern "C" {
  * n) makes the next n optimiser calls report SOLVER_FAILED without solving;
  * pcs_init clears it; compiled out (returns -1) with -DPCS_NO_FAULT_INJECTION.
  *
- * Problem digest: c1460b6d8cf2281cff5c0d2c374296e9ad7026391c135a83abe1607989f55357
+ * Problem digest: 3707c65dd63329fd0e7ee48f08663fc13770d580922cd8fe2d8ed86e25baa6ae
  * CasADi: 3.8.2
  */
 
@@ -77,7 +77,7 @@ typedef double pcs_real;
 #define PCS_NG 30 /* constraints: W_bl(1..N), T_evap(1..N), T_evap(i)-Tbar(i) */
 #define PCS_NPREV 11 /* preview length, stages 0..N_p */
 #define PCS_NGAMMA 7 /* model parameters gamma1..gamma7 */
-#define PCS_NPARAM 52 /* length of the NLP parameter vector */
+#define PCS_NPARAM 54 /* length of the NLP parameter vector */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_NNZ_JAC 275 /* nonzeros of the constraint Jacobian */
 #define PCS_NNZ_HESS 210 /* nonzeros of tril(Hessian of the Lagrangian) */
@@ -115,6 +115,8 @@ typedef double pcs_real;
 #define PCS_P_RHO_DT 49 /* parameter offset of rho_dT (1) */
 #define PCS_P_DW_BL_MAX 50 /* parameter offset of dW_bl_max (1) */
 #define PCS_P_T_TARG_SPAN 51 /* parameter offset of T_targ_span (1) */
+#define PCS_P_KAPPA_T 52 /* parameter offset of kappa_T (1) */
+#define PCS_P_T_TARG_MAX 53 /* parameter offset of T_targ_max (1) */
 
 /*
  * Status of pcs_init / pcs_step.  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -159,6 +161,7 @@ typedef struct pcs_calibration {
     double sqp_iter; /* SQP iterations per step K (integer 1..PCS_SQP_MAX_ITER; sqp backend) */
     double soft_penalty; /* exact penalty on state-constraint violation, W per unit (sqp backend) */
     double soft_l2; /* quadratic slack penalty, W per unit^2 (sqp backend) */
+    double kappa_T; /* warm-coil incentive, W per K of T_evap_targ below T_targ_max per stage (0: the paper) */
 } pcs_calibration;
 
 /*

@@ -94,7 +94,8 @@ const pcs_calibration pcs_calibration_default = {
     10.0,
     4.0,
     1000000.0,
-    100.0
+    100.0,
+    0.0
 };
 
 const double pcs_range_lo[8] = {

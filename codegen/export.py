@@ -149,6 +149,7 @@ def _problem_header(problem, nlp, sizes):
         "sqp_iter": "SQP iterations per step K (integer 1..PCS_SQP_MAX_ITER; sqp backend)",
         "soft_penalty": "exact penalty on state-constraint violation, W per unit (sqp backend)",
         "soft_l2": "quadratic slack penalty, W per unit^2 (sqp backend)",
+        "kappa_T": "warm-coil incentive, W per K of T_evap_targ below T_targ_max per stage (0: the paper)",
     }
     calib = w.c_struct(
         "pcs_calibration",

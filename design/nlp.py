@@ -97,6 +97,7 @@ def build_nlp(problem):
         moves_t.append(tt[i] - prev)
         reg += q["rho_dW"] * (dw[i] / q["dW_bl_max"]) ** 2
         reg += q["rho_dT"] * (moves_t[i] / q["T_targ_span"]) ** 2
+        reg += q["kappa_T"] * (q["T_targ_max"] - tt[i])  # warm-coil incentive (0: the paper)
     f = paper_cost + reg
 
     g = ca.vertcat(
@@ -180,6 +181,7 @@ def pack_params(problem, meas, preview, calib=None):
         "gamma": c["gamma"], "c_p": c["c_p"], "alpha": c["alpha"], "rho_dW": c["rho_dW"],
         "rho_dT": c["rho_dT"], "dW_bl_max": c["dW_bl_max"],
         "T_targ_span": c["T_targ_max"] - c["T_targ_min"],
+        "kappa_T": c["kappa_T"], "T_targ_max": c["T_targ_max"],
     }
     out = np.empty(problem.n_param)
     for name, (off, length) in problem.param_offsets.items():

@@ -75,11 +75,19 @@ class Weights:
         Move penalty on dW_bl, W per (dW_bl/dW_bl_max)^2.
     rho_dT : float
         Move penalty on T_targ changes, W per (dT_targ/(T_targ_max-T_targ_min))^2.
+    kappa_T : float
+        Warm-coil incentive, W per K that a planned target sits below
+        T_targ_max, per stage: ``kappa_T * (T_targ_max - T_targ(i))``.  0 (the
+        default) is the paper's cost.  A positive value stands for what the
+        paper's P_comp = P_DACP/COP (COP held over the horizon) cannot see:
+        a colder coil lowers the COP (about 3 % of compressor power per K,
+        i.e. ~30 W/K at 1 kW).  Used by the ``pcs-warm`` HIL controllers.
     """
 
     alpha: float = 1e5
     rho_dW: float = 1.0
     rho_dT: float = 1.0
+    kappa_T: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -158,7 +166,7 @@ def _param_fields(n):
         ("T_targ_prev", 1),
         ("P_targ", n + 1), ("beta", n + 1), ("T_evap_max", n + 1),
         ("gamma", 7), ("c_p", 1), ("alpha", 1), ("rho_dW", 1), ("rho_dT", 1),
-        ("dW_bl_max", 1), ("T_targ_span", 1),
+        ("dW_bl_max", 1), ("T_targ_span", 1), ("kappa_T", 1), ("T_targ_max", 1),
     )
 
 #: Fields of the C calibration struct, in order (all double).
@@ -166,7 +174,7 @@ CALIB_FIELDS = (
     ("gamma", 7), ("c_p", 1), ("alpha", 1), ("rho_dW", 1), ("rho_dT", 1),
     ("T_evap_min", 1), ("W_bl_min", 1), ("W_bl_max", 1), ("dW_bl_max", 1),
     ("T_targ_min", 1), ("T_targ_max", 1),
-    ("sqp_iter", 1), ("soft_penalty", 1), ("soft_l2", 1),
+    ("sqp_iter", 1), ("soft_penalty", 1), ("soft_l2", 1), ("kappa_T", 1),
 )
 
 #: Most SQP iterations a calibration may ask for (PCS_SQP_MAX_ITER).
@@ -226,6 +234,7 @@ def check_calibration(calib, ranges=None):
          f"must be an integer in 1..{SQP_MAX_ITER}"),
         ("soft_penalty", c["soft_penalty"] > 0, "must be > 0"),
         ("soft_l2", c["soft_l2"] > 0, "must be > 0"),
+        ("kappa_T", c["kappa_T"] >= 0, "must be >= 0"),
     )
     for name, ok, why in rules:
         if not ok:
@@ -297,7 +306,7 @@ class MpcProblem:
             raise ProblemError(f"field 'bounds.W_bl_min': negative air flow {b.W_bl_min}")
         w = self.weights
         _positive("weights.alpha", w.alpha)
-        for name in ("rho_dW", "rho_dT"):
+        for name in ("rho_dW", "rho_dT", "kappa_T"):
             v = getattr(w, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ProblemError(f"field 'weights.{name}': must be finite and >= 0, got {v}")
@@ -355,6 +364,7 @@ class MpcProblem:
         values["sqp_iter"] = float(self.sqp.iterations)
         values["soft_penalty"] = self.sqp.soft_penalty
         values["soft_l2"] = self.sqp.soft_l2
+        values["kappa_T"] = w.kappa_T
         return values
 
     def with_gamma(self, gamma):

@@ -52,12 +52,30 @@ from pcs.plant.plant import PlantCommand
 from pcs.plant.run import run_cycle
 
 __all__ = [
-    "CONTROLLERS", "HIL_CALIB", "TbarPolicy", "PreviewDegradation", "MpcAdapter", "HilConfig",
+    "CONTROLLERS", "PAPER_CONTROLLERS", "WARM_KAPPA_W_PER_K", "HIL_CALIB", "TbarPolicy", "PreviewDegradation", "MpcAdapter", "HilConfig",
     "benchmark_target", "run_controller", "run_hil", "dew_point_C", "run_faults", "fault_outcome",
 ]
 
 #: Controller names accepted by :func:`run_hil`.
-CONTROLLERS = ("benchmark", "pcs-const", "pcs-speed")
+#: The paper's controllers (the default of every run).
+PAPER_CONTROLLERS = ("benchmark", "pcs-const", "pcs-speed")
+CONTROLLERS = PAPER_CONTROLLERS + ("pcs-warm", "pcs-warm-speed")
+
+#: Beyond the paper: the ``pcs-warm`` controllers add the warm-coil incentive
+#: ``kappa_T`` (W per K that the planned evaporator target sits below its upper
+#: bound, per stage; ``pcs.design.problem.Weights``) to the paper's cost.  The
+#: paper's P_comp = P_DACP/COP, with COP held over the horizon, gives the MPC no
+#: reason to prefer a warm coil for a given DACP; on this plant a colder coil
+#: costs about 3 % of compressor power per K (~30 W/K at 1 kW).  Measured on
+#: SC03 (prototype on the casadi backend) the result is the same for 3-14 W/K:
+#: the coil then rides its dew-point bound T̄_evap.
+WARM_KAPPA_W_PER_K = 30.0
+# The warm controllers ride the upper bound T̄_evap: on SC03 the plant's coil
+# overshot the bound the model imposed once, by 0.006 K, during the pull-down
+# (pcs-warm-speed); backing the bound off by 0.2 K did not remove it (the
+# overshoot follows the bound), so it is reported, not hidden.
+_BETA_CONTROLLERS = ("pcs-speed", "pcs-warm-speed")
+_WARM_CONTROLLERS = ("pcs-warm", "pcs-warm-speed")
 
 #: COP estimate clip, - (inside the controller's accepted 0.2..20).
 COP_MIN, COP_MAX = 0.5, 8.0
@@ -397,13 +415,19 @@ class HilConfig:
     fault: Fault = None
 
 
-def make_controller(config):
-    """The PCS controller of ``config`` (γ from ``config.gamma_preset``)."""
+def make_controller(config, warm=False):
+    """The PCS controller of ``config`` (γ from ``config.gamma_preset``).
+
+    ``warm``: add the warm-coil incentive :data:`WARM_KAPPA_W_PER_K` (the
+    ``pcs-warm`` controllers) unless ``config.calib`` sets ``kappa_T`` itself.
+    """
     from pcs.bindings.controller import Controller
     from pcs.design.presets import load_preset
     from pcs.design.problem import MpcProblem
 
     calib = {"gamma": list(load_preset(config.gamma_preset))}
+    if warm:
+        calib["kappa_T"] = WARM_KAPPA_W_PER_K
     calib.update(config.calib)
     return Controller(config.backend, MpcProblem(), calib)
 
@@ -413,7 +437,7 @@ def run_controller(name, cycle, config, p_targ_3s=None, progress=None):
 
     Parameters
     ----------
-    name : {"benchmark", "pcs-const", "pcs-speed"}
+    name : {"benchmark", "pcs-const", "pcs-speed", "pcs-warm", "pcs-warm-speed"}
     cycle : pcs.plant.cycles.Cycle
     config : HilConfig
     p_targ_3s : numpy.ndarray, optional
@@ -430,11 +454,12 @@ def run_controller(name, cycle, config, p_targ_3s=None, progress=None):
     dt = DEFAULT_PARAMS.dt_s
     if name == "benchmark":
         ctl = _BenchmarkLogger(dt)
-    elif name in ("pcs-const", "pcs-speed"):
+    elif name in CONTROLLERS:
         if p_targ_3s is None:
             raise ValueError("run_controller: p_targ_3s is required for the PCS controllers")
-        beta = config.beta_map if name == "pcs-speed" else None
-        ctl = MpcAdapter(make_controller(config), p_targ_3s, beta, config.tbar, config.degradation, dt,
+        beta = config.beta_map if name in _BETA_CONTROLLERS else None
+        ctl = MpcAdapter(make_controller(config, warm=name in _WARM_CONTROLLERS), p_targ_3s, beta, config.tbar,
+                         config.degradation, dt,
                           bias_gain=config.bias_gain, faults=FaultInjector(config.fault))
     else:
         raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
@@ -458,7 +483,7 @@ def run_controller(name, cycle, config, p_targ_3s=None, progress=None):
     return {"ts": r["ts"], "ctrl": ctl.control_log(), "totals": r["totals"], "name": name}
 
 
-def run_hil(cycle, controllers=CONTROLLERS, config=None, progress=None):
+def run_hil(cycle, controllers=PAPER_CONTROLLERS, config=None, progress=None):
     """The benchmark and the PCS controllers on one cycle.
 
     The benchmark always runs first (its DACP is the PCS target), even when

@@ -36,8 +36,10 @@ SUMMARY_KEYS = (
     "T_cab_max_above_benchmark_C", "dacp_rmse_W", "constraint_violations", "solve_us_median", "solve_us_max",
 )
 
-_LABELS = {"benchmark": "benchmark", "pcs-const": "PCS, β = 1", "pcs-speed": "PCS, speed-dependent β"}
-_COLORS = {"benchmark": "k", "pcs-const": "tab:blue", "pcs-speed": "tab:red"}
+_LABELS = {"benchmark": "benchmark", "pcs-const": "PCS, β = 1", "pcs-speed": "PCS, speed-dependent β",
+           "pcs-warm": "PCS + warm coil, β = 1", "pcs-warm-speed": "PCS + warm coil, speed-dependent β"}
+_COLORS = {"benchmark": "k", "pcs-const": "tab:blue", "pcs-speed": "tab:red", "pcs-warm": "tab:green",
+           "pcs-warm-speed": "tab:orange"}
 
 
 def _energy(ts, key, dt):
@@ -409,6 +411,13 @@ def write_report(summary, figures, path, notes=""):
         lines += ["", f"Paper ordering E_tot(benchmark) > E_tot(pcs-const) > E_tot(pcs-speed): "
                   f"**{'holds' if e[0] > e[1] > e[2] else 'does not hold'}** on this plant "
                   f"({e[0]:.1f} / {e[1]:.1f} / {e[2]:.1f} kJ); with the blower (E_all): "
+                  f"**{'holds' if ea[0] > ea[1] > ea[2] else 'does not hold'}** ({ea[0]:.1f} / {ea[1]:.1f} / {ea[2]:.1f} kJ)."]
+    if all(n in c for n in ("benchmark", "pcs-warm", "pcs-warm-speed")):
+        e = [c[n]["E_tot_kJ"] for n in ("benchmark", "pcs-warm", "pcs-warm-speed")]
+        ea = [c[n]["E_all_kJ"] for n in ("benchmark", "pcs-warm", "pcs-warm-speed")]
+        lines += ["", f"Beyond the paper (warm-coil incentive kappa_T): ordering E_tot(benchmark) > E_tot(pcs-warm) > "
+                  f"E_tot(pcs-warm-speed): **{'holds' if e[0] > e[1] > e[2] else 'does not hold'}** "
+                  f"({e[0]:.1f} / {e[1]:.1f} / {e[2]:.1f} kJ); E_all: "
                   f"**{'holds' if ea[0] > ea[1] > ea[2] else 'does not hold'}** ({ea[0]:.1f} / {ea[1]:.1f} / {ea[2]:.1f} kJ)."]
     if "pcs-const" in c:
         x = c["pcs-const"]

@@ -247,3 +247,18 @@ def test_sqp_and_ipopt_agree_on_sc03(built_lib):
         e[backend] = {n: r["runs"][n]["totals"]["E_tot_kJ"] for n in ("pcs-const", "pcs-speed")}
     for n in ("pcs-const", "pcs-speed"):
         assert e["sqp"][n] == pytest.approx(e["ipopt"][n], rel=5e-3), (n, e)
+
+
+def test_warm_coil_extension_saves_energy_and_keeps_cooling(built_lib):
+    """Beyond the paper: the warm-coil incentive (kappa_T) on a shortened SC03."""
+    from pcs.hil.loop import HilConfig, run_hil
+    from pcs.plant.cycles import load_cycle
+
+    backend = "sqp" if library_path("sqp").exists() else "ipopt"
+    r = run_hil(load_cycle("sc03"), controllers=("benchmark", "pcs-const", "pcs-warm"),
+                config=HilConfig(backend=backend, duration_s=300.0))
+    e = {n: r["runs"][n]["totals"] for n in r["runs"]}
+    assert e["pcs-warm"]["E_tot_kJ"] < e["pcs-const"]["E_tot_kJ"] < e["benchmark"]["E_tot_kJ"]
+    assert abs(e["pcs-warm"]["E_DACE_kJ"] / e["benchmark"]["E_DACE_kJ"] - 1) < 0.03
+    te = r["runs"]["pcs-warm"]["ts"]["T_evap_C"]
+    assert te[-1000:].mean() > r["runs"]["pcs-const"]["ts"]["T_evap_C"][-1000:].mean()  # the coil is warmer
