@@ -336,10 +336,13 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
         jt_normal(qp, p, qp->d);
         directions(qp);
         zn = normal_dot(qp, p, z);
-        if (QP_FABS(zn) <= QP_EPS) {
-            continue; /* dependent on the constraints already active */
+        if (!(zn > QP_EPS)) {
+            continue; /* dependent on the constraints already active (or NaN) */
         }
         t = -slack(qp, p, x) / zn;
+        if (!isfinite(t)) {
+            return -1;
+        }
         for (k = 0; k < N; ++k) {
             x[k] += t * z[k];
         }
@@ -375,6 +378,11 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
         return PCS_QP_RC_NOT_CONVEX;
     }
     start_cold(qp);
+    for (k = 0; k < N; ++k) {
+        if (!isfinite(x[k])) {
+            return PCS_QP_RC_NOT_CONVEX; /* non-finite data: nothing to solve */
+        }
+    }
     if (qp->n_warm > 0) {
         if (start_warm(qp, &iter, max_iter) == 0) {
             qp->warm_used = 1;
@@ -435,8 +443,8 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
                     }
                 }
             }
-            zn = normal_dot(qp, p, z);
-            if (QP_FABS(zn) > QP_EPS) {
+            zn = normal_dot(qp, p, z); /* = |J2' n_p|^2 >= 0 in exact arithmetic */
+            if (zn > QP_EPS) {
                 t2 = -sp / zn;
                 have_t2 = 1;
             }
@@ -445,6 +453,10 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
                 return PCS_QP_RC_INFEASIBLE;
             }
             if (!have_t2) { /* dual step only: drop the blocking constraint */
+                if (l < 0 || !isfinite(t1)) {
+                    qp->iterations = iter;
+                    return PCS_QP_RC_INFEASIBLE;
+                }
                 for (j = 0; j < q; ++j) {
                     u[j] -= t1 * r[j];
                 }
@@ -453,6 +465,12 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
                 continue;
             }
             t = (have_t1 && t1 < t2) ? t1 : t2;
+            if (!isfinite(t) || t < 0 || (t != t2 && l < 0)) {
+                /* numerical breakdown (NaN/Inf data, lost positivity): no step is
+                   taken and the caller falls back; never index with l < 0 */
+                qp->iterations = iter;
+                return PCS_QP_RC_INFEASIBLE;
+            }
             for (k = 0; k < N; ++k) {
                 x[k] += t * z[k];
             }
