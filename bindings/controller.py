@@ -27,7 +27,7 @@ import numpy as np
 
 from pcs.design.nlp import shift_plan
 from pcs.design.problem import CALIB_FIELDS, MpcProblem, check_calibration
-from pcs.design.status import FALLBACK_BY_NAME, SAFE_RULE, STATUS_BY_NAME, status_message
+from pcs.design.status import FALLBACK_BY_NAME, SAFE_RULE, STATUS_BY_NAME, STATUSES, status_message
 from pcs.errors import BackendError, BuildError
 from pcs.paths import build_dir, c_generated_dir
 
@@ -383,7 +383,7 @@ class _ReferenceBackend:
         self.calib = calib
         self.solver = ReferenceSolver(problem, calib)
         self.n = problem.N
-        self._counts = [0] * 9
+        self._counts = [0] * len(STATUSES)
         self._fallback = 0
         self._inject = 0
         self.reset()

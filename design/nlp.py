@@ -28,7 +28,7 @@ import numpy as np
 
 from pcs.design import model
 
-__all__ = ["Nlp", "build_nlp", "pack_params", "nlp_bounds", "shift_plan"]
+__all__ = ["Nlp", "build_nlp", "pack_params", "nlp_bounds", "shift_plan", "cold_guess"]
 
 INF = 1e20  # Ipopt's default nlp_{lower,upper}_bound_inf
 
@@ -218,3 +218,16 @@ def shift_plan(plan, lbv, ubv):
     plan = np.asarray(plan, dtype=float)
     out = np.concatenate([plan[2:], plan[-2:]])
     return np.clip(out, lbv, ubv)
+
+
+def cold_guess(t_targ_prev, lbv, ubv):
+    """Initial plan without a previous one: no blower move, target held, clipped.
+
+    Parameters
+    ----------
+    t_targ_prev : float
+        Target to hold, degC.
+    lbv, ubv : array of 2N
+        Decision-variable bounds.
+    """
+    return np.clip(np.tile([0.0, t_targ_prev], len(lbv) // 2), lbv, ubv)

@@ -9,7 +9,7 @@ ones the code generator exports.
 import casadi as ca
 import numpy as np
 
-from pcs.design.nlp import build_nlp, nlp_bounds, pack_params
+from pcs.design.nlp import build_nlp, cold_guess, nlp_bounds, pack_params
 from pcs.design.status import STATUS_BY_NAME
 
 __all__ = ["ReferenceSolver"]
@@ -53,8 +53,7 @@ class ReferenceSolver:
         t = meas.get("T_targ_prev")
         if t is None:
             t = 0.5 * (self.calib["T_targ_min"] + self.calib["T_targ_max"])
-        v0 = np.tile([0.0, t], self.problem.N)
-        return np.clip(v0, self.lbv, self.ubv)
+        return cold_guess(t, self.lbv, self.ubv)
 
     def solve(self, meas, preview, v0=None):
         """Solve one case.

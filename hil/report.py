@@ -346,6 +346,18 @@ def write_figures(result, out_dir, calib):
     return files
 
 
+def _ordering_line(c, names, title, where=""):
+    """One report line: does E_tot (and E_all) fall along ``names``?"""
+    parts = []
+    for key, label in (("E_tot_kJ", ""), ("E_all_kJ", "with the blower (E_all): ")):
+        e = [c[n][key] for n in names]
+        holds = all(a > b for a, b in zip(e, e[1:]))
+        parts.append(f"{label}**{'holds' if holds else 'does not hold'}**{where if not label else ''} "
+                     f"({' / '.join(f'{x:.1f}' for x in e)} kJ)")
+    order = " > ".join(f"E_tot({n})" for n in names)
+    return f"{title} {order}: {parts[0]}; {parts[1]}."
+
+
 def _fmt(x, nd=1):
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}f}"
 
@@ -405,20 +417,11 @@ def write_report(summary, figures, path, notes=""):
                      f"{x['T_cab_max_above_benchmark_C']:+.2f} K | {x['dacp_rmse_W']:.0f} W | "
                      f"{x['constraint_violations']} | {solve} |")
     names = list(c)
-    if all(n in c for n in ("benchmark", "pcs-const", "pcs-speed")):
-        e = [c[n]["E_tot_kJ"] for n in ("benchmark", "pcs-const", "pcs-speed")]
-        ea = [c[n]["E_all_kJ"] for n in ("benchmark", "pcs-const", "pcs-speed")]
-        lines += ["", f"Paper ordering E_tot(benchmark) > E_tot(pcs-const) > E_tot(pcs-speed): "
-                  f"**{'holds' if e[0] > e[1] > e[2] else 'does not hold'}** on this plant "
-                  f"({e[0]:.1f} / {e[1]:.1f} / {e[2]:.1f} kJ); with the blower (E_all): "
-                  f"**{'holds' if ea[0] > ea[1] > ea[2] else 'does not hold'}** ({ea[0]:.1f} / {ea[1]:.1f} / {ea[2]:.1f} kJ)."]
-    if all(n in c for n in ("benchmark", "pcs-warm", "pcs-warm-speed")):
-        e = [c[n]["E_tot_kJ"] for n in ("benchmark", "pcs-warm", "pcs-warm-speed")]
-        ea = [c[n]["E_all_kJ"] for n in ("benchmark", "pcs-warm", "pcs-warm-speed")]
-        lines += ["", f"Beyond the paper (warm-coil incentive kappa_T): ordering E_tot(benchmark) > E_tot(pcs-warm) > "
-                  f"E_tot(pcs-warm-speed): **{'holds' if e[0] > e[1] > e[2] else 'does not hold'}** "
-                  f"({e[0]:.1f} / {e[1]:.1f} / {e[2]:.1f} kJ); E_all: "
-                  f"**{'holds' if ea[0] > ea[1] > ea[2] else 'does not hold'}** ({ea[0]:.1f} / {ea[1]:.1f} / {ea[2]:.1f} kJ)."]
+    for names, title, where in ((("benchmark", "pcs-const", "pcs-speed"), "Paper ordering", " on this plant"),
+                                (("benchmark", "pcs-warm", "pcs-warm-speed"),
+                                 "Beyond the paper (warm-coil incentive kappa_T): ordering", "")):
+        if all(n in c for n in names):
+            lines += ["", _ordering_line(c, names, title, where)]
     if "pcs-const" in c:
         x = c["pcs-const"]
         ok_d = abs(x["E_DACE_vs_benchmark_pct"]) <= 1.5

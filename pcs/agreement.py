@@ -102,11 +102,7 @@ def compare_closed_loop(controller, n_steps=240, reference=None):
     out = []
     for k in range(n_steps):
         meas = plant.measure()
-        preview = {
-            "P_targ": [scenario.target(k + i) for i in range(N + 1)],
-            "beta": [1.0] * (N + 1),
-            "T_evap_max": [scenario.bound(k + i) for i in range(N + 1)],
-        }
+        preview = scenario.preview(k, N)
         res = controller.step(meas, preview)
         m = {"T_evap": meas.T_evap, "W_bl": meas.W_bl, "T_cab": meas.T_cab, "T_amb": meas.T_amb,
              "COP": meas.COP, "T_targ_prev": t_prev}

@@ -20,7 +20,7 @@ import numpy as np
 from pcs.bindings.controller import BACKENDS, Controller, library_path
 from pcs.simple_loop import Scenario, run_simple_loop
 
-__all__ = ["run_bench", "run_instructions", "run_c_timing", "available_backends", "format_table", "BUDGET_S"]
+__all__ = ["run_bench", "record_reference", "run_instructions", "run_c_timing", "available_backends", "format_table", "BUDGET_S"]
 
 #: The control period, s: the budget of one step.
 BUDGET_S = 3.0
@@ -98,7 +98,16 @@ def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True):
     return out
 
 
-def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, iterations=None):
+def record_reference(n_steps=240, problem=None):
+    """The reference's closed-loop inputs, recorded once for the C replays."""
+    from pcs.design.problem import MpcProblem
+    from pcs.replay import record_loop
+
+    with Controller(REFERENCE, problem or MpcProblem()) as ref:
+        return record_loop(ref, n_steps)
+
+
+def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, iterations=None, rows=None):
     """Instructions per control step under callgrind, and static footprint.
 
     The inputs of the reference's closed loop are recorded and replayed
@@ -117,11 +126,10 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
     from pathlib import Path
 
     from pcs.design.problem import MpcProblem
-    from pcs.replay import MCU_HZ, callgrind_per_step, record_loop, static_footprint, write_replay
+    from pcs.replay import MCU_HZ, callgrind_per_step, static_footprint, write_replay
 
     problem = problem or MpcProblem()
-    with Controller(REFERENCE, problem) as ref:
-        rows = record_loop(ref, n_steps)
+    rows = rows or record_reference(n_steps, problem)
     out = {"mcu_hz": MCU_HZ, "n_steps": n_steps, "backends": {}}
     if iterations is None:
         iterations = problem.sqp.iterations
@@ -142,7 +150,7 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
     return out
 
 
-def run_c_timing(backends=("sqp", "sqp-float"), n_steps=240, problem=None, repeats=5):
+def run_c_timing(backends=("sqp", "sqp-float"), n_steps=240, problem=None, repeats=5, rows=None):
     """Per-step time measured in C on the replayed closed loop.
 
     Returns
@@ -155,11 +163,10 @@ def run_c_timing(backends=("sqp", "sqp-float"), n_steps=240, problem=None, repea
     from pathlib import Path
 
     from pcs.design.problem import MpcProblem
-    from pcs.replay import record_loop, replay_times_ns, write_replay
+    from pcs.replay import replay_times_ns, write_replay
 
     problem = problem or MpcProblem()
-    with Controller(REFERENCE, problem) as ref:
-        rows = record_loop(ref, n_steps)
+    rows = rows or record_reference(n_steps, problem)
     out = {"repeats": repeats, "n_steps": n_steps, "backends": {}}
     with tempfile.TemporaryDirectory(prefix="pcs-replay-") as tmp:
         path = Path(tmp) / "replay.txt"

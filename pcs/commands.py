@@ -60,22 +60,23 @@ def cmd_simple_loop(args):
 def cmd_bench(args):
     from pcs.bench import dumps, format_table, run_bench
 
-    from pcs.bench import run_c_timing, run_instructions
+    from pcs.bench import record_reference, run_c_timing, run_instructions
     from pcs.bindings.controller import library_path
 
     backends = args.backends.split(",") if args.backends else None
     problem = _problem(args)
     result = run_bench(backends, n_steps=args.steps, problem=problem, repeats=args.repeats, peer=not args.no_peer)
     sqp = [b for b in (backends or ("sqp", "sqp-float")) if b.startswith("sqp") and library_path(b).exists()]
+    rows = record_reference(args.steps, problem) if sqp else None  # one recording for both replays
     if sqp:
-        result["c_timing"] = run_c_timing(sqp, n_steps=args.steps, problem=problem)
+        result["c_timing"] = run_c_timing(sqp, n_steps=args.steps, problem=problem, rows=rows)
         ref = result["backends"].get("casadi")
         if ref:
             result["ratios_reference_over_c_timing"] = {
                 name: {"median": ref["median_us"] / b["median_us"], "worst": ref["max_us"] / b["max_us"]}
                 for name, b in result["c_timing"]["backends"].items()}
     if args.instructions:
-        result["instructions"] = run_instructions(sqp, n_steps=args.steps, problem=problem)
+        result["instructions"] = run_instructions(sqp, n_steps=args.steps, problem=problem, rows=rows)
     print(format_table(result))
     with atomic_dir(args.out) as tmp:
         (tmp / "bench.json").write_text(dumps(result))

@@ -21,7 +21,7 @@ import cffi
 import numpy as np
 
 from pcs.bindings.controller import StepResult
-from pcs.design.nlp import build_nlp, nlp_bounds, pack_params, shift_plan
+from pcs.design.nlp import build_nlp, cold_guess, nlp_bounds, pack_params, shift_plan
 from pcs.design.problem import MpcProblem
 from pcs.errors import BuildError
 from pcs.paths import build_dir
@@ -113,7 +113,7 @@ class PeerController:
         m = meas if isinstance(meas, dict) else {k: getattr(meas, k) for k in ("T_evap", "W_bl", "T_cab", "T_amb", "COP")}
         p = pack_params(self.problem, dict(m, T_targ_prev=self.t_prev), preview)
         if self.plan is None:
-            v0 = np.clip(np.tile([0.0, self.t_prev], self.N), self.lbv, self.ubv)
+            v0 = cold_guess(self.t_prev, self.lbv, self.ubv)
         else:
             v0 = shift_plan(self.plan, self.lbv, self.ubv)
         b = self._bufs

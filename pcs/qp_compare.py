@@ -39,8 +39,7 @@ def collect_qps(n_steps=240):
     qps = []
     for k in range(n_steps):
         meas = plant.measure()
-        preview = {"P_targ": [scen.target(k + i) for i in range(11)], "beta": [1.0] * 11,
-                   "T_evap_max": [scen.bound(k + i) for i in range(11)]}
+        preview = scen.preview(k, ctl.N)
         res = ctl.step(meas, preview)
         qp = ws.qp
         H = np.frombuffer(ffi.buffer(qp.H, 8 * n * n), dtype=np.float64).reshape(n, n).T.copy()

@@ -110,6 +110,14 @@ class Scenario:
         """T̄_evap at control step k, degC."""
         return self.t_evap_max[min(k // self.segment_steps, len(self.t_evap_max) - 1)]
 
+    def preview(self, k, N):
+        """The controller's previews at step k over stages 0..N (beta = 1)."""
+        return {
+            "P_targ": [self.target(k + i) for i in range(N + 1)],
+            "beta": [1.0] * (N + 1),
+            "T_evap_max": [self.bound(k + i) for i in range(N + 1)],
+        }
+
 
 def run_simple_loop(controller, gamma, scenario=None, n_steps=None):
     """Run the compiled (or reference) controller on the simplified plant.
@@ -129,11 +137,7 @@ def run_simple_loop(controller, gamma, scenario=None, n_steps=None):
                             "status", "iterations", "solve_time_s", "cost")}
     for k in range(n_steps):
         meas = plant.measure()
-        preview = {
-            "P_targ": [scenario.target(k + i) for i in range(N + 1)],
-            "beta": [1.0] * (N + 1),
-            "T_evap_max": [scenario.bound(k + i) for i in range(N + 1)],
-        }
+        preview = scenario.preview(k, N)
         res = controller.step(meas, preview)
         rows["T_evap"].append(meas.T_evap)
         rows["W_bl"].append(meas.W_bl)
