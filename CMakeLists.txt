@@ -1,6 +1,13 @@
-# Top-level build: the controller in c_generated/ (which also builds on its own).
+# Top-level build: the controller in c_generated/ (which also builds on its own), the
+# callback backend the Python reference runs behind (bindings/c/) and the C test programs
+# (tests/c/).
 #   cmake -S . -B build && cmake --build build && ctest --test-dir build
-cmake_minimum_required(VERSION 3.16)
+cmake_minimum_required(VERSION 3.18)
 project(pcs C)
+option(PCS_BUILD_CALLBACK "Build the callback backend for the Python reference (bindings/c)" ON)
 enable_testing()
 add_subdirectory(c_generated)
+if(PCS_BUILD_CALLBACK)
+  add_subdirectory(bindings/c)
+endif()
+add_subdirectory(tests/c)

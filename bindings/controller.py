@@ -1,95 +1,69 @@
-"""The compiled controller through cffi, and the Python reference behind
-the same interface.
+"""The compiled controller through cffi, every backend behind one C step shell.
 
 ``Controller(backend)`` picks the optimiser by name:
 
-* ``"ipopt"``  -- the generated C driving Debian's Ipopt (``libpcs_ipopt.so``);
-* ``"sqp"``    -- the fixed-iteration SQP with the dense QP (same header,
-  ``libpcs_sqp.so``): the allocation-free ECU route;
+* ``"sqp"``    -- the fixed-iteration SQP with the dense QP (``libpcs_sqp.so``):
+  the allocation-free ECU route;
 * ``"sqp-float"`` -- the same SQP built in single precision
   (``libpcs_sqp_float.so``, ``-DPCS_FLOAT``), as on an MCU without a
   double-precision FPU;
-* ``"casadi"`` -- the Python reference (CasADi ``nlpsol('ipopt')``), with the
-  same warm start, fallback and input checks as the C.
+* ``"ipopt"``  -- the generated C driving Debian's Ipopt (``libpcs_ipopt.so``);
+* ``"casadi"`` -- the Python reference (CasADi ``nlpsol('ipopt')``) as the
+  optimiser of the callback backend (``libpcs_callback.so``,
+  :mod:`pcs.bindings.callback`): the same C input checks, warm start,
+  fallback chain and clipping as the others.
 
 Every backend has the shape ``step(measurement, preview) -> StepResult``.
-The C libraries are loaded from the CMake build tree
-(``<root>/build/c_generated``, or ``PCS_BUILD_DIR``); ``pcs build`` makes them.
+The records are filled and read by walking the field table
+(:mod:`pcs.design.fields`); nothing here names a field.  The C libraries are
+loaded from the CMake build tree (``<root>/build``, or ``PCS_BUILD_DIR``);
+``pcs build`` makes them.
 """
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import field as dc_field
+from dataclasses import make_dataclass
 from pathlib import Path
 
 import cffi
 import numpy as np
 
-from pcs.design.nlp import shift_plan
-from pcs.design.problem import CALIB_FIELDS, MpcProblem, check_calibration
-from pcs.design.status import FALLBACK_BY_NAME, SAFE_RULE, STATUS_BY_NAME, STATUSES, status_message
+from pcs.design import fields as F
+from pcs.design.problem import MpcProblem, check_calibration
+from pcs.design.status import status_message
 from pcs.errors import BackendError, BuildError
 from pcs.paths import build_dir, c_generated_dir
 
-__all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi"]
+__all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi", "cdef_text"]
 
 C_BACKENDS = ("ipopt", "sqp", "sqp-float")
 BACKENDS = C_BACKENDS + ("casadi",)
 
-_MEAS_FIELDS = ("T_evap", "W_bl", "T_cab", "T_amb", "COP")
-_PREVIEW_FIELDS = ("P_targ", "beta", "T_evap_max")
 _FFI_CACHE = {}
 
 
-@dataclass
-class StepResult:
-    """One control step's result (see ``pcs_output`` in ``pcs_mpc.h``).
+def _step_result_class():
+    rows = []
+    lines = ["One control step's result: the output fields of the field table", "(``pcs_output``), plus the "
+             "wall time and the status message.", "", "Attributes", "----------"]
+    for f in F.of_role(F.OUTPUT):
+        kind = "numpy.ndarray" if f.length != 1 else ("int" if f.ctype == "int" else "float")
+        default = None if f.length != 1 else (0 if f.ctype == "int" else 0.0)
+        rows.append((f.name, object, dc_field(default=default)))
+        unit = f", {f.unit}" if f.unit != "-" else ""
+        lines += [f"{f.name} : {kind}", f"    {f.doc}{unit}."]
+    rows += [("solve_time_s", float, dc_field(default=0.0)), ("message", str, dc_field(default=""))]
+    lines += ["solve_time_s : float", "    Wall time of the step call, s.", "message : str",
+              "    The status message (and why an input was rejected by the bindings)."]
+    cls = make_dataclass("StepResult", rows)
+    cls.__doc__ = "\n".join(lines)
+    cls.__module__ = __name__
+    return cls
 
-    Attributes
-    ----------
-    dW_bl : float
-        Command: blower flow increment, kg/s.
-    T_evap_targ : float
-        Command: evaporator temperature target, degC.
-    status : int
-        PCS_STATUS_* code (0 OK, 1 acceptable, >= 2 fallback).
-    iterations : int
-        Optimiser iterations.
-    cost : float
-        Objective at the solution (with move penalty), W.
-    paper_cost : float
-        The paper's objective along the returned plan, W.
-    dW_plan, T_evap_targ_plan : ndarray (N,)
-        Planned inputs, kg/s and degC.
-    T_evap_pred, W_bl_pred, DACP_pred : ndarray (N+1,)
-        Predictions along the plan, degC, kg/s, W.
-    solve_time_s : float
-        Wall time of the step call, s.
-    message : str
-        The status message.
-    qp_iterations : int
-        QP active-set changes (sqp backend).
-    fallback : int
-        Which command of the fallback chain was returned (``PCS_FALLBACK_*``,
-        :data:`pcs.design.status.FALLBACKS`): 0 fresh solution, 1 shifted
-        previous plan, 2 safe rule, 3 hold.
-    """
 
-    dW_bl: float
-    T_evap_targ: float
-    status: int
-    iterations: int
-    cost: float
-    paper_cost: float
-    dW_plan: np.ndarray
-    T_evap_targ_plan: np.ndarray
-    T_evap_pred: np.ndarray
-    W_bl_pred: np.ndarray
-    DACP_pred: np.ndarray
-    solve_time_s: float = 0.0
-    message: str = field(default="")
-    qp_iterations: int = 0
-    fallback: int = 0
+#: The result of ``Controller.step``: one attribute per output field of the table.
+StepResult = _step_result_class()
 
 
 def _is_real(x):
@@ -123,12 +97,17 @@ def _as_vector(x):
 
 
 def library_path(backend, lib_dir=None):
-    """Path of the shared library of a C backend."""
+    """Path of the shared library of a backend (``casadi``: the callback backend)."""
+    if backend == "casadi":
+        from pcs.bindings.callback import callback_library_path
+
+        return callback_library_path(lib_dir)
     d = Path(lib_dir) if lib_dir else build_dir() / "c_generated"
     return d / f"libpcs_{backend.replace('-', '_')}.so"
 
 
-def _cdef_text(header):
+def cdef_text(header):
+    """The declarations between ``PCS_CDEF_BEGIN`` and ``PCS_CDEF_END`` of a header."""
     text = Path(header).read_text()
     try:
         start = text.index("PCS_CDEF_BEGIN")
@@ -139,22 +118,19 @@ def _cdef_text(header):
     return text[start:end]
 
 
-def load_ffi(header=None, real="double"):
-    """Return a cffi FFI with ``pcs_mpc.h``'s declarations (cached).
+def load_ffi(include_dir=None):
+    """Return a cffi FFI with the API's declarations (``pcs_config.h``, ``pcs_mpc.h``; cached).
 
     Parameters
     ----------
-    header : path, optional
-        Default ``c_generated/pcs_mpc.h``.
-    real : {"double", "float"}
-        The library's internal real type (``pcs_real``): "float" for a
-        ``-DPCS_FLOAT`` build.
+    include_dir : path, optional
+        Default ``c_generated/include``.
     """
-    header = Path(header) if header else c_generated_dir() / "pcs_mpc.h"
-    key = (str(header.resolve()), real)
+    inc = Path(include_dir) if include_dir else c_generated_dir() / "include"
+    key = str(inc.resolve())
     if key not in _FFI_CACHE:
         ffi = cffi.FFI()
-        ffi.cdef(f"typedef {real} pcs_real;\n" + _cdef_text(header))
+        ffi.cdef(cdef_text(inc / "pcs_config.h") + cdef_text(inc / "pcs_mpc.h"))
         _FFI_CACHE[key] = ffi
     return _FFI_CACHE[key]
 
@@ -181,22 +157,23 @@ class Controller:
     ----------
     backend : {"ipopt", "sqp", "sqp-float", "casadi"}
     problem : MpcProblem, optional
-        Problem description (default ``MpcProblem()``).  For the C backends
-        the sizes are those the library was generated with; the problem's
-        calibration (gamma, weights, bounds) is passed at init.
+        Problem description (default ``MpcProblem()``).  The sizes are those
+        the library was generated with; the problem's calibration (gamma,
+        weights, bounds) is passed at init.
     calib : mapping, optional
-        Calibration overrides (keys of ``problem.calibration()``).
+        Calibration overrides (keys: the calibration fields of
+        :mod:`pcs.design.fields`).
     lib_dir : path, optional
-        Folder of the built libraries.
+        Folder of the built library.
 
     Raises
     ------
     BackendError
         Unknown backend.
     BuildError
-        Library not built, or built for another horizon.
-    ValueError
-        Calibration rejected by the controller (names the reason).
+        Library not built, or built for another problem.
+    ProblemError
+        Calibration rejected (names the field and the rule).
     """
 
     def __init__(self, backend="ipopt", problem=None, calib=None, lib_dir=None):
@@ -205,12 +182,65 @@ class Controller:
         self.backend = backend
         self.problem = problem or MpcProblem()
         self.calib = dict(self.problem.calibration(), **(calib or {}))
-        check_calibration(self.calib, self.problem.ranges)  # names the field; same rules as pcs_init
+        check_calibration(self.calib)  # names the field; the rules pcs_init applies
         self.N = self.problem.N
+        self._closed = True
+        self._solver = None
         if backend == "casadi":
-            self._impl = _ReferenceBackend(self.problem, self.calib)
+            from pcs.bindings.callback import load_module
+
+            mod = load_module(lib_dir)
+            self.ffi, self.lib = mod.ffi, mod.lib
         else:
-            self._impl = _CBackend(backend, self.problem, self.calib, lib_dir)
+            path = library_path(backend, lib_dir)
+            if not path.exists():
+                raise BuildError(f"{path} not found: run `pcs build` (backend {backend!r})")
+            self.ffi = load_ffi()
+            self.lib = self.ffi.dlopen(str(path))
+        ffi, lib = self.ffi, self.lib
+        if lib.pcs_sizeof_workspace() != ffi.sizeof("pcs_workspace"):
+            raise BuildError(f"the {backend!r} library does not match c_generated/include (workspace size): "
+                             f"run `pcs build`")
+        if lib.PCS_NP != self.N:
+            raise BuildError(f"the {backend!r} library was generated for N_p = {lib.PCS_NP}, problem has N = {self.N}")
+        if lib.pcs_sizeof_real() != (4 if backend.endswith("-float") else 8):
+            raise BuildError(f"the {backend!r} library has a {lib.pcs_sizeof_real()}-byte internal real: run `pcs build`")
+        self.ws = ffi.new("pcs_workspace *")
+        self.c_calib = ffi.new("pcs_calibration *")
+        for f in F.of_role(F.CALIBRATION):
+            if f.length != 1:
+                getattr(self.c_calib, f.name)[0:len(self.calib[f.name])] = [float(x) for x in self.calib[f.name]]
+            else:
+                setattr(self.c_calib, f.name, float(self.calib[f.name]))
+        rc = lib.pcs_init(self.ws, self.c_calib)
+        if rc != 0:
+            bad = lib.pcs_check_calibration(self.c_calib)
+            name = ffi.string(lib.pcs_calibration_field_name(bad)).decode() if bad >= 0 else "-"
+            raise BuildError(f"pcs_init ({backend}) rejected the calibration: {status_message(rc)} "
+                             f"(field {name!r})")
+        self._closed = False
+        if backend == "casadi":
+            self._attach_reference()
+        self.meas = ffi.new("pcs_measurement *")
+        self.preview = ffi.new("pcs_preview *")
+        self.out = ffi.new("pcs_output *")
+        self._meas_names = F.names(F.MEASUREMENT)
+        self._preview_names = F.names(F.PREVIEW)
+        self._outputs = [(f.name, F.length(f, self.N) if f.length != 1 else None) for f in F.of_role(F.OUTPUT)]
+
+    def _attach_reference(self):
+        from pcs.bindings.callback import CallbackSolver
+        from pcs.design.reference import ReferenceSolver
+
+        sizes = [self.ffi.new("int *") for _ in range(3)]
+        self.lib.pcs_callback_sizes(*sizes)
+        self._solver = CallbackSolver(self.ffi, ReferenceSolver(self.problem, self.calib), *(s[0] for s in sizes))
+        self._handle = self.ffi.new_handle(self._solver)
+        self._cb = self.ffi.new("pcs_callback *")
+        self._cb.solve = self.lib.pcs_py_solve
+        self._cb.user = self._handle
+        if self.lib.pcs_callback_attach(self.ws, self._cb) != 0:
+            raise BuildError("pcs_callback_attach failed")
 
     def step(self, meas, preview):
         """One control step.
@@ -218,9 +248,11 @@ class Controller:
         Parameters
         ----------
         meas : mapping or object
-            ``T_evap`` degC, ``W_bl`` kg/s, ``T_cab`` degC, ``T_amb`` degC, ``COP`` -.
+            The measurement fields by name (``T_evap_C`` degC, ``W_bl_kgps``
+            kg/s, ``T_cab_C`` degC, ``T_amb_C`` degC, ``COP`` -).
         preview : mapping or object
-            ``P_targ`` W, ``beta`` -, ``T_evap_max`` degC: N+1 values each.
+            The preview fields (``P_targ_W`` W, ``beta`` -, ``T_evap_max_C``
+            degC): N+1 values each.
 
         Returns
         -------
@@ -228,33 +260,44 @@ class Controller:
 
         Any value is accepted: a measurement that is not a finite number
         in its range gives ``BAD_MEASUREMENT``, a preview value that is not,
-        or a preview of the wrong length (the C never sees it: the preview
-        is replaced by NaN), gives ``BAD_PREVIEW``; both with a fallback
-        command (``StepResult.fallback``) and the reason in ``message``.
+        or a preview of the wrong length (the C sees NaN instead), gives
+        ``BAD_PREVIEW``; both with a fallback command
+        (``StepResult.fallback``) and the reason in ``message``.
 
         Raises
         ------
         ValueError
             A missing field (names it): a programming error, not an input value.
         """
-        m = _as_mapping(meas, _MEAS_FIELDS, "measurement")
-        pv = _as_mapping(preview, _PREVIEW_FIELDS, "preview")
+        ffi, c_meas, c_prev, out = self.ffi, self.meas, self.preview, self.out
+        m = _as_mapping(meas, self._meas_names, "measurement")
+        pv = _as_mapping(preview, self._preview_names, "preview")
         problems = []
-        for name in _PREVIEW_FIELDS:
+        n_prev = self.N + 1
+        for name in self._preview_names:
             arr = _as_vector(pv[name])
             if arr is None:
                 problems.append(f"preview field {name!r}: not a sequence of numbers")
-                arr = np.full(self.N + 1, math.nan)
-            elif arr.size != self.N + 1:
-                problems.append(f"preview field {name!r}: expected {self.N + 1} values (N_p + 1), got {arr.size}")
-                arr = np.full(self.N + 1, math.nan)
-            pv[name] = arr
-        for name in _MEAS_FIELDS:
-            m[name] = _as_float(m[name])
-        res = self._impl.step(m, pv)
+                arr = np.full(n_prev, math.nan)
+            elif arr.size != n_prev:
+                problems.append(f"preview field {name!r}: expected {n_prev} values (N_p + 1), got {arr.size}")
+                arr = np.full(n_prev, math.nan)
+            ffi.memmove(getattr(c_prev, name), arr.astype(np.float64).tobytes(), 8 * n_prev)
+        for name in self._meas_names:
+            setattr(c_meas, name, _as_float(m[name]))
+        t0 = time.perf_counter()
+        self.lib.pcs_step(self.ws, c_meas, c_prev, out)
+        dt = time.perf_counter() - t0
+        values = {}
+        for name, n in self._outputs:
+            if n is None:
+                values[name] = getattr(out, name)
+            else:
+                values[name] = np.frombuffer(ffi.buffer(getattr(out, name), 8 * n), dtype=np.float64).copy()
+        msg = ffi.string(self.lib.pcs_status_message(out.status)).decode()
         if problems:
-            res.message = f"{res.message}: {'; '.join(problems)}"
-        return res
+            msg = f"{msg}: {'; '.join(problems)}"
+        return StepResult(**values, solve_time_s=dt, message=msg)
 
     def inject_solver_failure(self, n_steps):
         """Fault injection (tests only): the next ``n_steps`` optimiser calls fail.
@@ -268,19 +311,25 @@ class Controller:
         n_steps : int
             Number of optimiser calls to fail.
         """
-        self._impl.inject_solver_failure(int(n_steps))
+        if self.lib.pcs_inject_solver_failure(self.ws, int(n_steps)) != 0:
+            raise BuildError("pcs_inject_solver_failure: not available (built with -DPCS_NO_FAULT_INJECTION?)")
 
     def reset(self):
         """Forget the previous plan (next step cold-starts)."""
-        self._impl.reset()
+        self.lib.pcs_reset(self.ws)
 
     def stats(self):
-        """Counters since init, as a dict."""
-        return self._impl.stats()
+        """Counters since init (``pcs_stats``), as a dict."""
+        s = self.ffi.new("pcs_stats *")
+        self.lib.pcs_get_stats(self.ws, s)
+        return {"n_steps": s.n_steps, "n_fallback": s.n_fallback, "status_count": list(s.status_count),
+                "last_status": s.last_status, "max_iterations": s.max_iterations}
 
     def close(self):
         """Release the backend (idempotent)."""
-        self._impl.close()
+        if not self._closed:
+            self.lib.pcs_free(self.ws)
+            self._closed = True
 
     def __enter__(self):
         return self
@@ -288,220 +337,8 @@ class Controller:
     def __exit__(self, *exc):
         self.close()
 
-
-class _CBackend:
-    def __init__(self, backend, problem, calib, lib_dir):
-        path = library_path(backend, lib_dir)
-        if not path.exists():
-            raise BuildError(f"{path} not found: run `pcs build` (backend {backend!r})")
-        self.ffi = load_ffi(real="float" if backend.endswith("-float") else "double")
-        self.lib = self.ffi.dlopen(str(path))
-        if self.lib.pcs_sizeof_workspace() != self.ffi.sizeof("pcs_workspace"):
-            raise BuildError(f"{path} does not match c_generated/pcs_mpc.h (workspace size): run `pcs build`")
-        if self.lib.PCS_NP != problem.N:
-            raise BuildError(f"{path} was generated for N_p = {self.lib.PCS_NP}, problem has N = {problem.N}")
-        self.ws = self.ffi.new("pcs_workspace *")
-        self.c_calib = self.ffi.new("pcs_calibration *")
-        for name, length in CALIB_FIELDS:
-            if length > 1:
-                for i, x in enumerate(calib[name]):
-                    getattr(self.c_calib, name)[i] = float(x)
-            else:
-                setattr(self.c_calib, name, float(calib[name]))
-        rc = self.lib.pcs_init(self.ws, self.c_calib)
-        if rc != 0:
-            raise ValueError(f"pcs_init rejected the calibration: {status_message(rc)}")
-        self.meas = self.ffi.new("pcs_measurement *")
-        self.preview = self.ffi.new("pcs_preview *")
-        self.out = self.ffi.new("pcs_output *")
-        self.n = problem.N
-        self._closed = False
-
-    def step(self, m, pv):
-        ffi, c_meas, c_prev, out = self.ffi, self.meas, self.preview, self.out
-        for name, value in m.items():
-            setattr(c_meas, name, value)
-        for name, arr in pv.items():
-            ffi.memmove(getattr(c_prev, name), arr.astype(np.float64).tobytes(), 8 * arr.size)
-        t0 = time.perf_counter()
-        self.lib.pcs_step(self.ws, c_meas, c_prev, out)
-        dt = time.perf_counter() - t0
-        n = self.n
-
-        def arr(name, k):
-            return np.frombuffer(ffi.buffer(getattr(out, name), 8 * k), dtype=np.float64).copy()
-
-        return StepResult(
-            dW_bl=out.dW_bl, T_evap_targ=out.T_evap_targ, status=out.status, iterations=out.iterations,
-            cost=out.cost, paper_cost=out.paper_cost,
-            dW_plan=arr("dW_plan", n), T_evap_targ_plan=arr("T_evap_targ_plan", n),
-            T_evap_pred=arr("T_evap_pred", n + 1), W_bl_pred=arr("W_bl_pred", n + 1),
-            DACP_pred=arr("DACP_pred", n + 1), solve_time_s=dt, qp_iterations=out.qp_iterations,
-            message=ffi.string(self.lib.pcs_status_message(out.status)).decode(), fallback=out.fallback,
-        )
-
-    def inject_solver_failure(self, n_steps):
-        if self.lib.pcs_inject_solver_failure(self.ws, n_steps) != 0:
-            raise BuildError("pcs_inject_solver_failure: not available (built with -DPCS_NO_FAULT_INJECTION?)")
-
-    def reset(self):
-        self.lib.pcs_reset(self.ws)
-
-    def stats(self):
-        s = self.ffi.new("pcs_stats *")
-        self.lib.pcs_get_stats(self.ws, s)
-        return {
-            "n_steps": s.n_steps, "n_fallback": s.n_fallback,
-            "status_count": list(s.status_count), "last_status": s.last_status,
-            "max_iterations": s.max_iterations,
-        }
-
-    def close(self):
-        if not self._closed:
-            self.lib.pcs_free(self.ws)
-            self._closed = True
-
     def __del__(self):
         try:
             self.close()
         except Exception:  # interpreter shutdown
             pass
-
-
-class _ReferenceBackend:
-    """The Python reference behind the Controller interface.
-
-    Mirrors the C's step logic (input checks, warm start from the shifted
-    previous plan, fallback, final clip) so that the two are comparable
-    step by step.  The optimiser itself is CasADi's ``nlpsol('ipopt')``.
-    """
-
-    def __init__(self, problem, calib):
-        from pcs.design.reference import ReferenceSolver
-
-        self.problem = problem
-        self.calib = calib
-        self.solver = ReferenceSolver(problem, calib)
-        self.n = problem.N
-        self._counts = [0] * len(STATUSES)
-        self._fallback = 0
-        self._inject = 0
-        self.reset()
-
-    def reset(self):
-        c = self.calib
-        self.plan = None
-        self.run = 0
-        self.t_prev = 0.5 * (c["T_targ_min"] + c["T_targ_max"])
-
-    def inject_solver_failure(self, n_steps):
-        self._inject = max(int(n_steps), 0)
-
-    def _safe_rule(self, m):
-        """Python twin of the C's safe rule (``safe_rule_plan``): inputs (dW, T_targ) per stage."""
-        c, r, sr = self.calib, self.problem.ranges, SAFE_RULE
-
-        def ok(x, rng):
-            return math.isfinite(x) and rng[0] <= x <= rng[1]
-
-        t_targ = min(max(sr["T_evap_targ_C"], c["T_targ_min"]), c["T_targ_max"])
-        dw = np.zeros(self.n)
-        if ok(m["W_bl"], r.W_bl) and ok(m["T_cab"], r.T_cab):
-            x = (m["T_cab"] - sr["T_set_C"] - sr["err_lo_K"]) / (sr["err_hi_K"] - sr["err_lo_K"])
-            goal = sr["W_lo_kgps"] + (sr["W_hi_kgps"] - sr["W_lo_kgps"]) * min(max(x, 0.0), 1.0)
-            goal = min(max(goal, c["W_bl_min"]), c["W_bl_max"])
-            w = m["W_bl"]
-            for i in range(self.n):
-                dw[i] = min(max(goal - w, -c["dW_bl_max"]), c["dW_bl_max"])
-                w += dw[i]
-        v = np.empty(2 * self.n)
-        v[0::2] = dw
-        v[1::2] = t_targ
-        return v
-
-    def _inputs_ok(self, m, pv):
-        r = self.problem.ranges
-
-        def ok(x, rng):
-            return math.isfinite(x) and rng[0] <= x <= rng[1]
-
-        if not all(ok(m[name], getattr(r, name)) for name in ("T_evap", "W_bl", "T_cab", "T_amb", "COP")):
-            return STATUS_BY_NAME["BAD_MEASUREMENT"]
-        for name in ("P_targ", "beta", "T_evap_max"):
-            if not all(ok(x, getattr(r, name)) for x in pv[name]):
-                return STATUS_BY_NAME["BAD_PREVIEW"]
-        if np.any(pv["T_evap_max"][1:] < self.calib["T_evap_min"]):
-            return STATUS_BY_NAME["BAD_PREVIEW"]
-        return STATUS_BY_NAME["OK"]
-
-    def step(self, m, pv):
-        s, c = self.solver, self.calib
-        if self.plan is None:
-            v0 = s.initial_guess({"T_targ_prev": self.t_prev})
-        else:
-            v0 = shift_plan(self.plan, s.lbv, s.ubv)
-        t0 = time.perf_counter()
-        status = self._inputs_ok(m, pv)
-        res = None
-        if status == 0 and self._inject > 0:
-            self._inject -= 1
-            status = STATUS_BY_NAME["SOLVER_FAILED"]
-        elif status == 0:
-            res = s.solve(dict(m, T_targ_prev=self.t_prev), pv, v0=v0)
-            status = res["status"]
-            v = res["v"]
-            if status <= 1 and not (np.all(np.isfinite(v)) and np.all(v >= s.lbv - 1e-7) and np.all(v <= s.ubv + 1e-7)):
-                status = STATUS_BY_NAME["SOLVER_FAILED"]
-        dt = time.perf_counter() - t0
-        fallback = FALLBACK_BY_NAME["NONE"]
-        if status <= 1:
-            v = res["v"]
-            self.run = 0
-        else:
-            self.run = min(self.run + 1, self.n)
-            if self.plan is not None and self.run < self.n:
-                v, fallback = v0, FALLBACK_BY_NAME["PLAN"]
-            else:
-                v, fallback = self._safe_rule(m), FALLBACK_BY_NAME["SAFE_RULE"]
-        v = np.clip(v, s.lbv, s.ubv)
-        dw = v[0::2].copy()
-        tt = v[1::2].copy()
-        w_ok = math.isfinite(m["W_bl"]) and self.problem.ranges.W_bl[0] <= m["W_bl"] <= self.problem.ranges.W_bl[1]
-        dw[0] = _safe_dw(c, m["W_bl"], w_ok, dw[0])
-        v[0] = dw[0]
-        if status <= 3 and res is not None:
-            t_evap, w_bl, dacp, paper = (np.asarray(a).ravel() for a in s.predict(v, res["p"]))
-            paper = float(paper[0])
-        else:
-            t_evap = w_bl = dacp = np.zeros(self.n + 1)
-            paper = 0.0
-        self.plan = v
-        self.t_prev = float(tt[0])
-        self._counts[status] += 1
-        self._fallback += status >= 2
-        return StepResult(
-            dW_bl=float(dw[0]), T_evap_targ=float(tt[0]), status=status,
-            iterations=res["iterations"] if res else 0,
-            cost=res["cost"] if res else 0.0, paper_cost=float(paper),
-            dW_plan=dw, T_evap_targ_plan=tt, T_evap_pred=t_evap, W_bl_pred=w_bl, DACP_pred=dacp,
-            solve_time_s=dt, message=status_message(status), fallback=fallback,
-        )
-
-    def stats(self):
-        return {"n_steps": sum(self._counts), "n_fallback": self._fallback,
-                "status_count": list(self._counts)}
-
-    def close(self):
-        pass
-
-
-def _safe_dw(c, w, w_trusted, dw):
-    """Python twin of the C's final clip of the blower move (kg/s)."""
-    lo, hi = -c["dW_bl_max"], c["dW_bl_max"]
-    if not math.isfinite(dw) or not w_trusted:
-        return 0.0 if not w_trusted else float(np.clip(0.0, lo, hi))
-    lo = max(lo, c["W_bl_min"] - w)
-    hi = min(hi, c["W_bl_max"] - w)
-    if lo > hi:
-        return c["dW_bl_max"] if w < c["W_bl_min"] else -c["dW_bl_max"]
-    return float(np.clip(dw, lo, hi))

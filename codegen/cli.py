@@ -6,9 +6,9 @@ import sys
 from pcs.codegen.export import check, generate
 from pcs.design.problem import MpcProblem
 from pcs.errors import BuildError
-from pcs.paths import build_dir, c_generated_dir, project_root
+from pcs.paths import build_dir, project_root
 
-__all__ = ["register", "cmake_build"]
+__all__ = ["register", "cmake_build", "default_problem"]
 
 
 def default_problem():
@@ -56,19 +56,8 @@ def cmake_build(build=None, options=(), jobs=2, quiet=False):
     return build
 
 
-def cmd_build(args):
-    if not (c_generated_dir() / "pcs_mpc.h").exists():
-        raise BuildError("c_generated/ is empty: run `pcs codegen` first")
-    out = cmake_build(options=args.cmake_option or ())
-    print(f"built into {out}/c_generated")
-    return 0
-
-
 def register(sub):
-    """Add ``codegen`` and ``build`` to the command line."""
+    """Add ``codegen`` to the command line (``pcs build`` is in :mod:`pcs.commands`)."""
     p = sub.add_parser("codegen", help="regenerate c_generated/ from the problem description")
     p.add_argument("--check", action="store_true", help="only check that c_generated/ is up to date")
     p.set_defaults(func=cmd_codegen)
-    p = sub.add_parser("build", help="build c_generated/ with CMake into build/")
-    p.add_argument("--cmake-option", action="append", metavar="-DNAME=VALUE", help="extra CMake option")
-    p.set_defaults(func=cmd_build)

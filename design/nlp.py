@@ -15,10 +15,13 @@ T_evap(i) - Tbar(i)   N            [-inf, 0]  (preview, i = 1..N)
 The time-varying bound T̄_evap(i) lives in ``g`` (not in the bounds) so the
 bounds depend on the calibration only and a compiled solver can keep one
 problem instance across control steps.  Decision-variable bounds are
-``|dW_bl| <= dW_bl_max`` and ``T_targ_min <= T_targ <= T_targ_max``.
+``|dW_bl| <= dW_bl_max`` and ``T_targ_min <= T_targ <= T_targ_max``.  The
+bounds are a CasADi function of the parameter vector too (``nlp_bounds``),
+so the C (``pcs_init``) and Python evaluate the same expressions.
 
-The reference solver and the code generator both take their CasADi
-functions from :func:`build_nlp`.
+The parameter vector p is laid out by :func:`pcs.design.fields.param_layout`;
+each parameter is used below by its field name.  The reference solver and the
+code generator both take their CasADi functions from :func:`build_nlp`.
 """
 
 from dataclasses import dataclass
@@ -26,9 +29,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from pcs.design import fields as F
 from pcs.design import model
 
-__all__ = ["Nlp", "build_nlp", "pack_params", "nlp_bounds", "shift_plan", "cold_guess"]
+__all__ = ["Nlp", "build_nlp", "pack_params", "nlp_bounds", "shift_plan", "cold_guess", "INF"]
 
 INF = 1e20  # Ipopt's default nlp_{lower,upper}_bound_inf
 
@@ -49,6 +53,7 @@ class Nlp:
         ``nlp_f(v,p)->f``, ``nlp_grad_f(v,p)->(f,grad)``, ``nlp_g(v,p)->g``,
         ``nlp_jac_g(v,p)->(g,jac)``, ``nlp_hess_l(v,p,sigma,lam)->tril(H)``,
         ``predict(v,p)->(T_evap, W_bl, DACP, paper_cost)``,
+        ``nlp_bounds(p)->(lbv, ubv, lbg, ubg)``,
         ``sqp_eval(v,p)->(f, grad, H_gn, g, jac_g_T)`` (dense, column-major;
         the Jacobian transposed so each constraint's row is contiguous).
     """
@@ -58,10 +63,6 @@ class Nlp:
     f: ca.SX
     g: ca.SX
     functions: dict
-
-
-def _split(problem, p):
-    return {name: p[off:off + n] for name, (off, n) in problem.param_offsets.items()}
 
 
 def build_nlp(problem):
@@ -78,33 +79,40 @@ def build_nlp(problem):
     n = problem.N
     v = ca.SX.sym("v", 2 * n)
     p = ca.SX.sym("p", problem.n_param)
-    q = _split(problem, p)
+    q = {name: p[off:off + k] for name, (off, k) in problem.param_offsets.items()}
     gamma = [q["gamma"][i] for i in range(7)]
     dw = [v[2 * i] for i in range(n)]
     tt = [v[2 * i + 1] for i in range(n)]
-    t_evap, w_bl = model.simulate(gamma, q["T_evap0"], q["W_bl0"], dw, tt, q["T_amb"])
-    p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], q["T_cab"], q["c_p"]) for i in range(n + 1)]
+    t_evap, w_bl = model.simulate(gamma, q["T_evap_C"], q["W_bl_kgps"], dw, tt, q["T_amb_C"])
+    p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], q["T_cab_C"], q["c_p_J_kgK"]) for i in range(n + 1)]
+    span = q["T_targ_max_C"] - q["T_targ_min_C"]
 
     paper_cost = 0
     err_kw = []
     for i in range(n + 1):
-        err_kw.append((p_dacp[i] - q["beta"][i] * q["P_targ"][i]) / 1000.0)
-        paper_cost += model.p_comp(p_dacp[i], q["COP"]) + q["alpha"] * err_kw[i] ** 2
+        err_kw.append((p_dacp[i] - q["beta"][i] * q["P_targ_W"][i]) / 1000.0)
+        paper_cost += model.p_comp(p_dacp[i], q["COP"]) + q["alpha_W_kW2"] * err_kw[i] ** 2
     reg = 0
     moves_t = []
     for i in range(n):
-        prev = q["T_targ_prev"] if i == 0 else tt[i - 1]
+        prev = q["T_targ_prev_C"] if i == 0 else tt[i - 1]
         moves_t.append(tt[i] - prev)
-        reg += q["rho_dW"] * (dw[i] / q["dW_bl_max"]) ** 2
-        reg += q["rho_dT"] * (moves_t[i] / q["T_targ_span"]) ** 2
-        reg += q["kappa_T"] * (q["T_targ_max"] - tt[i])  # warm-coil incentive (0: the paper)
+        reg += q["rho_dW_W"] * (dw[i] / q["dW_bl_max_kgps"]) ** 2
+        reg += q["rho_dT_W"] * (moves_t[i] / span) ** 2
+        reg += q["kappa_T_W_K"] * (q["T_targ_max_C"] - tt[i])  # warm-coil incentive (0: the paper)
     f = paper_cost + reg
 
     g = ca.vertcat(
         *[w_bl[i] for i in range(1, n + 1)],
         *[t_evap[i] for i in range(1, n + 1)],
-        *[t_evap[i] - q["T_evap_max"][i] for i in range(1, n + 1)],
+        *[t_evap[i] - q["T_evap_max_C"][i] for i in range(1, n + 1)],
     )
+    one = ca.DM.ones(n)
+    lbv = ca.vec(ca.vertcat(-q["dW_bl_max_kgps"] * one.T, q["T_targ_min_C"] * one.T))
+    ubv = ca.vec(ca.vertcat(q["dW_bl_max_kgps"] * one.T, q["T_targ_max_C"] * one.T))
+    lbg = ca.vertcat(q["W_bl_min_kgps"] * one, q["T_evap_min_C"] * one, -INF * one)
+    ubg = ca.vertcat(q["W_bl_max_kgps"] * one, INF * one, ca.DM.zeros(n))
+
     sigma = ca.SX.sym("sigma")
     lam = ca.SX.sym("lam", g.numel())
     lag = sigma * f + ca.dot(lam, g)
@@ -120,9 +128,9 @@ def build_nlp(problem):
     j_w = ca.jacobian(ca.vertcat(*dw), v)
     j_t = ca.jacobian(ca.vertcat(*moves_t), v)
     h_gn = 2 * (
-        q["alpha"] * ca.mtimes(j_e.T, j_e)
-        + q["rho_dW"] / q["dW_bl_max"] ** 2 * ca.mtimes(j_w.T, j_w)
-        + q["rho_dT"] / q["T_targ_span"] ** 2 * ca.mtimes(j_t.T, j_t)
+        q["alpha_W_kW2"] * ca.mtimes(j_e.T, j_e)
+        + q["rho_dW_W"] / q["dW_bl_max_kgps"] ** 2 * ca.mtimes(j_w.T, j_w)
+        + q["rho_dT_W"] / span ** 2 * ca.mtimes(j_t.T, j_t)
     )
 
     # Common-subexpression elimination keeps the generated C small and fast.
@@ -139,6 +147,10 @@ def build_nlp(problem):
         "nlp_hess_l": ca.Function(
             "pcs_nlp_hess_l", [v, p, sigma, lam], [hess], ["v", "p", "sigma", "lam"], ["hess"], opt
         ),
+        "nlp_bounds": ca.Function(
+            "pcs_nlp_bounds", [p], [ca.densify(lbv), ca.densify(ubv), ca.densify(lbg), ca.densify(ubg)],
+            ["p"], ["lbv", "ubv", "lbg", "ubg"], opt,
+        ),
         "predict": ca.Function(
             "pcs_predict", [v, p],
             [ca.vertcat(*t_evap), ca.vertcat(*w_bl), ca.vertcat(*p_dacp), paper_cost],
@@ -148,61 +160,58 @@ def build_nlp(problem):
     return Nlp(v=v, p=p, f=f, g=g, functions=fn)
 
 
-def pack_params(problem, meas, preview, calib=None):
-    """Assemble the NLP parameter vector p.
+def _calibration(problem, calib):
+    c = problem.calibration()
+    if calib:
+        c.update(calib)
+    return c
+
+
+def pack_params(problem, meas, preview, calib=None, T_targ_prev_C=None):
+    """Assemble the NLP parameter vector p (:func:`pcs.design.fields.pack_params`).
 
     Parameters
     ----------
     problem : MpcProblem
     meas : mapping
-        ``T_evap`` degC, ``W_bl`` kg/s, ``T_cab`` degC, ``T_amb`` degC,
-        ``COP`` -, ``T_targ_prev`` degC (optional; default: the middle of
-        the target range).
+        The measurement fields (``T_evap_C``, ``W_bl_kgps``, ``T_cab_C``,
+        ``T_amb_C``, ``COP``).
     preview : mapping
-        ``P_targ`` W, ``beta`` -, ``T_evap_max`` degC, N+1 values each.
+        The preview fields (``P_targ_W``, ``beta``, ``T_evap_max_C``), N+1 values each.
     calib : mapping, optional
-        Calibration overrides (``gamma``, ``c_p``, ``alpha``, ...); default
-        ``problem.calibration()``.
+        Calibration overrides; default ``problem.calibration()``.
+    T_targ_prev_C : float, optional
+        The previous target, degC (default: the middle of the target range,
+        as after ``pcs_reset``).
 
     Returns
     -------
     numpy.ndarray
     """
-    c = problem.calibration()
-    if calib:
-        c.update(calib)
-    t_prev = meas.get("T_targ_prev")
-    if t_prev is None:
-        t_prev = 0.5 * (c["T_targ_min"] + c["T_targ_max"])
-    values = {
-        "T_evap0": meas["T_evap"], "W_bl0": meas["W_bl"], "T_cab": meas["T_cab"],
-        "T_amb": meas["T_amb"], "COP": meas["COP"], "T_targ_prev": t_prev,
-        "P_targ": preview["P_targ"], "beta": preview["beta"], "T_evap_max": preview["T_evap_max"],
-        "gamma": c["gamma"], "c_p": c["c_p"], "alpha": c["alpha"], "rho_dW": c["rho_dW"],
-        "rho_dT": c["rho_dT"], "dW_bl_max": c["dW_bl_max"],
-        "T_targ_span": c["T_targ_max"] - c["T_targ_min"],
-        "kappa_T": c["kappa_T"], "T_targ_max": c["T_targ_max"],
-    }
-    out = np.empty(problem.n_param)
-    for name, (off, length) in problem.param_offsets.items():
-        val = np.atleast_1d(np.asarray(values[name], dtype=float))
-        if val.size != length:
-            raise ValueError(f"field {name!r}: expected {length} values, got {val.size}")
-        out[off:off + length] = val
-    return out
+    c = _calibration(problem, calib)
+    if T_targ_prev_C is None:
+        T_targ_prev_C = 0.5 * (c["T_targ_min_C"] + c["T_targ_max_C"])
+    return F.pack_params(problem.N, c, meas, preview, {"T_targ_prev_C": T_targ_prev_C})
+
+
+_BOUNDS = {}
 
 
 def nlp_bounds(problem, calib=None):
-    """Return (lbv, ubv, lbg, ubg) from the calibration, numpy arrays."""
-    c = problem.calibration()
-    if calib:
-        c.update(calib)
-    n = problem.N
-    lbv = np.tile([-c["dW_bl_max"], c["T_targ_min"]], n)
-    ubv = np.tile([c["dW_bl_max"], c["T_targ_max"]], n)
-    lbg = np.concatenate([np.full(n, c["W_bl_min"]), np.full(n, c["T_evap_min"]), np.full(n, -INF)])
-    ubg = np.concatenate([np.full(n, c["W_bl_max"]), np.full(n, INF), np.zeros(n)])
-    return lbv, ubv, lbg, ubg
+    """Return (lbv, ubv, lbg, ubg) of the calibration, numpy arrays.
+
+    Evaluates the NLP's ``nlp_bounds`` function (the one the C evaluates at
+    ``pcs_init``) on the packed calibration.
+    """
+    key = problem.N  # the bounds' expressions depend on the horizon only
+    if key not in _BOUNDS:
+        _BOUNDS[key] = build_nlp(problem).functions["nlp_bounds"]
+    c = _calibration(problem, calib)
+    p = np.zeros(problem.n_param)
+    for name, (off, n) in problem.param_offsets.items():
+        if F.field(name).role == F.CALIBRATION:
+            p[off:off + n] = np.atleast_1d(c[name])
+    return tuple(np.asarray(x).ravel() for x in _BOUNDS[key](p))
 
 
 def shift_plan(plan, lbv, ubv):

@@ -3,7 +3,9 @@
 This is the stack the paper used (MPCTools = CasADi + Ipopt), run straight
 from Python.  Every compiled backend is compared against it.  It takes the
 NLP from :func:`pcs.design.nlp.build_nlp`, so the equations are the same
-ones the code generator exports.
+ones the code generator exports.  Behind the controller interface
+(backend ``casadi``) it is called by the C step shell through the callback
+backend (:mod:`pcs.bindings.callback`): :meth:`ReferenceSolver.solve_packed`.
 """
 
 import casadi as ca
@@ -12,10 +14,15 @@ import numpy as np
 from pcs.design.nlp import build_nlp, cold_guess, nlp_bounds, pack_params
 from pcs.design.status import STATUS_BY_NAME
 
-__all__ = ["ReferenceSolver"]
+__all__ = ["ReferenceSolver", "ipopt_status"]
 
 _IPOPT_OK = {"Solve_Succeeded": "OK", "Solved_To_Acceptable_Level": "ACCEPTABLE",
              "Maximum_Iterations_Exceeded": "MAX_ITER"}
+
+
+def ipopt_status(return_status):
+    """The PCS_STATUS_* code of an Ipopt return status text."""
+    return STATUS_BY_NAME[_IPOPT_OK.get(return_status, "SOLVER_FAILED")]
 
 
 class ReferenceSolver:
@@ -48,49 +55,74 @@ class ReferenceSolver:
         self.lbv, self.ubv, self.lbg, self.ubg = nlp_bounds(problem, self.calib)
         self.predict = self.nlp.functions["predict"]
 
-    def initial_guess(self, meas):
-        """Cold-start guess: no blower move, target at the previous target."""
-        t = meas.get("T_targ_prev")
+    def initial_guess(self, T_targ_prev_C=None):
+        """Cold-start guess: no blower move, target held at the previous target."""
+        t = T_targ_prev_C
         if t is None:
-            t = 0.5 * (self.calib["T_targ_min"] + self.calib["T_targ_max"])
+            t = 0.5 * (self.calib["T_targ_min_C"] + self.calib["T_targ_max_C"])
         return cold_guess(t, self.lbv, self.ubv)
 
-    def solve(self, meas, preview, v0=None):
+    def solve_packed(self, p, v0, bounds=None):
+        """Solve from a packed parameter vector.
+
+        Parameters
+        ----------
+        p : array
+            NLP parameter vector (:func:`pcs.design.nlp.pack_params`).
+        v0 : array of 2N
+            Initial guess.
+        bounds : (lbv, ubv, lbg, ubg), optional
+            Default: the calibration's.
+
+        Returns
+        -------
+        (numpy.ndarray, int, int, float)
+            Plan v, PCS_STATUS_* code, iterations, objective (W).
+        """
+        lbv, ubv, lbg, ubg = bounds if bounds is not None else (self.lbv, self.ubv, self.lbg, self.ubg)
+        sol = self.solver(x0=v0, p=p, lbx=lbv, ubx=ubv, lbg=lbg, ubg=ubg)
+        stats = self.solver.stats()
+        self.last_return_status = stats.get("return_status")
+        return (np.asarray(sol["x"]).ravel(), ipopt_status(self.last_return_status),
+                int(stats.get("iter_count", -1)), float(sol["f"]))
+
+    def solve(self, meas, preview, v0=None, T_targ_prev_C=None):
         """Solve one case.
 
         Parameters
         ----------
         meas : mapping
-            ``T_evap`` degC, ``W_bl`` kg/s, ``T_cab`` degC, ``T_amb`` degC,
-            ``COP`` -, optional ``T_targ_prev`` degC.
+            The measurement fields (``T_evap_C`` degC, ``W_bl_kgps`` kg/s,
+            ``T_cab_C`` degC, ``T_amb_C`` degC, ``COP`` -).
         preview : mapping
-            ``P_targ`` W, ``beta`` -, ``T_evap_max`` degC, N+1 values each.
+            ``P_targ_W`` W, ``beta`` -, ``T_evap_max_C`` degC, N+1 values each.
         v0 : array of 2N, optional
             Initial guess (default :meth:`initial_guess`).
+        T_targ_prev_C : float, optional
+            The previous target (default: the middle of the target range).
 
         Returns
         -------
         dict
-            ``v`` (plan), ``cost`` W, ``status`` (code), ``ipopt_status``,
-            ``iterations``, ``T_evap``/``W_bl``/``DACP`` predictions.
+            ``v`` (plan), ``cost_W``, ``paper_cost_W``, ``status`` (code),
+            ``ipopt_status``, ``iterations``, the predictions
+            ``T_evap_pred_C``, ``W_bl_pred_kgps``, ``DACP_pred_W`` (the
+            output fields' names), ``p``.
         """
-        p = pack_params(self.problem, meas, preview, self.calib)
+        p = pack_params(self.problem, meas, preview, self.calib, T_targ_prev_C)
         if v0 is None:
-            v0 = self.initial_guess(meas)
-        sol = self.solver(x0=v0, p=p, lbx=self.lbv, ubx=self.ubv, lbg=self.lbg, ubg=self.ubg)
-        stats = self.solver.stats()
-        name = _IPOPT_OK.get(stats.get("return_status"), "SOLVER_FAILED")
-        v = np.asarray(sol["x"]).ravel()
+            v0 = self.initial_guess(T_targ_prev_C)
+        v, status, iterations, cost = self.solve_packed(p, v0)
         t_evap, w_bl, p_dacp, paper_cost = self.predict(v, p)
         return {
             "v": v,
-            "cost": float(sol["f"]),
-            "paper_cost": float(paper_cost),
-            "status": STATUS_BY_NAME[name],
-            "ipopt_status": stats.get("return_status"),
-            "iterations": int(stats.get("iter_count", -1)),
-            "T_evap": np.asarray(t_evap).ravel(),
-            "W_bl": np.asarray(w_bl).ravel(),
-            "DACP": np.asarray(p_dacp).ravel(),
+            "cost_W": cost,
+            "paper_cost_W": float(paper_cost),
+            "status": status,
+            "ipopt_status": self.last_return_status,
+            "iterations": iterations,
+            "T_evap_pred_C": np.asarray(t_evap).ravel(),
+            "W_bl_pred_kgps": np.asarray(w_bl).ravel(),
+            "DACP_pred_W": np.asarray(p_dacp).ravel(),
             "p": p,
         }

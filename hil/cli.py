@@ -29,15 +29,14 @@ def check_backend(backend):
     BuildError
         The backend's C library is not built (tells the user to run ``pcs build``).
     """
-    from pcs.bindings.controller import BACKENDS, C_BACKENDS, library_path
+    from pcs.bindings.controller import BACKENDS, library_path
 
     if backend not in BACKENDS:
         raise BackendError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
-    if backend in C_BACKENDS:
-        lib = library_path(backend)
-        if not lib.exists():
-            raise BuildError(f"{lib} not found: the {backend!r} backend is not built; run `pcs build` "
-                             f"(or choose another with --backend)")
+    lib = library_path(backend)
+    if not lib.exists():
+        raise BuildError(f"{lib} not found: the {backend!r} backend is not built; run `pcs build` "
+                         f"(or choose another with --backend)")
 
 
 def _parse_controllers(text):
@@ -105,7 +104,6 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None):
         The summary (also written as ``summary.json``).
     """
     from pcs.design.presets import load_preset
-    from pcs.design.problem import MpcProblem
     from pcs.hil.loop import run_hil
     from pcs.hil.report import summarize, write_figures, write_report, write_timeseries, findings
     from pcs.outdir import atomic_dir
@@ -115,7 +113,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None):
     t0 = time.perf_counter()
     result = run_hil(cycle, controllers, config, progress=progress)
     wall = time.perf_counter() - t0
-    calib = dict(MpcProblem().calibration(), **config.calib)
+    calib = config.calibration()
     summary = summarize(result, calib)
     summary["wall_time_closed_loop_s"] = wall
     summary["settings"]["T_evap_max_policy"] = dataclasses.asdict(config.tbar)
@@ -125,7 +123,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None):
 
         pcs_names = [c for c in result["controllers"] if c != "benchmark"] or ["pcs-const"]
         name = pcs_names[0]
-        campaign = run_faults(cycle, faults, config, name, result["p_targ_3s"],
+        campaign = run_faults(cycle, faults, config, name, result["p_targ_3s_W"],
                               reference=result["runs"].get(name), progress=progress)
         summary["faults"] = {"controller": name, "outcomes": campaign["outcomes"]}
     with atomic_dir(out_dir) as tmp:
@@ -150,7 +148,8 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None):
 def cmd_simulate(args):
     """``pcs simulate``: HIL run of the benchmark and the PCS controllers on a cycle."""
     from pcs.hil.beta import BetaMap
-    from pcs.hil.loop import HilConfig, PreviewDegradation, TbarPolicy
+    from pcs.hil.loop import HilConfig
+    from pcs.hil.preview import PreviewDegradation, TbarPolicy
     from pcs.plant.cycles import load_cycle
 
     controllers = _parse_controllers(args.controllers)
@@ -196,14 +195,14 @@ def register(sub):
     p.add_argument("--cycle", default="sc03", help="bundled cycle (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
     p.add_argument("--controllers", default="benchmark,pcs-const,pcs-speed",
                    help="comma-separated: benchmark, pcs-const, pcs-speed (the benchmark always runs: it gives the target)")
-    p.add_argument("--backend", default="sqp", help="controller backend: sqp (default), ipopt, casadi")
+    p.add_argument("--backend", default="sqp", help="controller backend: sqp (default), sqp-float, ipopt, casadi")
     p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
     p.add_argument("--preset", default="plant", help="gamma preset of the controller model (default: plant)")
     p.add_argument("--duration", type=float, default=None, help="simulated time, s (default: the cycle's)")
     p.add_argument("--preview-noise", type=float, default=0.0,
                    help="degraded speed preview: std of Gaussian noise on future speeds, km/h (default 0: perfect)")
     p.add_argument("--preview-horizon", type=int, default=None,
-                   help="degraded speed preview: future 3 s steps known (default: the full N_p = 10)")
+                   help="degraded speed preview: future control steps known (default: the full horizon N_p)")
     p.add_argument("--seed", type=int, default=0, help="seed of the preview noise")
     p.add_argument("--beta-amplitude", type=float, default=None, help="β map amplitude a (default 0.05)")
     p.add_argument("--beta-v-mid", type=float, default=None, help="β map mid speed v0, km/h (default 35)")

@@ -1,7 +1,7 @@
-"""Fault injection in the HIL loop (``pcs simulate --faults SPEC``).
+"""Fault injection in the HIL loop (``pcs simulate --faults SPEC``) and the scoring of each fault.
 
 A fault acts on what the controller sees (the ECU side of
-:class:`pcs.hil.loop.MpcAdapter`): its sensors, its preview, or its optimiser.
+:class:`pcs.hil.adapter.MpcAdapter`): its sensors, its preview, or its optimiser.
 The plant's own compressor loop keeps its own wall sensor (the inverter's
 freeze protection), so a faulty T_evap reading reaches the plant only
 through the controller's commands -- which is what is under test.
@@ -35,9 +35,13 @@ import math
 import re
 from dataclasses import dataclass, replace
 
+import numpy as np
+
+from pcs.design import fields as F
+from pcs.design.status import FALLBACK_BY_NAME
 from pcs.errors import PcsError
 
-__all__ = ["Fault", "FaultInjector", "parse_faults", "FAULT_KINDS", "STANDARD_CAMPAIGN"]
+__all__ = ["Fault", "FaultInjector", "parse_faults", "fault_outcome", "FAULT_KINDS", "STANDARD_CAMPAIGN"]
 
 #: Fault kinds and the default VALUE of each (None: no value).
 FAULT_KINDS = {
@@ -80,15 +84,15 @@ class Fault:
         d = "" if self.kind == "solver-fail" else f"+{self.duration_s:g}"
         return f"{self.kind}@{self.t0_s:g}{d}{v}"
 
-    def end_s(self, Ts_s=3.0):
-        """End of the fault, s."""
+    def end_s(self, Ts_s):
+        """End of the fault, s (``solver-fail``: VALUE control periods of ``Ts_s`` s)."""
         if self.kind == "solver-fail":
             return self.t0_s + self.value * Ts_s
         return self.t0_s + self.duration_s
 
-    def active(self, t_s):
+    def active(self, t_s, Ts_s):
         """True while the fault acts at cycle time ``t_s`` (s)."""
-        return self.t0_s <= t_s < self.end_s()
+        return self.t0_s <= t_s < self.end_s(Ts_s)
 
 
 def _num(text, what, item):
@@ -151,10 +155,15 @@ class FaultInjector:
     ----------
     fault : Fault or None
         None: no fault (the adapter's behaviour is unchanged).
+    Ts_s : float
+        Control period, s (the problem's).
     """
 
-    def __init__(self, fault=None):
+    def __init__(self, fault=None, Ts_s=None):
+        if fault is not None and Ts_s is None:
+            raise ValueError("FaultInjector: Ts_s (the control period) is required with a fault")
         self.fault = fault
+        self.Ts_s = Ts_s
         self.stuck = None
         self.injected = False
         self.n_active_steps = 0
@@ -166,7 +175,7 @@ class FaultInjector:
             return m
         if f.kind == "tevap-stuck" and self.stuck is None and t_s >= f.t0_s:
             self.stuck = m.T_evap_C
-        if not f.active(t_s):
+        if not f.active(t_s, self.Ts_s):
             return m
         self.n_active_steps += 1
         if f.kind == "tevap-stuck":
@@ -190,13 +199,78 @@ class FaultInjector:
         if f is not None and f.kind == "solver-fail" and not self.injected and t_s >= f.t0_s:
             controller.inject_solver_failure(int(f.value))
             self.injected = True
-        if f is not None and f.kind == "solver-fail" and f.active(t_s):
+        if f is not None and f.kind == "solver-fail" and f.active(t_s, self.Ts_s):
             self.n_active_steps += 1
 
     def preview(self, preview, t_s):
         """The preview as it reaches the controller."""
         f = self.fault
-        if f is not None and f.kind == "preview-lost" and f.active(t_s):
+        if f is not None and f.kind == "preview-lost" and f.active(t_s, self.Ts_s):
             self.n_active_steps += 1
-            return {"P_targ": [], "beta": [], "T_evap_max": []}
+            return {name: [] for name in F.names(F.PREVIEW)}
         return preview
+
+
+def fault_outcome(run, ref, fault, calib, Ts_s):
+    """Outcome of one faulted run against the fault-free run of the same controller.
+
+    Parameters
+    ----------
+    run, ref : dict
+        :func:`pcs.hil.loop.run_controller` results with and without the fault.
+    fault : Fault
+    calib : dict
+        The controller's calibration (bounds).
+    Ts_s : float
+        Control period, s.
+
+    Returns
+    -------
+    dict
+        ``coil_min_C`` (plant wall, degC) and ``coil_froze`` (< 0 degC);
+        ``bound_violations`` (commands outside T_targ / rate / flow bounds);
+        ``fault_steps``, ``fallback_steps`` by kind (``plan``, ``safe_rule``, ``hold``);
+        ``recovery_steps`` (control steps after the fault's end until a fresh
+        solution; 0 if it never fell back after the end) and ``recovered``
+        (<= 3 steps and fallbacks in < 10 % of the later steps; None when the
+        run ends before the fault does);
+        ``E_tot_kJ``, ``dE_tot_pct`` (vs fault-free), ``T_cab_rms_dev_K``,
+        ``T_cab_max_dev_K`` (cabin air vs the fault-free run, the comfort
+        cost), ``T_cab_final_delta_K``.
+    """
+    c, ts, tr = run["ctrl"], run["ts"], ref["ts"]
+    tol = 1e-9
+    t = c["t_s"]
+    tt, dw, wc, wm = c["T_evap_targ_C"], c["dW_bl_kgps"], c["W_bl_cmd_kgps"], c["W_bl_kgps"]
+    viol = (tt < calib["T_targ_min_C"] - tol) | (tt > calib["T_targ_max_C"] + tol) | ~np.isfinite(tt)
+    viol |= (np.abs(dw) > calib["dW_bl_max_kgps"] + tol) | ~np.isfinite(dw)
+    d = calib["dW_bl_max_kgps"]
+    reach = (wm >= calib["W_bl_min_kgps"] - d) & (wm <= calib["W_bl_max_kgps"] + d)
+    viol |= reach & ((wc < calib["W_bl_min_kgps"] - tol) | (wc > calib["W_bl_max_kgps"] + tol))
+    fb = c["fallback"].astype(int)
+    end = fault.end_s(Ts_s)
+    after = t >= end
+    idx_after = np.flatnonzero(after)
+    rec = 0
+    if idx_after.size:
+        fresh = np.flatnonzero(fb[idx_after] == FALLBACK_BY_NAME["NONE"])
+        rec = int(fresh[0]) if fresh.size else int(idx_after.size)
+        tail = fb[idx_after][rec:]
+        recovered = bool(rec <= 3 and (tail.size == 0 or float(np.mean(tail != FALLBACK_BY_NAME["NONE"])) < 0.1))
+    else:
+        recovered = None  # the run ends before the fault does: not judged
+    n = min(len(ts["T_cab_C"]), len(tr["T_cab_C"]))
+    dev = ts["T_cab_C"][:n] - tr["T_cab_C"][:n]
+    e, e0 = run["totals"]["E_tot_kJ"], ref["totals"]["E_tot_kJ"]
+    count = {name.lower(): int(np.sum(fb == FALLBACK_BY_NAME[name])) for name in ("PLAN", "SAFE_RULE", "HOLD")}
+    return {
+        "fault": fault.label, "kind": fault.kind,
+        "coil_min_C": float(np.min(ts["T_evap_C"])), "coil_froze": bool(np.min(ts["T_evap_C"]) < 0.0),
+        "bound_violations": int(np.sum(viol)),
+        "fault_steps": int(np.sum((t >= fault.t0_s) & (t < end))),
+        "fallback_steps": count,
+        "recovery_steps": rec, "recovered": recovered,
+        "E_tot_kJ": e, "E_tot_ref_kJ": e0, "dE_tot_pct": 100.0 * (e - e0) / e0,
+        "T_cab_rms_dev_K": float(np.sqrt(np.mean(dev ** 2))), "T_cab_max_dev_K": float(np.max(np.abs(dev))),
+        "T_cab_final_delta_K": float(dev[-1]),
+    }

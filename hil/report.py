@@ -17,10 +17,7 @@ import numpy as np
 from pcs.plant.params import DEFAULT_PARAMS
 
 __all__ = ["PAPER_TABLE_I", "summarize", "write_timeseries", "write_figures", "write_report",
-           "constraint_check", "SUMMARY_KEYS", "BUDGET_S", "findings", "ANALYSIS"]
-
-#: The control period, s (budget of one solve, Fig. 11).
-BUDGET_S = 3.0
+           "constraint_check", "SUMMARY_KEYS", "findings", "ANALYSIS"]
 
 #: Paper Table I (kJ), ACSim over SC03.
 PAPER_TABLE_I = {
@@ -49,7 +46,7 @@ def _energy(ts, key, dt):
 def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K=0.0):
     """Count constraint violations of one run at the control instants.
 
-    Checked at every control step k (3 s):
+    Checked at every control step k (the control log of :class:`pcs.hil.log.ControlLog`):
 
     * commands: W_bl_min <= W_bl,cmd <= W_bl_max; |W_bl,cmd − W_bl,meas| <= ΔW_max;
       T_targ_min <= T_evap,targ <= T_targ_max (tolerance ``tol``);
@@ -64,27 +61,29 @@ def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K
     """
     c = run["ctrl"]
     w_cmd = c["W_bl_cmd_kgps"]
-    w_meas = c["W_bl_meas_kgps"]
+    w_meas = c["W_bl_kgps"]
     tt = c["T_evap_targ_C"]
-    te = c["T_evap_meas_C"]
+    te = c["T_evap_C"]
+    w_lo, w_hi = calib["W_bl_min_kgps"], calib["W_bl_max_kgps"]
+    t_lo, t_hi = calib["T_targ_min_C"], calib["T_targ_max_C"]
     out = {
-        "W_bl_cmd_range": int(np.sum((w_cmd < calib["W_bl_min"] - tol) | (w_cmd > calib["W_bl_max"] + tol))),
-        "dW_bl_rate": int(np.sum(np.abs(w_cmd - w_meas) > calib["dW_bl_max"] + tol)),
-        "T_evap_targ_range": int(np.sum((tt < calib["T_targ_min"] - tol) | (tt > calib["T_targ_max"] + tol))),
-        "T_evap_min": int(np.sum(te[1:] < calib["T_evap_min"] - tol_state_K)),
+        "W_bl_cmd_range": int(np.sum((w_cmd < w_lo - tol) | (w_cmd > w_hi + tol))),
+        "dW_bl_rate": int(np.sum(np.abs(w_cmd - w_meas) > calib["dW_bl_max_kgps"] + tol)),
+        "T_evap_targ_range": int(np.sum((tt < t_lo - tol) | (tt > t_hi + tol))),
+        "T_evap_min": int(np.sum(te[1:] < calib["T_evap_min_C"] - tol_state_K)),
     }
-    if "T_evap_max_1_C" in c:
-        out["T_evap_max"] = int(np.sum(te[1:] > c["T_evap_max_1_C"][:-1] + tol_state_K))
+    if "T_evap_max_C" in c:
+        out["T_evap_max"] = int(np.sum(te[1:] > c["T_evap_max_C"][:-1, 1] + tol_state_K))
     out["total"] = int(sum(out.values()))
     return out
 
 
-def _dacp_rmse(run, p_targ_3s, dt_s):
-    from pcs.hil.loop import benchmark_target
+def _dacp_rmse(run, p_targ_3s_W, dt_s, Ts_s):
+    from pcs.hil.preview import benchmark_target
 
-    d = benchmark_target(run["ts"]["DACP_W"], dt_s)
-    n = min(d.size, p_targ_3s.size)
-    return float(np.sqrt(np.mean((d[:n] - p_targ_3s[:n]) ** 2)))
+    d = benchmark_target(run["ts"]["DACP_W"], dt_s, Ts_s)
+    n = min(d.size, p_targ_3s_W.size)
+    return float(np.sqrt(np.mean((d[:n] - p_targ_3s_W[:n]) ** 2)))
 
 
 def summarize(result, calib):
@@ -95,7 +94,7 @@ def summarize(result, calib):
     result : dict
         From :func:`~pcs.hil.loop.run_hil`.
     calib : mapping
-        The controller's bounds (``MpcProblem().calibration()``).
+        The controller's bounds (``HilConfig.calibration()``).
 
     Returns
     -------
@@ -104,6 +103,7 @@ def summarize(result, calib):
         W, µs) plus details; ``cycle``, ``settings``, ``paper_table_I``.
     """
     dt = DEFAULT_PARAMS.dt_s
+    Ts_s = result["config"].problem.Ts_s
     runs = result["runs"]
     bench = runs["benchmark"]["ts"]
     e_b = {}
@@ -122,7 +122,7 @@ def summarize(result, calib):
         s["T_cab_final_C"] = float(ts["T_cab_C"][-1])
         s["T_cab_final_above_benchmark_C"] = float(ts["T_cab_C"][-1] - bench["T_cab_C"][-1])
         s["T_cab_max_above_benchmark_C"] = float(np.max(ts["T_cab_C"] - bench["T_cab_C"]))
-        s["dacp_rmse_W"] = _dacp_rmse(runs[name], result["p_targ_3s"], dt)
+        s["dacp_rmse_W"] = _dacp_rmse(runs[name], result["p_targ_3s_W"], dt, Ts_s)
         cc = constraint_check(runs[name], calib)
         s["constraint_violations"] = cc["total"]
         s["constraint_violations_by_kind"] = cc
@@ -140,7 +140,7 @@ def summarize(result, calib):
             s["iterations_max"] = int(c["iterations"].max())
             s["mean_T_evap_targ_C"] = float(np.mean(c["T_evap_targ_C"]))
             s["mean_W_bl_cmd_kgps"] = float(np.mean(c["W_bl_cmd_kgps"]))
-            s["mean_COP_est"] = float(np.mean(c["COP_est"]))
+            s["mean_COP_est"] = float(np.mean(c["COP"]))
         s["mean_T_evap_C"] = float(np.mean(ts["T_evap_C"]))
         s["mean_W_bl_kgps"] = float(np.mean(ts["W_bl_kgps"]))
         s["E_latent_kJ"] = _energy(ts, "Q_latent_W", dt)
@@ -149,7 +149,7 @@ def summarize(result, calib):
     cyc = result["cycle"]
     return {
         "cycle": cyc.name, "cycle_source": cyc.source, "duration_s": float(len(bench["t_s"]) * dt),
-        "plant_dt_s": dt, "control_period_s": BUDGET_S,
+        "plant_dt_s": dt, "control_period_s": Ts_s,
         "settings": {
             "backend": cfg.backend, "gamma_preset": cfg.gamma_preset, "beta_map": cfg.beta_map.describe(),
             "T_evap_max_policy": vars(cfg.tbar) if hasattr(cfg.tbar, "__dict__") else str(cfg.tbar),
@@ -177,14 +177,21 @@ def _zoh(ctrl_values, n, stride):
     return v[:n]
 
 
+#: The control log's signals in ``timeseries.csv`` (log name, preview stage or None), as
+#: ``<controller>:ctrl.<name>[stage]``: what the controller was fed and returned, by the field table's names.
+_CTRL_COLUMNS = (("COP", None), ("beta", 0), ("P_targ_W", 0), ("P_targ_bench_W", None), ("DACP_bias_W", None),
+                 ("T_evap_max_C", 0), ("T_dew_cab_C", None), ("DACP_pred_W", 1), ("status", None),
+                 ("fallback", None), ("iterations", None), ("solve_time_s", None))
+
+
 def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
     """Columns of ``timeseries.csv``: list of (header, array), one row per plant step."""
     runs = result["runs"]
     bench = runs["benchmark"]["ts"]
     n = len(bench["t_s"])
-    stride = int(round(BUDGET_S / dt_s))
+    stride = int(round(result["config"].problem.Ts_s / dt_s))
     cols = [("t [s]", bench["t_s"]), ("speed [km/h]", bench["speed_kmh"]),
-            ("P_DACP_targ [W]", _zoh(result["p_targ_3s"], n, stride))]
+            ("P_DACP_targ [W]", _zoh(result["p_targ_3s_W"], n, stride))]
     for name in result["controllers"]:
         ts = runs[name]["ts"]
         for key, arr in ts.items():
@@ -194,11 +201,13 @@ def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
             cols.append((f"{name}:{base} [{unit}]", arr))
         cols.append((f"{name}:P_all [W]", ts["P_comp_W"] + ts["P_EDF_W"] + ts["P_blower_W"]))
         c = runs[name]["ctrl"]
-        for key in ("COP_est", "beta", "P_targ_eff_W", "DACP_bias_W", "T_evap_max_C", "T_dew_cab_C",
-                    "DACP_pred_1_W", "status", "iterations", "solve_time_s"):
+        Ts_s = result["config"].problem.Ts_s
+        for key, stage in _CTRL_COLUMNS:
             if key in c and len(c[key]):
                 base, unit = _unit(key)
-                cols.append((f"{name}:{base} (3 s ZOH) [{unit}]", _zoh(c[key], n, stride)))
+                label = base if stage is None else f"{base}[{stage}]"
+                vals = c[key] if stage is None else c[key][:, stage]
+                cols.append((f"{name}:ctrl.{label} ({Ts_s:g} s ZOH) [{unit}]", _zoh(vals, n, stride)))
     return cols
 
 
@@ -235,8 +244,9 @@ def write_figures(result, out_dir, calib):
     fig, ax = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
     ax[0].plot(t, bt["speed_kmh"], "k")
     ax[0].set_ylabel("speed [km/h]")
-    tk = np.arange(result["p_targ_3s"].size) * BUDGET_S
-    ax[1].plot(tk, result["p_targ_3s"] / 1e3, "k--", lw=1.2, label="P_DACP,targ (benchmark, 3 s)")
+    Ts_s = result["config"].problem.Ts_s
+    tk = np.arange(result["p_targ_3s_W"].size) * Ts_s
+    ax[1].plot(tk, result["p_targ_3s_W"] / 1e3, "k--", lw=1.2, label=f"P_DACP,targ (benchmark, {Ts_s:g} s)")
     for name in names:
         if name == "benchmark":
             continue
@@ -251,17 +261,18 @@ def write_figures(result, out_dir, calib):
         c = runs[name]["ctrl"]
         ax[4].step(c["t_s"], c["T_evap_targ_C"], where="post", color=_COLORS[name], lw=0.9)
         if "T_evap_max_C" in c and name == "pcs-const":
-            ax[3].step(c["t_s"], c["T_evap_max_C"], where="post", color="r", ls=":", lw=1, label="T̄_evap (pcs-const)")
-    for lim in (calib["W_bl_min"], calib["W_bl_max"]):
+            ax[3].step(c["t_s"], c["T_evap_max_C"][:, 0], where="post", color="r", ls=":", lw=1,
+                       label="T̄_evap (pcs-const)")
+    for lim in (calib["W_bl_min_kgps"], calib["W_bl_max_kgps"]):
         ax[2].axhline(lim, color="r", ls=":", lw=0.8)
     ax[2].set_ylabel("W_bl [kg/s]")
     ax[2].legend(fontsize=7, loc="upper right")
-    ax[3].axhline(calib["T_evap_min"], color="r", ls=":", lw=0.8)
+    ax[3].axhline(calib["T_evap_min_C"], color="r", ls=":", lw=0.8)
     ax[3].set_ylim(-1, 16)
     ax[3].set_ylabel("T_evap [°C]")
     if ax[3].get_legend_handles_labels()[0]:
         ax[3].legend(fontsize=7, loc="upper right")
-    for lim in (calib["T_targ_min"], calib["T_targ_max"]):
+    for lim in (calib["T_targ_min_C"], calib["T_targ_max_C"]):
         ax[4].axhline(lim, color="r", ls=":", lw=0.8)
     ax[4].set_ylabel("T_evap,targ [°C]")
     ax[4].set_xlabel("time [s]")
@@ -282,9 +293,9 @@ def write_figures(result, out_dir, calib):
     ax[0].set_title(cfg.beta_map.describe(), fontsize=8)
     if "pcs-speed" in runs:
         c = runs["pcs-speed"]["ctrl"]
-        ax[0].plot(c["speed_kmh"], c["beta"], "r.", ms=3, label="β(0|k) used")
+        ax[0].plot(c["speed_kmh"], c["beta"][:, 0], "r.", ms=3, label="β(0|k) used")
         ax[0].legend(fontsize=7)
-        ax[1].step(c["t_s"], c["beta"], where="post", color="r")
+        ax[1].step(c["t_s"], c["beta"][:, 0], where="post", color="r")
         ax2 = ax[1].twinx()
         ax2.plot(t, bt["speed_kmh"], color="0.6", lw=0.8)
         ax2.set_ylabel("speed [km/h]", color="0.4")
@@ -334,7 +345,7 @@ def write_figures(result, out_dir, calib):
         c = runs[name]["ctrl"]
         ax.semilogy(c["t_s"], c["solve_time_s"], ".", ms=3, color=_COLORS[name],
                     label=f"{_LABELS[name]} (max {c['solve_time_s'].max() * 1e3:.1f} ms)")
-    ax.axhline(BUDGET_S, color="r", ls="--", label="3 s control period")
+    ax.axhline(Ts_s, color="r", ls="--", label=f"{Ts_s:g} s control period")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("solve time [s]")
     ax.set_title(f"Fig. 11 — solve time per control iteration ({cfg.backend} backend)")

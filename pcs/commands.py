@@ -1,10 +1,11 @@
-"""Subcommands of the controller side: ``mpc-solve``, ``simple-loop``, ``bench``."""
+"""Subcommands of the controller side: ``build``, ``mpc-solve``, ``simple-loop``, ``bench``."""
 
 import json
 import os
 import sys
 from pathlib import Path
 
+from pcs.bindings.controller import BACKENDS
 from pcs.design.problem import MpcProblem
 from pcs.outdir import atomic_dir
 
@@ -15,8 +16,24 @@ def _problem(args):
     return MpcProblem(gamma_preset=args.preset)
 
 
+def cmd_build(args):
+    """``pcs build``: CMake-build c_generated/, the callback backend and tests/c; the cffi callback module."""
+    from pcs.bindings.callback import build_module
+    from pcs.codegen.cli import cmake_build
+    from pcs.errors import BuildError
+    from pcs.paths import c_generated_dir
+
+    if not (c_generated_dir() / "include" / "pcs_mpc.h").exists():
+        raise BuildError("c_generated/ is empty: run `pcs codegen` first")
+    out = cmake_build(options=args.cmake_option or ())
+    mod = build_module()
+    print(f"built into {out} (libraries in {out / 'c_generated'}, test programs in {out / 'tests' / 'c'}, "
+          f"callback module {mod.name})")
+    return 0
+
+
 def cmd_mpc_solve(args):
-    from pcs.cases import solve_cases
+    from pcs.eval.cases import solve_cases
 
     n_err = 0
     for row in solve_cases(args.cases, args.backend, _problem(args)):
@@ -29,7 +46,7 @@ def cmd_mpc_solve(args):
 
 def cmd_simple_loop(args):
     from pcs.bindings import Controller
-    from pcs.simple_loop import plot_simple_loop, run_simple_loop, tracking_report
+    from pcs.eval.simple_loop import LOG_KEYS, plot_simple_loop, run_simple_loop, tracking_report
 
     problem = _problem(args)
     with Controller(args.backend, problem) as ctl:
@@ -40,11 +57,9 @@ def cmd_simple_loop(args):
     with atomic_dir(args.out) as tmp:
         plot_simple_loop(run, ctl.calib, tmp / "fig7_simple_loop.png")
         (tmp / "summary.json").write_text(json.dumps(report, indent=2) + "\n")
-        header = "t_s,T_evap_C,W_bl_kgps,dW_bl_kgps,T_evap_targ_C,DACP_W,P_targ_W,T_evap_max_C,status,iterations,solve_time_s"
-        keys = ("t_s", "T_evap", "W_bl", "dW_bl", "T_evap_targ", "DACP", "P_targ", "T_evap_max", "status",
-                "iterations", "solve_time_s")
+        keys = ("t_s",) + LOG_KEYS
         with open(tmp / "timeseries.csv", "w") as fh:
-            fh.write(header + "\n")
+            fh.write(",".join(keys) + "\n")
             for i in range(report["n_steps"]):
                 fh.write(",".join(repr(float(run[k][i])) if k not in ("status", "iterations") else str(int(run[k][i]))
                                   for k in keys) + "\n")
@@ -58,10 +73,8 @@ def cmd_simple_loop(args):
 
 
 def cmd_bench(args):
-    from pcs.bench import dumps, format_table, run_bench
-
-    from pcs.bench import record_reference, run_c_timing, run_instructions
     from pcs.bindings.controller import library_path
+    from pcs.eval.bench import dumps, format_table, record_reference, run_bench, run_c_timing, run_instructions
 
     backends = args.backends.split(",") if args.backends else None
     problem = _problem(args)
@@ -89,10 +102,14 @@ def register(sub):
     preset = os.environ.get("PCS_GAMMA_PRESET", "paper")
 
     def common(p, backend="ipopt"):
-        p.add_argument("--backend", default=backend, choices=("ipopt", "sqp", "sqp-float", "casadi"),
+        p.add_argument("--backend", default=backend, choices=BACKENDS,
                        help=f"optimiser (default {backend})")
         p.add_argument("--preset", default=preset,
                        help="gamma preset for the calibration (default: $PCS_GAMMA_PRESET or 'paper')")
+
+    p = sub.add_parser("build", help="build c_generated/, the callback backend and tests/c with CMake into build/")
+    p.add_argument("--cmake-option", action="append", metavar="-DNAME=VALUE", help="extra CMake option")
+    p.set_defaults(func=cmd_build)
 
     p = sub.add_parser("mpc-solve", help="solve a batch of MPC cases (JSON Lines) and print one JSON line each")
     common(p)

@@ -27,6 +27,7 @@ from datetime import datetime, timezone
 import numpy as np
 
 from pcs.design import model
+from pcs.design.problem import MpcProblem
 from pcs.plant.cycles import constant_cycle
 from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS, SoakState
 from pcs.plant.plant import PlantCommand
@@ -36,7 +37,7 @@ __all__ = ["Multisine", "CabinHeater", "excite", "samples", "fit", "metrics", "i
            "TS_S", "IDENT_SOAK"]
 
 #: Sample time of the control model, s (paper Sec. III-B).
-TS_S = 3.0
+TS_S = MpcProblem().Ts_s  # the control model's sampling time is the controller's period
 
 #: Initial state of the identification runs: cabin already in its band.
 IDENT_SOAK = SoakState(T_cab_C=30.0, T_int_C=31.0, T_evap_C=7.0, T_cond_C=45.0, RH_cab=0.35)

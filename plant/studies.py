@@ -106,7 +106,7 @@ def speed_sensitivity(speeds_kmh=SPEEDS_KMH, duration_s=None, params=DEFAULT_PAR
     return out
 
 
-def cop_study(cycle="sc03", params=DEFAULT_PARAMS, soak=SC03_SOAK, Ts_s=3.0, duration_s=None):
+def cop_study(cycle="sc03", params=DEFAULT_PARAMS, soak=SC03_SOAK, Ts_s=None, duration_s=None):
     """Eq. (4) along the benchmark run: COP from measurements, P_comp estimate vs plant.
 
     Parameters
@@ -117,8 +117,8 @@ def cop_study(cycle="sc03", params=DEFAULT_PARAMS, soak=SC03_SOAK, Ts_s=3.0, dur
         Plant parameters.
     soak : SoakState
         Initial state.
-    Ts_s : float
-        Control step at which COP is updated, s.
+    Ts_s : float, optional
+        Control step at which COP is updated, s (default: the controller's, ``MpcProblem().Ts_s``).
     duration_s : float, optional
         Simulated time, s.
 
@@ -130,6 +130,10 @@ def cop_study(cycle="sc03", params=DEFAULT_PARAMS, soak=SC03_SOAK, Ts_s=3.0, dur
         ``mean_abs_pct_err`` (where P_comp > 200 W), ``E_comp_kJ``,
         ``E_comp_est_kJ``, ``energy_err_pct``.
     """
+    if Ts_s is None:
+        from pcs.design.problem import MpcProblem
+
+        Ts_s = MpcProblem().Ts_s
     r = run_cycle(BenchmarkController(), load_cycle(cycle), params=params, soak=soak, duration_s=duration_s)
     ts = r["ts"]
     dt = params.dt_s

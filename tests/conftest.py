@@ -1,4 +1,4 @@
-"""Shared fixtures: the built C library, random feasible MPC cases."""
+"""Shared fixtures: the built C libraries, random feasible MPC cases."""
 
 import os
 
@@ -10,24 +10,27 @@ from pcs.paths import setup_caches
 setup_caches()
 
 
-def _stale(lib, src_dir):
+def _stale(lib, *src_dirs):
     if not lib.exists():
         return True
-    newest = max(p.stat().st_mtime for p in src_dir.iterdir() if p.is_file())
+    newest = max(p.stat().st_mtime for d in src_dirs for p in d.rglob("*") if p.is_file())
     return lib.stat().st_mtime < newest
 
 
 @pytest.fixture(scope="session")
 def built_lib():
-    """Build c_generated/ with CMake if the library is missing or stale."""
+    """Build c_generated/, bindings/c and tests/c with CMake if a library is missing or stale."""
+    from pcs.bindings.callback import build_module, callback_library_path
     from pcs.bindings.controller import library_path
     from pcs.codegen.cli import cmake_build
-    from pcs.paths import c_generated_dir
+    from pcs.paths import c_generated_dir, project_root
 
-    lib = library_path("ipopt")
-    if _stale(lib, c_generated_dir()):
+    root = project_root()
+    sources = (c_generated_dir(), root / "bindings" / "c", root / "tests" / "c")
+    if _stale(library_path("ipopt"), *sources) or _stale(callback_library_path(), *sources):
         cmake_build(quiet=True)
-    return lib.parent
+        build_module()
+    return library_path("ipopt").parent
 
 
 @pytest.fixture(scope="session")
@@ -39,6 +42,6 @@ def problem():
 
 @pytest.fixture(scope="session")
 def feasible_cases(problem):
-    from pcs.agreement import random_feasible_cases
+    from pcs.eval.agreement import random_feasible_cases
 
     return random_feasible_cases(problem, int(os.environ.get("PCS_N_CASES", "200")))

@@ -8,11 +8,11 @@ import json
 
 import pytest
 
-from pcs.bench import run_bench
+from pcs.eval.bench import run_bench
 from pcs.bindings import Controller
 
-MEAS = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0}
-PREVIEW = {"P_targ": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max": [10.0] * 11}
+MEAS = {"T_evap_C": 5.0, "W_bl_kgps": 0.1, "T_cab_C": 30.0, "T_amb_C": 35.0, "COP": 2.0}
+PREVIEW = {"P_targ_W": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max_C": [10.0] * 11}
 
 
 @pytest.mark.parametrize("backend", ["ipopt", "casadi"])

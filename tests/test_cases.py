@@ -4,11 +4,11 @@ import json
 
 import pytest
 
-from pcs.cases import parse_case
+from pcs.eval.cases import parse_case
 from pcs.cli import main
 
-GOOD = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0,
-        "P_targ": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max": [10.0] * 11}
+GOOD = {"T_evap_C": 5.0, "W_bl_kgps": 0.1, "T_cab_C": 30.0, "T_amb_C": 35.0, "COP": 2.0,
+        "P_targ_W": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max_C": [10.0] * 11}
 
 
 @pytest.mark.parametrize(
@@ -17,12 +17,12 @@ GOOD = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0,
         ("{not json", "not valid JSON"),
         ("[1, 2]", "expected a JSON object"),
         (dict(GOOD, COP="two"), "field 'COP': expected a number"),
-        ({k: v for k, v in GOOD.items() if k != "T_cab"}, "missing field 'T_cab'"),
+        ({k: v for k, v in GOOD.items() if k != "T_cab_C"}, "missing field 'T_cab_C'"),
         (dict(GOOD, beta=[1.0] * 10), "field 'beta': expected 11 values"),
-        (dict(GOOD, P_targ=[1, "x"] + [0] * 9), "field 'P_targ': expected a list of numbers"),
+        (dict(GOOD, P_targ_W=[1, "x"] + [0] * 9), "field 'P_targ_W': expected a list of numbers"),
         (dict(GOOD, gamma=[1, 2, 3]), "field 'gamma'"),
         (dict(GOOD, Tcab=3), "unknown field 'Tcab'"),
-        ('{"T_evap": 1' + "0" * 400 + "}", "field 'T_evap': expected a number"),
+        ('{"T_evap_C": 1' + "0" * 400 + "}", "field 'T_evap_C': expected a number"),
     ],
 )
 def test_parse_errors_name_the_field(obj, message):
@@ -42,9 +42,9 @@ def test_mpc_solve_keeps_going_after_a_bad_line(built_lib, tmp_path, capsys, bac
     assert [o["line"] for o in out] == [1, 2, 4]
     assert f"{path}:2: not valid JSON" in out[1]["error"]
     for o in (out[0], out[2]):
-        assert o["status"] == 0 and len(o["dW_plan"]) == 10 and len(o["T_evap_targ_plan"]) == 10
-        assert set(o) >= {"dW_bl", "T_evap_targ", "cost", "iterations", "solve_time_s"}
-    assert out[0]["cost"] == pytest.approx(out[2]["cost"], rel=1e-9)
+        assert o["status"] == 0 and len(o["dW_plan_kgps"]) == 10 and len(o["T_evap_targ_plan_C"]) == 10
+        assert set(o) >= {"dW_bl_kgps", "T_evap_targ_C", "cost_W", "iterations", "solve_time_s"}
+    assert out[0]["cost_W"] == pytest.approx(out[2]["cost_W"], rel=1e-9)
 
 
 def test_missing_cases_file(tmp_path, capsys):

@@ -26,7 +26,7 @@ def test_committed_c_generated_is_up_to_date(problem):
 
 
 def test_no_absolute_paths_or_timestamps():
-    for path in c_generated_dir().iterdir():
+    for path in (p for p in c_generated_dir().rglob("*") if p.is_file()):
         text = path.read_text()
         assert "/work/" not in text and "/tmp/" not in text and "/root" not in text, path.name
         assert not re.search(r"\b20\d\d-\d\d-\d\d[ T]\d\d:\d\d", text), path.name
@@ -36,13 +36,15 @@ def test_manifest_records_versions_and_hashes(problem):
     m = json.loads((c_generated_dir() / "manifest.json").read_text())
     assert m["casadi_version"] == ca.__version__ == "3.8.2"
     assert m["problem_digest"] == problem.digest()
-    assert "pcs_mpc.h" in m["files"] and "pcs_nlp_funcs.c" in m["files"]
+    assert m["files"]["include/pcs_mpc.h"]["source"] == "codegen/c/include/pcs_mpc.h"
+    assert m["files"]["src/pcs_nlp_funcs.c"]["source"] == "generated"
 
 
 def test_header_sizes_follow_the_problem(problem):
-    h = (c_generated_dir() / "pcs_mpc.h").read_text()
-    assert "#define PCS_NP 10 " in h and "#define PCS_NV 20 " in h and "#define PCS_NG 30 " in h
-    assert f"#define PCS_NPARAM {problem.n_param} " in h
+    h = (c_generated_dir() / "include" / "pcs_config.h").read_text()
+    assert "#define PCS_NP 10 " in h and "#define PCS_NV 20 " in h
+    private = (c_generated_dir() / "src" / "pcs_problem.h").read_text()
+    assert "#define PCS_NG 30 " in private and f"#define PCS_NPARAM {problem.n_param} " in private
 
 
 def test_writers_round_trip_doubles():
@@ -70,8 +72,8 @@ def test_ipopt_driver_compiles_against_both_ipopt_c_apis():
 
     inc314 = os.path.join(os.path.dirname(casadi.__file__), "include", "coin-or")
     flags = ["gcc", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fsyntax-only",
-             "-Wno-unused-parameter", f"-I{c_generated_dir()}"]
-    src = str(c_generated_dir() / "pcs_ipopt.c")
+             "-Wno-unused-parameter", f"-I{c_generated_dir() / 'include'}", f"-I{c_generated_dir() / 'src'}"]
+    src = str(c_generated_dir() / "src" / "pcs_ipopt.c")
     for inc in ("/usr/include/coin", inc314):
         proc = subprocess.run(flags + [f"-I{inc}", src], capture_output=True, text=True)
         assert proc.returncode == 0, (inc, proc.stderr)

@@ -14,8 +14,10 @@ import pytest
 
 from pcs.bindings.controller import library_path
 from pcs.hil.beta import BetaMap
-from pcs.hil.loop import (HilConfig, MpcAdapter, PreviewDegradation, TbarPolicy, benchmark_target,
-                          dew_point_C, run_hil)
+from pcs.design.problem import MpcProblem
+from pcs.hil.adapter import MpcAdapter
+from pcs.hil.loop import HilConfig, run_hil
+from pcs.hil.preview import PreviewBuilder, PreviewDegradation, TbarPolicy, benchmark_target, dew_point_C
 from pcs.hil.report import SUMMARY_KEYS
 from pcs.plant.cycles import load_cycle
 
@@ -103,7 +105,7 @@ def test_closed_loop_tracks_the_benchmark_dacp(sim):
     w = ts["pcs-const:W_bl_cmd [kg/s]"][::30]
     assert w.min() >= 0.05 - 1e-9 and w.max() <= 0.15 + 1e-9
     # pcs-speed scales its target with β from the speed preview: β follows speed
-    beta = ts["pcs-speed:beta (3 s ZOH) [-]"][::30]
+    beta = ts["pcs-speed:ctrl.beta[0] (3 s ZOH) [-]"][::30]
     v = ts["speed [km/h]"][::30]
     assert np.all(np.diff(beta[np.argsort(v)]) >= -1e-12)
 
@@ -114,13 +116,13 @@ def test_cop_estimate_is_the_3s_mean_ratio():
 
     class FakeController:
         N = 10
-        calib = {"gamma": [-0.34, -0.1, -1.6, -0.25, 0.88, 0.094, 1.98], "c_p": 1008.0, "W_bl_min": 0.05,
-                 "W_bl_max": 0.15, "dW_bl_max": 0.05, "T_targ_min": 2.0, "T_targ_max": 10.0, "T_evap_min": 0.0}
+        problem = MpcProblem()
+        calib = dict(problem.calibration(), gamma=[-0.34, -0.1, -1.6, -0.25, 0.88, 0.094, 1.98])
 
         def step(self, meas, preview):
             seen.append((meas, preview))
-            return SimpleNamespace(dW_bl=0.0, T_evap_targ=5.0, status=0, iterations=1, solve_time_s=1e-4,
-                                   DACP_pred=np.zeros(11))
+            return SimpleNamespace(dW_bl_kgps=0.0, T_evap_targ_C=5.0, status=0, iterations=1, solve_time_s=1e-4,
+                                   DACP_pred_W=np.zeros(11))
 
     ad = MpcAdapter(FakeController(), np.full(400, 2000.0))
     pv = SimpleNamespace(speed_kmh=np.full(301, 40.0))
@@ -135,16 +137,16 @@ def test_cop_estimate_is_the_3s_mean_ratio():
     # call i sees the measurement of plant step i-1: the window of control step 1 is calls 1..30
     assert seen[1][0]["COP"] == pytest.approx(dacp[1:31].mean() / pc[1:31].mean(), rel=1e-12)
     assert seen[2][0]["COP"] == pytest.approx(dacp[31:61].mean() / pc[31:61].mean(), rel=1e-12)
-    assert len(seen[1][1]["P_targ"]) == 11 and len(seen[1][1]["T_evap_max"]) == 11
+    assert len(seen[1][1]["P_targ_W"]) == 11 and len(seen[1][1]["T_evap_max_C"]) == 11
 
 
 def test_benchmark_target_is_the_centred_3s_mean():
     d = np.arange(90, dtype=float)  # 9 s at 0.1 s
-    p = benchmark_target(d)
+    p = benchmark_target(d, 0.1, 3.0)
     assert p.size == 3
     assert p[0] == pytest.approx(np.mean(d[0:15]))
     assert p[1] == pytest.approx(np.mean(d[15:45]))  # centred on t = 3 s
-    assert benchmark_target(np.full(600, 1234.5)) == pytest.approx(np.full(20, 1234.5))
+    assert benchmark_target(np.full(600, 1234.5), 0.1, 3.0) == pytest.approx(np.full(20, 1234.5))
 
 
 def test_beta_map_below_one_slow_above_one_fast():
@@ -165,30 +167,31 @@ def test_tbar_from_dew_point_and_pull_down():
     # cabin air at 30 degC, 40 % RH: dew point 15 degC -> bound capped at T_hi
     td = dew_point_C(30.0, 0.40)
     assert td == pytest.approx(15.0, abs=0.3)
-    assert np.allclose(pol.preview(4.0, td, 10), pol.T_hi)
+    assert np.allclose(pol.preview(4.0, td, 10), pol.T_hi_C)
     # dry cabin: dew point 7 degC -> 2 K below it
     tb = pol.preview(4.0, 7.0, 10)
     assert tb.size == 11 and np.allclose(tb, 7.0 - pol.dew_margin_K)
     # very dry: never below T_lo
-    assert np.allclose(pol.preview(2.0, 1.0, 10), pol.T_lo)
+    assert np.allclose(pol.preview(2.0, 1.0, 10), pol.T_lo_C)
     # hot coil (soak): the bound only forbids warming the coil
     assert np.allclose(pol.preview(35.0, 19.0, 10), 35.0 + pol.pull_margin_K)
 
 
 def test_degraded_preview():
-    class C:
-        N = 10
-        calib = {"gamma": [0] * 7}
+    problem = MpcProblem()
+
+    def builder(degradation=None):
+        return PreviewBuilder(np.zeros(5), problem, 30, degradation=degradation)
 
     pv = SimpleNamespace(speed_kmh=np.arange(301) * 0.1)  # speed = t [km/h]
-    perfect = MpcAdapter(C(), np.zeros(5)).speed_preview(pv)
+    perfect = builder().speeds(pv)
     assert perfect == pytest.approx(np.arange(11) * 3.0)
-    short = MpcAdapter(C(), np.zeros(5), degradation=PreviewDegradation(horizon_steps=3)).speed_preview(pv)
+    short = builder(PreviewDegradation(horizon_steps=3)).speeds(pv)
     assert short[:4] == pytest.approx(perfect[:4]) and np.all(short[4:] == perfect[3])
-    noisy = MpcAdapter(C(), np.zeros(5), degradation=PreviewDegradation(noise_kmh=5.0, seed=3)).speed_preview(pv)
+    noisy = builder(PreviewDegradation(noise_kmh=5.0, seed=3)).speeds(pv)
     assert noisy[0] == perfect[0] and np.std(noisy[1:] - perfect[1:]) > 1.0 and np.all(noisy >= 0)
     # near the end of the cycle the preview is padded with the last speed
-    end = MpcAdapter(C(), np.zeros(5)).speed_preview(SimpleNamespace(speed_kmh=np.array([5.0, 6.0])))
+    end = builder().speeds(SimpleNamespace(speed_kmh=np.array([5.0, 6.0])))
     assert end.size == 11 and end[0] == 5.0 and np.all(end[1:] == 5.0)
 
 
@@ -200,11 +203,11 @@ def test_other_cycles(cycle, tmp_path, built_lib):
         cyc = load_cycle(p)
     else:
         cyc = load_cycle(cycle)
-    r = run_hil(cyc, ["pcs-const"], HilConfig(backend=BACKEND, duration_s=45.0))
-    from pcs.design.problem import MpcProblem
+    cfg = HilConfig(backend=BACKEND, duration_s=45.0)
+    r = run_hil(cyc, ["pcs-const"], cfg)
     from pcs.hil.report import summarize
 
-    s = summarize(r, MpcProblem().calibration())["controllers"]
+    s = summarize(r, cfg.calibration())["controllers"]
     assert s["pcs-const"]["constraint_violations"] == 0
     assert 0 < s["pcs-const"]["E_tot_kJ"] < 2 * s["benchmark"]["E_tot_kJ"]
     assert np.all(np.isfinite(r["runs"]["pcs-const"]["ts"]["T_cab_C"]))

@@ -27,12 +27,12 @@ from pcs.design.status import FALLBACK_BY_NAME, FALLBACKS, STATUSES
 
 BACKENDS = ("ipopt", "sqp", "sqp-float", "casadi")
 N = 10
-MEAS = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0}
-PREVIEW = {"P_targ": [2000.0] * (N + 1), "beta": [1.0] * (N + 1), "T_evap_max": [10.0] * (N + 1)}
-RANGES = {"T_evap": (-30.0, 60.0), "W_bl": (0.0, 0.5), "T_cab": (-40.0, 85.0), "T_amb": (-40.0, 60.0),
-          "COP": (0.2, 20.0), "P_targ": (-2000.0, 20000.0), "beta": (0.0, 5.0), "T_evap_max": (-30.0, 60.0)}
-NOMINAL = {"T_evap": (-1.0, 20.0), "W_bl": (0.03, 0.2), "T_cab": (15.0, 50.0), "T_amb": (-5.0, 45.0),
-           "COP": (0.5, 8.0), "P_targ": (0.0, 3500.0), "beta": (0.8, 1.2), "T_evap_max": (3.0, 12.0)}
+MEAS = {"T_evap_C": 5.0, "W_bl_kgps": 0.1, "T_cab_C": 30.0, "T_amb_C": 35.0, "COP": 2.0}
+PREVIEW = {"P_targ_W": [2000.0] * (N + 1), "beta": [1.0] * (N + 1), "T_evap_max_C": [10.0] * (N + 1)}
+RANGES = {"T_evap_C": (-30.0, 60.0), "W_bl_kgps": (0.0, 0.5), "T_cab_C": (-40.0, 85.0), "T_amb_C": (-40.0, 60.0),
+          "COP": (0.2, 20.0), "P_targ_W": (-2000.0, 20000.0), "beta": (0.0, 5.0), "T_evap_max_C": (-30.0, 60.0)}
+NOMINAL = {"T_evap_C": (-1.0, 20.0), "W_bl_kgps": (0.03, 0.2), "T_cab_C": (15.0, 50.0), "T_amb_C": (-5.0, 45.0),
+           "COP": (0.5, 8.0), "P_targ_W": (0.0, 3500.0), "beta": (0.8, 1.2), "T_evap_max_C": (3.0, 12.0)}
 
 PROFILE = settings(max_examples=150, deadline=None, derandomize=True, database=None,
                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -71,23 +71,23 @@ def check_contract(res, calib, w_meas):
     assert res.status in codes
     assert res.fallback in {c for c, _, _ in FALLBACKS}
     assert (res.status <= 1) == (res.fallback == FALLBACK_BY_NAME["NONE"])
-    assert math.isfinite(res.dW_bl) and math.isfinite(res.T_evap_targ)
-    assert abs(res.dW_bl) <= calib["dW_bl_max"] + 1e-12
-    assert calib["T_targ_min"] - 1e-12 <= res.T_evap_targ <= calib["T_targ_max"] + 1e-12
-    assert res.T_evap_targ > 0.0  # freeze protection
-    assert np.all(np.isfinite(res.dW_plan)) and np.all(np.isfinite(res.T_evap_targ_plan))
-    assert np.all(np.abs(res.dW_plan) <= calib["dW_bl_max"] + 1e-12)
-    assert np.all((res.T_evap_targ_plan >= calib["T_targ_min"] - 1e-12)
-                  & (res.T_evap_targ_plan <= calib["T_targ_max"] + 1e-12))
+    assert math.isfinite(res.dW_bl_kgps) and math.isfinite(res.T_evap_targ_C)
+    assert abs(res.dW_bl_kgps) <= calib["dW_bl_max_kgps"] + 1e-12
+    assert calib["T_targ_min_C"] - 1e-12 <= res.T_evap_targ_C <= calib["T_targ_max_C"] + 1e-12
+    assert res.T_evap_targ_C > 0.0  # freeze protection
+    assert np.all(np.isfinite(res.dW_plan_kgps)) and np.all(np.isfinite(res.T_evap_targ_plan_C))
+    assert np.all(np.abs(res.dW_plan_kgps) <= calib["dW_bl_max_kgps"] + 1e-12)
+    assert np.all((res.T_evap_targ_plan_C >= calib["T_targ_min_C"] - 1e-12)
+                  & (res.T_evap_targ_plan_C <= calib["T_targ_max_C"] + 1e-12))
     w = w_meas if isinstance(w_meas, float) else math.nan
     if math.isfinite(w) and 0.0 <= w <= 0.5:
-        lo, hi, d = calib["W_bl_min"], calib["W_bl_max"], calib["dW_bl_max"]
+        lo, hi, d = calib["W_bl_min_kgps"], calib["W_bl_max_kgps"], calib["dW_bl_max_kgps"]
         if lo - d <= w <= hi + d:
-            assert lo - 1e-9 <= w + res.dW_bl <= hi + 1e-9
+            assert lo - 1e-9 <= w + res.dW_bl_kgps <= hi + 1e-9
         else:
-            assert (w < lo and res.dW_bl > 0) or (w > hi and res.dW_bl < 0)
+            assert (w < lo and res.dW_bl_kgps > 0) or (w > hi and res.dW_bl_kgps < 0)
     else:
-        assert res.dW_bl == 0.0
+        assert res.dW_bl_kgps == 0.0
 
 
 @pytest.fixture(scope="module", params=BACKENDS)
@@ -102,7 +102,7 @@ def _step(ctl, m, pv, fail, reset):
     if fail:
         ctl.inject_solver_failure(fail)
     res = ctl.step(m, pv)
-    check_contract(res, ctl.calib, m["W_bl"])
+    check_contract(res, ctl.calib, m["W_bl_kgps"])
     return res
 
 
@@ -127,10 +127,10 @@ def test_single_cold_step_keeps_the_contract(ctl, m, pv):
 
 
 calibrations = st.fixed_dictionaries({}, optional={
-    "T_targ_min": any_value("T_evap"), "T_targ_max": any_value("T_evap"),
-    "W_bl_min": any_value("W_bl"), "W_bl_max": any_value("W_bl"), "dW_bl_max": any_value("W_bl"),
-    "c_p": st.one_of(st.floats(-2000.0, 2000.0), st.floats()), "alpha": st.floats(),
-    "T_evap_min": any_value("T_evap"), "sqp_iter": st.one_of(st.integers(-2, 25).map(float), st.floats()),
+    "T_targ_min_C": any_value("T_evap_C"), "T_targ_max_C": any_value("T_evap_C"),
+    "W_bl_min_kgps": any_value("W_bl_kgps"), "W_bl_max_kgps": any_value("W_bl_kgps"), "dW_bl_max_kgps": any_value("W_bl_kgps"),
+    "c_p_J_kgK": st.one_of(st.floats(-2000.0, 2000.0), st.floats()), "alpha_W_kW2": st.floats(),
+    "T_evap_min_C": any_value("T_evap_C"), "sqp_iter": st.one_of(st.integers(-2, 25).map(float), st.floats()),
 })
 
 
@@ -145,8 +145,8 @@ def test_init_rejects_or_accepts_a_consistent_calibration(built_lib, problem, ba
         return
     with c:
         cal = c.calib
-        assert 0.0 < cal["T_targ_min"] < cal["T_targ_max"]
-        assert 0.0 <= cal["W_bl_min"] <= cal["W_bl_max"] and cal["dW_bl_max"] > 0.0 and cal["c_p"] > 0.0
+        assert 0.0 < cal["T_targ_min_C"] < cal["T_targ_max_C"]
+        assert 0.0 <= cal["W_bl_min_kgps"] <= cal["W_bl_max_kgps"] and cal["dW_bl_max_kgps"] > 0.0 and cal["c_p_J_kgK"] > 0.0
         for _ in range(2):
-            check_contract(c.step(m, pv), cal, m["W_bl"])
-        check_contract(c.step(MEAS, PREVIEW), cal, MEAS["W_bl"])
+            check_contract(c.step(m, pv), cal, m["W_bl_kgps"])
+        check_contract(c.step(MEAS, PREVIEW), cal, MEAS["W_bl_kgps"])

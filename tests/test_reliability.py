@@ -9,21 +9,21 @@ import pytest
 from pcs.bindings import Controller
 from pcs.design.status import FALLBACK_BY_NAME, SAFE_RULE, STATUS_BY_NAME
 
-MEAS = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0}
-PREVIEW = {"P_targ": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max": [10.0] * 11}
+MEAS = {"T_evap_C": 5.0, "W_bl_kgps": 0.1, "T_cab_C": 30.0, "T_amb_C": 35.0, "COP": 2.0}
+PREVIEW = {"P_targ_W": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max_C": [10.0] * 11}
 ALL = ("ipopt", "sqp", "sqp-float", "casadi")
 C_ONLY = ("ipopt", "sqp", "sqp-float")
 
 
 def in_bounds(res, calib, w_meas):
     """True when the command is finite and inside every actuator and rate bound."""
-    ok = math.isfinite(res.dW_bl) and math.isfinite(res.T_evap_targ)
-    ok = ok and abs(res.dW_bl) <= calib["dW_bl_max"] + 1e-12
-    ok = ok and calib["T_targ_min"] - 1e-12 <= res.T_evap_targ <= calib["T_targ_max"] + 1e-12
+    ok = math.isfinite(res.dW_bl_kgps) and math.isfinite(res.T_evap_targ_C)
+    ok = ok and abs(res.dW_bl_kgps) <= calib["dW_bl_max_kgps"] + 1e-12
+    ok = ok and calib["T_targ_min_C"] - 1e-12 <= res.T_evap_targ_C <= calib["T_targ_max_C"] + 1e-12
     if w_meas is not None and math.isfinite(w_meas) and 0.0 <= w_meas <= 0.5:
-        lo, hi = calib["W_bl_min"], calib["W_bl_max"]
-        if lo - calib["dW_bl_max"] <= w_meas <= hi + calib["dW_bl_max"]:
-            ok = ok and lo - 1e-9 <= w_meas + res.dW_bl <= hi + 1e-9
+        lo, hi = calib["W_bl_min_kgps"], calib["W_bl_max_kgps"]
+        if lo - calib["dW_bl_max_kgps"] <= w_meas <= hi + calib["dW_bl_max_kgps"]:
+            ok = ok and lo - 1e-9 <= w_meas + res.dW_bl_kgps <= hi + 1e-9
     return ok
 
 
@@ -41,12 +41,12 @@ def test_forced_failure_walks_the_fallback_chain_and_recovers(ctl):
     for _ in range(ctl.N + 2):
         res = ctl.step(MEAS, PREVIEW)
         assert res.status == STATUS_BY_NAME["SOLVER_FAILED"]
-        assert in_bounds(res, ctl.calib, MEAS["W_bl"])
+        assert in_bounds(res, ctl.calib, MEAS["W_bl_kgps"])
         seen.append(res.fallback)
     plan, rule = FALLBACK_BY_NAME["PLAN"], FALLBACK_BY_NAME["SAFE_RULE"]
     # N_p - 1 shifted plans, then the safe rule
     assert seen == [plan] * (ctl.N - 1) + [rule] * 3
-    assert res.T_evap_targ == pytest.approx(SAFE_RULE["T_evap_targ_C"])
+    assert res.T_evap_targ_C == pytest.approx(SAFE_RULE["T_evap_targ_C"])
     res = ctl.step(MEAS, PREVIEW)
     assert res.status == 0 and res.fallback == FALLBACK_BY_NAME["NONE"]
 
@@ -54,25 +54,25 @@ def test_forced_failure_walks_the_fallback_chain_and_recovers(ctl):
 def test_safe_rule_without_plan_follows_the_benchmark_law(ctl):
     ctl.reset()
     ctl.inject_solver_failure(1)
-    hot = dict(MEAS, T_cab=23.0 + 17.0 + 5.0, W_bl=0.08)
+    hot = dict(MEAS, T_cab_C=23.0 + 17.0 + 5.0, W_bl_kgps=0.08)
     res = ctl.step(hot, PREVIEW)
     assert res.fallback == FALLBACK_BY_NAME["SAFE_RULE"]
-    assert res.dW_bl == pytest.approx(ctl.calib["dW_bl_max"])  # towards 0.15 kg/s, rate-limited
+    assert res.dW_bl_kgps == pytest.approx(ctl.calib["dW_bl_max_kgps"])  # towards 0.15 kg/s, rate-limited
     ctl.reset()
     ctl.inject_solver_failure(1)
-    res = ctl.step(dict(MEAS, T_cab=23.0, W_bl=0.12), PREVIEW)
-    assert res.dW_bl == pytest.approx(-0.05)  # towards 0.07 kg/s
+    res = ctl.step(dict(MEAS, T_cab_C=23.0, W_bl_kgps=0.12), PREVIEW)
+    assert res.dW_bl_kgps == pytest.approx(-0.05)  # towards 0.07 kg/s
     ctl.reset()
     ctl.inject_solver_failure(0)
 
 
 def test_bad_inputs_before_any_plan_use_the_safe_rule(ctl):
     ctl.reset()
-    res = ctl.step(dict(MEAS, T_cab=math.nan), PREVIEW)
+    res = ctl.step(dict(MEAS, T_cab_C=math.nan), PREVIEW)
     assert res.status == STATUS_BY_NAME["BAD_MEASUREMENT"]
     assert res.fallback == FALLBACK_BY_NAME["SAFE_RULE"]
-    assert res.dW_bl == 0.0  # T_cab not trusted: hold the flow
-    assert res.T_evap_targ == pytest.approx(SAFE_RULE["T_evap_targ_C"])
+    assert res.dW_bl_kgps == 0.0  # T_cab not trusted: hold the flow
+    assert res.T_evap_targ_C == pytest.approx(SAFE_RULE["T_evap_targ_C"])
     assert ctl.step(MEAS, PREVIEW).status == 0
 
 
@@ -80,20 +80,20 @@ def test_wrong_length_and_non_numeric_inputs_give_a_status(ctl):
     ctl.reset()
     assert ctl.step(MEAS, PREVIEW).status == 0
     for bad in ([], [1.0] * 3, [1.0] * 30, "abc", None, [[1.0, 2.0]] * 11):
-        res = ctl.step(MEAS, dict(PREVIEW, P_targ=bad))
+        res = ctl.step(MEAS, dict(PREVIEW, P_targ_W=bad))
         assert res.status == STATUS_BY_NAME["BAD_PREVIEW"], bad
         assert res.fallback == FALLBACK_BY_NAME["PLAN"]
-        assert in_bounds(res, ctl.calib, MEAS["W_bl"])
+        assert in_bounds(res, ctl.calib, MEAS["W_bl_kgps"])
     res = ctl.step(dict(MEAS, COP="two"), PREVIEW)
     assert res.status == STATUS_BY_NAME["BAD_MEASUREMENT"]
     assert ctl.step(MEAS, PREVIEW).status == 0
 
 
 @pytest.mark.parametrize("backend", C_ONLY)
-@pytest.mark.parametrize("over", [{"T_targ_min": 0.0}, {"T_targ_min": -1.0}, {"T_targ_min": 11.0},
-                                  {"W_bl_min": 0.2}, {"c_p": 0.0}, {"c_p": -1008.0}, {"alpha": 0.0},
-                                  {"dW_bl_max": 0.0}, {"c_p": math.nan}, {"T_targ_max": math.inf},
-                                  {"sqp_iter": 2.5}, {"sqp_iter": 0.0}, {"T_targ_max": 1e300}])
+@pytest.mark.parametrize("over", [{"T_targ_min_C": 0.0}, {"T_targ_min_C": -1.0}, {"T_targ_min_C": 11.0},
+                                  {"W_bl_min_kgps": 0.2}, {"c_p_J_kgK": 0.0}, {"c_p_J_kgK": -1008.0}, {"alpha_W_kW2": 0.0},
+                                  {"dW_bl_max_kgps": 0.0}, {"c_p_J_kgK": math.nan}, {"T_targ_max_C": math.inf},
+                                  {"sqp_iter": 2.5}, {"sqp_iter": 0.0}, {"T_targ_max_C": 1e300}])
 def test_inconsistent_calibration_is_rejected(built_lib, problem, backend, over):
     field = next(iter(over))
     with pytest.raises(ValueError, match=f"calibration field '{field}'"):
@@ -104,17 +104,17 @@ def test_inconsistent_calibration_is_rejected(built_lib, problem, backend, over)
 def test_uninitialised_and_rejected_workspaces_hold(built_lib, backend):
     from pcs.bindings.controller import library_path, load_ffi
 
-    ffi = load_ffi(real="float" if backend.endswith("float") else "double")
+    ffi = load_ffi()
     lib = ffi.dlopen(str(library_path(backend)))
     ws = ffi.new("pcs_workspace *")
     m, pv, out = ffi.new("pcs_measurement *"), ffi.new("pcs_preview *"), ffi.new("pcs_output *")
-    m.W_bl = 0.1
+    m.W_bl_kgps = 0.1
     assert lib.pcs_step(ws, m, pv, out) == STATUS_BY_NAME["NOT_INITIALISED"]
-    assert out.fallback == FALLBACK_BY_NAME["HOLD"] and out.dW_bl == 0.0 and out.T_evap_targ == 10.0
+    assert out.fallback == FALLBACK_BY_NAME["HOLD"] and out.dW_bl_kgps == 0.0 and out.T_evap_targ_C == 10.0
     assert lib.pcs_inject_solver_failure(ws, 3) == -1
     calib = ffi.new("pcs_calibration *")
     lib.pcs_default_calibration(calib)
-    calib.T_targ_min = 0.0
+    calib.T_targ_min_C = 0.0
     assert lib.pcs_init(ws, calib) == STATUS_BY_NAME["BAD_CALIBRATION"]
     assert lib.pcs_step(ws, m, pv, out) == STATUS_BY_NAME["NOT_INITIALISED"]
     assert lib.pcs_step(ffi.NULL, m, pv, out) == STATUS_BY_NAME["NULL_ARGUMENT"]
@@ -126,13 +126,15 @@ def test_uninitialised_and_rejected_workspaces_hold(built_lib, backend):
 
 def test_freeze_protection_default_target_floor(problem):
     calib = problem.calibration()
-    assert calib["T_targ_min"] >= 2.0
+    assert calib["T_targ_min_C"] >= 2.0
 
 
 # --- the C drivers: fuzz (unsanitised here; .ci/sanitize runs it under ASan+UBSan), valgrind, no-allocation ---
 
 def _exe(built_lib, backend, kind):
-    path = built_lib / f"pcs_{backend.replace('-', '_')}_{kind}"
+    from pcs.paths import build_dir
+
+    path = build_dir() / "tests" / "c" / f"pcs_{backend.replace('-', '_')}_{kind}"
     assert path.exists(), f"{path} not built: run `pcs build`"
     return str(path)
 
@@ -200,10 +202,10 @@ def test_malformed_cycle_csv_names_file_line_field(tmp_path, text, line, match):
 def test_malformed_cases_lines_name_file_line_field(tmp_path, capsys, built_lib):
     from pcs.cli import main
 
-    good = '{"T_evap": 5, "W_bl": 0.1, "T_cab": 30, "T_amb": 35, "COP": 2, "P_targ": [2000] * 11}'
-    lines = ["{not json", '{"T_evap": "hot"}', '[1, 2]',
-             '{"T_evap": 5, "W_bl": 0.1, "T_cab": 30, "T_amb": 35, "COP": 2, "P_targ": [1], "beta": [1], '
-             '"T_evap_max": [1]}', '{"bogus": 1}']
+    good = '{"T_evap_C": 5, "W_bl_kgps": 0.1, "T_cab_C": 30, "T_amb_C": 35, "COP": 2, "P_targ_W": [2000] * 11}'
+    lines = ["{not json", '{"T_evap_C": "hot"}', '[1, 2]',
+             '{"T_evap_C": 5, "W_bl_kgps": 0.1, "T_cab_C": 30, "T_amb_C": 35, "COP": 2, "P_targ_W": [1], "beta": [1], '
+             '"T_evap_max_C": [1]}', '{"bogus": 1}']
     f = tmp_path / "cases.jsonl"
     f.write_text("\n".join(lines) + "\n")
     assert main(["mpc-solve", "--backend", "sqp", "--cases", str(f)]) == 1
@@ -211,8 +213,8 @@ def test_malformed_cases_lines_name_file_line_field(tmp_path, capsys, built_lib)
 
     rows = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
     assert [r["line"] for r in rows] == [1, 2, 3, 4, 5]
-    expect = ["not valid JSON", "field 'T_evap': expected a number", "expected a JSON object",
-              "field 'P_targ': expected 11 values", "unknown field 'bogus'"]
+    expect = ["not valid JSON", "field 'T_evap_C': expected a number", "expected a JSON object",
+              "field 'P_targ_W': expected 11 values", "unknown field 'bogus'"]
     for r, e in zip(rows, expect):
         assert r["error"].startswith(f"{f}:{r['line']}: ") and e in r["error"]
     del good

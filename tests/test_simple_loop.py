@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pcs.bindings import Controller
-from pcs.simple_loop import Scenario, run_simple_loop, tracking_report
+from pcs.eval.simple_loop import Scenario, run_simple_loop, tracking_report
 
 
 @pytest.fixture(scope="module")
@@ -20,10 +20,11 @@ def test_every_constraint_at_every_step(loop):
     run, calib = loop
     rep = tracking_report(run, calib)
     assert rep["constraint_violations"] == 0
-    assert run["T_evap"][1:].min() >= calib["T_evap_min"] - 1e-6
-    assert np.all(run["T_evap"][1:] <= run["T_evap_max"][:-1] + 1e-6)
-    assert run["W_bl"].min() >= calib["W_bl_min"] - 1e-9 and run["W_bl"].max() <= calib["W_bl_max"] + 1e-9
-    assert np.abs(run["dW_bl"]).max() <= calib["dW_bl_max"] + 1e-12
+    assert run["T_evap_C"][1:].min() >= calib["T_evap_min_C"] - 1e-6
+    assert np.all(run["T_evap_C"][1:] <= run["T_evap_max_C"][:-1] + 1e-6)
+    assert run["W_bl_kgps"].min() >= calib["W_bl_min_kgps"] - 1e-9
+    assert run["W_bl_kgps"].max() <= calib["W_bl_max_kgps"] + 1e-9
+    assert np.abs(run["dW_bl_kgps"]).max() <= calib["dW_bl_max_kgps"] + 1e-12
     assert set(np.unique(run["status"])) <= {0, 1}
 
 
@@ -36,12 +37,12 @@ def test_tracks_target_within_one_percent_after_five_steps(loop):
 
 def test_tracking_check_can_fail():
     """The report flags a run that does not track."""
-    run = {"DACP": np.full(10, 1000.0), "P_targ": np.full(10, 2000.0), "segment_steps": 10,
-           "T_evap": np.full(10, 5.0), "T_evap_max": np.full(10, 10.0), "W_bl": np.full(10, 0.1),
-           "dW_bl": np.zeros(10), "T_evap_targ": np.full(10, 5.0), "status": np.zeros(10, int),
+    run = {"DACP_W": np.full(10, 1000.0), "P_targ_W": np.full(10, 2000.0), "segment_steps": 10,
+           "T_evap_C": np.full(10, 5.0), "T_evap_max_C": np.full(10, 10.0), "W_bl_kgps": np.full(10, 0.1),
+           "dW_bl_kgps": np.zeros(10), "T_evap_targ_C": np.full(10, 5.0), "status": np.zeros(10, int),
            "iterations": np.zeros(10, int), "solve_time_s": np.zeros(10)}
-    calib = {"T_evap_min": 0.0, "W_bl_min": 0.05, "W_bl_max": 0.15, "dW_bl_max": 0.05,
-             "T_targ_min": 2.0, "T_targ_max": 10.0}
+    calib = {"T_evap_min_C": 0.0, "W_bl_min_kgps": 0.05, "W_bl_max_kgps": 0.15, "dW_bl_max_kgps": 0.05,
+             "T_targ_min_C": 2.0, "T_targ_max_C": 10.0}
     assert tracking_report(run, calib)["max_rel_err_after_settle"] == pytest.approx(0.5)
 
 

@@ -12,14 +12,15 @@ import subprocess
 import numpy as np
 import pytest
 
-from pcs.agreement import TOLERANCES, compare_cases, compare_closed_loop, random_feasible_cases, summarise
+from pcs.eval.agreement import TOLERANCES, compare_cases, compare_closed_loop, random_feasible_cases, summarise
 from pcs.bindings import Controller
 from pcs.bindings.controller import library_path
+from pcs.paths import build_dir
 from pcs.design.status import STATUS_BY_NAME
-from pcs.simple_loop import run_simple_loop, tracking_report
+from pcs.eval.simple_loop import run_simple_loop, tracking_report
 
-MEAS = {"T_evap": 5.0, "W_bl": 0.1, "T_cab": 30.0, "T_amb": 35.0, "COP": 2.0}
-PREVIEW = {"P_targ": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max": [10.0] * 11}
+MEAS = {"T_evap_C": 5.0, "W_bl_kgps": 0.1, "T_cab_C": 30.0, "T_amb_C": 35.0, "COP": 2.0}
+PREVIEW = {"P_targ_W": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max_C": [10.0] * 11}
 
 
 @pytest.fixture(scope="module")
@@ -61,15 +62,15 @@ def test_simplified_loop_tracks_and_holds_every_bound(built_lib, problem, backen
 
 
 def _assert_in_bounds(res, calib, w=None):
-    assert math.isfinite(res.dW_bl) and math.isfinite(res.T_evap_targ)
-    assert abs(res.dW_bl) <= calib["dW_bl_max"] + 1e-7
-    assert calib["T_targ_min"] - 1e-6 <= res.T_evap_targ <= calib["T_targ_max"] + 1e-6
+    assert math.isfinite(res.dW_bl_kgps) and math.isfinite(res.T_evap_targ_C)
+    assert abs(res.dW_bl_kgps) <= calib["dW_bl_max_kgps"] + 1e-7
+    assert calib["T_targ_min_C"] - 1e-6 <= res.T_evap_targ_C <= calib["T_targ_max_C"] + 1e-6
     if w is not None:
-        assert calib["W_bl_min"] - 1e-6 <= w + res.dW_bl <= calib["W_bl_max"] + 1e-6
-    for arr in (res.dW_plan, res.T_evap_targ_plan, res.T_evap_pred, res.W_bl_pred, res.DACP_pred):
+        assert calib["W_bl_min_kgps"] - 1e-6 <= w + res.dW_bl_kgps <= calib["W_bl_max_kgps"] + 1e-6
+    for arr in (res.dW_plan_kgps, res.T_evap_targ_plan_C, res.T_evap_pred_C, res.W_bl_pred_kgps, res.DACP_pred_W):
         assert np.all(np.isfinite(arr))
-    assert np.all(np.abs(res.dW_plan) <= calib["dW_bl_max"] + 1e-7)
-    assert np.all((res.T_evap_targ_plan >= calib["T_targ_min"] - 1e-6) & (res.T_evap_targ_plan <= calib["T_targ_max"] + 1e-6))
+    assert np.all(np.abs(res.dW_plan_kgps) <= calib["dW_bl_max_kgps"] + 1e-7)
+    assert np.all((res.T_evap_targ_plan_C >= calib["T_targ_min_C"] - 1e-6) & (res.T_evap_targ_plan_C <= calib["T_targ_max_C"] + 1e-6))
 
 
 @pytest.mark.parametrize("backend", ["sqp", "sqp-float"])
@@ -80,16 +81,16 @@ def test_every_output_respects_every_actuator_bound(built_lib, problem, backend)
         for meas, preview in random_feasible_cases(problem, 150, seed=9):
             res = c.step(meas, preview)
             assert res.status in (0, 1)
-            _assert_in_bounds(res, c.calib, meas["W_bl"])
+            _assert_in_bounds(res, c.calib, meas["W_bl_kgps"])
         for _ in range(300):  # adversarial: wide ranges, specials
             meas = {k: float(rng.choice(specials)) if rng.random() < 0.2 else float(rng.uniform(-100, 100))
                     for k in MEAS}
-            meas["W_bl"] = float(rng.uniform(-0.2, 0.4)) if rng.random() < 0.7 else meas["W_bl"]
+            meas["W_bl_kgps"] = float(rng.uniform(-0.2, 0.4)) if rng.random() < 0.7 else meas["W_bl_kgps"]
             preview = {k: [float(rng.choice(specials)) if rng.random() < 0.05 else float(rng.uniform(-50, 5000))
                            for _ in range(11)] for k in PREVIEW}
             res = c.step(meas, preview)
-            w_ok = math.isfinite(meas["W_bl"]) and 0.0 <= meas["W_bl"] <= 0.5
-            _assert_in_bounds(res, c.calib, meas["W_bl"] if w_ok and 0.0 <= meas["W_bl"] <= 0.2 else None)
+            w_ok = math.isfinite(meas["W_bl_kgps"]) and 0.0 <= meas["W_bl_kgps"] <= 0.5
+            _assert_in_bounds(res, c.calib, meas["W_bl_kgps"] if w_ok and 0.0 <= meas["W_bl_kgps"] <= 0.2 else None)
         assert c.step(MEAS, PREVIEW).status in (0, 1)  # and it recovers
 
 
@@ -97,29 +98,29 @@ def test_state_constraints_are_soft(sqp):
     """T_evap far above its bound: Ipopt finds the problem infeasible; the SQP's
     slack keeps every QP feasible, and the actuator bounds stay hard."""
     sqp.reset()
-    res = sqp.step(dict(MEAS, T_evap=40.0), dict(PREVIEW, T_evap_max=[1.0] * 11))
+    res = sqp.step(dict(MEAS, T_evap_C=40.0), dict(PREVIEW, T_evap_max_C=[1.0] * 11))
     assert res.status == STATUS_BY_NAME["ACCEPTABLE"]  # a fresh solution with a softened state bound
-    assert res.T_evap_targ == pytest.approx(2.0)  # coldest target: pull the coil down
-    _assert_in_bounds(res, sqp.calib, MEAS["W_bl"])
+    assert res.T_evap_targ_C == pytest.approx(2.0)  # coldest target: pull the coil down
+    _assert_in_bounds(res, sqp.calib, MEAS["W_bl_kgps"])
     assert sqp.step(MEAS, PREVIEW).status in (0, 1)
 
 
 def test_c_replay_matches_reference(built_lib, problem, tmp_path):
     """Python writes the reference run; the C replay driver checks against it."""
-    from pcs.replay import record_loop, write_replay
+    from pcs.eval.replay import record_loop, write_replay
 
     with Controller("casadi", problem) as ref:
         rows = record_loop(ref, 60)
     path = tmp_path / "golden.txt"
     write_replay(rows, path)
-    exe = library_path("sqp").parent / "pcs_sqp_replay"
+    exe = build_dir() / "tests" / "c" / "pcs_sqp_replay"
     proc = subprocess.run([str(exe), str(path)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert len(proc.stdout.splitlines()) == 60
 
 
 def test_instruction_counts_are_deterministic(built_lib, problem, tmp_path):
-    from pcs.replay import callgrind_per_step, record_loop, write_replay
+    from pcs.eval.replay import callgrind_per_step, record_loop, write_replay
 
     with Controller("casadi", problem) as ref:
         rows = record_loop(ref, 8)
@@ -138,26 +139,25 @@ def test_tolerances_are_the_issue_s():
 @pytest.mark.parametrize("backend", ["sqp", "sqp-float"])
 def test_zero_move_penalties_still_solve(built_lib, problem, backend):
     """The paper's problem exactly (rho = 0): the Levenberg term keeps each QP convex."""
-    with Controller(backend, problem, {"rho_dW": 0.0, "rho_dT": 0.0}) as c:
+    with Controller(backend, problem, {"rho_dW_W": 0.0, "rho_dT_W": 0.0}) as c:
         for _ in range(4):
             res = c.step(MEAS, PREVIEW)
             assert res.status in (0, 1)
-        np.testing.assert_allclose(res.DACP_pred[2:], 2000.0 - 2.5, atol=1.0)
+        np.testing.assert_allclose(res.DACP_pred_W[2:], 2000.0 - 2.5, atol=1.0)
 
 
 @pytest.mark.parametrize("backend", ["sqp", "ipopt"])
 def test_null_argument_hold_respects_the_workspace_calibration(built_lib, problem, backend):
-    calib = {"T_targ_min": 2.0, "T_targ_max": 6.0, "dW_bl_max": 0.01, "W_bl_min": 0.08}
+    calib = {"T_targ_min_C": 2.0, "T_targ_max_C": 6.0, "dW_bl_max_kgps": 0.01, "W_bl_min_kgps": 0.08}
     with Controller(backend, problem, calib) as c:
-        impl = c._impl
-        m = impl.ffi.new("pcs_measurement *")
-        m.W_bl = 0.02
-        out = impl.ffi.new("pcs_output *")
-        assert impl.lib.pcs_step(impl.ws, m, impl.ffi.NULL, out) == STATUS_BY_NAME["NULL_ARGUMENT"]
-        assert out.T_evap_targ == 6.0 and abs(out.dW_bl) <= 0.01 + 1e-12
+        m = c.ffi.new("pcs_measurement *")
+        m.W_bl_kgps = 0.02
+        out = c.ffi.new("pcs_output *")
+        assert c.lib.pcs_step(c.ws, m, c.ffi.NULL, out) == STATUS_BY_NAME["NULL_ARGUMENT"]
+        assert out.T_evap_targ_C == 6.0 and abs(out.dW_bl_kgps) <= 0.01 + 1e-12
 
 
 def test_numeric_strings_are_bad_inputs(sqp):
-    assert sqp.step(dict(MEAS, T_cab="30"), PREVIEW).status == STATUS_BY_NAME["BAD_MEASUREMENT"]
+    assert sqp.step(dict(MEAS, T_cab_C="30"), PREVIEW).status == STATUS_BY_NAME["BAD_MEASUREMENT"]
     res = sqp.step(MEAS, dict(PREVIEW, beta=["1"] * 11))
     assert res.status == STATUS_BY_NAME["BAD_PREVIEW"] and "not a sequence of numbers" in res.message

@@ -1,0 +1,136 @@
+/* Copied by `pcs codegen` from codegen/c/include/pcs_mpc.h: do not edit here; edit the source and run `pcs codegen`. */
+/*
+ * pcs_mpc.h - the C API of the pcs controller (Precision Cooling Strategy
+ * NMPC, Wang et al., IEEE CCTA 2019, eq. MPC-PCS).  This header is the
+ * whole API; everything else is private.
+ *
+ * Hand-written.  It includes pcs_config.h, which `pcs codegen` renders from
+ * the problem description: the sizes (PCS_NP, PCS_NPREV, ...), the status
+ * and fallback codes, the records pcs_calibration, pcs_measurement,
+ * pcs_preview and pcs_output (one field per row of design/fields.py, with
+ * units), the input ranges and the problem digest.
+ *
+ * Units: the unit is the suffix of a field's name (_C degC, _kgps kg/s,
+ * _W watt, _J_kgK J/(kg K), _W_kW2 W per kW^2 of tracking error, _W_K W/K);
+ * bare names are dimensionless.
+ *
+ * Memory: the caller owns the workspace (pcs_workspace, PCS_WORKSPACE_BYTES
+ * of aligned, opaque storage: static, on the stack or in a pool), and
+ * passes it to every call, so several controllers coexist.  No globals;
+ * the sqp backend never allocates.  Zero-initialise it (static storage or
+ * memset) before the first call; then pcs_init.
+ *
+ * Contract of pcs_step, whatever it is fed (NaN, +-Inf, huge or denormal
+ * values, out-of-range measurements or previews, NULL pointers, calls before
+ * pcs_init or after a rejected pcs_init):
+ *   - it returns a PCS_STATUS_* code (also in out->status), never crashes,
+ *     never loops without bound (every loop has a fixed cap), never reads or
+ *     writes outside its arguments and the workspace, never allocates (sqp);
+ *   - the command is finite, T_targ_min_C <= T_evap_targ_C <= T_targ_max_C
+ *     and |dW_bl_kgps| <= dW_bl_max_kgps; when the measured W_bl_kgps is
+ *     finite and inside its physical range, W_bl_kgps + dW_bl_kgps is moved
+ *     into [W_bl_min_kgps, W_bl_max_kgps] as far as the rate bound allows
+ *     (otherwise dW_bl_kgps = 0);
+ *   - statuses OK and ACCEPTABLE carry a fresh optimiser solution
+ *     (out->fallback = PCS_FALLBACK_NONE); every other status carries a
+ *     fallback, and out->fallback says which, in the order of the chain:
+ *       PLAN      the previous plan shifted one stage, clipped (while fewer
+ *                 than PCS_NP steps in a row fell back);
+ *       SAFE_RULE no usable plan (none yet, or PCS_NP fallbacks in a row):
+ *                 the benchmark's logic simplified -- blower flow towards the
+ *                 benchmark's law on the cabin error (0.07 kg/s at 5 K to
+ *                 0.15 kg/s at 17 K above 23 degC; held when T_cab_C is not
+ *                 trusted), rate-limited, evaporator target 3 degC, all
+ *                 clipped to the calibration;
+ *       HOLD      the workspace cannot be used (NULL, not initialised):
+ *                 dW_bl_kgps = 0, T_evap_targ_C = T_targ_max_C (the
+ *                 workspace's calibration if it is initialised, else the
+ *                 defaults);
+ *   - freeze protection: pcs_init rejects T_targ_min_C <= 0 degC, so the
+ *     target sent to the compressor loop is always above the coil's
+ *     freezing point;
+ *   - the next valid call solves normally (a failure never poisons the
+ *     workspace).
+ * The planned sequences and the predictions are written for every status
+ * (predictions are 0 when the inputs were invalid).
+ *
+ * Fault injection (tests only, off by default): pcs_inject_solver_failure(ws,
+ * n) makes the next n optimiser calls report SOLVER_FAILED without solving;
+ * pcs_init clears it; compiled out (returns -1) with -DPCS_NO_FAULT_INJECTION.
+ */
+#ifndef PCS_MPC_H
+#define PCS_MPC_H
+
+#include <stddef.h>
+
+#include "pcs_config.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* PCS_CDEF_BEGIN (the bindings read from here to PCS_CDEF_END) */
+
+/* Counters since pcs_init. */
+typedef struct pcs_stats {
+    long n_steps;                   /* pcs_step calls since pcs_init */
+    long n_fallback;                /* steps whose command is a fallback */
+    long status_count[PCS_NSTATUS]; /* steps per status */
+    int last_status;                /* status of the last step */
+    int last_iterations;            /* iterations of the last step */
+    int max_iterations;             /* most iterations in one step */
+} pcs_stats;
+
+/* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned
+   for any member of the controller's internal state.  Declare it (static,
+   automatic or pooled) and pass its address; never read or write it. */
+typedef union pcs_workspace {
+    unsigned char bytes[PCS_WORKSPACE_BYTES];
+    double align_double;
+    long long align_integer;
+    void *align_pointer;
+} pcs_workspace;
+
+/* Fill a calibration with the generation-time defaults. */
+void pcs_default_calibration(pcs_calibration *calib);
+/* Check a calibration by the rules of design/fields.py (the ones pcs_init applies);
+   NULL = the defaults.  Returns -1 if it is accepted, else the pcs_calibration_field
+   (PCS_CALIB_*) of the first field it rejects. */
+int pcs_check_calibration(const pcs_calibration *calib);
+/* Name of a calibration field (PCS_CALIB_*), "unknown field" otherwise. */
+const char *pcs_calibration_field_name(int field);
+/* Initialise (or re-initialise) a workspace; NULL calib = defaults.  Returns PCS_STATUS_OK,
+   PCS_STATUS_BAD_CALIBRATION (workspace left uninitialised; pcs_check_calibration names the
+   field) or PCS_STATUS_SOLVER_FAILED. */
+int pcs_init(pcs_workspace *ws, const pcs_calibration *calib);
+/* Copy the accepted calibration (the defaults for an uninitialised workspace). */
+void pcs_get_calibration(const pcs_workspace *ws, pcs_calibration *calib);
+/* Forget the previous plan (cold start next step); calibration kept. */
+void pcs_reset(pcs_workspace *ws);
+/* One control step: solve eq. (MPC-PCS) from the shifted previous plan. */
+int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out);
+/* Copy the counters (zeros for an uninitialised workspace). */
+void pcs_get_stats(const pcs_workspace *ws, pcs_stats *stats);
+/* Release what pcs_init acquired (the Ipopt problem); idempotent. */
+void pcs_free(pcs_workspace *ws);
+/* Message of a status code. */
+const char *pcs_status_message(int status);
+/* Name of the optimiser this library was built with ("sqp", "ipopt", "callback"). */
+const char *pcs_backend_name(void);
+/* SHA-256 of the problem description this library was generated from (PCS_DIGEST). */
+const char *pcs_problem_digest(void);
+/* sizeof(pcs_workspace) and sizeof of the internal real (4: -DPCS_FLOAT, 8) in this build. */
+size_t pcs_sizeof_workspace(void);
+int pcs_sizeof_real(void);
+/* Fault injection (tests only): the next n_steps optimiser calls report SOLVER_FAILED
+   without solving (n_steps <= 0 clears).  Returns 0, -1 without an initialised workspace or
+   when compiled with -DPCS_NO_FAULT_INJECTION. */
+int pcs_inject_solver_failure(pcs_workspace *ws, int n_steps);
+
+/* PCS_CDEF_END */
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PCS_MPC_H */

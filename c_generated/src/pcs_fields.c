@@ -1,0 +1,236 @@
+/*
+ * pcs_fields.c - rendered by `pcs codegen` from the field table, design/fields.py; do not edit.
+ * Default calibration, calibration rules, measurement and preview checks, parameter packing.
+ */
+
+#include <math.h>
+#include <stddef.h>
+
+#include "pcs_internal.h"
+
+const pcs_calibration pcs_calibration_default = {
+    {-0.084, -0.487, -1.121, -1.73, 0.729, 0.69, -11.457} /* gamma */,
+    1008.0 /* c_p_J_kgK */,
+    100000.0 /* alpha_W_kW2 */,
+    1.0 /* rho_dW_W */,
+    1.0 /* rho_dT_W */,
+    0.0 /* T_evap_min_C */,
+    0.05 /* W_bl_min_kgps */,
+    0.15 /* W_bl_max_kgps */,
+    0.05 /* dW_bl_max_kgps */,
+    2.0 /* T_targ_min_C */,
+    10.0 /* T_targ_max_C */,
+    4.0 /* sqp_iter */,
+    1000000.0 /* soft_penalty_W */,
+    100.0 /* soft_l2_W */,
+    0.0 /* kappa_T_W_K */
+};
+
+static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
+    "gamma",
+    "c_p_J_kgK",
+    "alpha_W_kW2",
+    "rho_dW_W",
+    "rho_dT_W",
+    "T_evap_min_C",
+    "W_bl_min_kgps",
+    "W_bl_max_kgps",
+    "dW_bl_max_kgps",
+    "T_targ_min_C",
+    "T_targ_max_C",
+    "sqp_iter",
+    "soft_penalty_W",
+    "soft_l2_W",
+    "kappa_T_W_K"
+};
+
+static int finite_abs(double x, double limit)
+{
+    return isfinite(x) && fabs(x) <= limit;
+}
+
+static int in_range(double x, double lo, double hi)
+{
+    return isfinite(x) && x >= lo && x <= hi;
+}
+
+const char *pcs_calibration_field_name(int field)
+{
+    return field >= 0 && field < PCS_NCALIB ? pcs_calibration_field_names[field] : "unknown field";
+}
+
+int pcs_check_calibration(const pcs_calibration *c)
+{
+    int i;
+    if (c == NULL) {
+        return -1; /* NULL: the defaults */
+    }
+    /* every value finite and of bounded magnitude (also keeps it inside float range) */
+    for (i = 0; i < PCS_NGAMMA; ++i) {
+        if (!finite_abs(c->gamma[i], 1000.0)) {
+            return PCS_CALIB_GAMMA;
+        }
+    }
+    if (!finite_abs(c->c_p_J_kgK, 1000000000.0)) {
+        return PCS_CALIB_C_P_J_KGK;
+    }
+    if (!finite_abs(c->alpha_W_kW2, 1000000000.0)) {
+        return PCS_CALIB_ALPHA_W_KW2;
+    }
+    if (!finite_abs(c->rho_dW_W, 1000000000.0)) {
+        return PCS_CALIB_RHO_DW_W;
+    }
+    if (!finite_abs(c->rho_dT_W, 1000000000.0)) {
+        return PCS_CALIB_RHO_DT_W;
+    }
+    if (!finite_abs(c->T_evap_min_C, 1000000000.0)) {
+        return PCS_CALIB_T_EVAP_MIN_C;
+    }
+    if (!finite_abs(c->W_bl_min_kgps, 1000000000.0)) {
+        return PCS_CALIB_W_BL_MIN_KGPS;
+    }
+    if (!finite_abs(c->W_bl_max_kgps, 1000000000.0)) {
+        return PCS_CALIB_W_BL_MAX_KGPS;
+    }
+    if (!finite_abs(c->dW_bl_max_kgps, 1000000000.0)) {
+        return PCS_CALIB_DW_BL_MAX_KGPS;
+    }
+    if (!finite_abs(c->T_targ_min_C, 1000000000.0)) {
+        return PCS_CALIB_T_TARG_MIN_C;
+    }
+    if (!finite_abs(c->T_targ_max_C, 1000000000.0)) {
+        return PCS_CALIB_T_TARG_MAX_C;
+    }
+    if (!finite_abs(c->sqp_iter, 1000000000.0)) {
+        return PCS_CALIB_SQP_ITER;
+    }
+    if (!finite_abs(c->soft_penalty_W, 1000000000.0)) {
+        return PCS_CALIB_SOFT_PENALTY_W;
+    }
+    if (!finite_abs(c->soft_l2_W, 1000000000.0)) {
+        return PCS_CALIB_SOFT_L2_W;
+    }
+    if (!finite_abs(c->kappa_T_W_K, 1000000000.0)) {
+        return PCS_CALIB_KAPPA_T_W_K;
+    }
+    /* the rules of design/fields.py, in table order */
+    if (!(c->c_p_J_kgK > 0.0)) {
+        return PCS_CALIB_C_P_J_KGK;
+    }
+    if (!(c->alpha_W_kW2 > 0.0)) {
+        return PCS_CALIB_ALPHA_W_KW2;
+    }
+    if (!(c->rho_dW_W >= 0.0)) {
+        return PCS_CALIB_RHO_DW_W;
+    }
+    if (!(c->rho_dT_W >= 0.0)) {
+        return PCS_CALIB_RHO_DT_W;
+    }
+    if (!(c->W_bl_min_kgps >= 0.0)) {
+        return PCS_CALIB_W_BL_MIN_KGPS;
+    }
+    if (!(c->W_bl_min_kgps <= c->W_bl_max_kgps)) {
+        return PCS_CALIB_W_BL_MIN_KGPS;
+    }
+    if (!(c->W_bl_max_kgps <= PCS_RANGE_W_BL_KGPS_HI)) {
+        return PCS_CALIB_W_BL_MAX_KGPS;
+    }
+    if (!(c->dW_bl_max_kgps > 0.0)) {
+        return PCS_CALIB_DW_BL_MAX_KGPS;
+    }
+    if (!(c->dW_bl_max_kgps <= PCS_RANGE_W_BL_KGPS_HI)) {
+        return PCS_CALIB_DW_BL_MAX_KGPS;
+    }
+    if (!(c->T_targ_min_C > 0.0)) { /* freeze protection */
+        return PCS_CALIB_T_TARG_MIN_C;
+    }
+    if (!(c->T_targ_min_C < c->T_targ_max_C)) {
+        return PCS_CALIB_T_TARG_MIN_C;
+    }
+    if (!(c->T_targ_max_C <= PCS_RANGE_T_EVAP_C_HI)) {
+        return PCS_CALIB_T_TARG_MAX_C;
+    }
+    if (!(c->sqp_iter >= 1.0)) {
+        return PCS_CALIB_SQP_ITER;
+    }
+    if (!(c->sqp_iter <= 20.0)) {
+        return PCS_CALIB_SQP_ITER;
+    }
+    if (!(c->sqp_iter == floor(c->sqp_iter))) {
+        return PCS_CALIB_SQP_ITER;
+    }
+    if (!(c->soft_penalty_W > 0.0)) {
+        return PCS_CALIB_SOFT_PENALTY_W;
+    }
+    if (!(c->soft_l2_W > 0.0)) {
+        return PCS_CALIB_SOFT_L2_W;
+    }
+    if (!(c->kappa_T_W_K >= 0.0)) {
+        return PCS_CALIB_KAPPA_T_W_K;
+    }
+    return -1;
+}
+
+int pcs_measurement_ok(const pcs_measurement *m)
+{
+    return in_range(m->T_evap_C, PCS_RANGE_T_EVAP_C_LO, PCS_RANGE_T_EVAP_C_HI) &&
+           in_range(m->W_bl_kgps, PCS_RANGE_W_BL_KGPS_LO, PCS_RANGE_W_BL_KGPS_HI) &&
+           in_range(m->T_cab_C, PCS_RANGE_T_CAB_C_LO, PCS_RANGE_T_CAB_C_HI) &&
+           in_range(m->T_amb_C, PCS_RANGE_T_AMB_C_LO, PCS_RANGE_T_AMB_C_HI) &&
+           in_range(m->COP, PCS_RANGE_COP_LO, PCS_RANGE_COP_HI);
+}
+
+int pcs_preview_ok(const pcs_preview *pv, const pcs_calibration *c)
+{
+    int i;
+    for (i = 0; i < PCS_NPREV; ++i) {
+        if (!(in_range(pv->P_targ_W[i], PCS_RANGE_P_TARG_W_LO, PCS_RANGE_P_TARG_W_HI) &&
+              in_range(pv->beta[i], PCS_RANGE_BETA_LO, PCS_RANGE_BETA_HI) &&
+              in_range(pv->T_evap_max_C[i], PCS_RANGE_T_EVAP_MAX_C_LO, PCS_RANGE_T_EVAP_MAX_C_HI))) {
+            return 0;
+        }
+        if (i >= 1 && !(pv->T_evap_max_C[i] >= c->T_evap_min_C)) { /* an empty state constraint set is infeasible */
+            return 0;
+        }
+    }
+    return 1;
+}
+
+void pcs_pack_calibration(pcs_real *p, const pcs_calibration *c)
+{
+    int i;
+    for (i = 0; i < PCS_NGAMMA; ++i) {
+        p[PCS_P_GAMMA + i] = (pcs_real)c->gamma[i];
+    }
+    p[PCS_P_C_P_J_KGK] = (pcs_real)c->c_p_J_kgK;
+    p[PCS_P_ALPHA_W_KW2] = (pcs_real)c->alpha_W_kW2;
+    p[PCS_P_RHO_DW_W] = (pcs_real)c->rho_dW_W;
+    p[PCS_P_RHO_DT_W] = (pcs_real)c->rho_dT_W;
+    p[PCS_P_T_EVAP_MIN_C] = (pcs_real)c->T_evap_min_C;
+    p[PCS_P_W_BL_MIN_KGPS] = (pcs_real)c->W_bl_min_kgps;
+    p[PCS_P_W_BL_MAX_KGPS] = (pcs_real)c->W_bl_max_kgps;
+    p[PCS_P_DW_BL_MAX_KGPS] = (pcs_real)c->dW_bl_max_kgps;
+    p[PCS_P_T_TARG_MIN_C] = (pcs_real)c->T_targ_min_C;
+    p[PCS_P_T_TARG_MAX_C] = (pcs_real)c->T_targ_max_C;
+    p[PCS_P_KAPPA_T_W_K] = (pcs_real)c->kappa_T_W_K;
+}
+
+void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv, double T_targ_prev_C)
+{
+    int i;
+    p[PCS_P_T_EVAP_C] = (pcs_real)m->T_evap_C;
+    p[PCS_P_W_BL_KGPS] = (pcs_real)m->W_bl_kgps;
+    p[PCS_P_T_CAB_C] = (pcs_real)m->T_cab_C;
+    p[PCS_P_T_AMB_C] = (pcs_real)m->T_amb_C;
+    p[PCS_P_COP] = (pcs_real)m->COP;
+    p[PCS_P_T_TARG_PREV_C] = (pcs_real)T_targ_prev_C;
+    for (i = 0; i < PCS_NPREV; ++i) {
+        p[PCS_P_P_TARG_W + i] = (pcs_real)pv->P_targ_W[i];
+    }
+    for (i = 0; i < PCS_NPREV; ++i) {
+        p[PCS_P_BETA + i] = (pcs_real)pv->beta[i];
+    }
+    for (i = 0; i < PCS_NPREV; ++i) {
+        p[PCS_P_T_EVAP_MAX_C + i] = (pcs_real)pv->T_evap_max_C[i];
+    }
+}

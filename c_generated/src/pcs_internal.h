@@ -1,0 +1,87 @@
+/* Copied by `pcs codegen` from codegen/c/src/pcs_internal.h: do not edit here; edit the source and run `pcs codegen`. */
+/*
+ * pcs_internal.h - the controller's internal state and the seams between
+ * its C sources (private: the API is pcs_mpc.h alone).
+ */
+#ifndef PCS_INTERNAL_H
+#define PCS_INTERNAL_H
+
+#include "pcs_mpc.h"
+#include "pcs_problem.h"
+#include "pcs_real.h"
+#include "pcs_sqp.h"
+
+/* What lives in the caller's pcs_workspace (PCS_WS casts the storage). */
+typedef struct pcs_ws {
+    unsigned int magic;                /* set by pcs_init */
+    int have_plan;                     /* 1 once a plan exists */
+    int fallback_run;                  /* steps in a row that fell back (PLAN until PCS_NP, then SAFE_RULE) */
+    int inject_fail;                   /* fault injection: optimiser calls still to fail (0 = off) */
+    int solver_iter;                   /* backend's iteration counter */
+    int qp_iter;                       /* QP iterations this step */
+    pcs_calibration calib;             /* accepted calibration */
+    pcs_stats stats;                   /* counters */
+    double T_targ_prev_C;              /* last commanded T_evap_targ_C (state field of design/fields.py) */
+    pcs_real plan[PCS_NV];             /* last commanded plan */
+    pcs_real p[PCS_NPARAM];            /* NLP parameters (calibration part packed at pcs_init) */
+    pcs_real lbv[PCS_NV];              /* variable bounds (pcs_nlp_bounds at pcs_init) */
+    pcs_real ubv[PCS_NV];
+    pcs_real lbg[PCS_NG];              /* constraint bounds */
+    pcs_real ubg[PCS_NG];
+    pcs_real g[PCS_NG];                /* Ipopt: constraint values */
+    pcs_real lam_g[PCS_NG];            /* Ipopt: constraint multipliers */
+    pcs_real z_l[PCS_NV];              /* Ipopt: bound multipliers */
+    pcs_real z_u[PCS_NV];
+    pcs_sqp_workspace sqp;             /* SQP backend */
+    const pcs_real *arg[PCS_SZ_ARG];   /* CasADi argument pointers */
+    pcs_real *res[PCS_SZ_RES];         /* CasADi result pointers */
+    int iw[PCS_SZ_IW];                 /* CasADi integer work */
+    pcs_real w[PCS_SZ_W];              /* CasADi real work */
+    void *solver;                      /* backend handle (Ipopt: IpoptProblem; callback: its pcs_callback) */
+} pcs_ws;
+
+#define PCS_WS(ws) ((pcs_ws *)(void *)(ws))
+#define PCS_WS_CONST(ws) ((const pcs_ws *)(const void *)(ws))
+
+/* Generated from design/fields.py (pcs_fields.c). */
+extern const pcs_calibration pcs_calibration_default;
+int pcs_measurement_ok(const pcs_measurement *m);
+int pcs_preview_ok(const pcs_preview *pv, const pcs_calibration *c);
+void pcs_pack_calibration(pcs_real *p, const pcs_calibration *c);
+void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv, double T_targ_prev_C);
+
+/* Problem data written by the code generator (pcs_problem_data.c). */
+extern const int pcs_jac_row[PCS_NNZ_JAC];
+extern const int pcs_jac_col[PCS_NNZ_JAC];
+extern const int pcs_hess_row[PCS_NNZ_HESS];
+extern const int pcs_hess_col[PCS_NNZ_HESS];
+extern const char *const pcs_status_messages[PCS_NSTATUS];
+extern const double pcs_ipopt_tol;
+extern const int pcs_ipopt_max_iter;
+extern const double pcs_g_scale[PCS_NG];
+extern const double pcs_sqp_step_tol;
+extern const double pcs_safe_rule[PCS_NSAFE_RULE];
+
+/* Common helpers (pcs_common.c). */
+int pcs_is_initialised(const pcs_ws *w);
+int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w_bl, pcs_real *dacp,
+                     pcs_real *paper_cost);
+
+/*
+ * The backend: one optimiser behind the common step shell.  Each backend
+ * source (pcs_sqp.c, pcs_ipopt.c, bindings/c/pcs_callback.c) defines these.
+ *   pcs_backend_init  : after the calibration is accepted and the bounds are
+ *                       filled; 0 on success.
+ *   pcs_backend_solve : solve from the guess in v (overwritten with the
+ *                       solution); returns a PCS_STATUS_* code.
+ *   pcs_backend_forget: the plan moved on without a solve (fallback, reset):
+ *                       drop any warm-start memory that no longer fits.
+ *   pcs_backend_free  : release what init acquired (idempotent).
+ */
+int pcs_backend_init(pcs_ws *w);
+int pcs_backend_solve(pcs_ws *w, pcs_real *v, int *iterations, pcs_real *cost);
+void pcs_backend_forget(pcs_ws *w);
+void pcs_backend_free(pcs_ws *w);
+extern const char pcs_backend_id[];
+
+#endif /* PCS_INTERNAL_H */

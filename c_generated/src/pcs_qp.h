@@ -1,0 +1,63 @@
+/* Copied by `pcs codegen` from codegen/c/src/pcs_qp.h: do not edit here; edit the source and run `pcs codegen`. */
+/*
+ * pcs_qp.h - a dense, allocation-free QP solver for the SQP backend
+ * (Goldfarb-Idnani dual active-set method, Math. Programming 27, 1983).
+ * Private.
+ *
+ *   minimise   1/2 x'Hx + g'x
+ *   subject to lb <= x <= ub,   C x >= b   (C: PCS_QP_M1 rows, row-major)
+ *
+ * H must be symmetric positive definite (the SQP's Gauss-Newton Hessian
+ * plus slack curvature is).  All memory is the caller's pcs_qp_workspace;
+ * work is bounded by PCS_QP_MAX_ITER constraint additions/removals.
+ */
+#ifndef PCS_QP_H
+#define PCS_QP_H
+
+#include "pcs_problem.h"
+#include "pcs_real.h"
+
+/* pcs_qp_solve return codes */
+#define PCS_QP_RC_OK 0
+#define PCS_QP_RC_MAX_ITER 1
+#define PCS_QP_RC_INFEASIBLE 2
+#define PCS_QP_RC_NOT_CONVEX 3
+
+/* A bound with |value| >= PCS_QP_INF is absent. */
+#define PCS_QP_INF ((pcs_real)1e19)
+
+/* Workspace of the dense QP solver. */
+/* PCS_CDEF_BEGIN (pcs.eval.qp_compare reads the struct) */
+typedef struct pcs_qp_workspace {
+    pcs_real H[PCS_QP_N * PCS_QP_N];     /* Hessian (column-major), factorised in place */
+    pcs_real g[PCS_QP_N];                /* linear term */
+    pcs_real lb[PCS_QP_N];               /* variable bounds */
+    pcs_real ub[PCS_QP_N];
+    pcs_real C[PCS_QP_M1 * PCS_QP_N];    /* one-sided rows C x >= b (row-major) */
+    pcs_real b[PCS_QP_M1];
+    int row_len[PCS_QP_M1];              /* row r is zero in columns [row_len[r], PCS_QP_N - 1) */
+    pcs_real x[PCS_QP_N];                /* solution */
+    pcs_real J[PCS_QP_N * PCS_QP_N];     /* Goldfarb-Idnani basis, J J' = H^-1 */
+    pcs_real R[PCS_QP_N * PCS_QP_N];     /* upper-triangular factor of the active normals */
+    pcs_real d[PCS_QP_N];                /* work */
+    pcs_real z[PCS_QP_N];
+    pcs_real r[PCS_QP_N];
+    pcs_real u[PCS_QP_N + 1];            /* multipliers of the active set */
+    int active[PCS_QP_N + 1];            /* active constraint indices */
+    int is_active[2 * PCS_QP_N + PCS_QP_M1]; /* flags per one-sided constraint */
+    int n_active;
+    int warm[PCS_QP_N];                  /* in: constraints to start active (warm start) */
+    int n_warm;                          /* in: their number (0: cold start) */
+    int warm_used;                       /* out: 1 if the warm start was a valid start */
+    int iterations;                      /* active-set changes of the last solve */
+} pcs_qp_workspace;
+/* PCS_CDEF_END */
+
+/* Structural row lengths of the constraint Jacobian (pcs_problem_data.c). */
+extern const int pcs_g_row_len[PCS_NG];
+
+/* Solve; a non-empty qp->warm (constraint indices) is tried as the initial
+   active set and used if it is a valid start.  Returns PCS_QP_RC_*. */
+int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter);
+
+#endif /* PCS_QP_H */

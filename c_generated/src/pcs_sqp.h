@@ -1,0 +1,28 @@
+/* Copied by `pcs codegen` from codegen/c/src/pcs_sqp.h: do not edit here; edit the source and run `pcs codegen`. */
+/*
+ * pcs_sqp.h - memory of the fixed-iteration SQP backend (private).
+ */
+#ifndef PCS_SQP_H
+#define PCS_SQP_H
+
+#include "pcs_mpc.h"
+#include "pcs_qp.h"
+
+typedef struct pcs_sqp_workspace {
+    pcs_real f;                      /* objective */
+    pcs_real grad[PCS_NV];           /* gradient */
+    pcs_real H[PCS_NV * PCS_NV];     /* Gauss-Newton Hessian (column-major) */
+    pcs_real g[PCS_NG];              /* constraints */
+    pcs_real jac[PCS_NG * PCS_NV];   /* constraint Jacobian, transposed (row i contiguous) */
+    pcs_real D[PCS_NV];              /* variable scaling */
+    int row_of[2 * PCS_NG];          /* QP row of (constraint, side), -1 if none */
+    int row_g[PCS_QP_M1];            /* constraint of each QP row */
+    int row_side[PCS_QP_M1];         /* side (0 lower, 1 upper) of each QP row */
+    pcs_qp_workspace qp;             /* the QP solver's workspace */
+} pcs_sqp_workspace;
+
+/* The QP of the last SQP iteration of a workspace (evaluation tools:
+   pcs.eval.qp_compare); NULL for an uninitialised workspace. */
+pcs_qp_workspace *pcs_sqp_last_qp(pcs_workspace *ws);
+
+#endif /* PCS_SQP_H */

@@ -1,0 +1,467 @@
+/*
+ * pcs_common.c - the step shell shared by every backend: calibration
+ * acceptance, input validation, warm start, fallback and the final clip that
+ * keeps every command inside the actuator and rate bounds.  The checks and
+ * the parameter packing themselves are rendered from design/fields.py
+ * (pcs_fields.c); this file only sequences them.
+ *
+ * Contract (see pcs_mpc.h): whatever it is fed, pcs_step writes a finite
+ * command inside [T_targ_min_C, T_targ_max_C] and |dW_bl_kgps| <=
+ * dW_bl_max_kgps, with W_bl_kgps + dW_bl_kgps kept inside [W_bl_min_kgps,
+ * W_bl_max_kgps] whenever the measured W_bl_kgps is trustworthy, and
+ * returns a PCS_STATUS_* code.  No allocation, no I/O.
+ *
+ * Fallback chain (out->fallback): fresh solution -> the previous plan
+ * shifted (PLAN, fewer than PCS_NP fallbacks in a row) -> the safe rule
+ * (SAFE_RULE: benchmark blower law on the cabin error, evaporator target
+ * at 3 degC, clipped) -> HOLD (only without a usable workspace).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "pcs_internal.h"
+#include "pcs_nlp_funcs.h"
+
+#define PCS_MAGIC 0x50435332u /* "PCS2" */
+#define PCS_BOUND_TOL 1e-7
+
+/* The caller's storage holds the internal state (compile-time check). */
+typedef char pcs_ws_fits_in_pcs_workspace[(sizeof(pcs_ws) <= sizeof(pcs_workspace)) ? 1 : -1];
+
+static int finite_in(double x, double lo, double hi)
+{
+    return isfinite(x) && x >= lo && x <= hi;
+}
+
+static double clampd(double x, double lo, double hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
+
+static pcs_real clampr(pcs_real x, pcs_real lo, pcs_real hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
+
+int pcs_is_initialised(const pcs_ws *w)
+{
+    return w != NULL && w->magic == PCS_MAGIC;
+}
+
+static int w_trusted(const pcs_measurement *m)
+{
+    return m != NULL && finite_in(m->W_bl_kgps, PCS_RANGE_W_BL_KGPS_LO, PCS_RANGE_W_BL_KGPS_HI);
+}
+
+void pcs_default_calibration(pcs_calibration *calib)
+{
+    if (calib != NULL) {
+        *calib = pcs_calibration_default;
+    }
+}
+
+const char *pcs_status_message(int status)
+{
+    if (status < 0 || status >= PCS_NSTATUS) {
+        return "unknown status";
+    }
+    return pcs_status_messages[status];
+}
+
+const char *pcs_backend_name(void)
+{
+    return pcs_backend_id;
+}
+
+const char *pcs_problem_digest(void)
+{
+    return PCS_DIGEST;
+}
+
+/* Variable and constraint bounds: the generated pcs_nlp_bounds of the packed calibration. */
+static int fill_bounds(pcs_ws *w)
+{
+    w->arg[0] = w->p;
+    w->res[0] = w->lbv;
+    w->res[1] = w->ubv;
+    w->res[2] = w->lbg;
+    w->res[3] = w->ubg;
+    return pcs_nlp_bounds(w->arg, w->res, w->iw, w->w, 0);
+}
+
+/* Initial guess without a previous plan: no blower move, hold the target. */
+static void cold_guess(const pcs_ws *w, pcs_real *v)
+{
+    int i;
+    for (i = 0; i < PCS_NP; ++i) {
+        v[2 * i] = 0.0;
+        v[2 * i + 1] = (pcs_real)clampd(w->T_targ_prev_C, w->calib.T_targ_min_C, w->calib.T_targ_max_C);
+    }
+}
+
+/* The previous plan shifted one stage (last stage repeated), clipped. */
+static void shifted_plan(const pcs_ws *w, pcs_real *v)
+{
+    int i;
+    if (!w->have_plan) {
+        cold_guess(w, v);
+        return;
+    }
+    for (i = 0; i < PCS_NV; ++i) { /* the stored plan is finite (write_output clips it) */
+        int src = i + PCS_NU < PCS_NV ? i + PCS_NU : i;
+        v[i] = clampr(w->plan[src], w->lbv[i], w->ubv[i]);
+    }
+}
+
+/* Indices into pcs_safe_rule (pcs_problem_data.c, from pcs.design.status.SAFE_RULE). */
+#define SR_T_SET 0
+#define SR_ERR_LO 1
+#define SR_ERR_HI 2
+#define SR_W_LO 3
+#define SR_W_HI 4
+#define SR_T_TARG 5
+
+/*
+ * The safe rule: the benchmark ATC (pcs.plant.benchmark) simplified to a
+ * continuous law.  Blower flow towards W_lo + (W_hi - W_lo) * clip((T_cab -
+ * T_set - err_lo) / (err_hi - err_lo), 0, 1), clipped to [W_bl_min_kgps,
+ * W_bl_max_kgps] and moved at most dW_bl_max_kgps per stage; held
+ * (dW_bl = 0) when T_cab_C or W_bl_kgps is not trusted.  Evaporator target:
+ * the benchmark's fixed 3 degC clipped to [T_targ_min_C, T_targ_max_C].
+ * Needs nothing but the calibration, so it works whatever the inputs are.
+ */
+static void safe_rule_plan(const pcs_ws *w, const pcs_measurement *m, pcs_real *v)
+{
+    const pcs_calibration *c = &w->calib;
+    const double t_targ = clampd(pcs_safe_rule[SR_T_TARG], c->T_targ_min_C, c->T_targ_max_C);
+    int w_ok = w_trusted(m);
+    int t_ok = finite_in(m->T_cab_C, PCS_RANGE_T_CAB_C_LO, PCS_RANGE_T_CAB_C_HI);
+    double flow = w_ok ? m->W_bl_kgps : 0.0;
+    double goal = flow;
+    int i;
+    if (w_ok && t_ok) {
+        double x = (m->T_cab_C - pcs_safe_rule[SR_T_SET] - pcs_safe_rule[SR_ERR_LO]) /
+                   (pcs_safe_rule[SR_ERR_HI] - pcs_safe_rule[SR_ERR_LO]);
+        x = clampd(x, 0.0, 1.0);
+        goal = pcs_safe_rule[SR_W_LO] + (pcs_safe_rule[SR_W_HI] - pcs_safe_rule[SR_W_LO]) * x;
+        goal = clampd(goal, c->W_bl_min_kgps, c->W_bl_max_kgps);
+    }
+    for (i = 0; i < PCS_NP; ++i) {
+        double dw = (w_ok && t_ok) ? clampd(goal - flow, -c->dW_bl_max_kgps, c->dW_bl_max_kgps) : 0.0;
+        flow += dw;
+        v[2 * i] = (pcs_real)dw;
+        v[2 * i + 1] = (pcs_real)t_targ;
+    }
+}
+
+static void reset_plan(pcs_ws *w)
+{
+    w->have_plan = 0;
+    w->fallback_run = 0;
+    w->T_targ_prev_C = 0.5 * (w->calib.T_targ_min_C + w->calib.T_targ_max_C);
+    memset(w->plan, 0, sizeof(w->plan));
+    w->qp_iter = 0;
+    pcs_backend_forget(w); /* cold start: forget the backend's warm-start memory too */
+}
+
+void pcs_reset(pcs_workspace *ws)
+{
+    if (ws == NULL || PCS_WS(ws)->magic != PCS_MAGIC) {
+        return;
+    }
+    reset_plan(PCS_WS(ws));
+}
+
+int pcs_init(pcs_workspace *ws, const pcs_calibration *calib)
+{
+    pcs_ws *w;
+    pcs_calibration given;
+    if (ws == NULL) {
+        return PCS_STATUS_NULL_ARGUMENT;
+    }
+    w = PCS_WS(ws);
+    given = calib != NULL ? *calib : pcs_calibration_default; /* calib may point into ws */
+    if (w->magic == PCS_MAGIC) {
+        pcs_backend_free(w);
+    }
+    memset(ws, 0, sizeof(*ws));
+    if (pcs_nlp_funcs_casadi_real_size() != (int)sizeof(pcs_real) ||
+        pcs_nlp_funcs_casadi_int_size() != (int)sizeof(int)) {
+        /* pcs_nlp_funcs.c was compiled with another precision than this file
+           (build it with -DPCS_FLOAT -Dcasadi_real=float, or neither) */
+        return PCS_STATUS_BAD_CALIBRATION;
+    }
+    if (pcs_check_calibration(&given) >= 0) {
+        w->calib = pcs_calibration_default;
+        return PCS_STATUS_BAD_CALIBRATION;
+    }
+    w->calib = given;
+    pcs_pack_calibration(w->p, &w->calib);
+    if (fill_bounds(w) != 0 || pcs_backend_init(w) != 0) {
+        pcs_backend_free(w);
+        return PCS_STATUS_SOLVER_FAILED;
+    }
+    w->magic = PCS_MAGIC;
+    reset_plan(w);
+    return PCS_STATUS_OK;
+}
+
+void pcs_get_calibration(const pcs_workspace *ws, pcs_calibration *calib)
+{
+    if (calib == NULL) {
+        return;
+    }
+    if (ws == NULL || PCS_WS_CONST(ws)->magic != PCS_MAGIC) {
+        *calib = pcs_calibration_default;
+        return;
+    }
+    *calib = PCS_WS_CONST(ws)->calib;
+}
+
+void pcs_free(pcs_workspace *ws)
+{
+    if (ws == NULL) {
+        return;
+    }
+    if (PCS_WS(ws)->magic == PCS_MAGIC) {
+        pcs_backend_free(PCS_WS(ws));
+    }
+    PCS_WS(ws)->magic = 0;
+}
+
+void pcs_get_stats(const pcs_workspace *ws, pcs_stats *stats)
+{
+    if (stats == NULL) {
+        return;
+    }
+    if (ws == NULL || PCS_WS_CONST(ws)->magic != PCS_MAGIC) {
+        memset(stats, 0, sizeof(*stats));
+        return;
+    }
+    *stats = PCS_WS_CONST(ws)->stats;
+}
+
+int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w_bl, pcs_real *dacp,
+                     pcs_real *paper_cost)
+{
+    w->arg[0] = v;
+    w->arg[1] = w->p;
+    w->res[0] = t_evap;
+    w->res[1] = w_bl;
+    w->res[2] = dacp;
+    w->res[3] = paper_cost;
+    return pcs_predict(w->arg, w->res, w->iw, w->w, 0);
+}
+
+/* A solution is accepted only if finite and inside the variable bounds. */
+static int plan_ok(const pcs_ws *w, const pcs_real *v, pcs_real cost)
+{
+    int i;
+    if (!isfinite(cost)) {
+        return 0;
+    }
+    for (i = 0; i < PCS_NV; ++i) {
+        if (!isfinite(v[i]) || v[i] < w->lbv[i] - (pcs_real)PCS_BOUND_TOL ||
+            v[i] > w->ubv[i] + (pcs_real)PCS_BOUND_TOL) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Rate- and range-safe blower move given the measured flow (if trusted). */
+static double safe_dw(const pcs_calibration *c, double w_meas, int trusted, double dw)
+{
+    double lo = -c->dW_bl_max_kgps;
+    double hi = c->dW_bl_max_kgps;
+    if (!isfinite(dw)) {
+        dw = 0.0;
+    }
+    if (!trusted) {
+        return 0.0;
+    }
+    if (c->W_bl_min_kgps - w_meas > lo) {
+        lo = c->W_bl_min_kgps - w_meas;
+    }
+    if (c->W_bl_max_kgps - w_meas < hi) {
+        hi = c->W_bl_max_kgps - w_meas;
+    }
+    if (lo > hi) { /* measured flow outside its bounds by more than one move */
+        return w_meas < c->W_bl_min_kgps ? c->dW_bl_max_kgps : -c->dW_bl_max_kgps;
+    }
+    return clampd(dw, lo, hi);
+}
+
+static void write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, const pcs_real *v, int status,
+                         int fallback, int iterations, pcs_real cost, pcs_output *out)
+{
+    const pcs_calibration *c = &w->calib;
+    const int trusted = w_trusted(m);
+    int i;
+    pcs_real paper_cost = 0;
+    for (i = 0; i < PCS_NP; ++i) {
+        out->dW_plan_kgps[i] =
+            clampd(isfinite(v[2 * i]) ? v[2 * i] : 0.0, -c->dW_bl_max_kgps, c->dW_bl_max_kgps);
+        out->T_evap_targ_plan_C[i] = clampd(isfinite(v[2 * i + 1]) ? v[2 * i + 1] : c->T_targ_max_C,
+                                            c->T_targ_min_C, c->T_targ_max_C);
+    }
+    out->dW_bl_kgps = safe_dw(c, trusted ? m->W_bl_kgps : 0.0, trusted, out->dW_plan_kgps[0]);
+    out->T_evap_targ_C = out->T_evap_targ_plan_C[0];
+    out->dW_plan_kgps[0] = out->dW_bl_kgps;
+    out->status = status;
+    out->fallback = fallback;
+    out->iterations = iterations;
+    out->qp_iterations = w->qp_iter;
+    out->cost_W = isfinite(cost) ? cost : 0.0;
+    memset(out->T_evap_pred_C, 0, sizeof(out->T_evap_pred_C));
+    memset(out->W_bl_pred_kgps, 0, sizeof(out->W_bl_pred_kgps));
+    memset(out->DACP_pred_W, 0, sizeof(out->DACP_pred_W));
+    if (valid_inputs) {
+        pcs_real tmp_v[PCS_NV], te[PCS_NPREV], wb[PCS_NPREV], pd[PCS_NPREV];
+        for (i = 0; i < PCS_NP; ++i) {
+            tmp_v[2 * i] = (pcs_real)out->dW_plan_kgps[i];
+            tmp_v[2 * i + 1] = (pcs_real)out->T_evap_targ_plan_C[i];
+        }
+        if (pcs_eval_predict(w, tmp_v, te, wb, pd, &paper_cost) == 0) {
+            for (i = 0; i < PCS_NPREV; ++i) {
+                if (isfinite(te[i]) && isfinite(wb[i]) && isfinite(pd[i])) {
+                    out->T_evap_pred_C[i] = te[i];
+                    out->W_bl_pred_kgps[i] = wb[i];
+                    out->DACP_pred_W[i] = pd[i];
+                }
+            }
+        }
+    }
+    out->paper_cost_W = isfinite(paper_cost) ? paper_cost : 0.0;
+    /* Remember what was commanded: the next warm start and fallback. */
+    for (i = 0; i < PCS_NP; ++i) {
+        w->plan[2 * i] = (pcs_real)out->dW_plan_kgps[i];
+        w->plan[2 * i + 1] = (pcs_real)out->T_evap_targ_plan_C[i];
+    }
+    w->have_plan = 1;
+    w->T_targ_prev_C = out->T_evap_targ_C;
+}
+
+/* The hold command: the workspace's calibration when it is initialised,
+   the generation-time defaults otherwise. */
+static void hold_output(const pcs_workspace *ws, const pcs_measurement *m, int status, pcs_output *out)
+{
+    const pcs_calibration *c =
+        (ws != NULL && PCS_WS_CONST(ws)->magic == PCS_MAGIC) ? &PCS_WS_CONST(ws)->calib : &pcs_calibration_default;
+    const int trusted = w_trusted(m);
+    int i;
+    memset(out, 0, sizeof(*out));
+    out->dW_bl_kgps = safe_dw(c, trusted ? m->W_bl_kgps : 0.0, trusted, 0.0);
+    out->T_evap_targ_C = c->T_targ_max_C;
+    for (i = 0; i < PCS_NP; ++i) {
+        out->T_evap_targ_plan_C[i] = c->T_targ_max_C;
+    }
+    out->dW_plan_kgps[0] = out->dW_bl_kgps;
+    out->status = status;
+    out->fallback = PCS_FALLBACK_HOLD;
+}
+
+int pcs_inject_solver_failure(pcs_workspace *ws, int n_steps)
+{
+#ifdef PCS_NO_FAULT_INJECTION
+    (void)ws;
+    (void)n_steps;
+    return -1;
+#else
+    if (ws == NULL || PCS_WS(ws)->magic != PCS_MAGIC) {
+        return -1;
+    }
+    PCS_WS(ws)->inject_fail = n_steps > 0 ? n_steps : 0;
+    return 0;
+#endif
+}
+
+int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out)
+{
+    pcs_ws *w;
+    pcs_real v[PCS_NV];
+    pcs_real cost = 0;
+    int iterations = 0;
+    int status;
+    int fallback = PCS_FALLBACK_NONE;
+    int valid;
+    if (out == NULL) {
+        return PCS_STATUS_NULL_ARGUMENT;
+    }
+    if (ws == NULL || meas == NULL || preview == NULL) {
+        hold_output(ws, meas, PCS_STATUS_NULL_ARGUMENT, out);
+        return PCS_STATUS_NULL_ARGUMENT;
+    }
+    w = PCS_WS(ws);
+    if (w->magic != PCS_MAGIC) {
+        hold_output(ws, meas, PCS_STATUS_NOT_INITIALISED, out);
+        return PCS_STATUS_NOT_INITIALISED;
+    }
+    w->stats.n_steps++;
+    w->qp_iter = 0;
+    shifted_plan(w, v);
+    if (!pcs_measurement_ok(meas)) {
+        status = PCS_STATUS_BAD_MEASUREMENT;
+        valid = 0;
+        pcs_backend_forget(w); /* the plan moves on without a solve */
+    } else if (!pcs_preview_ok(preview, &w->calib)) {
+        status = PCS_STATUS_BAD_PREVIEW;
+        valid = 0;
+        pcs_backend_forget(w);
+    } else {
+        valid = 1;
+        pcs_pack_step(w->p, meas, preview, w->T_targ_prev_C);
+#ifndef PCS_NO_FAULT_INJECTION
+        if (w->inject_fail > 0) {
+            w->inject_fail--;
+            pcs_backend_forget(w);
+            status = PCS_STATUS_SOLVER_FAILED; /* fault injection: the optimiser is not called */
+        } else
+#endif
+        {
+            status = pcs_backend_solve(w, v, &iterations, &cost);
+        }
+        if (status <= PCS_STATUS_ACCEPTABLE && !plan_ok(w, v, cost)) {
+            status = PCS_STATUS_SOLVER_FAILED;
+        }
+        if (status < 0 || status >= PCS_NSTATUS) {
+            status = PCS_STATUS_SOLVER_FAILED; /* a backend code outside the enum */
+        }
+    }
+    if (status > PCS_STATUS_ACCEPTABLE) {
+        w->stats.n_fallback++;
+        if (w->fallback_run < PCS_NP) {
+            w->fallback_run++;
+        }
+        if (w->have_plan && w->fallback_run < PCS_NP) {
+            fallback = PCS_FALLBACK_PLAN;
+            shifted_plan(w, v);
+        } else {
+            fallback = PCS_FALLBACK_SAFE_RULE;
+            safe_rule_plan(w, meas, v);
+        }
+    } else {
+        w->fallback_run = 0;
+    }
+    if (status >= 0 && status < PCS_NSTATUS) {
+        w->stats.status_count[status]++;
+    }
+    w->stats.last_status = status;
+    w->stats.last_iterations = iterations;
+    if (iterations > w->stats.max_iterations) {
+        w->stats.max_iterations = iterations;
+    }
+    write_output(w, meas, valid, v, status, fallback, iterations, cost, out);
+    return status;
+}
+
+size_t pcs_sizeof_workspace(void)
+{
+    return sizeof(pcs_workspace);
+}
+
+int pcs_sizeof_real(void)
+{
+    return (int)sizeof(pcs_real);
+}

@@ -1,0 +1,257 @@
+/*
+ * pcs_sqp.c - the ECU backend: fixed-iteration SQP with a condensed,
+ * dense QP solved by pcs_qp.c.  No allocation, no recursion, no I/O;
+ * every loop has a fixed cap, so the work per step is bounded.
+ *
+ * Each of the K = calib.sqp_iter iterations (K = 1: real-time iteration,
+ * warm-started from the shifted previous plan) evaluates the generated
+ * pcs_sqp_eval at the current plan v -- objective gradient, Gauss-Newton
+ * Hessian, constraints and their Jacobian -- and solves, in scaled
+ * variables x_j = d_j / D_j (D = dW_bl_max for blower moves, the target
+ * span for targets) plus one L-infinity slack s >= 0,
+ *
+ *   min  1/2 x'(D H D)x + (D grad)'x + soft_penalty s + 1/2 soft_l2 s^2
+ *   s.t. lbv - v <= D x <= ubv - v                      (hard: actuators, rates)
+ *        lbg <= g + Jg D x  (+/- s * g_scale)  <= ubg   (soft: states)
+ *
+ * then takes the full step v += D x.  K is a cap: the loop stops early once
+ * the scaled step is below pcs_sqp_step_tol (converged).  The state constraints are softened
+ * by the exact (L-infinity) penalty so every QP is feasible; the actuator
+ * and rate bounds stay hard.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "pcs_internal.h"
+#include "pcs_nlp_funcs.h"
+
+/* Relative Levenberg damping of the scaled Hessian (see build_qp). */
+#ifdef PCS_FLOAT
+#define PCS_SQP_LEVENBERG 1e-6f
+#define PCS_SQP_SLACK_TOL 1e-4f
+#else
+#define PCS_SQP_LEVENBERG 1e-9
+#define PCS_SQP_SLACK_TOL 1e-6
+#endif
+
+const char pcs_backend_id[] = "sqp";
+
+int pcs_backend_init(pcs_ws *ws)
+{
+    (void)ws;
+    return 0;
+}
+
+void pcs_backend_forget(pcs_ws *ws)
+{
+    ws->sqp.qp.n_warm = 0; /* the previous active set no longer fits the plan */
+}
+
+void pcs_backend_free(pcs_ws *ws)
+{
+    (void)ws;
+}
+
+pcs_qp_workspace *pcs_sqp_last_qp(pcs_workspace *ws)
+{
+    return ws != NULL ? &PCS_WS(ws)->sqp.qp : NULL;
+}
+
+static int eval_sqp(pcs_ws *ws, const pcs_real *v)
+{
+    ws->arg[0] = v;
+    ws->arg[1] = ws->p;
+    ws->res[0] = &ws->sqp.f;
+    ws->res[1] = ws->sqp.grad;
+    ws->res[2] = ws->sqp.H;
+    ws->res[3] = ws->sqp.g;
+    ws->res[4] = ws->sqp.jac;
+    return pcs_sqp_eval(ws->arg, ws->res, ws->iw, ws->w, 0);
+}
+
+/* Fill the QP of one SQP iteration at v (scaling D in ws->sqp.D).
+   sqp_jac holds the constraint Jacobian transposed (row i contiguous). */
+static void build_qp(pcs_ws *ws, const pcs_real *v)
+{
+    pcs_qp_workspace *qp = &ws->sqp.qp;
+    const pcs_real *D = ws->sqp.D;
+    const int n = PCS_QP_N, s_ix = PCS_NV;
+    int i, j, row = 0;
+    pcs_real hmax = 0;
+    for (j = 0; j < PCS_NV; ++j) {
+        const pcs_real *hj = ws->sqp.H + j * PCS_NV;
+        pcs_real *qj = qp->H + j * n;
+        for (i = 0; i < PCS_NV; ++i) {
+            qj[i] = D[i] * hj[i] * D[j];
+        }
+        hmax = qj[j] > hmax ? qj[j] : hmax;
+        qj[s_ix] = 0;
+        qp->H[s_ix * n + j] = 0;
+    }
+    /* Levenberg term: the move penalties give the scaled Hessian a curvature of
+       at least 2 min(rho_dW, rho_dT) along the flat direction of the paper's
+       cost; when that is below PCS_SQP_LEVENBERG * max diag (penalties 0 or
+       tiny: singular or too ill-conditioned for the precision), the missing
+       part is added to the diagonal.  It damps the step, not the solution.
+       With the default penalties it is 0. */
+    {
+        const double rho = ws->calib.rho_dW_W < ws->calib.rho_dT_W ? ws->calib.rho_dW_W : ws->calib.rho_dT_W;
+        const pcs_real need = PCS_SQP_LEVENBERG * hmax + PCS_SQP_LEVENBERG - (pcs_real)(2.0 * rho);
+        if (need > 0) {
+            for (j = 0; j < PCS_NV; ++j) {
+                qp->H[j * n + j] += need;
+            }
+        }
+    }
+    qp->H[s_ix * n + s_ix] = (pcs_real)ws->calib.soft_l2_W;
+    for (j = 0; j < PCS_NV; ++j) {
+        qp->g[j] = D[j] * ws->sqp.grad[j];
+        qp->lb[j] = (ws->lbv[j] - v[j]) / D[j];
+        qp->ub[j] = (ws->ubv[j] - v[j]) / D[j];
+    }
+    qp->g[s_ix] = (pcs_real)ws->calib.soft_penalty_W;
+    qp->lb[s_ix] = 0;
+    qp->ub[s_ix] = PCS_QP_INF;
+    /* one-sided soft rows: c'x >= b */
+    for (i = 0; i < 2 * PCS_NG; ++i) {
+        ws->sqp.row_of[i] = -1;
+    }
+    for (i = 0; i < PCS_NG; ++i) {
+        const pcs_real *jr = ws->sqp.jac + i * PCS_NV;
+        const int len = pcs_g_row_len[i]; /* structural: from the Jacobian's sparsity */
+        int side;
+        for (side = 0; side < 2; ++side) {
+            pcs_real bound = side == 0 ? ws->lbg[i] : ws->ubg[i];
+            pcs_real f = (pcs_real)((side == 0 ? 1.0 : -1.0) / pcs_g_scale[i]);
+            pcs_real *c;
+            if ((side == 0 && bound <= -(pcs_real)PCS_INF) || (side == 1 && bound >= (pcs_real)PCS_INF)) {
+                continue;
+            }
+            if (row >= PCS_QP_M1) {
+                return; /* cannot happen: PCS_QP_M1 counts the finite bounds */
+            }
+            c = qp->C + row * n;
+            for (j = 0; j < len; ++j) { /* columns len.. are never read (row_len) */
+                c[j] = f * jr[j] * D[j];
+            }
+            c[s_ix] = 1;
+            qp->row_len[row] = len;
+            ws->sqp.row_of[2 * i + side] = row;
+            ws->sqp.row_g[row] = i;
+            ws->sqp.row_side[row] = side;
+            qp->b[row] = f * (bound - ws->sqp.g[i]);
+            ++row;
+        }
+    }
+    for (; row < PCS_QP_M1; ++row) { /* unused rows (none for this problem) */
+        memset(qp->C + row * n, 0, sizeof(pcs_real) * (size_t)n);
+        qp->row_len[row] = 0;
+        qp->b[row] = -PCS_QP_INF;
+        ws->sqp.row_g[row] = -1;
+        ws->sqp.row_side[row] = 0;
+    }
+}
+
+/* The previous step's final active set, shifted one stage like the plan:
+   stage i's constraints become stage i-1's; stage 0's are dropped.  Used
+   as the first QP's warm start (the slack bound keeps its index). */
+static void shift_warm_set(pcs_ws *ws)
+{
+    pcs_qp_workspace *qp = &ws->sqp.qp;
+    const int n = PCS_QP_N;
+    int w, m = 0;
+    for (w = 0; w < qp->n_warm; ++w) {
+        const int p = qp->warm[w];
+        int q = -1;
+        if (p >= 0 && p < 2 * n) {
+            const int var = p % n, off = p - var;
+            if (var == PCS_NV) {
+                q = p;
+            } else if (var >= PCS_NU) {
+                q = off + var - PCS_NU;
+            }
+        } else if (p >= 2 * n && p < 2 * n + PCS_QP_M1) {
+            const int g = ws->sqp.row_g[p - 2 * n];
+            if (g >= 0 && g % PCS_NP != 0) {
+                const int r = ws->sqp.row_of[2 * (g - 1) + ws->sqp.row_side[p - 2 * n]];
+                q = r >= 0 ? 2 * n + r : -1;
+            }
+        }
+        if (q >= 0) {
+            qp->warm[m++] = q;
+        }
+    }
+    qp->n_warm = m;
+}
+
+int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
+{
+    const int K = (int)ws->calib.sqp_iter;
+    int it, j, converged = 0;
+    pcs_real f = 0, step;
+    for (j = 0; j < PCS_NV; ++j) {
+        ws->sqp.D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max_kgps : ws->calib.T_targ_max_C - ws->calib.T_targ_min_C);
+    }
+    *iterations = 0;
+    if (ws->have_plan) {
+        shift_warm_set(ws);
+    } else {
+        ws->sqp.qp.n_warm = 0; /* cold start: no previous active set */
+    }
+    for (it = 0; it < K && it < PCS_SQP_MAX_ITER; ++it) {
+        int rc;
+        if (eval_sqp(ws, v) != 0) {
+            return PCS_STATUS_SOLVER_FAILED;
+        }
+        /* NaN/Inf in the QP data would make comparisons false (a constraint
+           silently ignored).  Inputs are validated and |gamma| <= PCS_GAMMA_MAX
+           (pcs_init), so the polynomial model cannot overflow; a non-finite
+           objective is the sign that it did anyway. */
+        if (!isfinite(ws->sqp.f)) {
+            ws->sqp.qp.n_warm = 0;
+            return PCS_STATUS_SOLVER_FAILED;
+        }
+        build_qp(ws, v);
+        rc = pcs_qp_solve(&ws->sqp.qp, PCS_QP_MAX_ITER);
+        ws->qp_iter += ws->sqp.qp.iterations;
+        if (rc == PCS_QP_RC_MAX_ITER) {
+            ws->sqp.qp.n_warm = 0;
+            return PCS_STATUS_MAX_ITER;
+        }
+        if (rc != PCS_QP_RC_OK) {
+            ws->sqp.qp.n_warm = 0;
+            return PCS_STATUS_SOLVER_FAILED;
+        }
+        /* the next QP (next iteration or next step) starts from this active set */
+        for (j = 0; j < ws->sqp.qp.n_active; ++j) {
+            ws->sqp.qp.warm[j] = ws->sqp.qp.active[j];
+        }
+        ws->sqp.qp.n_warm = ws->sqp.qp.n_active;
+        step = 0;
+        for (j = 0; j < PCS_NV; ++j) {
+            pcs_real x = v[j] + ws->sqp.D[j] * ws->sqp.qp.x[j];
+            pcs_real a = ws->sqp.qp.x[j] < 0 ? -ws->sqp.qp.x[j] : ws->sqp.qp.x[j];
+            v[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
+            step = a > step ? a : step;
+        }
+        *iterations = it + 1;
+        converged = step < (pcs_real)pcs_sqp_step_tol;
+        if (converged) {
+            break; /* K is a cap, not a quota */
+        }
+    }
+    ws->arg[0] = v;
+    ws->arg[1] = ws->p;
+    ws->res[0] = &f;
+    if (pcs_nlp_f(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) {
+        return PCS_STATUS_SOLVER_FAILED;
+    }
+    *cost = f;
+    /* OK: the last step was below the tolerance and no state bound needed its
+       slack; ACCEPTABLE: the iteration cap K was reached first, or a state
+       bound is violated by the softened optimum (still a fresh solution). */
+    if (!converged || ws->sqp.qp.x[PCS_NV] > (pcs_real)PCS_SQP_SLACK_TOL) {
+        return PCS_STATUS_ACCEPTABLE;
+    }
+    return PCS_STATUS_OK;
+}

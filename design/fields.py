@@ -1,0 +1,420 @@
+"""The controller's interface, declared once: every calibration, measurement,
+preview, state and output field.
+
+Each :class:`Field` carries its name, C type, length, unit, doc, default (for
+calibrations), range (for measurements and previews) or consistency rules
+(for calibrations), its role, and whether it enters the NLP parameter vector.
+Everything else is rendered from this table:
+
+* the C records ``pcs_calibration``, ``pcs_measurement``, ``pcs_preview`` and
+  ``pcs_output``, the range and parameter-offset macros (``pcs_config.h``);
+* ``pcs_check_calibration``, the measurement and preview checks and the
+  parameter packing in C (``pcs_fields.c``);
+* the Python :func:`check_calibration`, :func:`pack_params` and
+  :func:`param_layout` below, and the bindings' cffi records and
+  :class:`~pcs.bindings.controller.StepResult`;
+* the FMU and A2L descriptions, when they come.
+
+A new calibration field is two edits: its row here and the place that uses it
+(a term in :mod:`pcs.design.nlp`, or a line of hand-written C).
+
+Naming convention (the whole project): a physical quantity's name ends in its
+unit -- ``_C`` degC, ``_K`` kelvin (a difference), ``_kgps`` kg/s, ``_W``
+watt, ``_s`` second, ``_kmh`` km/h, composite units as ``_W_K`` (W/K),
+``_J_kgK`` (J/(kg K)), ``_W_kW2`` (W per kW^2); dimensionless quantities
+(``COP``, ``beta``, ``gamma``, ``sqp_iter``) are bare.  The unit is also
+this table's ``unit`` column.  The name never changes along the step: the
+plant's ``Measurement.T_evap_C`` is the controller's ``T_evap_C`` is
+``pcs_measurement.T_evap_C`` is the log's ``meas["T_evap_C"]``.
+"""
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from pcs.design.presets import PAPER_GAMMA
+from pcs.errors import ProblemError
+
+__all__ = [
+    "Field", "Rule", "Ref", "RangeOf", "CALIBRATION", "MEASUREMENT", "STATE", "PREVIEW", "OUTPUT", "ROLES",
+    "FIELDS", "SIZES", "SQP_MAX_ITER", "CALIB_ABS_MAX", "GAMMA_MAX", "of_role", "field", "names", "length",
+    "defaults", "ranges", "param_layout", "param_offsets", "n_param", "check_calibration", "pack_params",
+    "table_digest",
+]
+
+CALIBRATION = "calibration"  #: runtime calibration (pcs_calibration), checked by pcs_init
+MEASUREMENT = "measurement"  #: what the controller measures each step (pcs_measurement)
+STATE = "state"              #: kept by the workspace between steps (no record; enters p)
+PREVIEW = "preview"          #: known over the horizon, stages 0..N_p (pcs_preview)
+OUTPUT = "output"            #: what a step returns (pcs_output)
+ROLES = (CALIBRATION, MEASUREMENT, STATE, PREVIEW, OUTPUT)
+
+#: Symbolic lengths: C macro and its value for a horizon N.
+SIZES = {"NGAMMA": ("PCS_NGAMMA", lambda N: 7), "NP": ("PCS_NP", lambda N: N),
+         "NPREV": ("PCS_NPREV", lambda N: N + 1)}
+
+#: Most SQP iterations a calibration may ask for (PCS_SQP_MAX_ITER).
+SQP_MAX_ITER = 20
+#: Magnitude limit of every calibration value (also keeps each inside float range).
+CALIB_ABS_MAX = 1e9
+#: Magnitude limit of gamma: the model cannot overflow over the horizon.
+GAMMA_MAX = 1e3
+
+
+@dataclass(frozen=True)
+class Ref:
+    """The value of another calibration field."""
+
+    name: str
+
+
+@dataclass(frozen=True)
+class RangeOf:
+    """One end (``"lo"`` or ``"hi"``) of a measurement or preview field's range."""
+
+    name: str
+    end: str
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A consistency rule ``value OP rhs``.
+
+    Attributes
+    ----------
+    op : {">", ">=", "<", "<="}
+    rhs : float, Ref or RangeOf
+    why : str
+        Words added to the error message (e.g. ``"freeze protection"``).
+    first : int
+        Preview rules: the first stage the rule applies to.
+    """
+
+    op: str
+    rhs: object
+    why: str = ""
+    first: int = 0
+
+
+@dataclass(frozen=True)
+class Field:
+    """One field of the controller's interface.
+
+    Attributes
+    ----------
+    name : str
+        Python and C name (unit suffix: see the module doc).
+    role : str
+        One of :data:`ROLES`.
+    unit : str
+        Unit text (``"degC"``, ``"kg/s"``, ``"-"``, ...).
+    doc : str
+        One line for the C comment, the docs and the A2L/FMU descriptions.
+    ctype : {"double", "int"}
+    length : int or str
+        1, or a key of :data:`SIZES`.
+    default : float or tuple
+        Calibration default (the paper's values).
+    range : (float, float) or None
+        Measurements and previews: the physically plausible range; a value
+        outside it (or not finite) is rejected by the C step.
+    rules : tuple of Rule
+        Calibration (and preview) consistency rules, checked in order.
+    abs_max : float
+        Calibration: magnitude limit (every calibration value is also finite).
+    integer : bool
+        Calibration: the value must be a whole number.
+    param : bool
+        Enters the NLP parameter vector p (:func:`param_layout`).
+    """
+
+    name: str
+    role: str
+    unit: str
+    doc: str
+    ctype: str = "double"
+    length: object = 1
+    default: object = None
+    range: tuple = None
+    rules: tuple = ()
+    abs_max: float = CALIB_ABS_MAX
+    integer: bool = False
+    param: bool = True
+
+
+def _cal(name, unit, default, doc, *rules, **kw):
+    return Field(name, CALIBRATION, unit, doc, default=default, rules=tuple(rules), **kw)
+
+
+def _meas(name, unit, lo, hi, doc, **kw):
+    return Field(name, MEASUREMENT, unit, doc, range=(lo, hi), **kw)
+
+
+def _prev(name, unit, lo, hi, doc, *rules):
+    return Field(name, PREVIEW, unit, doc, length="NPREV", range=(lo, hi), rules=tuple(rules))
+
+
+def _out(name, unit, doc, ctype="double", length=1):
+    return Field(name, OUTPUT, unit, doc, ctype=ctype, length=length, param=False)
+
+
+#: The table.  Order is the C struct order and, for ``param`` fields, the
+#: parameter-vector order within each role (measurement, state, preview,
+#: calibration).
+FIELDS = (
+    # -- runtime calibration (pcs_calibration; pcs_init checks the rules) ------------------
+    _cal("gamma", "-, s/kg, degC", PAPER_GAMMA,
+         "model parameters gamma1..gamma7 of eq. (1), (3) (g1, g5, g6 -; g2, g3 s/kg; g4, g7 degC)",
+         length="NGAMMA", abs_max=GAMMA_MAX),
+    _cal("c_p_J_kgK", "J/(kg K)", 1008.0, "specific heat of air", Rule(">", 0.0)),
+    _cal("alpha_W_kW2", "W/kW^2", 1e5, "DACP tracking weight: W of cost per kW^2 of tracking error",
+         Rule(">", 0.0)),
+    _cal("rho_dW_W", "W", 1.0, "move penalty on dW_bl: W per (dW_bl / dW_bl_max)^2", Rule(">=", 0.0)),
+    _cal("rho_dT_W", "W", 1.0, "move penalty on T_evap_targ changes: W per (change / target span)^2",
+         Rule(">=", 0.0)),
+    _cal("T_evap_min_C", "degC", 0.0, "lower bound of the predicted evaporator wall temperature"),
+    _cal("W_bl_min_kgps", "kg/s", 0.05, "lower bound of the blower air flow",
+         Rule(">=", 0.0), Rule("<=", Ref("W_bl_max_kgps"))),
+    _cal("W_bl_max_kgps", "kg/s", 0.15, "upper bound of the blower air flow",
+         Rule("<=", RangeOf("W_bl_kgps", "hi"))),
+    _cal("dW_bl_max_kgps", "kg/s", 0.05, "rate bound |dW_bl| per control step",
+         Rule(">", 0.0), Rule("<=", RangeOf("W_bl_kgps", "hi"))),
+    _cal("T_targ_min_C", "degC", 2.0, "lower bound of the evaporator target",
+         Rule(">", 0.0, "freeze protection"), Rule("<", Ref("T_targ_max_C"))),
+    _cal("T_targ_max_C", "degC", 10.0, "upper bound of the evaporator target",
+         Rule("<=", RangeOf("T_evap_C", "hi"))),
+    _cal("sqp_iter", "-", 4.0, "SQP iterations per step K, a cap (sqp backend)",
+         Rule(">=", 1.0), Rule("<=", float(SQP_MAX_ITER)), integer=True, param=False),
+    _cal("soft_penalty_W", "W", 1e6, "exact penalty on state-constraint violation, W per unit (sqp backend)",
+         Rule(">", 0.0), param=False),
+    _cal("soft_l2_W", "W", 100.0, "quadratic slack penalty, W per unit^2 (sqp backend)",
+         Rule(">", 0.0), param=False),
+    _cal("kappa_T_W_K", "W/K", 0.0,
+         "warm-coil incentive: W per K that a planned target sits below T_targ_max_C, per stage (0: the paper)",
+         Rule(">=", 0.0)),
+    # -- measurements (pcs_measurement) ----------------------------------------------------
+    _meas("T_evap_C", "degC", -30.0, 60.0, "measured evaporator wall temperature"),
+    _meas("W_bl_kgps", "kg/s", 0.0, 0.5, "measured blower air flow"),
+    _meas("T_cab_C", "degC", -40.0, 85.0, "cabin air temperature (held over the horizon)"),
+    _meas("T_amb_C", "degC", -40.0, 60.0, "ambient temperature"),
+    _meas("COP", "-", 0.2, 20.0, "A/C coefficient of performance estimate (held over the horizon)"),
+    # -- state kept by the workspace -------------------------------------------------------
+    Field("T_targ_prev_C", STATE, "degC", "evaporator target commanded at the previous step (move penalty)"),
+    # -- previews over the horizon, stages 0..N_p (pcs_preview) ----------------------------
+    _prev("P_targ_W", "W", -2000.0, 20000.0, "DACP target P_DACP,targ(i)"),
+    _prev("beta", "-", 0.0, 5.0, "target scaling beta(i)"),
+    _prev("T_evap_max_C", "degC", -30.0, 60.0, "upper bound of T_evap(i) (stages 1..N_p used)",
+          Rule(">=", Ref("T_evap_min_C"), "an empty state constraint set is infeasible", first=1)),
+    # -- what a step returns (pcs_output) --------------------------------------------------
+    _out("dW_bl_kgps", "kg/s", "command: blower flow increment"),
+    _out("T_evap_targ_C", "degC", "command: evaporator temperature target"),
+    _out("status", "-", "PCS_STATUS_*", ctype="int"),
+    _out("fallback", "-", "PCS_FALLBACK_*: which command of the fallback chain was returned", ctype="int"),
+    _out("iterations", "-", "optimiser iterations this step (SQP: iterations run, <= K)", ctype="int"),
+    _out("qp_iterations", "-", "QP active-set changes this step (sqp backend)", ctype="int"),
+    _out("cost_W", "W", "objective at the solution (with move penalties and kappa_T)"),
+    _out("paper_cost_W", "W", "the paper's objective along the returned plan"),
+    _out("dW_plan_kgps", "kg/s", "planned dW_bl(0..N_p-1)", length="NP"),
+    _out("T_evap_targ_plan_C", "degC", "planned T_evap_targ(0..N_p-1)", length="NP"),
+    _out("T_evap_pred_C", "degC", "predicted T_evap(0..N_p)", length="NPREV"),
+    _out("W_bl_pred_kgps", "kg/s", "predicted W_bl(0..N_p)", length="NPREV"),
+    _out("DACP_pred_W", "W", "predicted DACP(0..N_p)", length="NPREV"),
+)
+
+_BY_NAME = {f.name: f for f in FIELDS}
+
+
+def _self_check():
+    if len(_BY_NAME) != len(FIELDS):
+        raise ProblemError("design/fields.py: a field name is declared twice")
+    for f in FIELDS:
+        if f.role not in ROLES:
+            raise ProblemError(f"design/fields.py: field {f.name!r}: unknown role {f.role!r}")
+        if f.length != 1 and f.length not in SIZES:
+            raise ProblemError(f"design/fields.py: field {f.name!r}: unknown length {f.length!r}")
+        for r in f.rules:
+            ref = r.rhs.name if isinstance(r.rhs, (Ref, RangeOf)) else None
+            if ref is not None and ref not in _BY_NAME:
+                raise ProblemError(f"design/fields.py: field {f.name!r}: rule refers to unknown field {ref!r}")
+
+
+_self_check()
+
+
+def of_role(role):
+    """The fields of one role, in table order."""
+    return tuple(f for f in FIELDS if f.role == role)
+
+
+def field(name):
+    """The field called ``name``.
+
+    Raises
+    ------
+    KeyError
+        No such field.
+    """
+    return _BY_NAME[name]
+
+
+def names(role):
+    """Names of the fields of one role, in table order."""
+    return tuple(f.name for f in of_role(role))
+
+
+def length(f, N):
+    """Number of values of field ``f`` for horizon ``N``."""
+    return 1 if f.length == 1 else SIZES[f.length][1](N)
+
+
+def defaults():
+    """The calibration defaults (the paper's values), a dict in table order."""
+    return {f.name: (list(f.default) if f.length != 1 else f.default) for f in of_role(CALIBRATION)}
+
+
+def ranges():
+    """``{name: (lo, hi)}`` of every measurement and preview field."""
+    return {f.name: f.range for f in FIELDS if f.range is not None}
+
+
+def param_layout(N):
+    """Layout of the NLP parameter vector p: ((name, length), ...).
+
+    Order: measurements, state, previews, calibration (``param`` fields
+    only).  The C fills p in this order (``PCS_P_<NAME>`` offsets).
+    """
+    out = []
+    for role in (MEASUREMENT, STATE, PREVIEW, CALIBRATION):
+        out += [(f.name, length(f, N)) for f in of_role(role) if f.param]
+    return tuple(out)
+
+
+def param_offsets(N):
+    """``{name: (offset, length)}`` into p."""
+    off, out = 0, {}
+    for name, n in param_layout(N):
+        out[name] = (off, n)
+        off += n
+    return out
+
+
+def n_param(N):
+    """Length of the NLP parameter vector p."""
+    return sum(n for _, n in param_layout(N))
+
+
+def _is_number(v):
+    return not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating))
+
+
+def _rhs_value(rule, calib):
+    if isinstance(rule.rhs, Ref):
+        return calib[rule.rhs.name]
+    if isinstance(rule.rhs, RangeOf):
+        lo, hi = _BY_NAME[rule.rhs.name].range
+        return hi if rule.rhs.end == "hi" else lo
+    return rule.rhs
+
+
+def _rhs_text(rule, calib):
+    if isinstance(rule.rhs, Ref):
+        return f"{rule.rhs.name} = {calib[rule.rhs.name]!r}"
+    if isinstance(rule.rhs, RangeOf):
+        f = _BY_NAME[rule.rhs.name]
+        return f"{_rhs_value(rule, calib):g} {f.unit} (the {rule.rhs.end} end of {f.name}'s range)"
+    return f"{rule.rhs:g}"
+
+
+_OPS = {">": lambda a, b: a > b, ">=": lambda a, b: a >= b, "<": lambda a, b: a < b, "<=": lambda a, b: a <= b}
+
+
+def check_calibration(calib):
+    """Check a runtime calibration by the table's rules, as ``pcs_init`` does.
+
+    Two passes, in table order, as the generated C: every value finite and of
+    magnitude <= its ``abs_max``; then every rule (whole numbers included).
+
+    Parameters
+    ----------
+    calib : mapping
+        Every calibration field of the table (gamma a sequence of 7).
+
+    Raises
+    ------
+    ProblemError
+        Naming the field: unknown or missing, wrong length, non-finite or
+        huge, or a broken rule (with the rule and the value).
+    """
+    cal = of_role(CALIBRATION)
+    known = [f.name for f in cal]
+    unknown = sorted(set(calib) - set(known))
+    if unknown:
+        raise ProblemError(f"calibration field {unknown[0]!r}: unknown (fields: {', '.join(known)})")
+    for f in cal:
+        if f.name not in calib:
+            raise ProblemError(f"calibration field {f.name!r}: missing")
+        v = calib[f.name]
+        vals = list(v) if f.length != 1 else [v]
+        n = length(f, 0)
+        if len(vals) != n:
+            raise ProblemError(f"calibration field {f.name!r}: expected {n} values, got {len(vals)}")
+        for x in vals:
+            if not _is_number(x) or not math.isfinite(x) or abs(x) > f.abs_max:
+                raise ProblemError(f"calibration field {f.name!r}: {x!r} is not a finite number of magnitude "
+                                   f"<= {f.abs_max:g}")
+    for f in cal:
+        v = calib[f.name]
+        for r in f.rules:
+            if not _OPS[r.op](v, _rhs_value(r, calib)):
+                why = f" ({r.why})" if r.why else ""
+                raise ProblemError(f"calibration field {f.name!r} = {v!r}: must be {r.op} {_rhs_text(r, calib)}{why}")
+        if f.integer and not float(v).is_integer():
+            raise ProblemError(f"calibration field {f.name!r} = {v!r}: must be a whole number")
+
+
+def pack_params(N, calib, meas, preview, state):
+    """Assemble the NLP parameter vector p from named values.
+
+    Parameters
+    ----------
+    N : int
+        Horizon N_p.
+    calib, meas, preview, state : mapping
+        Values by field name (previews N+1 values each); extra keys are ignored.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Raises
+    ------
+    ProblemError
+        A field missing or of the wrong length (names it).
+    """
+    sources = {CALIBRATION: calib, MEASUREMENT: meas, PREVIEW: preview, STATE: state}
+    out = np.empty(n_param(N))
+    offsets = param_offsets(N)
+    for name, (off, n) in offsets.items():
+        src = sources[_BY_NAME[name].role]
+        if name not in src:
+            raise ProblemError(f"{_BY_NAME[name].role} field {name!r}: missing")
+        val = np.atleast_1d(np.asarray(src[name], dtype=float)).ravel()
+        if val.size != n:
+            raise ProblemError(f"{_BY_NAME[name].role} field {name!r}: expected {n} values, got {val.size}")
+        out[off:off + n] = val
+    return out
+
+
+def table_digest():
+    """SHA-256 of the table (part of the problem digest the generated C records)."""
+    rows = []
+    for f in FIELDS:
+        d = asdict(f)
+        d["rules"] = [asdict(r) | {"rhs": asdict(r.rhs) if isinstance(r.rhs, (Ref, RangeOf)) else r.rhs}
+                      for r in f.rules]
+        rows.append(d)
+    text = json.dumps(rows, sort_keys=True, separators=(",", ":"), default=list)
+    return hashlib.sha256(text.encode()).hexdigest()

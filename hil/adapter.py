@@ -1,0 +1,127 @@
+"""Sampling and hold between the 0.1 s plant and the controllers (do-mpc's loop glue).
+
+Shape of the loop (the plant never imports the controller; this module sits
+downstream of both)::
+
+    plant (0.1 s)  --Measurement-->  MpcAdapter  --meas, preview-->  Controller (cffi)
+          ^                                 |
+          +------- PlantCommand (ZOH, Ts) <-+
+
+:class:`MpcAdapter` is called at every plant step (so its estimator can
+average the sensors) and asks the controller for a command every control
+period ``Ts_s`` (the problem's), holding it in between.  The controller sees
+only what a vehicle ECU would: T_evap, W_bl, T_cab, T_amb, cabin RH (the
+anti-fog humidity sensor of automatic climate control; used only for the
+T̄_evap bound), vehicle speed and its preview, its own COP estimate, and the
+P_DACP,targ preview.  The names are the field table's all along: the plant's
+``Measurement.T_evap_C`` is the controller's ``T_evap_C`` is the log's.
+Commands to the plant: ``T_evap_targ_C`` as returned; blower command
+``W_bl_kgps + dW_bl_kgps`` with the measured flow (eq. 2).
+"""
+
+import math
+
+from pcs.design import fields as F
+from pcs.hil.estimator import CopEstimator, DacpBias
+from pcs.hil.faults import FaultInjector
+from pcs.hil.log import ControlLog
+from pcs.hil.preview import PreviewBuilder, dew_point_C
+from pcs.plant.benchmark import BenchmarkController
+from pcs.plant.params import DEFAULT_PARAMS
+from pcs.plant.plant import PlantCommand
+
+__all__ = ["MpcAdapter", "BenchmarkAdapter"]
+
+_SENSED = tuple(name for name in F.names(F.MEASUREMENT) if name != "COP")  # COP: the estimator's
+
+
+class MpcAdapter:
+    """Turns plant measurements into the controller's measurement and preview; holds its command.
+
+    Parameters
+    ----------
+    controller : pcs.bindings.controller.Controller
+        The PCS controller (any backend); its ``problem`` gives N and Ts.
+    p_targ_3s_W : numpy.ndarray
+        P_DACP,targ at t = 0, Ts, 2 Ts, ..., W.
+    beta_map : BetaMap or None
+        None: β = 1.
+    tbar : TbarPolicy
+    degradation : PreviewDegradation
+    plant_dt_s : float
+        Plant step, s.
+    bias_gain : float
+        Gain of the DACP model-error filter.
+    faults : FaultInjector, optional
+        Fault injection on the controller's side (sensors, preview, optimiser).
+    """
+
+    def __init__(self, controller, p_targ_3s_W, beta_map=None, tbar=None, degradation=None,
+                 plant_dt_s=DEFAULT_PARAMS.dt_s, bias_gain=0.5, faults=None):
+        problem = controller.problem
+        self.ctrl = controller
+        self.N = problem.N
+        self.Ts_s = problem.Ts_s
+        self.stride = int(round(self.Ts_s / plant_dt_s))
+        self.previews = PreviewBuilder(p_targ_3s_W, problem, self.stride, beta_map, tbar, degradation)
+        self.cop = CopEstimator()
+        self.bias = DacpBias(controller.calib["gamma"], controller.calib["c_p_J_kgK"], bias_gain)
+        self.faults = faults or FaultInjector(Ts_s=self.Ts_s)
+        self.log = ControlLog()
+        self.calls = 0
+        self.k = 0
+        self.cmd = None
+
+    def step(self, m, pv):
+        """Plant-rate call: accumulate the estimator's window; every Ts ask the controller, else hold."""
+        first = self.calls == 0
+        self.calls += 1
+        if not first:
+            self.cop.add(m)
+        if not first and (self.calls - 1) % self.stride != 0:
+            return self.cmd
+        cop = self.cop.update()
+        k = self.k
+        self.k += 1
+        t_s = k * self.Ts_s
+        m = self.faults.measurement(m, t_s, k)  # what the controller's sensors report
+        speeds = self.previews.speeds(pv)
+        beta = self.previews.beta(speeds)
+        bias = self.bias.update(m)
+        T_dew = dew_point_C(m.T_cab_C, m.RH_cab) if math.isfinite(m.T_cab_C) else math.nan
+        preview = self.previews.preview(k, beta, bias, m.T_evap_C, T_dew)
+        meas = {name: getattr(m, name) for name in _SENSED}
+        meas["COP"] = cop
+        self.faults.before_step(self.ctrl, t_s)
+        res = self.ctrl.step(meas, self.faults.preview(preview, t_s))
+        w_cmd = m.W_bl_kgps + res.dW_bl_kgps
+        self.cmd = PlantCommand(res.T_evap_targ_C, w_cmd)
+        self.log.record(t_s, meas=meas, preview=preview, result=res, W_bl_cmd_kgps=w_cmd, T_dew_cab_C=T_dew,
+                        speed_kmh=speeds[0], speed_preview_kmh=speeds, DACP_bias_W=bias,
+                        P_targ_bench_W=self.previews.target(k)[0])
+        return self.cmd
+
+
+class BenchmarkAdapter:
+    """The benchmark ATC (plant-rate) with its commands logged every control period.
+
+    The log holds the plant's measurement (its own COP), the command's
+    ``T_evap_targ_C`` and ``W_bl_cmd_kgps``, and the speed.
+    """
+
+    def __init__(self, Ts_s, plant_dt_s=DEFAULT_PARAMS.dt_s):
+        self.inner = BenchmarkController()
+        self.Ts_s = Ts_s
+        self.stride = int(round(Ts_s / plant_dt_s))
+        self.calls = 0
+        self.log = ControlLog()
+
+    def step(self, m, pv):
+        cmd = self.inner.step(m, pv)
+        if self.calls % self.stride == 0:
+            self.log.record(self.calls // self.stride * self.Ts_s,
+                            meas={name: getattr(m, name) for name in F.names(F.MEASUREMENT)},
+                            result=cmd, W_bl_cmd_kgps=cmd.W_bl_cmd_kgps,
+                            speed_kmh=pv.speed_kmh[0] if len(pv.speed_kmh) else 0.0)
+        self.calls += 1
+        return cmd

@@ -1,0 +1,148 @@
+"""Record a closed loop's controller inputs for the C replay driver, and
+count instructions per control step under valgrind's callgrind.
+
+The recording is the simplified-model closed loop (``pcs.simple_loop``) run
+with a reference controller; the file holds, per control step, the
+measurement, the previews and the reference's command and predicted DACP,
+so ``pcs_replay_<backend>`` can replay the same inputs through any compiled
+backend and check it against the reference (``c_generated``'s golden test
+data is written the same way).
+"""
+
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from pcs.bindings.controller import library_path
+from pcs.design import fields as F
+from pcs.errors import BuildError
+from pcs.paths import build_dir
+from pcs.eval.simple_loop import Scenario, run_simple_loop
+
+__all__ = ["record_loop", "write_replay", "callgrind_per_step", "replay_times_ns", "static_footprint", "MCU_HZ"]
+
+#: Clock of the single-issue MCU core used for the time estimate, Hz.
+MCU_HZ = 300e6
+
+
+class _Recorder:
+    """Wraps a controller and records what it is fed and what it returns."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.N = inner.N
+        self.problem = inner.problem
+        self.rows = []
+
+    def step(self, meas, preview):
+        res = self.inner.step(meas, preview)
+        m = [getattr(meas, name) for name in F.names(F.MEASUREMENT)]  # the order pcs_replay.c reads
+        pv = [x for name in F.names(F.PREVIEW) for x in preview[name]]
+        self.rows.append((m + pv, (res.dW_bl_kgps, res.T_evap_targ_C, float(res.DACP_pred_W[1]))))
+        return res
+
+
+def record_loop(controller, n_steps=240):
+    """Run the simplified-model loop, return [(inputs, expected)] per step.
+
+    The first row is ``("#calib", gamma)``: the replay re-initialises the C
+    controller with that gamma, so it replays the recorded controller.
+    """
+    rec = _Recorder(controller)
+    rec.rows.append(("#calib", tuple(controller.calib["gamma"])))
+    scenario = Scenario.for_steps(n_steps)
+    run_simple_loop(rec, controller.calib["gamma"], scenario, n_steps=n_steps)
+    return rec.rows
+
+
+def write_replay(rows, path, with_expected=True):
+    """Write a replay file (see ``codegen/c/pcs_replay.c`` for the format)."""
+    with open(path, "w") as fh:
+        fh.write("# pcs replay: T_evap W_bl T_cab T_amb COP P_targ[N+1] beta[N+1] T_evap_max[N+1]"
+                 " [dW_bl T_evap_targ DACP_pred1]\n")
+        for inputs, expected in rows:
+            if inputs == "#calib":
+                fh.write("#calib " + " ".join(repr(float(g)) for g in expected) + "\n")
+                continue
+            vals = list(inputs) + (list(expected) if with_expected else [])
+            fh.write(" ".join(repr(float(v)) for v in vals) + "\n")
+
+
+def _replay_exe(backend):
+    exe = build_dir() / "tests" / "c" / f"pcs_{backend.replace('-', '_')}_replay"
+    if not exe.exists():
+        raise BuildError(f"{exe} not found: run `pcs build`")
+    return exe
+
+
+def callgrind_per_step(backend, replay_file, sqp_iter=None):
+    """Instructions executed inside ``pcs_step`` for every replayed step.
+
+    Runs the replay driver under ``valgrind --tool=callgrind`` collecting
+    only inside ``pcs_step`` and dumping after each call.  Instruction
+    counts do not depend on machine load.
+
+    Returns
+    -------
+    numpy.ndarray of int
+        Instructions per control step.
+    """
+    if shutil.which("valgrind") is None:
+        raise BuildError("valgrind not found (Debian package 'valgrind')")
+    exe = _replay_exe(backend)
+    with tempfile.TemporaryDirectory(prefix="pcs-cg-") as tmp:
+        out = Path(tmp) / "cg.out"
+        cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", "--toggle-collect=pcs_step",
+               "--dump-after=pcs_step", "--dump-instr=no", "--compress-strings=no", str(exe), str(replay_file)]
+        if sqp_iter is not None:
+            cmd.append(str(float(sqp_iter)))
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode not in (0, 1):
+            raise BuildError(f"callgrind failed: {proc.stderr[-2000:]}")
+        counts = []
+        for f in sorted(Path(tmp).glob("cg.out.*"), key=lambda p: int(p.name.rsplit(".", 1)[1])):
+            m = re.search(r"^(?:summary|totals):\s+(\d+)", f.read_text(), re.M)
+            if m:
+                counts.append(int(m.group(1)))
+    return np.asarray(counts, dtype=np.int64)
+
+
+def replay_times_ns(backend, replay_file, repeats=5, sqp_iter=None):
+    """Wall time of ``pcs_step`` per replayed step, measured in C.
+
+    The replay driver times each call with ``CLOCK_MONOTONIC``; it is run
+    ``repeats`` times and the per-step minimum is kept, which removes the
+    interference of other processes on a shared machine (it estimates the
+    execution time, not the scheduling jitter).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        Per step: minimum over repeats, and the raw times of the first run, ns.
+    """
+    exe = _replay_exe(backend)
+    runs = []
+    for _ in range(repeats):
+        cmd = [str(exe), str(replay_file)] + ([str(float(sqp_iter))] if sqp_iter is not None else [])
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode not in (0, 1):
+            raise BuildError(f"{exe} failed: {proc.stderr[-2000:]}")
+        runs.append([int(line.split()[7]) for line in proc.stdout.splitlines()])
+    arr = np.asarray(runs, dtype=np.int64)
+    return arr.min(axis=0), arr[0]
+
+
+def static_footprint(backend):
+    """``size`` of the controller library: .text, .data, .bss in bytes."""
+    lib = library_path(backend)
+    proc = subprocess.run(["size", "-A", str(lib)], capture_output=True, text=True, check=True)
+    sizes = {}
+    for line in proc.stdout.splitlines():
+        parts = line.split()
+        if len(parts) >= 2 and parts[0] in (".text", ".data", ".bss", ".rodata"):
+            sizes[parts[0].lstrip(".")] = int(parts[1])
+    return sizes

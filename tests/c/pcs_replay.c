@@ -1,0 +1,110 @@
+/*
+ * pcs_replay.c - replays recorded controller inputs through pcs_step.
+ *
+ * Usage: pcs_replay_<backend> FILE [SQP_ITER]
+ *
+ * FILE is text written by Python (pcs.replay): one control step per line,
+ *   T_evap W_bl T_cab T_amb COP P_targ[NPREV] beta[NPREV] T_evap_max[NPREV]
+ *   [dW_bl_expected T_evap_targ_expected DACP1_expected]
+ * Lines starting with '#' are comments, except "#calib g1 .. g7", which
+ * sets gamma and re-initialises the controller before the next data line.  For each step it prints
+ *   k status iterations qp_iterations dW_bl T_evap_targ DACP_pred[1] ns
+ * where ns is the wall time of pcs_step (CLOCK_MONOTONIC).  With expected
+ * values present it checks |dW_bl - e| <= 1e-3 * (2 dW_bl_max) and
+ * |DACP_pred[1] - e| <= 1 W and exits 1 on any mismatch or any command
+ * outside its bounds.  Used by `pcs bench --instructions` (callgrind,
+ * --toggle-collect=pcs_step) and by the C golden test.
+ */
+#define _POSIX_C_SOURCE 199309L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+#include "pcs_mpc.h"
+
+int main(int argc, char **argv)
+{
+    static pcs_workspace ws;
+    pcs_calibration calib;
+    pcs_measurement m;
+    pcs_preview pv;
+    pcs_output out;
+    FILE *fh;
+    static char line[16384];
+    int k = 0, bad = 0, need_init = 1;
+    if (argc < 2) {
+        fprintf(stderr, "usage: %s FILE [SQP_ITER]\n", argv[0]);
+        return 2;
+    }
+    fh = fopen(argv[1], "r");
+    if (fh == NULL) {
+        fprintf(stderr, "%s: cannot open %s\n", argv[0], argv[1]);
+        return 2;
+    }
+    pcs_default_calibration(&calib);
+    if (argc > 2) {
+        calib.sqp_iter = atof(argv[2]);
+    }
+    /* optional calibration line: "#calib gamma1..gamma7" */
+    while (fgets(line, sizeof line, fh) != NULL) {
+        double vals[3 * PCS_NPREV + 8];
+        const int need = 5 + 3 * PCS_NPREV;
+        int n, i, pos = 0, used;
+        struct timespec t0, t1;
+        char *p = line;
+        if (line[0] == '#') {
+            if (sscanf(line, "#calib %lf %lf %lf %lf %lf %lf %lf", &calib.gamma[0], &calib.gamma[1],
+                       &calib.gamma[2], &calib.gamma[3], &calib.gamma[4], &calib.gamma[5],
+                       &calib.gamma[6]) == 7) {
+                need_init = 1; /* (re-)initialise before the next data line */
+            }
+            continue;
+        }
+        for (n = 0; n < need + 3; ++n) {
+            if (sscanf(p, "%lf%n", &vals[n], &used) != 1) {
+                break;
+            }
+            p += used;
+        }
+        if (n < need) {
+            continue;
+        }
+        if (need_init) {
+            if (pcs_init(&ws, &calib) != PCS_STATUS_OK) {
+                fprintf(stderr, "pcs_init failed\n");
+                return 2;
+            }
+            need_init = 0;
+        }
+        m.T_evap_C = vals[pos++];
+        m.W_bl_kgps = vals[pos++];
+        m.T_cab_C = vals[pos++];
+        m.T_amb_C = vals[pos++];
+        m.COP = vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.P_targ_W[i] = vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.beta[i] = vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.T_evap_max_C[i] = vals[pos++];
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        pcs_step(&ws, &m, &pv, &out);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        printf("%d %d %d %d %.17g %.17g %.17g %ld\n", k, out.status, out.iterations, out.qp_iterations, out.dW_bl_kgps,
+               out.T_evap_targ_C, out.DACP_pred_W[1],
+               (long)((t1.tv_sec - t0.tv_sec) * 1000000000L + (t1.tv_nsec - t0.tv_nsec)));
+        if (!isfinite(out.dW_bl_kgps) || fabs(out.dW_bl_kgps) > calib.dW_bl_max_kgps || out.T_evap_targ_C < calib.T_targ_min_C ||
+            out.T_evap_targ_C > calib.T_targ_max_C) {
+            bad++;
+        }
+        if (n >= need + 3) {
+            if (fabs(out.dW_bl_kgps - vals[need]) > 1e-3 * 2 * calib.dW_bl_max_kgps || fabs(out.DACP_pred_W[1] - vals[need + 2]) > 1.0) {
+                fprintf(stderr, "step %d: dW_bl %g (expected %g), DACP %g (expected %g)\n", k, out.dW_bl_kgps, vals[need],
+                        out.DACP_pred_W[1], vals[need + 2]);
+                bad++;
+            }
+        }
+        k++;
+    }
+    fclose(fh);
+    pcs_free(&ws);
+    return bad == 0 ? 0 : 1;
+}
