@@ -36,22 +36,22 @@ __all__ = [
 CP_AIR = 1008.0
 
 
-def t_evap_next(gamma, t_evap, w_bl, dw_bl, t_evap_targ, t_amb):
+def t_evap_next(gamma, T_evap_C, W_bl_kgps, dW_bl_kgps, T_evap_targ_C, T_amb_C):
     """Evaporator wall temperature one sample (3 s) later, eq. (1).
 
     Parameters
     ----------
     gamma : sequence of 7
         Model parameters g1..g7 (only g1..g4 are used here).
-    t_evap : float or symbol
+    T_evap_C : float or symbol
         Evaporator wall temperature at k, degC.
-    w_bl : float or symbol
+    W_bl_kgps : float or symbol
         Blower air mass flow at k, kg/s.
-    dw_bl : float or symbol
+    dW_bl_kgps : float or symbol
         Blower flow increment applied at k, kg/s.
-    t_evap_targ : float or symbol
+    T_evap_targ_C : float or symbol
         Evaporator temperature target at k, degC.
-    t_amb : float or symbol
+    T_amb_C : float or symbol
         Ambient temperature, degC.
 
     Returns
@@ -61,60 +61,60 @@ def t_evap_next(gamma, t_evap, w_bl, dw_bl, t_evap_targ, t_amb):
     """
     g1, g2, g3, g4 = gamma[0], gamma[1], gamma[2], gamma[3]
     return (
-        t_evap
-        + g1 * (t_evap - t_evap_targ)
-        + g2 * (t_evap - t_amb) * w_bl
-        + g3 * (t_evap - t_amb) * dw_bl
+        T_evap_C
+        + g1 * (T_evap_C - T_evap_targ_C)
+        + g2 * (T_evap_C - T_amb_C) * W_bl_kgps
+        + g3 * (T_evap_C - T_amb_C) * dW_bl_kgps
         + g4
     )
 
 
-def w_bl_next(w_bl, dw_bl):
+def w_bl_next(W_bl_kgps, dW_bl_kgps):
     """Blower air flow one sample later, eq. (2), kg/s."""
-    return w_bl + dw_bl
+    return W_bl_kgps + dW_bl_kgps
 
 
-def t_discharge(gamma, t_evap, t_cab):
+def t_discharge(gamma, T_evap_C, T_cab_C):
     """Discharge air temperature, eq. (3), degC."""
-    return gamma[4] * t_evap + gamma[5] * t_cab + gamma[6]
+    return gamma[4] * T_evap_C + gamma[5] * T_cab_C + gamma[6]
 
 
-def dacp(gamma, t_evap, w_bl, t_cab, c_p=CP_AIR):
+def dacp(gamma, T_evap_C, W_bl_kgps, T_cab_C, c_p_J_kgK=CP_AIR):
     """Discharge air cooling power, eq. (0) with eq. (3), W.
 
     Parameters
     ----------
     gamma : sequence of 7
         Model parameters.
-    t_evap : float or symbol
+    T_evap_C : float or symbol
         Evaporator wall temperature, degC.
-    w_bl : float or symbol
+    W_bl_kgps : float or symbol
         Blower air mass flow, kg/s.
-    t_cab : float or symbol
+    T_cab_C : float or symbol
         Cabin air temperature, degC.
-    c_p : float or symbol
+    c_p_J_kgK : float or symbol
         Specific heat of air, J/(kg K).
     """
-    return c_p * (t_cab - t_discharge(gamma, t_evap, t_cab)) * w_bl
+    return c_p_J_kgK * (T_cab_C - t_discharge(gamma, T_evap_C, T_cab_C)) * W_bl_kgps
 
 
-def p_comp(p_dacp, cop):
+def p_comp(P_DACP_W, COP):
     """Compressor electric power estimate, eq. (4): P_DACP / COP, W."""
-    return p_dacp / cop
+    return P_DACP_W / COP
 
 
-def simulate(gamma, t_evap0, w_bl0, dw_bl, t_evap_targ, t_amb):
+def simulate(gamma, T_evap0_C, W_bl0_kgps, dW_bl_kgps, T_evap_targ_C, T_amb_C):
     """Roll eq. (1)-(2) forward over a sequence of inputs (numpy or CasADi).
 
     Parameters
     ----------
     gamma : sequence of 7
         Model parameters.
-    t_evap0, w_bl0 : float or symbol
+    T_evap0_C, W_bl0_kgps : float or symbol
         Initial state, degC and kg/s.
-    dw_bl, t_evap_targ : sequence of length N
+    dW_bl_kgps, T_evap_targ_C : sequence of length N
         Inputs, kg/s and degC.
-    t_amb : float or symbol
+    T_amb_C : float or symbol
         Ambient temperature, degC.
 
     Returns
@@ -122,14 +122,14 @@ def simulate(gamma, t_evap0, w_bl0, dw_bl, t_evap_targ, t_amb):
     (list, list)
         T_evap(0..N) and W_bl(0..N), N+1 entries each.
     """
-    t_evap, w_bl = [t_evap0], [w_bl0]
-    for i in range(len(dw_bl)):
-        t_evap.append(t_evap_next(gamma, t_evap[i], w_bl[i], dw_bl[i], t_evap_targ[i], t_amb))
-        w_bl.append(w_bl_next(w_bl[i], dw_bl[i]))
-    return t_evap, w_bl
+    T_evap_C, W_bl_kgps = [T_evap0_C], [W_bl0_kgps]
+    for i in range(len(dW_bl_kgps)):
+        T_evap_C.append(t_evap_next(gamma, T_evap_C[i], W_bl_kgps[i], dW_bl_kgps[i], T_evap_targ_C[i], T_amb_C))
+        W_bl_kgps.append(w_bl_next(W_bl_kgps[i], dW_bl_kgps[i]))
+    return T_evap_C, W_bl_kgps
 
 
-def regressors_dtevap(t_evap, w_bl, dw_bl, t_evap_targ, t_amb):
+def regressors_dtevap(T_evap_C, W_bl_kgps, dW_bl_kgps, T_evap_targ_C, T_amb_C):
     """Regressor row of eq. (1) for least squares: dT_evap = phi . [g1..g4].
 
     Returns
@@ -138,13 +138,13 @@ def regressors_dtevap(t_evap, w_bl, dw_bl, t_evap_targ, t_amb):
         (T_evap - T_targ, (T_evap - T_amb) W_bl, (T_evap - T_amb) dW_bl, 1).
     """
     return (
-        t_evap - t_evap_targ,
-        (t_evap - t_amb) * w_bl,
-        (t_evap - t_amb) * dw_bl,
-        1.0 + 0.0 * t_evap,
+        T_evap_C - T_evap_targ_C,
+        (T_evap_C - T_amb_C) * W_bl_kgps,
+        (T_evap_C - T_amb_C) * dW_bl_kgps,
+        1.0 + 0.0 * T_evap_C,
     )
 
 
-def regressors_tdischarge(t_evap, t_cab):
+def regressors_tdischarge(T_evap_C, T_cab_C):
     """Regressor row of eq. (3): T_discharge = phi . [g5, g6, g7]."""
-    return (t_evap, t_cab, 1.0 + 0.0 * t_evap)
+    return (T_evap_C, T_cab_C, 1.0 + 0.0 * T_evap_C)

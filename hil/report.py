@@ -442,7 +442,8 @@ def write_report(summary, figures, path, notes=""):
                      f"**{'yes' if ok_t else 'no'}** ({x['T_cab_final_above_benchmark_C']:+.2f} K).")
     lines += ["", "## Figures", ""]
     caps = {"fig8": "Fig. 8 — key control variables vs benchmark", "fig9": "Fig. 9 — β vs speed",
-            "fig10": "Fig. 10 — energies and temperatures", "fig11": "Fig. 11 — solve time vs the 3 s budget"}
+            "fig10": "Fig. 10 — energies and temperatures",
+            "fig11": f"Fig. 11 — solve time vs the {s['control_period_s']:g} s budget"}
     for key, fname in figures.items():
         lines += [f"![{caps[key]}]({fname})", "", f"*{caps[key]}*", ""]
     lines += ["## Settings", "", "```json", json.dumps(s["settings"], indent=2, default=str), "```", ""]

@@ -158,10 +158,10 @@ def samples(run, params=DEFAULT_PARAMS):
     Returns
     -------
     dict of numpy.ndarray
-        ``T_evap`` (degC), ``W_bl`` (kg/s, measured), ``dW_bl`` (command
-        minus measured flow at k, kg/s), ``T_targ`` (degC), ``T_amb``
-        (degC), ``T_cab``, ``T_dis`` (degC), ``at_limit`` (bool per
-        sample: compressor or blower at a limit during the sample).
+        ``t_s``, ``T_evap_C``, ``W_bl_kgps`` (measured), ``dW_bl_kgps``
+        (command minus measured flow at k), ``T_evap_targ_C``, ``T_amb_C``,
+        ``T_cab_C``, ``T_discharge_C``, ``at_limit`` (bool per sample:
+        compressor or blower at a limit during the sample).
     """
     ts = run["ts"]
     stride = int(round(TS_S / params.dt_s))
@@ -174,27 +174,27 @@ def samples(run, params=DEFAULT_PARAMS):
                 | (ts["T_evap_targ_cmd_C"] < params.T_targ_min_C) | (ts["T_evap_targ_cmd_C"] > params.T_targ_max_C))
     at_limit = lim_fine[: n * stride].reshape(n, stride).any(axis=1)
     return {
-        "t": ts["t_s"][idx],
-        "T_evap": ts["T_evap_C"][idx],
-        "W_bl": ts["W_bl_kgps"][idx],
-        "dW_bl": ts["W_bl_cmd_kgps"][idx] - ts["W_bl_kgps"][idx],
-        "T_targ": ts["T_evap_targ_C"][idx],
-        "T_amb": ts["T_amb_C"][idx],
-        "T_cab": ts["T_cab_C"][idx],
-        "T_dis": ts["T_discharge_C"][idx],
+        "t_s": ts["t_s"][idx],
+        "T_evap_C": ts["T_evap_C"][idx],
+        "W_bl_kgps": ts["W_bl_kgps"][idx],
+        "dW_bl_kgps": ts["W_bl_cmd_kgps"][idx] - ts["W_bl_kgps"][idx],
+        "T_evap_targ_C": ts["T_evap_targ_C"][idx],
+        "T_amb_C": ts["T_amb_C"][idx],
+        "T_cab_C": ts["T_cab_C"][idx],
+        "T_discharge_C": ts["T_discharge_C"][idx],
         "at_limit": at_limit,
     }
 
 
 def _design(s, skip):
     """Regression matrices of eq. (1) and (3) from 3-s samples (drop ``skip`` warm-up samples)."""
-    sl = slice(skip, len(s["t"]) - 1)
-    phi1 = np.column_stack(model.regressors_dtevap(s["T_evap"][sl], s["W_bl"][sl], s["dW_bl"][sl],
-                                                   s["T_targ"][sl], s["T_amb"][sl]))
-    y1 = s["T_evap"][skip + 1:] - s["T_evap"][sl]
-    sl3 = slice(skip, len(s["t"]))
-    phi3 = np.column_stack(model.regressors_tdischarge(s["T_evap"][sl3], s["T_cab"][sl3]))
-    y3 = s["T_dis"][sl3]
+    sl = slice(skip, len(s["t_s"]) - 1)
+    phi1 = np.column_stack(model.regressors_dtevap(s["T_evap_C"][sl], s["W_bl_kgps"][sl], s["dW_bl_kgps"][sl],
+                                                   s["T_evap_targ_C"][sl], s["T_amb_C"][sl]))
+    y1 = s["T_evap_C"][skip + 1:] - s["T_evap_C"][sl]
+    sl3 = slice(skip, len(s["t_s"]))
+    phi3 = np.column_stack(model.regressors_tdischarge(s["T_evap_C"][sl3], s["T_cab_C"][sl3]))
+    y3 = s["T_discharge_C"][sl3]
     return phi1, y1, phi3, y3
 
 
@@ -221,23 +221,25 @@ def metrics(gamma, s, skip=20):
     -------
     dict
         ``r2_dTevap``, ``nrmse_dTevap``, ``r2_Tdischarge``, ``nrmse_Tdischarge``,
-        ``freerun_rmse_Tevap_K``, and the arrays ``pred_dTevap``,
-        ``meas_dTevap``, ``pred_Tdis``, ``meas_Tdis``, ``freerun_Tevap``.
+        ``freerun_rmse_Tevap_K``, and the arrays ``pred_dT_evap_K``,
+        ``meas_dT_evap_K``, ``pred_T_discharge_C``, ``meas_T_discharge_C``,
+        ``freerun_T_evap_C``, ``t_s``.
     """
     phi1, y1, phi3, y3 = _design(s, skip)
     g = np.asarray(gamma)
     p1 = phi1 @ g[:4]
     p3 = phi3 @ g[4:]
-    n = len(s["t"])
-    te_sim, _ = model.simulate(gamma, s["T_evap"][skip], s["W_bl"][skip], s["dW_bl"][skip:n - 1],
-                               s["T_targ"][skip:n - 1], float(s["T_amb"][0]))
+    n = len(s["t_s"])
+    te_sim, _ = model.simulate(gamma, s["T_evap_C"][skip], s["W_bl_kgps"][skip], s["dW_bl_kgps"][skip:n - 1],
+                               s["T_evap_targ_C"][skip:n - 1], float(s["T_amb_C"][0]))
     te_sim = np.array([float(x) for x in te_sim])
     return {
         "r2_dTevap": _r2(y1, p1), "nrmse_dTevap": _nrmse(y1, p1),
         "r2_Tdischarge": _r2(y3, p3), "nrmse_Tdischarge": _nrmse(y3, p3),
-        "freerun_rmse_Tevap_K": float(np.sqrt(np.mean((te_sim - s["T_evap"][skip:]) ** 2))),
-        "pred_dTevap": p1, "meas_dTevap": y1, "pred_Tdis": p3, "meas_Tdis": y3, "freerun_Tevap": te_sim,
-        "t": s["t"][skip:],
+        "freerun_rmse_Tevap_K": float(np.sqrt(np.mean((te_sim - s["T_evap_C"][skip:]) ** 2))),
+        "pred_dT_evap_K": p1, "meas_dT_evap_K": y1, "pred_T_discharge_C": p3, "meas_T_discharge_C": y3,
+        "freerun_T_evap_C": te_sim,
+        "t_s": s["t_s"][skip:],
     }
 
 
@@ -262,7 +264,7 @@ def identify(params=DEFAULT_PARAMS, ident_s=3600.0, valid_s=1800.0, seed_ident=1
     m_va = metrics(gamma, s_va)
     m_id = metrics(gamma, s_id)
     at = np.concatenate([s_id["at_limit"], s_va["at_limit"]])
-    tcab = np.concatenate([s_id["T_cab"], s_va["T_cab"]])
+    tcab = np.concatenate([s_id["T_cab_C"], s_va["T_cab_C"]])
     return {
         "gamma": list(gamma),
         "r2_dTevap": m_va["r2_dTevap"], "nrmse_dTevap": m_va["nrmse_dTevap"],

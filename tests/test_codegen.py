@@ -77,3 +77,20 @@ def test_ipopt_driver_compiles_against_both_ipopt_c_apis():
     for inc in ("/usr/include/coin", inc314):
         proc = subprocess.run(flags + [f"-I{inc}", src], capture_output=True, text=True)
         assert proc.returncode == 0, (inc, proc.stderr)
+
+
+def test_workspace_storage_holds_the_private_state_tightly(tmp_path):
+    """PCS_WORKSPACE_BYTES (pcs_config.h) bounds sizeof(pcs_ws) (src/pcs_internal.h) with < 2 % slack."""
+    probe = tmp_path / "probe.c"
+    probe.write_text('#include <stdio.h>\n#include "pcs_internal.h"\n'
+                     'int main(void) { printf("%zu %zu %d\\n", sizeof(pcs_ws), sizeof(pcs_workspace), '
+                     'PCS_WORKSPACE_BYTES); return 0; }\n')
+    inc = [f"-I{c_generated_dir() / 'include'}", f"-I{c_generated_dir() / 'src'}"]
+    for flags in ([], ["-DPCS_FLOAT"]):
+        exe = tmp_path / "probe"
+        subprocess.run(["gcc", "-std=c99", *flags, *inc, str(probe), "-o", str(exe)], check=True)
+        used, storage, declared = (int(x) for x in subprocess.run([str(exe)], capture_output=True,
+                                                                   text=True, check=True).stdout.split())
+        assert storage == declared and used <= declared
+        if not flags:
+            assert declared - used < 0.02 * declared, (used, declared)

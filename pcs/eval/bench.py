@@ -20,10 +20,8 @@ import numpy as np
 from pcs.bindings.controller import BACKENDS, Controller, library_path
 from pcs.eval.simple_loop import Scenario, run_simple_loop
 
-__all__ = ["run_bench", "record_reference", "run_instructions", "run_c_timing", "available_backends", "format_table", "BUDGET_S"]
+__all__ = ["run_bench", "record_reference", "run_instructions", "run_c_timing", "available_backends", "format_table"]
 
-#: The control period, s: the budget of one step.
-BUDGET_S = 3.0
 #: The Python reference backend: the denominator of the ratios.
 REFERENCE = "casadi"
 
@@ -33,7 +31,7 @@ def available_backends():
     return [b for b in BACKENDS if b == "casadi" or library_path(b).exists()]
 
 
-def _stats(t_us, statuses):
+def _stats(t_us, statuses, budget_s):
     t = np.asarray(t_us)
     st = np.asarray(statuses)
     return {
@@ -41,7 +39,7 @@ def _stats(t_us, statuses):
         "p99_us": float(np.percentile(t, 99)),
         "max_us": float(t.max()),
         "n_steps": int(t.size),
-        "worst_frac_of_budget": float(t.max() / 1e6 / BUDGET_S),
+        "worst_frac_of_budget": float(t.max() / 1e6 / budget_s),
         "statuses": {str(s): int((st == s).sum()) for s in np.unique(st)},
     }
 
@@ -73,7 +71,7 @@ def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True):
     problem = problem or MpcProblem()
     backends = list(backends or available_backends())
     scenario = Scenario.for_steps(n_steps)
-    out = {"budget_s": BUDGET_S, "machine": platform.processor() or platform.machine(),
+    out = {"budget_s": problem.Ts_s, "machine": platform.processor() or platform.machine(),
            "sqp_iterations": int(problem.calibration()["sqp_iter"]), "backends": {}}
     makers = [(name, lambda name=name: Controller(name, problem)) for name in backends]
     if peer:
@@ -88,7 +86,7 @@ def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True):
                 run = run_simple_loop(ctl, ctl.calib["gamma"], scenario, n_steps=n_steps)
             times.append(run["solve_time_s"] * 1e6)
             statuses.append(run["status"])
-        out["backends"][name] = _stats(np.concatenate(times), np.concatenate(statuses))
+        out["backends"][name] = _stats(np.concatenate(times), np.concatenate(statuses), problem.Ts_s)
     ref = out["backends"].get(REFERENCE)
     if ref:
         out["ratios_reference_over_backend"] = {
@@ -183,7 +181,7 @@ def run_c_timing(backends=("sqp", "sqp-float"), n_steps=240, problem=None, repea
 
 def format_table(result):
     """A small text table of a :func:`run_bench` result."""
-    lines = [f"{'backend':16s} {'median us':>10s} {'p99 us':>10s} {'max us':>10s} {'steps':>6s} {'max/3s':>9s}"]
+    lines = [f"{'backend':16s} {'median us':>10s} {'p99 us':>10s} {'max us':>10s} {'steps':>6s} {'max/Ts':>9s}"]
     for name, b in result["backends"].items():
         lines.append(f"{name:16s} {b['median_us']:10.1f} {b['p99_us']:10.1f} {b['max_us']:10.1f} "
                      f"{b['n_steps']:6d} {b['worst_frac_of_budget']:9.2e}")
