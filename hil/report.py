@@ -430,7 +430,7 @@ def write_report(summary, figures, path, notes=""):
     names = list(c)
     for names, title, where in ((("benchmark", "pcs-const", "pcs-speed"), "Paper ordering", " on this plant"),
                                 (("benchmark", "pcs-warm", "pcs-warm-speed"),
-                                 "Beyond the paper (warm-coil incentive kappa_T): ordering", "")):
+                                 "Beyond the paper (warm-coil incentive kappa_T_W_K): ordering", "")):
         if all(n in c for n in names):
             lines += ["", _ordering_line(c, names, title, where)]
     if "pcs-const" in c:
@@ -474,7 +474,7 @@ def findings(summary, result, t_split_s=120.0):
     pb = PAPER_TABLE_I["benchmark"]
     lines.append(f"* **Benchmark.** E_DACE {b['E_DACE_kJ']:.0f} kJ (paper {pb['E_DACE_kJ']:.0f}), E_tot "
                  f"{b['E_tot_kJ']:.0f} kJ (paper {pb['E_tot_kJ']:.0f}): the plant was calibrated towards the paper's "
-                 f"benchmark row (`plant/README.md`); the benchmark ATC is not tuned here.")
+                 f"benchmark row (`docs/plant.md`); the benchmark ATC is not tuned here.")
     ph = {n: _phase_energy(runs[n]["ts"], t_split_s) for n in c}
     for name in ("pcs-const", "pcs-speed"):
         if name not in c:
@@ -563,7 +563,7 @@ every control instant.  The benchmark's single count is its blower jump from the
 0.15 kg/s at t = 0, beyond the MPC's ±0.05 kg/s rate (a bound the benchmark does not have).
 
 **Differences from the paper that are not the controller's.** The plant's benchmark row is 12.5 % above the
-paper's E_tot (`plant/README.md`); γ comes from this plant (`pcs identify`), not ACSim; T̄_evap is this
+paper's E_tot (`docs/plant.md`); γ comes from this plant (`pcs identify`), not ACSim; T̄_evap is this
 project's choice (cabin dew point − 2 K within 3–10 °C, relaxed during the pull-down); the paper does not
 give its own.
 """

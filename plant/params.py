@@ -7,7 +7,7 @@ Reference figures are from ``shared/notes/plant-reference.md`` (cited below as
 (wet coil), production component data (compressor, fans, blower) and
 40 CFR 86.160-00 (SC03 test conditions).  Values marked *calibrated* were
 adjusted within the cited range so that the benchmark controller over SC03
-lands near the paper's Table I benchmark row; ``plant/README.md`` records how.
+lands near the paper's Table I benchmark row; ``docs/plant.md`` records how.
 
 Units are SI except where the field name says otherwise (``_C`` degC,
 ``_kmh`` km/h, ``_rpm`` rev/min, ``_MPa_g`` MPa gauge).

@@ -1,7 +1,7 @@
 """Record a closed loop's controller inputs for the C replay driver, and
 count instructions per control step under valgrind's callgrind.
 
-The recording is the simplified-model closed loop (``pcs.simple_loop``) run
+The recording is the simplified-model closed loop (``pcs.eval.simple_loop``) run
 with a reference controller; the file holds, per control step, the
 measurement, the previews and the reference's command and predicted DACP,
 so ``pcs_replay_<backend>`` can replay the same inputs through any compiled
@@ -60,7 +60,7 @@ def record_loop(controller, n_steps=240):
 
 
 def write_replay(rows, path, with_expected=True):
-    """Write a replay file (see ``codegen/c/pcs_replay.c`` for the format)."""
+    """Write a replay file (see ``tests/c/pcs_replay.c`` for the format)."""
     with open(path, "w") as fh:
         fh.write("# pcs replay: T_evap W_bl T_cab T_amb COP P_targ[N+1] beta[N+1] T_evap_max[N+1]"
                  " [dW_bl T_evap_targ DACP_pred1]\n")
