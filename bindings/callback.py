@@ -13,8 +13,11 @@ optimiser differs.
 """
 
 import hashlib
+import importlib.machinery
 import importlib.util
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -32,8 +35,8 @@ _MODULES = {}
 
 
 def callback_library_path(lib_dir=None):
-    """Path of ``libpcs_callback.so`` in the CMake build tree."""
-    d = build_dir() / "bindings" / "c" if lib_dir is None else lib_dir
+    """Path of ``libpcs_callback.so`` (default: in the CMake build tree)."""
+    d = build_dir() / "bindings" / "c" if lib_dir is None else Path(lib_dir)
     return d / "libpcs_callback.so"
 
 
@@ -50,13 +53,24 @@ def _cdef():
     return "".join(cdef_text(h) for h in headers) + _EXTERN + "\n"
 
 
-def _module_name():
+def _module_name(lib):
+    """The extension's name: a hash of the public headers and of the library it links (its rpath)."""
     _, _, headers = _headers()
     h = hashlib.sha256()
     for p in headers:
         h.update(p.read_bytes())
     h.update(_EXTERN.encode())
+    h.update(str(lib.parent.resolve()).encode())
     return f"_pcs_callback_{h.hexdigest()[:12]}"
+
+
+def _built(out_dir, name):
+    """The compiled extension of this interpreter, if present."""
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        path = out_dir / f"{name}{suffix}"
+        if path.is_file():
+            return path
+    return None
 
 
 def build_module(lib_dir=None, out_dir=None, quiet=True):
@@ -84,30 +98,34 @@ def build_module(lib_dir=None, out_dir=None, quiet=True):
     lib = callback_library_path(lib_dir)
     if not lib.exists():
         raise BuildError(f"{lib} not found: run `pcs build` (backend 'casadi' runs behind the C step shell)")
-    out_dir = build_dir() / "python" if out_dir is None else out_dir
+    out_dir = build_dir() / "python" if out_dir is None else Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     inc, cb, _ = _headers()
-    name = _module_name()
+    name = _module_name(lib)
     ffi = cffi.FFI()
     ffi.cdef(_cdef())
     ffi.set_source(name, '#include "pcs_mpc.h"\n#include "pcs_callback.h"\n',
                    include_dirs=[str(inc), str(cb)], libraries=["pcs_callback"],
-                   library_dirs=[str(lib.parent)], runtime_library_dirs=[str(lib.parent)])
-    try:
-        path = ffi.compile(tmpdir=str(out_dir), verbose=not quiet)
-    except Exception as exc:  # cffi raises distutils/setuptools errors
-        raise BuildError(f"building the callback extension {name} failed: {exc}") from exc
-    return out_dir / Path(path).name
+                   library_dirs=[str(lib.parent.resolve())], runtime_library_dirs=[str(lib.parent.resolve())])
+    # compiled in a private folder and moved into place: a concurrent reader never sees half a file
+    with tempfile.TemporaryDirectory(prefix=f".{name}-", dir=out_dir) as tmp:
+        try:
+            path = Path(ffi.compile(tmpdir=tmp, verbose=not quiet))
+        except Exception as exc:  # cffi raises distutils/setuptools errors
+            raise BuildError(f"building the callback extension {name} failed: {exc}") from exc
+        target = out_dir / path.name
+        os.replace(path, target)
+    return target
 
 
 def load_module(lib_dir=None):
-    """The compiled extension (``ffi``, ``lib``), built on first use; cached per process."""
-    name = _module_name()
+    """The compiled extension (``ffi``, ``lib``) for the library in ``lib_dir``; built on first use,
+    cached per process."""
+    name = _module_name(callback_library_path(lib_dir))
     if name in _MODULES:
         return _MODULES[name]
     out_dir = build_dir() / "python"
-    found = sorted(out_dir.glob(f"{name}.*.so")) if out_dir.exists() else []
-    path = found[0] if found else build_module(lib_dir, out_dir)
+    path = _built(out_dir, name) or build_module(lib_dir, out_dir)
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod
@@ -148,8 +166,8 @@ class CallbackSolver:
         try:
             bounds = (self._array(lbv, n_v), self._array(ubv, n_v), self._array(lbg, n_g), self._array(ubg, n_g))
             x, status, it, f = self.reference.solve_packed(self._array(p, n_param), self._array(v, n_v), bounds)
-        except Exception as exc:  # an exception must not cross into C: report a failed solve
-            self.last_error = exc
+        except BaseException as exc:  # nothing may cross into C: a failed solve; Controller.step re-raises
+            self.last_error = exc      # interrupts and names any other error in the step's message
             return _SOLVER_FAILED
         self.ffi.memmove(v, np.ascontiguousarray(x, dtype=np.float64).tobytes(), 8 * n_v)
         iterations[0] = it

@@ -21,6 +21,7 @@ loaded from the CMake build tree (``<root>/build``, or ``PCS_BUILD_DIR``);
 """
 
 import math
+import re
 import time
 from dataclasses import field as dc_field
 from dataclasses import make_dataclass
@@ -31,11 +32,12 @@ import numpy as np
 
 from pcs.design import fields as F
 from pcs.design.problem import MpcProblem, check_calibration
-from pcs.design.status import status_message
-from pcs.errors import BackendError, BuildError
+from pcs.design.status import STATUS_BY_NAME, status_message
+from pcs.errors import BackendError, BuildError, ProblemError
 from pcs.paths import build_dir, c_generated_dir
 
-__all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi", "cdef_text"]
+__all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi", "cdef_text",
+           "header_digest"]
 
 C_BACKENDS = ("ipopt", "sqp", "sqp-float")
 BACKENDS = C_BACKENDS + ("casadi",)
@@ -101,7 +103,7 @@ def library_path(backend, lib_dir=None):
     if backend == "casadi":
         from pcs.bindings.callback import callback_library_path
 
-        return callback_library_path(lib_dir)
+        return callback_library_path(Path(lib_dir) if lib_dir else None)
     d = Path(lib_dir) if lib_dir else build_dir() / "c_generated"
     return d / f"libpcs_{backend.replace('-', '_')}.so"
 
@@ -116,6 +118,15 @@ def cdef_text(header):
     except ValueError as exc:
         raise BuildError(f"{header}: no PCS_CDEF_BEGIN/END section") from exc
     return text[start:end]
+
+
+def header_digest(include_dir=None):
+    """``PCS_DIGEST`` of the public headers (the problem ``c_generated/`` was rendered from)."""
+    inc = Path(include_dir) if include_dir else c_generated_dir() / "include"
+    m = re.search(r'#define PCS_DIGEST "([0-9a-f]{64})"', (inc / "pcs_config.h").read_text())
+    if m is None:
+        raise BuildError(f"{inc / 'pcs_config.h'}: no PCS_DIGEST: run `pcs codegen`")
+    return m.group(1)
 
 
 def load_ffi(include_dir=None):
@@ -171,7 +182,9 @@ class Controller:
     BackendError
         Unknown backend.
     BuildError
-        Library not built, or built for another problem.
+        Library not built, built from other headers (its ``pcs_problem_digest``
+        differs from ``PCS_DIGEST`` of ``c_generated/include``), or ``pcs_init``
+        failed for another reason than the calibration.
     ProblemError
         Calibration rejected (names the field and the rule).
     """
@@ -198,10 +211,14 @@ class Controller:
             self.ffi = load_ffi()
             self.lib = self.ffi.dlopen(str(path))
         ffi, lib = self.ffi, self.lib
+        built = ffi.string(lib.pcs_problem_digest()).decode()
+        if built != header_digest():
+            raise BuildError(f"the {backend!r} library was built from another problem than c_generated/include "
+                             f"(digest {built[:12]} vs {header_digest()[:12]}): run `pcs build`")
         if lib.pcs_sizeof_workspace() != ffi.sizeof("pcs_workspace"):
             raise BuildError(f"the {backend!r} library does not match c_generated/include (workspace size): "
                              f"run `pcs build`")
-        if lib.PCS_NP != self.N:
+        if lib.PCS_NP != self.N:  # the headers' horizon: the library's too (same digest)
             raise BuildError(f"the {backend!r} library was generated for N_p = {lib.PCS_NP}, problem has N = {self.N}")
         if lib.pcs_sizeof_real() != (4 if backend.endswith("-float") else 8):
             raise BuildError(f"the {backend!r} library has a {lib.pcs_sizeof_real()}-byte internal real: run `pcs build`")
@@ -213,11 +230,15 @@ class Controller:
             else:
                 setattr(self.c_calib, f.name, float(self.calib[f.name]))
         rc = lib.pcs_init(self.ws, self.c_calib)
-        if rc != 0:
+        if rc != STATUS_BY_NAME["OK"]:
             bad = lib.pcs_check_calibration(self.c_calib)
-            name = ffi.string(lib.pcs_calibration_field_name(bad)).decode() if bad >= 0 else "-"
-            raise BuildError(f"pcs_init ({backend}) rejected the calibration: {status_message(rc)} "
-                             f"(field {name!r})")
+            if rc == STATUS_BY_NAME["BAD_CALIBRATION"] and bad >= 0:
+                name = ffi.string(lib.pcs_calibration_field_name(bad)).decode()
+                raise ProblemError(f"calibration field {name!r}: rejected by pcs_init ({backend}) although the "
+                                   f"Python check accepted it")
+            raise BuildError(f"pcs_init ({backend}) failed: {status_message(rc)}"
+                             + (" (the library's generated code has another precision: run `pcs build`)"
+                                if rc == STATUS_BY_NAME["BAD_CALIBRATION"] else ""))
         self._closed = False
         if backend == "casadi":
             self._attach_reference()
@@ -285,9 +306,14 @@ class Controller:
             ffi.memmove(getattr(c_prev, name), arr.astype(np.float64).tobytes(), 8 * n_prev)
         for name in self._meas_names:
             setattr(c_meas, name, _as_float(m[name]))
+        if self._solver is not None:
+            self._solver.last_error = None
         t0 = time.perf_counter()
         self.lib.pcs_step(self.ws, c_meas, c_prev, out)
         dt = time.perf_counter() - t0
+        error = self._solver.last_error if self._solver is not None else None
+        if isinstance(error, (KeyboardInterrupt, SystemExit)):
+            raise error  # the C shell has finished its step; the interrupt goes on
         values = {}
         for name, n in self._outputs:
             if n is None:
@@ -295,6 +321,8 @@ class Controller:
             else:
                 values[name] = np.frombuffer(ffi.buffer(getattr(out, name), 8 * n), dtype=np.float64).copy()
         msg = ffi.string(self.lib.pcs_status_message(out.status)).decode()
+        if error is not None:
+            problems.append(f"the Python optimiser raised {type(error).__name__}: {error}")
         if problems:
             msg = f"{msg}: {'; '.join(problems)}"
         return StepResult(**values, solve_time_s=dt, message=msg)

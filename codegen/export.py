@@ -145,7 +145,7 @@ def _config_header(problem, sizes):
         w.c_define("PCS_NX", 2, "states: T_evap_C, W_bl_kgps"),
         w.c_define("PCS_NV", problem.nv, "decision variables, interleaved [dW_bl(i), T_evap_targ(i)]"),
         w.c_define("PCS_NPREV", n + 1, "preview length, stages 0..N_p"),
-        w.c_define("PCS_NGAMMA", 7, "model parameters gamma1..gamma7"),
+        w.c_define("PCS_NGAMMA", F.SIZES["NGAMMA"][1](n), "model parameters gamma1..gamma7"),
         w.c_define("PCS_NCALIB", len(F.of_role(F.CALIBRATION)), "calibration fields"),
         w.c_define("PCS_NSTATUS", len(STATUSES), "status codes"),
         w.c_define("PCS_TS_MS", int(round(problem.Ts_s * 1000)), "control period, ms"),
@@ -194,6 +194,8 @@ def _problem_header(problem, nlp, sizes):
         w.c_define("PCS_QP_MAX_ITER", problem.sqp.qp_max_iter, "QP active-set changes cap"),
         w.c_define("PCS_NSAFE_RULE", len(_SAFE_RULE_KEYS), "constants of the safe rule"),
     ]
+    defines += [w.c_define(f"PCS_SR_{key.upper()}", i, f"index of {key} in pcs_safe_rule (design/status.py)")
+                for i, key in enumerate(_SAFE_RULE_KEYS)]
     for key in ("arg", "res", "iw", "w"):
         defines.append(w.c_define(f"PCS_SZ_{key.upper()}", sizes[key], f"CasADi work size ({key})"))
     body = (
@@ -265,7 +267,11 @@ def render(problem, outdir):
     (outdir / "include" / "pcs_config.h").write_text(_config_header(problem, sizes))
     (src / "pcs_problem.h").write_text(_problem_header(problem, nlp, sizes))
     (src / "pcs_problem_data.c").write_text(_problem_data(problem, nlp))
-    (src / "pcs_fields.c").write_text(fields_c.fields_source())
+    (src / "pcs_fields.c").write_text(fields_c.fields_source(problem))
+    banner = _generated("{}", f"design/nlp.py by CasADi {ca.__version__}'s code generator")
+    for name in ("pcs_nlp_funcs.c", "pcs_nlp_funcs.h"):  # CasADi's own banner follows
+        path = src / name
+        path.write_text(f"/* {banner.format(name)} */\n" + path.read_text())
     _copy_runtime(outdir)
     files = _tree(outdir)
     origin = {rel: f"codegen/c/{rel}" for rel in RUNTIME_SOURCES}

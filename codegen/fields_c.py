@@ -85,10 +85,10 @@ def _rhs(rule, var):
     return w.c_number(float(rule.rhs))
 
 
-def _default(f):
+def _default(f, value):
     if f.length != 1:
-        return "{" + ", ".join(w.c_number(float(x)) for x in f.default) + "}"
-    return w.c_number(float(f.default))
+        return "{" + ", ".join(w.c_number(float(x)) for x in value) + "}"
+    return w.c_number(float(value))
 
 
 def _check_calibration():
@@ -180,16 +180,17 @@ def _pack_step():
             + "\n".join(body) + "\n}")
 
 
-def fields_source():
-    """The text of ``pcs_fields.c``."""
+def fields_source(problem):
+    """The text of ``pcs_fields.c``; the default calibration is ``problem.calibration()``."""
     cal = F.of_role(F.CALIBRATION)
+    defaults = problem.calibration()
     names = ",\n    ".join(f'"{f.name}"' for f in cal)
     parts = [
         w.c_comment("pcs_fields.c - rendered by `pcs codegen` from the field table, design/fields.py; do not edit.\n"
                     "Default calibration, calibration rules, measurement and preview checks, parameter packing."),
         "#include <math.h>\n#include <stddef.h>\n\n#include \"pcs_internal.h\"",
         "const pcs_calibration pcs_calibration_default = {\n    "
-        + ",\n    ".join(f"{_default(f)} /* {f.name} */" for f in cal) + "\n};",
+        + ",\n    ".join(f"{_default(f, defaults[f.name])} /* {f.name} */" for f in cal) + "\n};",
         f"static const char *const pcs_calibration_field_names[PCS_NCALIB] = {{\n    {names}\n}};",
         "static int finite_abs(double x, double limit)\n{\n    return isfinite(x) && fabs(x) <= limit;\n}",
         "static int in_range(double x, double lo, double hi)\n{\n    return isfinite(x) && x >= lo && x <= hi;\n}",

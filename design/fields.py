@@ -235,10 +235,19 @@ def _self_check():
             raise ProblemError(f"design/fields.py: field {f.name!r}: unknown role {f.role!r}")
         if f.length != 1 and f.length not in SIZES:
             raise ProblemError(f"design/fields.py: field {f.name!r}: unknown length {f.length!r}")
+        if f.role in (CALIBRATION, MEASUREMENT, PREVIEW, STATE) and f.ctype != "double":
+            raise ProblemError(f"design/fields.py: field {f.name!r}: inputs are double (the C checks and the "
+                               f"bindings treat them so); got {f.ctype!r}")
+        if f.role == CALIBRATION and f.rules and f.length != 1:
+            raise ProblemError(f"design/fields.py: field {f.name!r}: rules apply to scalar calibration fields only")
+        if f.role not in (CALIBRATION, PREVIEW) and f.rules:
+            raise ProblemError(f"design/fields.py: field {f.name!r}: rules apply to calibration and preview fields")
         for r in f.rules:
             ref = r.rhs.name if isinstance(r.rhs, (Ref, RangeOf)) else None
             if ref is not None and ref not in _BY_NAME:
                 raise ProblemError(f"design/fields.py: field {f.name!r}: rule refers to unknown field {ref!r}")
+            if isinstance(r.rhs, Ref) and _BY_NAME[ref].role != CALIBRATION:
+                raise ProblemError(f"design/fields.py: field {f.name!r}: Ref({ref!r}) must name a calibration field")
 
 
 _self_check()

@@ -229,14 +229,14 @@ def shift_plan(plan, lbv, ubv):
     return np.clip(out, lbv, ubv)
 
 
-def cold_guess(t_targ_prev, lbv, ubv):
+def cold_guess(T_targ_prev_C, lbv, ubv):
     """Initial plan without a previous one: no blower move, target held, clipped.
 
     Parameters
     ----------
-    t_targ_prev : float
+    T_targ_prev_C : float
         Target to hold, degC.
     lbv, ubv : array of 2N
         Decision-variable bounds.
     """
-    return np.clip(np.tile([0.0, t_targ_prev], len(lbv) // 2), lbv, ubv)
+    return np.clip(np.tile([0.0, T_targ_prev_C], len(lbv) // 2), lbv, ubv)

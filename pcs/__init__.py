@@ -5,11 +5,13 @@ The import root ``pcs`` maps onto the design card's folders:
 ========================  ==================  ==========================================
 import name               folder              contents
 ========================  ==================  ==========================================
-``pcs``                   ``pcs/``            command line, paths, domain exceptions
-``pcs.design``            ``design/``         control model, problem description, reference
+``pcs``                   ``pcs/``            command line, paths, domain exceptions, atomic outputs
+``pcs.eval``              ``pcs/eval/``       evaluation tools: bench, agreement, replay, peer, ...
+``pcs.design``            ``design/``         field table, control model, problem description, reference
 ``pcs.codegen``           ``codegen/``        problem description -> ``c_generated/``
-``pcs.bindings``          ``bindings/``       cffi wrapper of the compiled controller
-``pcs.plant``             ``plant/``          physics-based A/C plant, drive cycles
+``pcs.bindings``          ``bindings/``       cffi wrapper of the compiled controller, callback backend
+``pcs.plant``             ``plant/``          physics-based A/C plant, drive cycles, simplified plant
+``pcs.hil``               ``hil/``            HIL loop: estimator, previews, adapter, log, faults, report
 ========================  ==================  ==========================================
 """
 

@@ -25,10 +25,12 @@ def cmd_build(args):
 
     if not (c_generated_dir() / "include" / "pcs_mpc.h").exists():
         raise BuildError("c_generated/ is empty: run `pcs codegen` first")
+    from pcs.bindings.callback import callback_library_path
+
     out = cmake_build(options=args.cmake_option or ())
-    mod = build_module()
-    print(f"built into {out} (libraries in {out / 'c_generated'}, test programs in {out / 'tests' / 'c'}, "
-          f"callback module {mod.name})")
+    # the cffi extension of the casadi backend, when the callback backend was built (PCS_BUILD_CALLBACK)
+    cb = f"callback module {build_module().name}" if callback_library_path().exists() else "no callback backend"
+    print(f"built into {out} (libraries in {out / 'c_generated'}, test programs in {out / 'tests' / 'c'}, {cb})")
     return 0
 
 

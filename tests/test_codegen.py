@@ -94,3 +94,14 @@ def test_workspace_storage_holds_the_private_state_tightly(tmp_path):
         assert storage == declared and used <= declared
         if not flags:
             assert declared - used < 0.02 * declared, (used, declared)
+
+
+def test_default_calibration_follows_the_problem(tmp_path):
+    """pcs_default_calibration is the exported problem's calibration: its preset and its overrides."""
+    from pcs.design.presets import load_preset
+    from pcs.design.problem import MpcProblem
+
+    render(MpcProblem(gamma_preset="plant", calib={"T_targ_max_C": 8.0}), tmp_path)
+    text = (tmp_path / "src" / "pcs_fields.c").read_text()
+    assert "8.0 /* T_targ_max_C */" in text
+    assert "{" + ", ".join(writers.c_number(g) for g in load_preset("plant")) + "} /* gamma */" in text

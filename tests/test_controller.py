@@ -176,3 +176,40 @@ def test_controllers_coexist(built_lib, problem):
 def test_unknown_backend():
     with pytest.raises(BackendError, match="unknown backend 'nope'"):
         Controller("nope")
+
+
+def test_a_library_built_from_other_headers_is_refused(built_lib, problem, monkeypatch):
+    """The library's own pcs_problem_digest() is checked against PCS_DIGEST of c_generated/include."""
+    import pcs.bindings.controller as bc
+    from pcs.errors import BuildError
+
+    assert Controller("sqp", problem).lib.PCS_NP == 10  # the real headers pass
+    monkeypatch.setattr(bc, "header_digest", lambda include_dir=None: "0" * 64)
+    with pytest.raises(BuildError, match="built from another problem"):
+        Controller("sqp", problem)
+
+
+def test_python_optimiser_errors_reach_the_caller(built_lib, problem, monkeypatch):
+    """An exception in the callback becomes a failed solve (fallback) named in the message;
+    an interrupt is raised again once the C step has finished."""
+    from pcs.design.reference import ReferenceSolver
+
+    with Controller("casadi", problem) as c:
+        assert c.step(MEAS, PREVIEW).status == 0
+
+        def boom(self, *args, **kw):
+            raise RuntimeError("nlpsol exploded")
+
+        monkeypatch.setattr(ReferenceSolver, "solve_packed", boom)
+        res = c.step(MEAS, PREVIEW)
+        assert res.status == STATUS_BY_NAME["SOLVER_FAILED"] and res.fallback == 1
+        assert "RuntimeError: nlpsol exploded" in res.message
+
+        def interrupt(self, *args, **kw):
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(ReferenceSolver, "solve_packed", interrupt)
+        with pytest.raises(KeyboardInterrupt):
+            c.step(MEAS, PREVIEW)
+        monkeypatch.undo()
+        assert c.step(MEAS, PREVIEW).status == 0  # and the next step solves normally

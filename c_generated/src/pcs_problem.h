@@ -21,6 +21,12 @@ extern "C" {
 #define PCS_QP_M1 40 /* QP one-sided soft (state) rows */
 #define PCS_QP_MAX_ITER 100 /* QP active-set changes cap */
 #define PCS_NSAFE_RULE 6 /* constants of the safe rule */
+#define PCS_SR_T_SET_C 0 /* index of T_set_C in pcs_safe_rule (design/status.py) */
+#define PCS_SR_ERR_LO_K 1 /* index of err_lo_K in pcs_safe_rule (design/status.py) */
+#define PCS_SR_ERR_HI_K 2 /* index of err_hi_K in pcs_safe_rule (design/status.py) */
+#define PCS_SR_W_LO_KGPS 3 /* index of W_lo_kgps in pcs_safe_rule (design/status.py) */
+#define PCS_SR_W_HI_KGPS 4 /* index of W_hi_kgps in pcs_safe_rule (design/status.py) */
+#define PCS_SR_T_EVAP_TARG_C 5 /* index of T_evap_targ_C in pcs_safe_rule (design/status.py) */
 #define PCS_SZ_ARG 4 /* CasADi work size (arg) */
 #define PCS_SZ_RES 5 /* CasADi work size (res) */
 #define PCS_SZ_IW 1 /* CasADi work size (iw) */

@@ -27,8 +27,8 @@ REFERENCE = "casadi"
 
 
 def available_backends():
-    """Backends that can run here (C ones need their built library)."""
-    return [b for b in BACKENDS if b == "casadi" or library_path(b).exists()]
+    """Backends that can run here (each needs its built library; ``casadi``: the callback backend's)."""
+    return [b for b in BACKENDS if library_path(b).exists()]
 
 
 def _stats(t_us, statuses, budget_s):

@@ -22,7 +22,7 @@ import numpy as np
 
 from pcs.bindings.controller import StepResult
 from pcs.design import fields as F
-from pcs.design.status import STATUS_BY_NAME
+from pcs.design.status import FALLBACK_BY_NAME, STATUS_BY_NAME
 from pcs.design.nlp import build_nlp, cold_guess, nlp_bounds, pack_params, shift_plan
 from pcs.design.problem import MpcProblem
 from pcs.errors import BuildError
@@ -131,7 +131,8 @@ class PeerController:
         self.t_prev = float(v[1])
         t_evap, w_bl, dacp, paper = (np.asarray(a).ravel() for a in self.predict(v, p))
         return StepResult(
-            dW_bl_kgps=float(v[0]), T_evap_targ_C=float(v[1]), status=STATUS_BY_NAME["OK" if ok else "SOLVER_FAILED"], iterations=self.iterations,
+            dW_bl_kgps=float(v[0]), T_evap_targ_C=float(v[1]), status=STATUS_BY_NAME["OK" if ok else "SOLVER_FAILED"],
+            fallback=FALLBACK_BY_NAME["NONE" if ok else "PLAN"], iterations=self.iterations,
             cost_W=float(b["f"][0]), paper_cost_W=float(paper[0]), dW_plan_kgps=v[0::2], T_evap_targ_plan_C=v[1::2],
             T_evap_pred_C=t_evap, W_bl_pred_kgps=w_bl, DACP_pred_W=dacp, solve_time_s=dt,
         )

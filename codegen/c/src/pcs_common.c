@@ -114,13 +114,13 @@ static void shifted_plan(const pcs_ws *w, pcs_real *v)
     }
 }
 
-/* Indices into pcs_safe_rule (pcs_problem_data.c, from pcs.design.status.SAFE_RULE). */
-#define SR_T_SET 0
-#define SR_ERR_LO 1
-#define SR_ERR_HI 2
-#define SR_W_LO 3
-#define SR_W_HI 4
-#define SR_T_TARG 5
+/* Indices into pcs_safe_rule (pcs_problem_data.c, from pcs.design.status.SAFE_RULE; PCS_SR_* in pcs_problem.h). */
+#define SR_T_SET PCS_SR_T_SET_C
+#define SR_ERR_LO PCS_SR_ERR_LO_K
+#define SR_ERR_HI PCS_SR_ERR_HI_K
+#define SR_W_LO PCS_SR_W_LO_KGPS
+#define SR_W_HI PCS_SR_W_HI_KGPS
+#define SR_T_TARG PCS_SR_T_EVAP_TARG_C
 
 /*
  * The safe rule: the benchmark ATC (pcs.plant.benchmark) simplified to a

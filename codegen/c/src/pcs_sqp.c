@@ -54,7 +54,7 @@ void pcs_backend_free(pcs_ws *ws)
 
 pcs_qp_workspace *pcs_sqp_last_qp(pcs_workspace *ws)
 {
-    return ws != NULL ? &PCS_WS(ws)->sqp.qp : NULL;
+    return (ws != NULL && pcs_is_initialised(PCS_WS(ws))) ? &PCS_WS(ws)->sqp.qp : NULL;
 }
 
 static int eval_sqp(pcs_ws *ws, const pcs_real *v)
