@@ -89,7 +89,7 @@ def _faults_markdown(campaign, cycle_name):
     return "\n".join(rows) + "\n"
 
 
-def simulate(cycle, controllers, config, out_dir, progress=None, faults=None):
+def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, equal_comfort=None):
     """Run the HIL loop and write every output into ``out_dir`` (atomically).
 
     Parameters
@@ -97,6 +97,10 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None):
     faults : list of pcs.hil.faults.Fault, optional
         Fault campaign on the first PCS controller of ``controllers``
         (``pcs-const`` if none): ``summary["faults"]``, ``faults.json``, ``faults.md``.
+    equal_comfort : {"set", "pmv", "tcab"}, optional
+        Also find each PCS controller's E_all at the benchmark's comfort
+        (:func:`pcs.hil.equal_comfort.equal_comfort`): ``summary["equal_comfort"]``,
+        and the report's first table.
 
     Returns
     -------
@@ -117,6 +121,15 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None):
     summary = summarize(result, calib)
     summary["wall_time_closed_loop_s"] = wall
     summary["settings"]["T_evap_max_policy"] = dataclasses.asdict(config.tbar)
+    if equal_comfort:
+        from pcs.hil.equal_comfort import equal_comfort as find_equal_comfort
+
+        say = (lambda text: print(f"pcs simulate: {text}", file=sys.stderr)) if progress is not None else None
+        eq = find_equal_comfort(result, summary, equal_comfort, progress=say)
+        summary["equal_comfort"] = eq
+        for name, x in eq["controllers"].items():
+            summary["controllers"][name]["E_all_equal_comfort_vs_benchmark_pct"] = x["E_all_equal_comfort_vs_benchmark_pct"]
+            summary["controllers"][name]["equal_comfort_scale"] = x["scale"]
     campaign = None
     if faults:
         from pcs.hil.loop import run_faults
@@ -173,9 +186,18 @@ def cmd_simulate(args):
     faults = parse_faults(args.faults)
     out = Path(args.out or f"out/simulate-{cycle.name}")
     progress = None if args.quiet else _Progress()
-    summary = simulate(cycle, controllers, config, out, progress=progress, faults=faults)
+    summary = simulate(cycle, controllers, config, out, progress=progress, faults=faults,
+                       equal_comfort=args.equal_comfort)
     keys = ("E_tot_kJ", "E_tot_vs_benchmark_pct", "E_all_kJ", "E_all_vs_benchmark_pct", "E_DACE_vs_benchmark_pct",
             "T_cab_final_C", "constraint_violations")
+    eq = summary.get("equal_comfort")
+    if eq:
+        print(f"energy at equal comfort ({eq['key']} = the benchmark's {eq['benchmark']:.3f}):")
+        for name, x in eq["controllers"].items():
+            print(f"  {name:14s} E_all_equal_comfort_vs_benchmark_pct={x['E_all_equal_comfort_vs_benchmark_pct']:+.2f} "
+                  f"(target x{x['scale']:.4f}, {'matched' if x['converged'] else 'NOT matched'}, "
+                  f"residual {x['residual']:+.3f}, {x['runs']} runs)")
+        print("the paper's view, energy at the benchmark's delivered cooling (E_DACE):")
     for name, s in summary["controllers"].items():
         print(f"{name:10s} " + "  ".join(f"{k}={s[k]:.2f}" if isinstance(s[k], float) else f"{k}={s[k]}"
                                          for k in keys))
@@ -211,5 +233,9 @@ def register(sub):
     p.add_argument("--faults", default=None, metavar="SPEC",
                    help="fault campaign: comma-separated KIND@T0[+DURATION][=VALUE] (kinds: tevap-stuck, tevap-nan, "
                         "tcab-nan, spikes, tcab-bias, solver-fail, preview-lost) or 'all'; see pcs.hil.faults")
+    p.add_argument("--equal-comfort", nargs="?", const="set", default=None, choices=("set", "pmv", "tcab"),
+                   help="also report E_all at the benchmark's comfort: scale each PCS controller's cooling target "
+                        "until its SET (default), PMV or cabin temperature over the last 300 s equals the "
+                        "benchmark's (a few runs per controller)")
     p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
     p.set_defaults(func=cmd_simulate)

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from dataclasses import replace as _replace
 from types import SimpleNamespace
 
+import numpy as np
+
 from pcs.design.problem import MpcProblem
 from pcs.hil.adapter import BenchmarkAdapter, MpcAdapter
 from pcs.hil.beta import DEFAULT_BETA_MAP, BetaMap
@@ -83,6 +85,9 @@ class HilConfig:
         Gain (0..1) of the DACP model-error filter (offset-free tracking); 0 disables it.
     fault : Fault or None
         Fault injected into the PCS controllers' loop (:mod:`pcs.hil.faults`); None: none.
+    target_scale : float
+        Constant scaling of the PCS controllers' cooling target (the benchmark's
+        DACP), - (1: the paper's target; :mod:`pcs.hil.equal_comfort` searches it).
     """
 
     backend: str = "sqp"
@@ -96,6 +101,7 @@ class HilConfig:
     calib: dict = field(default_factory=lambda: dict(HIL_CALIB))
     bias_gain: float = 0.5
     fault: Fault = None
+    target_scale: float = 1.0
 
     def calibration(self, warm=False):
         """The controller's calibration: the problem's, γ of ``gamma_preset``, the overrides.
@@ -148,7 +154,8 @@ def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None):
             raise ValueError("run_controller: p_targ_3s_W is required for the PCS controllers")
         beta = config.beta_map if name in _BETA_CONTROLLERS else None
         faults = FaultInjector(config.fault, problem.Ts_s)
-        ctl = MpcAdapter(make_controller(config, warm=name in _WARM_CONTROLLERS), p_targ_3s_W, beta, config.tbar,
+        p_targ = np.asarray(p_targ_3s_W, dtype=float) * config.target_scale
+        ctl = MpcAdapter(make_controller(config, warm=name in _WARM_CONTROLLERS), p_targ, beta, config.tbar,
                          config.degradation, dt, bias_gain=config.bias_gain, faults=faults)
     else:
         raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from pcs.hil.comfort import COMFORT_KEYS, DEFAULT_COMFORT as COMFORT, comfort_series, comfort_summary
 from pcs.plant.params import DEFAULT_PARAMS
 
 __all__ = ["PAPER_TABLE_I", "summarize", "write_timeseries", "write_figures", "write_report",
@@ -31,7 +32,7 @@ SUMMARY_KEYS = (
     "E_DACE_kJ", "E_comp_kJ", "E_EDF_kJ", "E_blower_kJ", "E_tot_kJ", "E_tot_vs_benchmark_pct",
     "E_all_kJ", "E_all_vs_benchmark_pct", "E_DACE_vs_benchmark_pct", "T_cab_final_C",
     "T_cab_max_above_benchmark_C", "dacp_rmse_W", "constraint_violations", "solve_us_median", "solve_us_max",
-)
+) + COMFORT_KEYS
 
 _LABELS = {"benchmark": "benchmark", "pcs-const": "PCS, β = 1", "pcs-speed": "PCS, speed-dependent β",
            "pcs-warm": "PCS + warm coil, β = 1", "pcs-warm-speed": "PCS + warm coil, speed-dependent β"}
@@ -86,6 +87,15 @@ def _dacp_rmse(run, p_targ_3s_W, dt_s, Ts_s):
     return float(np.sqrt(np.mean((d[:n] - p_targ_3s_W[:n]) ** 2)))
 
 
+def comfort_of(result):
+    """The comfort series of every controller of a run (computed once, kept in ``result["comfort"]``)."""
+    if "comfort" not in result:
+        cond = result["config"].conditions
+        result["comfort"] = {name: comfort_series(result["runs"][name]["ts"], cond, COMFORT)
+                             for name in result["controllers"]}
+    return result["comfort"]
+
+
 def summarize(result, calib):
     """``summary.json`` content of a :func:`pcs.hil.loop.run_hil` result.
 
@@ -106,6 +116,7 @@ def summarize(result, calib):
     Ts_s = result["config"].problem.Ts_s
     runs = result["runs"]
     bench = runs["benchmark"]["ts"]
+    comfort = comfort_of(result)
     e_b = {}
     out = {}
     for name in result["controllers"]:
@@ -143,8 +154,13 @@ def summarize(result, calib):
             s["mean_COP_est"] = float(np.mean(c["COP"]))
         s["mean_T_evap_C"] = float(np.mean(ts["T_evap_C"]))
         s["mean_W_bl_kgps"] = float(np.mean(ts["W_bl_kgps"]))
-        s["E_latent_kJ"] = _energy(ts, "Q_latent_W", dt)
+        s.update(comfort_summary(comfort[name], ts, dt, COMFORT))
         out[name] = s
+    for name, s in out.items():
+        b_ = out["benchmark"]
+        s["E_latent_vs_benchmark_pct"] = (s["E_latent_kJ"] / b_["E_latent_kJ"] - 1.0) * 100.0
+        s["SET_last300s_above_benchmark_K"] = s["SET_last300s_C"] - b_["SET_last300s_C"]
+        s["PMV_last300s_above_benchmark"] = s["PMV_last300s"] - b_["PMV_last300s"]
     cfg = result["config"]
     cyc = result["cycle"]
     return {
@@ -155,6 +171,7 @@ def summarize(result, calib):
             "T_evap_max_policy": vars(cfg.tbar) if hasattr(cfg.tbar, "__dict__") else str(cfg.tbar),
             "speed_preview": cfg.degradation.describe(), "conditions": cfg.conditions,
             "dacp_bias_gain": cfg.bias_gain, "calib_overrides": cfg.calib,
+            "comfort_model": COMFORT.to_dict(),
         },
         "controllers": out,
         "paper_table_I": PAPER_TABLE_I,
@@ -184,6 +201,12 @@ _CTRL_COLUMNS = (("COP", None), ("beta", 0), ("P_targ_W", 0), ("P_targ_bench_W",
                  ("fallback", None), ("iterations", None), ("solve_time_s", None))
 
 
+#: Comfort series in ``timeseries.csv`` (key, (unit, name suffix)), as ``<controller>:comfort.<name> [unit]``.
+_COMFORT_COLUMNS = (("PMV", ("-", "")), ("PPD_pct", ("%", "_pct")), ("SET_C", ("degC", "_C")),
+                    ("T_r_C", ("degC", "_C")), ("T_dew_cab_C", ("degC", "_C")), ("T_glass_C", ("degC", "_C")),
+                    ("fog_margin_K", ("K", "_K")))
+
+
 def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
     """Columns of ``timeseries.csv``: list of (header, array), one row per plant step."""
     runs = result["runs"]
@@ -200,6 +223,11 @@ def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
             base, unit = _unit(key)
             cols.append((f"{name}:{base} [{unit}]", arr))
         cols.append((f"{name}:P_all [W]", ts["P_comp_W"] + ts["P_EDF_W"] + ts["P_blower_W"]))
+        cs = comfort_of(result)[name]
+        every = int(round((cs["t_s"][1] - cs["t_s"][0]) / dt_s)) if cs["t_s"].size > 1 else 1
+        for key, unit in _COMFORT_COLUMNS:
+            base = key[: -len(unit[1])] if unit[1] and key.endswith(unit[1]) else key
+            cols.append((f"{name}:comfort.{base} [{unit[0]}]", _zoh(cs[key], n, every)))
         c = runs[name]["ctrl"]
         Ts_s = result["config"].problem.Ts_s
         for key, stage in _CTRL_COLUMNS:
@@ -354,6 +382,33 @@ def write_figures(result, out_dir, calib):
     files["fig11"] = "fig11_solve_time.png"
     fig.savefig(out_dir / files["fig11"], dpi=110)
     plt.close(fig)
+
+    # Fig. 12: the occupants' comfort (beyond the paper)
+    comfort = comfort_of(result)
+    fig, ax = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
+    for name in names:
+        cs, ts, col = comfort[name], runs[name]["ts"], _COLORS[name]
+        ax[0].plot(t, ts["T_cab_C"], color=col, lw=0.9, label=_LABELS[name])
+        ax[0].plot(cs["t_s"], cs["T_dew_cab_C"], color=col, lw=0.7, ls="--")
+        ax[1].plot(t, ts["RH_cab"] * 100.0, color=col, lw=0.9)
+        ax[2].plot(cs["t_s"], cs["SET_C"], color=col, lw=0.9)
+        ax[3].plot(cs["t_s"], cs["PMV"], color=col, lw=0.9)
+        ax[4].plot(cs["t_s"], cs["fog_margin_K"], color=col, lw=0.9)
+    ax[0].set_ylabel("T_cab (—), T_dew (--) [°C]")
+    ax[0].legend(fontsize=7)
+    ax[1].set_ylabel("cabin RH [%]")
+    ax[2].set_ylabel("SET [°C]")
+    ax[3].axhspan(-2.0, 2.0, color="0.9", zorder=0, label="ISO 7730 range |PMV| ≤ 2")
+    ax[3].set_ylabel("PMV [-]")
+    ax[3].legend(fontsize=7, loc="upper right")
+    ax[4].axhline(0.0, color="r", ls=":", lw=0.8)
+    ax[4].set_ylabel("fog margin [K]")
+    ax[4].set_xlabel("time [s]")
+    fig.suptitle("Fig. 12 — occupants' comfort: cabin air, humidity, SET, PMV, windscreen fog margin")
+    fig.tight_layout()
+    files["fig12"] = "fig12_comfort.png"
+    fig.savefig(out_dir / files["fig12"], dpi=110)
+    plt.close(fig)
     return files
 
 
@@ -394,6 +449,62 @@ def table_i(summary):
     return "\n".join(rows)
 
 
+def equal_comfort_table(summary):
+    """The headline (markdown): E_all of each controller at the benchmark's comfort."""
+    eq = summary.get("equal_comfort")
+    if not eq:
+        return ("Not computed in this run (`pcs simulate --equal-comfort set|pmv|tcab`). Without it, the savings "
+                "below compare controllers that deliver *different* comfort: read them with the comfort table.")
+    unit = {"set": "°C", "pmv": "", "tcab": "°C"}[eq["metric"]]
+    rows = [f"Each PCS controller's cooling target (the benchmark's DACP) scaled until its `{eq['key']}` equals the "
+            f"benchmark's {eq['benchmark']:.3f}{unit} (within {eq['tolerance']:g}); E_all = compressor + front-end fan "
+            "+ blower.", "",
+            "| | E_all at equal comfort vs benchmark | target scaling | comfort reached | runs | E_tot at equal comfort "
+            "| E_DACE at equal comfort | E_all at the paper's target (scaling 1) |",
+            "|---|---|---|---|---|---|---|---|"]
+    c = summary["controllers"]
+    for name, x in eq["controllers"].items():
+        ok = "" if x["converged"] else " (**not matched**)"
+        rows.append(f"| {_LABELS[name]} | **{x['E_all_equal_comfort_vs_benchmark_pct']:+.2f} %** | ×{x['scale']:.4f} | "
+                    f"{x['metric']:.3f} ({x['residual']:+.3f}){ok} | {x['runs']} | "
+                    f"{x['E_tot_equal_comfort_vs_benchmark_pct']:+.2f} % | {x['E_DACE_vs_benchmark_pct']:+.2f} % | "
+                    f"{c[name]['E_all_vs_benchmark_pct']:+.2f} % |")
+    return "\n".join(rows)
+
+
+def comfort_table(summary):
+    """The occupants' comfort per controller (markdown), with the assumptions and ISO 7730's range."""
+    rows = ["| | E_all vs benchmark | cabin RH final / max [%] | max dew point [°C] | latent heat removed [kJ] "
+            "| T_cab last 300 s [°C] | SET last 300 s [°C] | PMV / PPD last 300 s | min fog margin [K] |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for name, x in summary["controllers"].items():
+        lat = f"{x['E_latent_kJ']:.1f}" + ("" if name == "benchmark" else f" ({x['E_latent_vs_benchmark_pct']:+.1f} %)")
+        set_ = f"{x['SET_last300s_C']:.2f}" + ("" if name == "benchmark"
+                                                else f" ({x['SET_last300s_above_benchmark_K']:+.2f} K)")
+        pmv = f"{x['PMV_last300s']:.2f} / {x['PPD_last300s']:.0f} %"
+        if x["PMV_valid_frac_last300s"] < 1.0:
+            pmv += f" ({100 * (1 - x['PMV_valid_frac_last300s']):.0f} % outside ISO 7730)"
+        rows.append(f"| {_LABELS[name]} | {x['E_all_vs_benchmark_pct']:+.2f} % | {x['RH_cab_final_pct']:.1f} / "
+                    f"{x['RH_cab_max_pct']:.1f} | {x['T_dew_cab_max_C']:.1f} | {lat} | {x['T_cab_last300s_C']:.2f} | "
+                    f"{set_} | {pmv} | {x['fog_margin_min_K']:.1f} |")
+    model = summary["settings"]["comfort_model"]
+    worst_pmv = min(x["PMV_valid_frac_last300s"] for x in summary["controllers"].values())
+    worst_set = min(x["SET_valid_frac_last300s"] for x in summary["controllers"].values())
+    rows += ["", "Comfort by pythermalcomfort (PMV/PPD: ISO 7730; SET: ASHRAE 55) from the plant's cabin air "
+             "temperature and RH; assumptions: " + COMFORT.__class__(**model).describe() + ". The fog margin is "
+             "the windscreen's inner-surface temperature (a steady glass node between cabin and outside air) minus "
+             "the cabin dew point; fog forms below 0 K."]
+    if worst_pmv < 1.0:
+        rows += ["", f"**PMV outside ISO 7730.** In the last 300 s, up to {100 * (1 - worst_pmv):.0f} % of the samples "
+                 "have |PMV| > 2 or an input outside ISO 7730's range (air 10–30 °C, radiant 10–40 °C): there PMV "
+                 "and PPD are extrapolations of Fanger's model, shown for the comparison between controllers only."]
+    if worst_set < 1.0:
+        rows += ["", f"**SET outside ASHRAE 55's input range.** Up to {100 * (1 - worst_set):.0f} % of the last "
+                 "300 s has air or mean radiant temperature outside 10–40 °C (the sun on the occupant raises the "
+                 "radiant temperature); the SET there is the model's extrapolation, the same for every controller."]
+    return "\n".join(rows)
+
+
 def write_report(summary, figures, path, notes=""):
     """Write ``report.md``: Table I with the paper's numbers, the figures, and the findings.
 
@@ -414,7 +525,9 @@ def write_report(summary, figures, path, notes=""):
              f"Cycle `{s['cycle_source']}`, {s['duration_s']:.0f} s; plant at {s['plant_dt_s']} s, controller every "
              f"{s['control_period_s']:.0f} s (ZOH); backend `{s['settings']['backend']}`; γ preset "
              f"`{s['settings']['gamma_preset']}`; speed preview {s['settings']['speed_preview']}.", "",
-             "## Table I", "", table_i(s), "",
+             "## Energy at equal comfort", "", equal_comfort_table(s), "",
+             "## Comfort", "", comfort_table(s), "",
+             "## Table I (the paper's view: energy at equal delivered cooling, E_DACE)", "", table_i(s), "",
              "E_tot = E_comp + E_EDF as in the paper; E_all adds the HVAC blower "
              "(P_bl = 250 W·(W_bl/0.15 kg/s)³, fan affinity law; `plant/params.py` `P_bl_max_W`).", ""]
     lines += ["## Checks", "", "| | ΔE_tot vs benchmark | ΔE_all vs benchmark | ΔE_DACE | T_cab final − benchmark | "
@@ -441,7 +554,8 @@ def write_report(summary, figures, path, notes=""):
                      f"({x['E_DACE_vs_benchmark_pct']:+.2f} %); final cabin less than 1 °C above: "
                      f"**{'yes' if ok_t else 'no'}** ({x['T_cab_final_above_benchmark_C']:+.2f} K).")
     lines += ["", "## Figures", ""]
-    caps = {"fig8": "Fig. 8 — key control variables vs benchmark", "fig9": "Fig. 9 — β vs speed",
+    caps = {"fig12": "Fig. 12 — the occupants' comfort",
+            "fig8": "Fig. 8 — key control variables vs benchmark", "fig9": "Fig. 9 — β vs speed",
             "fig10": "Fig. 10 — energies and temperatures",
             "fig11": f"Fig. 11 — solve time vs the {s['control_period_s']:g} s budget"}
     for key, fname in figures.items():

@@ -1,6 +1,7 @@
 """Where the project's folders are: source tree, generated C, build tree, caches.
 
-Caches (CoolProp tables, matplotlib's config dir) live under ``<root>/.cache``
+Caches (CoolProp tables, matplotlib's config dir, numba's compiled
+functions of pythermalcomfort) live under ``<root>/.cache``
 (ignored by git), never in the home directory.  ``PCS_ROOT`` overrides the
 project root; ``PCS_BUILD_DIR`` overrides the CMake build tree.
 """
@@ -41,12 +42,15 @@ def cache_dir():
 
 
 def setup_caches():
-    """Point matplotlib's and CoolProp's caches into :func:`cache_dir`.
+    """Point matplotlib's, numba's and CoolProp's caches into :func:`cache_dir`.
 
-    Call before importing matplotlib.  Idempotent.
+    Call before importing matplotlib or pythermalcomfort.  Idempotent.
     """
     mpl = cache_dir() / "matplotlib"
     mpl.mkdir(exist_ok=True)
     os.environ.setdefault("MPLCONFIGDIR", str(mpl))
+    numba = cache_dir() / "numba"
+    numba.mkdir(exist_ok=True)
+    os.environ.setdefault("NUMBA_CACHE_DIR", str(numba))
     os.environ.setdefault("MPLBACKEND", "Agg")
     return cache_dir()

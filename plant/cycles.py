@@ -33,7 +33,7 @@ class Cycle:
     speed_kmh : numpy.ndarray
         Vehicle speed, km/h (>= 0).
     source : str
-        Where it came from (file path).
+        Where it came from (the project-relative path of a bundled cycle, else the file name).
     """
 
     name: str
@@ -129,4 +129,15 @@ def load_cycle(name_or_path):
         raise InputFileError(path, 1, "empty file (expected header 'time_s,speed_kmh')")
     if len(times) < 2:
         raise InputFileError(path, None, "needs at least two data rows")
-    return Cycle(path.stem, np.array(times), np.array(speeds), str(path))
+    return Cycle(path.stem, np.array(times), np.array(speeds), _display(path))
+
+
+def _display(path):
+    """The cycle's path as outputs show it: relative to the project for bundled files, else the file name
+    (no absolute path goes into a file the project writes)."""
+    from pcs.paths import project_root
+
+    try:
+        return Path(path).resolve().relative_to(project_root()).as_posix()
+    except ValueError:
+        return Path(path).name

@@ -1,0 +1,124 @@
+"""Energy at equal comfort: the yardstick the savings are judged by.
+
+A controller that saves energy by cooling or drying the cabin less has not
+saved anything.  For each non-benchmark controller, :func:`equal_comfort`
+finds the constant scaling ``s`` of its cooling target (the benchmark's DACP
+trajectory, P_DACP,targ x s) at which its comfort metric over the last 300 s
+equals the benchmark's, by the secant method safeguarded by bracketing
+(Illinois) -- a few closed-loop runs per controller -- and reports E_all
+(compressor + front-end fan + blower) at that scaling against the
+benchmark's.
+
+Metrics (:data:`METRICS`): ``set`` (ASHRAE 55's Standard Effective
+Temperature, the default: it weighs air and radiant temperature, humidity
+and air speed, and was the stricter of the two indices measured here),
+``pmv`` (ISO 7730) and ``tcab`` (the cabin air temperature alone).
+"""
+
+import math
+from dataclasses import replace
+
+__all__ = ["METRICS", "TOLERANCES", "equal_comfort"]
+
+#: Metric name -> summary key (last 300 s).
+METRICS = {"set": "SET_last300s_C", "pmv": "PMV_last300s", "tcab": "T_cab_last300s_C"}
+#: Comfort matched within: SET and T_cab in K, PMV in votes.
+TOLERANCES = {"set": 0.01, "pmv": 0.005, "tcab": 0.01}
+
+
+def _run(name, cycle, config, p_targ_3s_W, scale):
+    from pcs.hil.comfort import DEFAULT_COMFORT, comfort_series, comfort_summary
+    from pcs.hil.loop import run_controller
+    from pcs.plant.params import DEFAULT_PARAMS
+
+    r = run_controller(name, cycle, replace(config, target_scale=scale), p_targ_3s_W)
+    s = comfort_summary(comfort_series(r["ts"], config.conditions, DEFAULT_COMFORT), r["ts"], DEFAULT_PARAMS.dt_s)
+    return r, s
+
+
+def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 1.6), progress=None):
+    """E_all at equal comfort for every PCS controller of a :func:`pcs.hil.loop.run_hil` result.
+
+    Parameters
+    ----------
+    result : dict
+        From :func:`pcs.hil.loop.run_hil` (its runs at scaling 1 are the first point).
+    summary : dict
+        :func:`pcs.hil.report.summarize` of ``result``.
+    metric : {"set", "pmv", "tcab"}
+    max_runs : int
+        Closed-loop runs per controller beyond the one at scaling 1.
+    scale_bounds : (float, float)
+        Range of the scaling searched, -.
+    progress : callable, optional
+        ``progress(text)`` after each run.
+
+    Returns
+    -------
+    dict
+        ``metric``, ``key``, ``tolerance``, ``benchmark`` (its metric), and per
+        controller: ``scale`` (the target scaling found), ``metric`` (reached),
+        ``residual``, ``converged``, ``runs``, ``E_all_kJ``,
+        ``E_all_equal_comfort_vs_benchmark_pct``, ``E_tot_equal_comfort_vs_benchmark_pct``,
+        ``E_DACE_vs_benchmark_pct`` at that scaling, and the search's ``history``
+        [(scale, metric, E_all_kJ), ...].
+    """
+    if metric not in METRICS:
+        raise ValueError(f"--equal-comfort: unknown metric {metric!r}; choose from {', '.join(METRICS)}")
+    key, tol = METRICS[metric], TOLERANCES[metric]
+    cfg, cycle = result["config"], result["cycle"]
+    ctrl = summary["controllers"]
+    b = ctrl["benchmark"]
+    target = b[key]
+    out = {"metric": metric, "key": key, "tolerance": tol, "benchmark": target, "controllers": {}}
+    lo_b, hi_b = scale_bounds
+    for name in result["controllers"]:
+        if name == "benchmark":
+            continue
+        s0 = ctrl[name]
+        hist = [(1.0, s0[key], s0["E_all_kJ"], s0["E_tot_kJ"], s0["E_DACE_kJ"])]
+        f0 = s0[key] - target
+        lo = hi = None  # bracket: f(lo) > 0 > f(hi) (more cooling, lower metric)
+
+        def note(s, f):
+            nonlocal lo, hi
+            if f > 0:
+                lo = s if lo is None or s > lo else lo
+            else:
+                hi = s if hi is None or s < hi else hi
+
+        note(1.0, f0)
+        x_prev, f_prev = 1.0, f0
+        x = 1.0 + (0.05 if f0 > 0 else -0.05)
+        runs = 0
+        while abs(hist[-1][1] - target) > tol and runs < max_runs:
+            x = min(max(x, lo_b), hi_b)
+            r, s = _run(name, cycle, cfg, result["p_targ_3s_W"], x)
+            e = r["totals"]
+            e_all = e["E_tot_kJ"] + e["E_blower_kJ"]
+            hist.append((x, s[key], e_all, e["E_tot_kJ"], e["E_DACE_kJ"]))
+            runs += 1
+            f = s[key] - target
+            note(x, f)
+            if progress is not None:
+                progress(f"equal comfort ({metric}) {name}: scale {x:.4f} -> {key} {s[key]:.3f} (target {target:.3f})")
+            if abs(f) <= tol:
+                break
+            slope = (f - f_prev) / (x - x_prev) if x != x_prev else 0.0
+            x_new = x - f / slope if slope < 0 else x + (0.05 if f > 0 else -0.05)
+            if lo is not None and hi is not None and not (min(lo, hi) < x_new < max(lo, hi)):
+                x_new = 0.5 * (lo + hi)  # bisection inside the bracket
+            x_prev, f_prev, x = x, f, x_new
+        best = min(hist, key=lambda h: abs(h[1] - target))
+        scale, m, e_all, e_tot, e_dace = best
+        out["controllers"][name] = {
+            "scale": scale, "metric": m, "residual": m - target, "converged": abs(m - target) <= tol,
+            "runs": runs, "E_all_kJ": e_all,
+            "E_all_equal_comfort_vs_benchmark_pct": (e_all / b["E_all_kJ"] - 1.0) * 100.0,
+            "E_tot_equal_comfort_vs_benchmark_pct": (e_tot / b["E_tot_kJ"] - 1.0) * 100.0,
+            "E_DACE_vs_benchmark_pct": (e_dace / b["E_DACE_kJ"] - 1.0) * 100.0,
+            "history": [list(h) for h in hist],
+        }
+        if not math.isfinite(m):
+            out["controllers"][name]["converged"] = False
+    return out
