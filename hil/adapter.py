@@ -22,10 +22,12 @@ Commands to the plant: ``T_evap_targ_C`` as returned; blower command
 import math
 
 from pcs.design import fields as F
-from pcs.hil.estimator import CopEstimator, DacpBias
+from pcs.design.moisture import load_moisture
+from pcs.hil.comfort import glass_temperature_C
+from pcs.hil.estimator import CoilBias, CopEstimator, DacpBias, MoistureSource
 from pcs.hil.faults import FaultInjector
 from pcs.hil.log import ControlLog
-from pcs.hil.preview import PreviewBuilder, dew_point_C
+from pcs.hil.preview import HumidityPolicy, PreviewBuilder, dew_point_C
 from pcs.plant.benchmark import BenchmarkController
 from pcs.plant.params import DEFAULT_PARAMS
 from pcs.plant.plant import PlantCommand
@@ -46,7 +48,8 @@ class MpcAdapter:
         P_DACP,targ at t = 0, Ts, 2 Ts, ..., W.
     beta_map : BetaMap or None
         None: β = 1.
-    tbar : TbarPolicy
+    humidity : HumidityPolicy
+        The T̄_evap bound from the cabin humidity limit.
     degradation : PreviewDegradation
     plant_dt_s : float
         Plant step, s.
@@ -54,16 +57,26 @@ class MpcAdapter:
         Gain of the DACP model-error filter.
     faults : FaultInjector, optional
         Fault injection on the controller's side (sensors, preview, optimiser).
+    solar_Wm2 : float
+        The sun-load sensor's irradiance (the windscreen estimate of the fog limit), W/m2.
+    moisture : pcs.design.moisture.MoistureModel, optional
+        Default: the identified preset.
     """
 
-    def __init__(self, controller, p_targ_3s_W, beta_map=None, tbar=None, degradation=None,
-                 plant_dt_s=DEFAULT_PARAMS.dt_s, bias_gain=0.5, faults=None):
+    def __init__(self, controller, p_targ_3s_W, beta_map=None, humidity=None, degradation=None,
+                 plant_dt_s=DEFAULT_PARAMS.dt_s, bias_gain=0.5, faults=None, solar_Wm2=0.0, moisture=None):
         problem = controller.problem
         self.ctrl = controller
         self.N = problem.N
         self.Ts_s = problem.Ts_s
         self.stride = int(round(self.Ts_s / plant_dt_s))
-        self.previews = PreviewBuilder(p_targ_3s_W, problem, self.stride, beta_map, tbar, degradation)
+        self.previews = PreviewBuilder(p_targ_3s_W, problem, self.stride, beta_map, degradation)
+        self.humidity = humidity or HumidityPolicy()
+        self.moisture = moisture or load_moisture()
+        self.source = MoistureSource(self.moisture, self.Ts_s)
+        self.solar_Wm2 = float(solar_Wm2)
+        self.envelope = None
+        self.coil_bias = CoilBias()
         self.cop = CopEstimator()
         self.bias = DacpBias(controller.calib["gamma"], controller.calib["c_p_J_kgK"], bias_gain)
         self.faults = faults or FaultInjector(Ts_s=self.Ts_s)
@@ -89,16 +102,26 @@ class MpcAdapter:
         beta = self.previews.beta(speeds)
         bias = self.bias.update(m)
         T_dew = dew_point_C(m.T_cab_C, m.RH_cab) if math.isfinite(m.T_cab_C) else math.nan
-        preview = self.previews.preview(k, beta, bias, m.T_evap_C, T_dew)
+        G = self.source.update(m)
+        T_glass = float(glass_temperature_C(m.T_cab_C, m.T_amb_C, m.speed_kmh, self.solar_Wm2))
+        base = self.humidity.base_C(self.moisture, m.T_cab_C, m.RH_cab, G, m.W_bl_kgps, T_glass)
+        self.envelope = self.humidity.envelope_C(self.envelope, base, m.T_evap_C)
+        bound = self.humidity.preview(base, self.envelope, self.N)
+        tighten = self.coil_bias.update(m.T_evap_C)
+        preview = self.previews.preview(k, beta, bias, bound - tighten)
         meas = {name: getattr(m, name) for name in _SENSED}
         meas["COP"] = cop
         self.faults.before_step(self.ctrl, t_s)
         res = self.ctrl.step(meas, self.faults.preview(preview, t_s))
+        pred = getattr(res, "T_evap_pred_C", None)
+        self.coil_bias.predicted(pred[1] if pred is not None else None)
         w_cmd = m.W_bl_kgps + res.dW_bl_kgps
         self.cmd = PlantCommand(res.T_evap_targ_C, w_cmd)
         self.log.record(t_s, meas=meas, preview=preview, result=res, W_bl_cmd_kgps=w_cmd, T_dew_cab_C=T_dew,
                         speed_kmh=speeds[0], speed_preview_kmh=speeds, DACP_bias_W=bias,
-                        P_targ_bench_W=self.previews.target(k)[0])
+                        P_targ_bench_W=self.previews.target(k)[0], moisture_source_kgps=G,
+                        T_evap_max_humidity_C=base, T_evap_bound_1_C=bound[1], coil_bias_K=tighten,
+                        T_glass_C=T_glass)
         return self.cmd
 
 

@@ -120,7 +120,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
     calib = config.calibration()
     summary = summarize(result, calib)
     summary["wall_time_closed_loop_s"] = wall
-    summary["settings"]["T_evap_max_policy"] = dataclasses.asdict(config.tbar)
+    summary["settings"]["T_evap_max_policy"] = dataclasses.asdict(config.humidity)
     if equal_comfort:
         from pcs.hil.equal_comfort import equal_comfort as find_equal_comfort
 
@@ -162,7 +162,7 @@ def cmd_simulate(args):
     """``pcs simulate``: HIL run of the benchmark and the PCS controllers on a cycle."""
     from pcs.hil.beta import BetaMap
     from pcs.hil.loop import HilConfig
-    from pcs.hil.preview import PreviewDegradation, TbarPolicy
+    from pcs.hil.preview import PreviewDegradation
     from pcs.plant.cycles import load_cycle
 
     controllers = _parse_controllers(args.controllers)
@@ -180,7 +180,7 @@ def cmd_simulate(args):
     except ValueError as exc:
         raise PcsError(f"--beta-*: {exc}") from None
     config = HilConfig(backend=args.backend, gamma_preset=args.preset, beta_map=beta, degradation=deg,
-                       tbar=TbarPolicy(), duration_s=args.duration, bias_gain=args.bias_gain)
+                       duration_s=args.duration, bias_gain=args.bias_gain)
     from pcs.hil.faults import parse_faults
 
     faults = parse_faults(args.faults)

@@ -51,7 +51,8 @@ import numpy as np
 
 from pcs.plant.cabin import t_dew
 
-__all__ = ["ComfortModel", "DEFAULT_COMFORT", "comfort_series", "comfort_summary", "COMFORT_KEYS"]
+__all__ = ["ComfortModel", "DEFAULT_COMFORT", "comfort_series", "comfort_summary", "glass_temperature_C",
+           "COMFORT_KEYS"]
 
 #: Keys of every controller's comfort entry in ``summary.json``.
 COMFORT_KEYS = ("RH_cab_final_pct", "RH_cab_max_pct", "T_dew_cab_max_C", "E_latent_kJ", "PMV_last300s",
@@ -175,15 +176,19 @@ def comfort_series(ts, conditions, model=DEFAULT_COMFORT, every=10):
     set_ok = (tdb >= 10.0) & (tdb <= 40.0) & (tr >= 10.0) & (tr <= 40.0)
     w = np.asarray([_w(t, r / 100.0) for t, r in zip(tdb, rh)])
     T_dew = np.asarray([t_dew(x) for x in w])
-    speed = np.asarray(ts["speed_kmh"][sl], dtype=float) / 3.6
-    h_out = model.h_out_still_W_m2K + model.h_out_per_ms_W_m2K * speed
-    G = float(conditions.get("solar_Wm2", 0.0))
-    T_glass = (model.h_in_W_m2K * tdb + h_out * np.asarray(ts["T_amb_C"][sl]) + model.glass_solar_absorptance * G) / (
-        model.h_in_W_m2K + h_out)
+    T_glass = glass_temperature_C(tdb, ts["T_amb_C"][sl], ts["speed_kmh"][sl], float(conditions.get("solar_Wm2", 0.0)),
+                                  model)
     return {"t_s": np.asarray(ts["t_s"][sl], dtype=float), "PMV": pmv_v, "PPD_pct": np.asarray(pmv.ppd, dtype=float),
             "SET_C": np.asarray(st.set, dtype=float), "T_r_C": tr, "v_air_ms": v_air, "RH_cab_pct": rh,
             "T_dew_cab_C": T_dew, "T_glass_C": T_glass, "fog_margin_K": T_glass - T_dew,
             "PMV_valid": pmv_ok, "SET_valid": set_ok}
+
+
+def glass_temperature_C(T_cab_C, T_amb_C, speed_kmh, solar_Wm2, model=DEFAULT_COMFORT):
+    """The windscreen's inner-surface temperature (the steady glass node of the module doc), degC."""
+    h_out = model.h_out_still_W_m2K + model.h_out_per_ms_W_m2K * np.asarray(speed_kmh, dtype=float) / 3.6
+    return (model.h_in_W_m2K * np.asarray(T_cab_C, dtype=float) + h_out * np.asarray(T_amb_C, dtype=float)
+            + model.glass_solar_absorptance * solar_Wm2) / (model.h_in_W_m2K + h_out)
 
 
 def _w(T_C, rh):

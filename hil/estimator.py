@@ -12,13 +12,16 @@
 * :class:`DacpBias` -- offset-free tracking: the filtered error of the model's
   DACP (eq. 0 with eq. 3) against the measured DACP at the measured state.
   Frozen while a sensor it needs is not finite, so a dropout cannot poison it.
+* :class:`MoistureSource` -- the cabin's moisture source (occupants, leakage)
+  from the humidity sensor and the identified moisture balance, for the
+  humidity bound (:class:`pcs.hil.preview.HumidityPolicy`).
 """
 
 import math
 
 from pcs.design import model
 
-__all__ = ["CopEstimator", "DacpBias"]
+__all__ = ["CopEstimator", "DacpBias", "MoistureSource", "CoilBias"]
 
 
 class CopEstimator:
@@ -82,3 +85,73 @@ class DacpBias:
         if math.isfinite(model_W) and math.isfinite(m.DACP_W):
             self.bias_W += self.gain * ((m.DACP_W - model_W) - self.bias_W)
         return self.bias_W
+
+
+class MoistureSource:
+    """On-line estimate of the cabin's moisture source G (occupants, leakage), kg/s.
+
+    From the identified balance ``M dw/dt = G - m_cond`` (:mod:`pcs.design.moisture`):
+    at each control step, ``G_k = M (w_k - w_{k-1}) / Ts + m_cond(W, w, T_evap)_{k-1}``
+    with the humidity ratio from the cabin T and RH sensors and the model's
+    condensate of the previous step's state; filtered with ``gain`` per step.
+    A step with a sensor that is not finite leaves the estimate unchanged.
+
+    Parameters
+    ----------
+    model : pcs.design.moisture.MoistureModel
+    Ts_s : float
+        Control period, s.
+    gain : float
+        Filter gain per control step, 0..1.
+    """
+
+    def __init__(self, model, Ts_s, gain=0.3):
+        self.model = model
+        self.Ts_s = Ts_s
+        self.gain = float(gain)
+        self.G_kgps = 0.0
+        self._prev = None
+
+    def update(self, m):
+        """Filter in measurement ``m`` (``T_cab_C``, ``RH_cab``, ``W_bl_kgps``, ``T_evap_C``); return G, kg/s."""
+        from pcs.design.moisture import w_from_rh
+
+        vals = (m.T_cab_C, m.RH_cab, m.W_bl_kgps, m.T_evap_C)
+        if not all(math.isfinite(x) for x in vals):
+            return self.G_kgps
+        w = w_from_rh(m.T_cab_C, min(max(m.RH_cab, 1e-4), 1.0))
+        if self._prev is not None:
+            w0, W0, T0 = self._prev
+            g = self.model.M_kg * (w - w0) / self.Ts_s + self.model.condensation_kgps(W0, w0, T0)
+            self.G_kgps += self.gain * (g - self.G_kgps)
+        self._prev = (w, m.W_bl_kgps, m.T_evap_C)
+        return self.G_kgps
+
+
+class CoilBias:
+    """Offset-free tracking of the coil bound: the filtered error of the controller's one-step coil
+    prediction, degC.
+
+    ``e_k = T_evap(k) - T_evap_pred(1|k-1)``, filtered with ``gain``; only a plant
+    warmer than its model tightens the bound the controller sees
+    (``T̄ - max(bias, 0)``), so the plant's coil, not just the model's, stays
+    under the humidity bound.  Frozen while the measurement or the prediction is
+    not finite (a fallback's predictions), clipped to ``limit_K``.
+    """
+
+    def __init__(self, gain=0.5, limit_K=2.0):
+        self.gain = float(gain)
+        self.limit_K = float(limit_K)
+        self.bias_K = 0.0
+        self._pred = math.nan
+
+    def update(self, T_evap_C):
+        """Filter in the measured wall; return the tightening, K (>= 0)."""
+        if math.isfinite(T_evap_C) and math.isfinite(self._pred):
+            self.bias_K += self.gain * ((T_evap_C - self._pred) - self.bias_K)
+            self.bias_K = min(max(self.bias_K, -self.limit_K), self.limit_K)
+        return max(self.bias_K, 0.0)
+
+    def predicted(self, T_evap_pred_1_C):
+        """The controller's prediction of the next wall temperature (0 / not finite: none)."""
+        self._pred = float(T_evap_pred_1_C) if T_evap_pred_1_C else math.nan

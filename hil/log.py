@@ -24,6 +24,11 @@ EXTRAS = {
     "speed_preview_kmh": "speed preview the adapter used, stages 0..N_p, km/h",
     "DACP_bias_W": "filtered model error of DACP (offset-free tracking), W",
     "P_targ_bench_W": "the benchmark's DACP at stage 0 before the bias correction, W",
+    "moisture_source_kgps": "estimated cabin moisture source (occupants, leakage), kg/s",
+    "T_evap_max_humidity_C": "the humidity policy's coil bound before the pull-down envelope, degC",
+    "T_glass_C": "estimated windscreen inner-surface temperature, degC",
+    "T_evap_bound_1_C": "the humidity requirement's coil bound at stage 1 (before the coil-model tightening), degC",
+    "coil_bias_K": "tightening of the coil bound by the controller's coil-model error, K",
 }
 
 

@@ -18,8 +18,8 @@ from pcs.design.problem import MpcProblem
 from pcs.hil.adapter import BenchmarkAdapter, MpcAdapter
 from pcs.hil.beta import DEFAULT_BETA_MAP, BetaMap
 from pcs.hil.faults import Fault, FaultInjector, fault_outcome
-from pcs.hil.preview import PreviewDegradation, TbarPolicy, benchmark_target
-from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS, SC03_SOAK
+from pcs.hil.preview import HumidityPolicy, PreviewDegradation, benchmark_target
+from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS, SC03_SOAK, PlantParams
 from pcs.plant.run import run_cycle
 
 __all__ = [
@@ -70,8 +70,8 @@ class HilConfig:
         The problem the controller was generated from (N, Ts, defaults).
     beta_map : BetaMap
         β map of ``pcs-speed``.
-    tbar : TbarPolicy
-        T̄_evap bound.
+    humidity : HumidityPolicy
+        The T̄_evap bound from the cabin humidity limit (``RH_max``, fog margin).
     degradation : PreviewDegradation
         Speed-preview degradation (default perfect).
     conditions : dict
@@ -85,6 +85,8 @@ class HilConfig:
         Gain (0..1) of the DACP model-error filter (offset-free tracking); 0 disables it.
     fault : Fault or None
         Fault injected into the PCS controllers' loop (:mod:`pcs.hil.faults`); None: none.
+    params : PlantParams
+        The plant (e.g. ``n_occupants``).
     target_scale : float
         Constant scaling of the PCS controllers' cooling target (the benchmark's
         DACP), - (1: the paper's target; :mod:`pcs.hil.equal_comfort` searches it).
@@ -94,13 +96,14 @@ class HilConfig:
     gamma_preset: str = "plant"
     problem: MpcProblem = field(default_factory=MpcProblem)
     beta_map: BetaMap = DEFAULT_BETA_MAP
-    tbar: TbarPolicy = field(default_factory=TbarPolicy)
+    humidity: HumidityPolicy = field(default_factory=HumidityPolicy)
     degradation: PreviewDegradation = field(default_factory=PreviewDegradation)
     conditions: dict = field(default_factory=lambda: dict(SC03_CONDITIONS))
     duration_s: float = None
     calib: dict = field(default_factory=lambda: dict(HIL_CALIB))
     bias_gain: float = 0.5
     fault: Fault = None
+    params: PlantParams = DEFAULT_PARAMS
     target_scale: float = 1.0
 
     def calibration(self, warm=False):
@@ -155,8 +158,9 @@ def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None):
         beta = config.beta_map if name in _BETA_CONTROLLERS else None
         faults = FaultInjector(config.fault, problem.Ts_s)
         p_targ = np.asarray(p_targ_3s_W, dtype=float) * config.target_scale
-        ctl = MpcAdapter(make_controller(config, warm=name in _WARM_CONTROLLERS), p_targ, beta, config.tbar,
-                         config.degradation, dt, bias_gain=config.bias_gain, faults=faults)
+        ctl = MpcAdapter(make_controller(config, warm=name in _WARM_CONTROLLERS), p_targ, beta, config.humidity,
+                         config.degradation, dt, bias_gain=config.bias_gain, faults=faults,
+                         solar_Wm2=config.conditions.get("solar_Wm2", 0.0))
     else:
         raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
     step = ctl.step
@@ -170,7 +174,7 @@ def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None):
             calls[0] += 1
             return ctl.step(m, pv)
 
-    r = run_cycle(SimpleNamespace(step=step), cycle, soak=SC03_SOAK, conditions=config.conditions,
+    r = run_cycle(SimpleNamespace(step=step), cycle, params=config.params, soak=SC03_SOAK, conditions=config.conditions,
                   preview_horizon=ctl.stride * problem.N + 1, duration_s=config.duration_s)
     if isinstance(ctl, MpcAdapter):
         ctl.ctrl.close()

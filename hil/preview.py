@@ -8,23 +8,23 @@
   preview (``pcs-speed``).  The speed preview is perfect by default;
   :class:`PreviewDegradation` adds Gaussian noise and/or shortens the known
   horizon (beyond it the last known speed is held).
-* T̄_evap(i|k), the time-varying upper bound (:class:`TbarPolicy`): the
-  coil must stay ``dew_margin_K`` below the cabin-air dew point so that it
-  keeps dehumidifying, never above ``T_hi_C`` nor below ``T_lo_C``; and, so
-  that the problem stays feasible during the hot-soak pull-down, never
-  below the measured wall plus ``pull_margin_K`` (the coil may not warm).
+* T̄_evap(i|k), the time-varying upper bound (:class:`HumidityPolicy`): the
+  warmest coil that keeps the cabin at or below its humidity limit and its
+  dew point clear of the windscreen, by the identified moisture balance;
+  during the hot-soak pull-down the bound follows the wall down only.
 
 Every value is kept inside the controller's input ranges (read from the
 problem, :attr:`pcs.design.problem.MpcProblem.ranges`).
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from pcs.plant.cabin import t_dew, w_from_rh
 
-__all__ = ["dew_point_C", "TbarPolicy", "PreviewDegradation", "PreviewBuilder", "benchmark_target"]
+__all__ = ["dew_point_C", "HumidityPolicy", "PreviewDegradation", "PreviewBuilder", "benchmark_target"]
 
 
 def dew_point_C(T_C, RH):
@@ -33,63 +33,92 @@ def dew_point_C(T_C, RH):
 
 
 @dataclass(frozen=True)
-class TbarPolicy:
-    """The time-varying upper bound T̄_evap(i|k) on the evaporator wall.
+class HumidityPolicy:
+    """The time-varying upper bound T̄_evap(i|k) from an explicit humidity requirement.
 
-    ``T̄(i|k) = max(clip(T_dew,cab(k) − dew_margin_K, T_lo_C, T_hi_C), T_evap(k) + pull_margin_K)``,
-    i = 0..N_p,
+    The cabin must stay at or below ``RH_max`` (at its current temperature) and
+    its dew point at least ``fog_margin_K`` below the windscreen's inner
+    surface.  The identified moisture balance (:mod:`pcs.design.moisture`) with
+    the on-line estimate of the moisture source
+    (:class:`pcs.hil.estimator.MoistureSource`) gives the warmest coil wall that
+    removes what is needed: the source, plus the excess over the limit within
+    ``tau_s`` (:func:`pcs.design.moisture.coil_bound_C`); ``coil_margin_K`` below
+    it is the bound, clipped to [``T_lo_C``, ``T_hi_C``].  So the bound binds in
+    a humid cabin and lets the coil run warm in a dry one.
 
-    with T_dew,cab the cabin-air dew point at step k (held over the
-    horizon: it moves by < 0.1 K per 3 s) and T_evap(k) the measured wall.
+    While the wall is warmer than that bound (the hot-soak pull-down, or a
+    humidity bound that just fell) the bound comes down from the wall at
+    ``pull_rate_K`` per control step and per stage (:meth:`envelope_C`), a
+    feasible rate for the coil; it never rises above the wall plus
+    ``pull_margin_K`` and never lets the plan put the cooling off.  The old
+    "wall + margin" relaxation, which let the bound ratchet up with the coil, is
+    gone.
 
     Attributes
     ----------
-    dew_margin_K : float
-        Wall below the cabin dew point, K.
+    RH_max : float
+        Cabin humidity limit, 0..1 (0.60: the upper end of ASHRAE 55-1992's
+        comfort range, 30-60 % RH, also ASHRAE 62-2001's recommendation; below
+        ASHRAE 62.1's 65 % dehumidification limit).
+    fog_margin_K : float
+        Least margin of the windscreen's inner surface over the cabin dew point, K.
+    tau_s : float
+        Time to remove an excess over the limit, s.
+    coil_margin_K : float
+        The bound sits this far below the coil temperature the balance asks for, K.
     T_lo_C, T_hi_C : float
-        Limits of the dew-point part, degC.
-    pull_margin_K : float
-        While the wall is warmer than the dew-point bound (the hot-soak
-        pull-down), the bound only forbids warming it by more than this, K.
-
-    Notes
-    -----
-    Why the dew point: a coil wall below the cabin-air dew point keeps
-    condensing, i.e. keeps dehumidifying the recirculated air (and the
-    windscreen clear); 2 K below it leaves room for the wall-to-air
-    temperature difference of a wet coil.  The dew point comes from the
-    cabin RH sensor of automatic climate control.  ``T_hi_C`` = 10 degC is
-    the paper's upper target bound; ``T_lo_C`` = 3 degC is the benchmark's
-    fixed target, so the bound never asks for a colder coil than the
-    benchmark runs.
-
-    Why the pull-down relaxation is relative to the measured wall and not to
-    what eq. (1) could reach: during the pull-down the plant's compressor sits
-    at its 2.5 kW inverter limit and cools the coil more slowly than eq. (1)
-    predicts (measured on SC03: 0.6-1.1 K behind after 9-12 s), so a bound
-    at the model's reachable temperature is met by the model but violated
-    by the plant.  "Do not warm the coil" is feasible for both.
+        Limits of the bound, degC (3: the benchmark's fixed target, never colder;
+        12: 2 K above the highest evaporator target, 10 degC, so that without a
+        humidity need the bound leaves the coil free and does not turn the plant
+        loop's small overshoot of its target into bound violations).
+    pull_margin_K, pull_rate_K : float
+        Pull-down envelope: margin at stage 0 and descent per stage, K.
     """
 
-    dew_margin_K: float = 2.0
+    RH_max: float = 0.60
+    fog_margin_K: float = 3.0
+    tau_s: float = 60.0
+    coil_margin_K: float = 0.5
     T_lo_C: float = 3.0
-    T_hi_C: float = 10.0
+    T_hi_C: float = 12.0
     pull_margin_K: float = 0.5
+    pull_rate_K: float = 0.5
 
-    def preview(self, T_evap_C, T_dew_cab_C, N):
-        """T̄_evap over the horizon, N+1 values, degC.
+    def base_C(self, model, T_cab_C, RH_cab, G_kgps, W_bl_kgps, T_glass_C):
+        """The humidity bound before the pull-down envelope, degC (``T_hi_C`` without a usable input)."""
+        from pcs.design.moisture import coil_bound_C, w_from_rh, w_sat
 
-        Parameters
-        ----------
-        T_evap_C : float
-            Measured wall temperature, degC.
-        T_dew_cab_C : float
-            Cabin-air dew point, degC.
-        N : int
-            Horizon N_p.
+        if not all(math.isfinite(x) for x in (T_cab_C, RH_cab, G_kgps, W_bl_kgps, T_glass_C)):
+            return self.T_hi_C
+        w = w_from_rh(T_cab_C, min(max(RH_cab, 1e-4), 1.0))
+        w_max = min(w_from_rh(T_cab_C, self.RH_max), w_sat(T_glass_C - self.fog_margin_K))
+        b = coil_bound_C(model, w, w_max, G_kgps, W_bl_kgps, self.tau_s) - self.coil_margin_K
+        return min(max(b, self.T_lo_C), self.T_hi_C)
+
+    def envelope_C(self, previous_C, base_C, T_evap_C):
+        """The bound at stage 0 of this step, from the previous step's (``None`` at the first), degC.
+
+        ``max(base, min(previous - pull_rate, T_evap + pull_margin))``: while the
+        coil is above the humidity bound the bound comes down by ``pull_rate`` per
+        control step and never sits above the wall plus the margin, so it can
+        neither ratchet up with the coil nor let the plan put the cooling off;
+        a higher humidity bound applies at once.
         """
-        base = min(max(T_dew_cab_C - self.dew_margin_K, self.T_lo_C), self.T_hi_C)
-        return np.full(N + 1, max(base, T_evap_C + self.pull_margin_K))
+        wall = T_evap_C + self.pull_margin_K if math.isfinite(T_evap_C) else math.inf
+        if previous_C is None or not math.isfinite(previous_C):
+            return max(base_C, wall) if math.isfinite(wall) else base_C
+        return max(base_C, min(previous_C - self.pull_rate_K, wall))
+
+    def preview(self, base_C, envelope_C, N):
+        """T̄_evap(i|k), i = 0..N: the envelope coming down ``pull_rate`` per stage to the base, degC."""
+        i = np.arange(N + 1)
+        return np.maximum(base_C, envelope_C - self.pull_rate_K * i)
+
+    def describe(self):
+        return (f"cabin RH ≤ {100 * self.RH_max:.0f} % and dew point ≥ {self.fog_margin_K:g} K below the "
+                f"windscreen, by the identified moisture balance (excess removed in {self.tau_s:g} s), "
+                f"{self.coil_margin_K:g} K margin, within {self.T_lo_C:g}–{self.T_hi_C:g} °C; pull-down: the "
+                f"coil may not warm ({self.pull_rate_K:g} K per stage down)")
 
 
 @dataclass(frozen=True)
@@ -137,17 +166,15 @@ class PreviewBuilder:
         Plant steps per control step.
     beta_map : BetaMap or None
         None: β = 1.
-    tbar : TbarPolicy
     degradation : PreviewDegradation
     """
 
-    def __init__(self, p_targ_3s_W, problem, stride, beta_map=None, tbar=None, degradation=None):
+    def __init__(self, p_targ_3s_W, problem, stride, beta_map=None, degradation=None):
         self.p_targ = np.asarray(p_targ_3s_W, dtype=float)
         self.N = problem.N
         self.ranges = problem.ranges
         self.stride = stride
         self.beta_map = beta_map
-        self.tbar = tbar or TbarPolicy()
         self.deg = degradation or PreviewDegradation()
         self.rng = np.random.default_rng(self.deg.seed)
 
@@ -176,15 +203,15 @@ class PreviewBuilder:
             return np.ones(self.N + 1)
         return np.clip(self.beta_map(speeds_kmh), *self.ranges["beta"])
 
-    def preview(self, k, beta, bias_W, T_evap_C, T_dew_cab_C):
-        """The preview fields at control step k.
+    def preview(self, k, beta, bias_W, T_evap_max_C):
+        """The preview fields at control step k (``T_evap_max_C``: the humidity policy's bound).
 
         The target is the benchmark's minus the model-error bias (divided by
         β, since the controller tracks β·P_targ).
         """
         lo, hi = self.ranges["P_targ_W"]
         p_targ = np.clip(np.clip(self.target(k), lo, hi) - bias_W / np.maximum(beta, 1e-3), lo, hi)
-        return {"P_targ_W": p_targ, "beta": beta, "T_evap_max_C": self.tbar.preview(T_evap_C, T_dew_cab_C, self.N)}
+        return {"P_targ_W": p_targ, "beta": beta, "T_evap_max_C": np.asarray(T_evap_max_C, dtype=float)}
 
 
 def benchmark_target(dacp_W, plant_dt_s, Ts_s):

@@ -53,7 +53,8 @@ def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K
       T_targ_min <= T_evap,targ <= T_targ_max (tolerance ``tol``);
     * plant state (from k >= 1): T_evap >= T_evap_min − ``tol_state_K``; for the
       PCS controllers also T_evap(k) <= T̄_evap(1|k−1) + ``tol_state_K``
-      (the bound the controller imposed one step earlier).
+      (the humidity requirement's bound of one step earlier, before the
+      tightening by the coil-model error that the controller saw).
 
     Returns
     -------
@@ -73,9 +74,13 @@ def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K
         "T_evap_targ_range": int(np.sum((tt < t_lo - tol) | (tt > t_hi + tol))),
         "T_evap_min": int(np.sum(te[1:] < calib["T_evap_min_C"] - tol_state_K)),
     }
-    if "T_evap_max_C" in c:
-        out["T_evap_max"] = int(np.sum(te[1:] > c["T_evap_max_C"][:-1, 1] + tol_state_K))
+    over = 0.0
+    if "T_evap_bound_1_C" in c:  # the humidity requirement itself (the controller saw it tightened)
+        out["T_evap_max"] = int(np.sum(te[1:] > c["T_evap_bound_1_C"][:-1] + tol_state_K))
+        if te.size > 1:
+            over = float(max(np.max(te[1:] - c["T_evap_bound_1_C"][:-1]), 0.0))
     out["total"] = int(sum(out.values()))
+    out["T_evap_max_overshoot_K"] = over
     return out
 
 
@@ -136,6 +141,7 @@ def summarize(result, calib):
         s["dacp_rmse_W"] = _dacp_rmse(runs[name], result["p_targ_3s_W"], dt, Ts_s)
         cc = constraint_check(runs[name], calib)
         s["constraint_violations"] = cc["total"]
+        s["T_evap_max_overshoot_K"] = cc["T_evap_max_overshoot_K"]
         s["constraint_violations_by_kind"] = cc
         c = runs[name]["ctrl"]
         if name == "benchmark":
@@ -168,7 +174,7 @@ def summarize(result, calib):
         "plant_dt_s": dt, "control_period_s": Ts_s,
         "settings": {
             "backend": cfg.backend, "gamma_preset": cfg.gamma_preset, "beta_map": cfg.beta_map.describe(),
-            "T_evap_max_policy": vars(cfg.tbar) if hasattr(cfg.tbar, "__dict__") else str(cfg.tbar),
+            "T_evap_max_policy": cfg.humidity.describe(),
             "speed_preview": cfg.degradation.describe(), "conditions": cfg.conditions,
             "dacp_bias_gain": cfg.bias_gain, "calib_overrides": cfg.calib,
             "comfort_model": COMFORT.to_dict(),
@@ -678,6 +684,7 @@ every control instant.  The benchmark's single count is its blower jump from the
 
 **Differences from the paper that are not the controller's.** The plant's benchmark row is 12.5 % above the
 paper's E_tot (`docs/plant.md`); γ comes from this plant (`pcs identify`), not ACSim; T̄_evap is this
-project's choice (cabin dew point − 2 K within 3–10 °C, relaxed during the pull-down); the paper does not
-give its own.
+project's choice (the humidity requirement: cabin RH ≤ 60 % and dew point ≥ 3 K below the windscreen by the
+identified moisture balance, within 3–12 °C, coming down from the wall in the pull-down); the paper does
+not give its own.
 """

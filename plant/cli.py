@@ -125,10 +125,29 @@ def cmd_speed_sensitivity(args):
     print(f"wrote {out}")
 
 
+def _identify_moisture(args):
+    """``pcs identify --moisture``: the cabin moisture balance (design/moisture.py) -> moisture.json."""
+    from pcs.design.moisture import MOISTURE_PRESET
+    from pcs.plant.identify import identify_moisture, write_moisture_preset
+
+    out = _out(args, "out/identify-moisture")
+    r = identify_moisture()
+    data = {"model": r["model"].to_dict(), "fitted_source": r["source"], "r2_condensate_validation":
+            r["r2_condensate"], "r2_dw_dt_validation": r["r2_dw_dt"], "settings": r["settings"]}
+    _dump(out / "moisture.json", data)
+    if args.write_preset:
+        write_moisture_preset(r, MOISTURE_PRESET)
+        print("wrote preset design/presets/moisture.json")
+    print(json.dumps({k: data[k] for k in ("model", "r2_condensate_validation", "r2_dw_dt_validation")}))
+    return 0
+
+
 def cmd_identify(args):
     """Paper Sec. III-B / Fig. 5: identify.json, fig5_validation.png; optional preset."""
     from pcs.plant.identify import identify, write_preset
 
+    if args.moisture:
+        return _identify_moisture(args)
     out = _out(args, "out/identify")
     r = identify(hold_cabin=not args.free_cabin)
     keys = ("gamma", "r2_dTevap", "r2_Tdischarge", "frac_at_limits", "nrmse_dTevap", "nrmse_Tdischarge",
@@ -207,7 +226,10 @@ def register(sub):
     p.add_argument("--out", default=None, help="output folder (default out/speed-sensitivity)")
     p.set_defaults(func=cmd_speed_sensitivity)
 
-    p = sub.add_parser("identify", help="paper Sec. III-B: identify gamma of eq. (1), (3) on the plant")
+    p = sub.add_parser("identify", help="paper Sec. III-B: identify gamma of eq. (1), (3) on the plant "
+                                        "(--moisture: the cabin moisture balance of the humidity bound)")
+    p.add_argument("--moisture", action="store_true",
+                   help="identify the cabin moisture balance instead (design/moisture.py; design/presets/moisture.json)")
     p.add_argument("--out", default=None, help="output folder (default out/identify)")
     p.add_argument("--write-preset", action="store_true", help="write design/presets/plant.json")
     p.add_argument("--free-cabin", action="store_true", help="let the cabin run free (for comparison)")

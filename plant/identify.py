@@ -308,3 +308,98 @@ def write_preset(result, path, version=1):
         json.dump(data, fh, indent=2)
         fh.write("\n")
     return data
+
+
+#: Conditions of the moisture identification: humid climate, four occupants (a wet coil most of the time).
+MOISTURE_CONDITIONS = {"T_amb_C": 30.0, "RH_amb": 0.70, "solar_Wm2": 850.0}
+MOISTURE_SOAK = SoakState(T_cab_C=28.0, T_int_C=29.0, T_evap_C=8.0, T_cond_C=40.0, RH_cab=0.60)
+
+
+def moisture_samples(run, params=DEFAULT_PARAMS, every_s=3.0):
+    """Samples of the cabin moisture balance, one per ``every_s`` s (window means of the condensate).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``t_s``, ``W_bl_kgps``, ``w_cab`` and ``w_amb`` (kg/kg at the window's start), ``T_evap_C``,
+        ``m_cond_kgps`` (window mean of the plant's condensate), ``dw_dt`` (kg/kg/s over the window).
+    """
+    from pcs.design.moisture import w_from_rh
+
+    ts = run["ts"]
+    stride = int(round(every_s / params.dt_s))
+    n = len(ts["t_s"]) // stride - 1
+    idx = np.arange(n) * stride
+    w = np.array([w_from_rh(t, r) for t, r in zip(ts["T_cab_C"], ts["RH_cab"])])
+    m = ts["Q_latent_W"] / (2501.0e3 + 1860.0 * ts["T_coil_out_C"])
+    m_win = m[: (n + 1) * stride].reshape(n + 1, stride).mean(axis=1)[:n]
+    return {"t_s": ts["t_s"][idx], "W_bl_kgps": ts["W_bl_kgps"][idx], "w_cab": w[idx],
+            "w_amb": np.array([w_from_rh(t, run["RH_amb"]) for t in ts["T_amb_C"][idx]]),
+            "T_evap_C": ts["T_evap_C"][idx], "m_cond_kgps": m_win, "dw_dt": (w[idx + stride] - w[idx]) / every_s}
+
+
+def fit_moisture(s):
+    """Least squares of the moisture balance (:mod:`pcs.design.moisture`) from :func:`moisture_samples`.
+
+    ``eps``: ``log(-log(1 - eps_obs)) = log k_eps + a_eps log W`` on the wet samples;
+    ``M``: ``M dw/dt - g0 - g1 (w_amb - w) = -m_cond`` (source: a constant plus leakage).
+    """
+    from pcs.design.moisture import MoistureModel, w_sat
+
+    drive = s["w_cab"] - np.array([w_sat(t) for t in s["T_evap_C"]])
+    wet = (drive > 2e-4) & (s["m_cond_kgps"] > 1e-7)
+    eps = s["m_cond_kgps"][wet] / (s["W_bl_kgps"][wet] * drive[wet])
+    ok = (eps > 1e-3) & (eps < 0.999)
+    X = np.column_stack([np.ones(ok.sum()), np.log(s["W_bl_kgps"][wet][ok])])
+    coef = np.linalg.lstsq(X, np.log(-np.log(1.0 - eps[ok])), rcond=None)[0]
+    A = np.column_stack([s["dw_dt"], -np.ones_like(s["dw_dt"]), -(s["w_amb"] - s["w_cab"])])
+    M, g0, g1 = np.linalg.lstsq(A, -s["m_cond_kgps"], rcond=None)[0]
+    return MoistureModel(float(np.exp(coef[0])), float(coef[1]), float(M)), {"G0_kgps": float(g0),
+                                                                             "m_leak_kgps": float(g1)}
+
+
+def identify_moisture(params=None, ident_s=1800.0, valid_s=900.0, seed_ident=3, seed_valid=4):
+    """Identify the moisture balance on the plant: humid 30 °C / 70 %, four occupants, multisine inputs.
+
+    Returns
+    -------
+    dict
+        ``model`` (:class:`pcs.design.moisture.MoistureModel`), ``source`` (the fitted constant source
+        and leakage, for the record), ``r2_condensate`` (validation run: the model's condensate at the
+        plant's state against the plant's), ``r2_dw_dt`` (validation: the balance's dw/dt with the
+        fitted source), ``settings``.
+    """
+    from dataclasses import replace
+
+    params = params or replace(DEFAULT_PARAMS, n_occupants=4)
+    runs = []
+    for seed, dur in ((seed_ident, ident_s), (seed_valid, valid_s)):
+        heater = CabinHeater(T_set_C=26.0, swing_K=1.0, dt_s=params.dt_s)
+        r = run_cycle(Multisine(seed, T_mean_C=6.0, T_amp_C=3.5), constant_cycle(40.0, dur), params=params,
+                      soak=MOISTURE_SOAK, conditions=MOISTURE_CONDITIONS, aux_heater=heater, duration_s=dur)
+        r["RH_amb"] = MOISTURE_CONDITIONS["RH_amb"]
+        runs.append(moisture_samples(r, params))
+    s_id, s_va = runs
+    model, source = fit_moisture(s_id)
+    pred = np.array([model.condensation_kgps(W, w, T) for W, w, T in zip(s_va["W_bl_kgps"], s_va["w_cab"],
+                                                                         s_va["T_evap_C"])])
+    dwdt = (source["G0_kgps"] + source["m_leak_kgps"] * (s_va["w_amb"] - s_va["w_cab"]) - s_va["m_cond_kgps"]) / model.M_kg
+    return {"model": model, "source": source, "r2_condensate": _r2(s_va["m_cond_kgps"], pred),
+            "r2_dw_dt": _r2(s_va["dw_dt"], dwdt),
+            "settings": {"ident_s": ident_s, "valid_s": valid_s, "seed_ident": seed_ident, "seed_valid": seed_valid,
+                         "n_occupants": params.n_occupants, "T_cab_held_C": 26.0, "speed_kmh": 40.0,
+                         **MOISTURE_CONDITIONS}}
+
+
+def write_moisture_preset(result, path):
+    """Write the identified moisture model (``design/presets/moisture.json``), deterministic (no timestamp)."""
+    data = {**result["model"].to_dict(),
+            "source": "pcs identify --moisture: least squares of the cabin moisture balance (pcs.design.moisture) "
+                      "on the physics-based plant, 3 s samples, multisine blower and coil target, cabin held at "
+                      "26 degC, 30 degC / 70 % outside, four occupants; validation on a separate run",
+            "r2_condensate_validation": result["r2_condensate"], "r2_dw_dt_validation": result["r2_dw_dt"],
+            "fitted_source": result["source"], "settings": result["settings"]}
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=2, sort_keys=True)
+        fh.write("\n")
+    return data

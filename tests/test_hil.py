@@ -17,7 +17,7 @@ from pcs.hil.beta import BetaMap
 from pcs.design.problem import MpcProblem
 from pcs.hil.adapter import MpcAdapter
 from pcs.hil.loop import HilConfig, run_hil
-from pcs.hil.preview import PreviewBuilder, PreviewDegradation, TbarPolicy, benchmark_target, dew_point_C
+from pcs.hil.preview import HumidityPolicy, PreviewBuilder, PreviewDegradation, benchmark_target, dew_point_C
 from pcs.hil.report import SUMMARY_KEYS
 from pcs.plant.cycles import load_cycle
 
@@ -130,7 +130,7 @@ def test_cop_estimate_is_the_3s_mean_ratio():
     dacp, pc = rng.uniform(1500, 2500, 61), rng.uniform(700, 1200, 61)
     for i in range(61):
         m = SimpleNamespace(DACP_W=dacp[i], P_comp_W=pc[i], T_evap_C=4.0, W_bl_kgps=0.1, T_cab_C=30.0,
-                            T_amb_C=35.0, RH_cab=0.3)
+                            T_amb_C=35.0, RH_cab=0.3, speed_kmh=40.0)
         ad.step(m, pv)
     assert len(seen) == 3  # t = 0, 3, 6 s
     assert seen[0][0]["COP"] == 2.0  # nothing measured yet
@@ -162,19 +162,67 @@ def test_beta_map_below_one_slow_above_one_fast():
         BetaMap(amplitude=1.5)
 
 
-def test_tbar_from_dew_point_and_pull_down():
-    pol = TbarPolicy()
-    # cabin air at 30 degC, 40 % RH: dew point 15 degC -> bound capped at T_hi
-    td = dew_point_C(30.0, 0.40)
-    assert td == pytest.approx(15.0, abs=0.3)
-    assert np.allclose(pol.preview(4.0, td, 10), pol.T_hi_C)
-    # dry cabin: dew point 7 degC -> 2 K below it
-    tb = pol.preview(4.0, 7.0, 10)
-    assert tb.size == 11 and np.allclose(tb, 7.0 - pol.dew_margin_K)
-    # very dry: never below T_lo
-    assert np.allclose(pol.preview(2.0, 1.0, 10), pol.T_lo_C)
-    # hot coil (soak): the bound only forbids warming the coil
-    assert np.allclose(pol.preview(35.0, 19.0, 10), 35.0 + pol.pull_margin_K)
+def test_humidity_bound_binds_in_a_humid_cabin_and_frees_a_dry_one():
+    from pcs.design.moisture import coil_bound_C, load_moisture, w_from_rh
+
+    model = load_moisture()
+    assert dew_point_C(30.0, 0.40) == pytest.approx(15.0, abs=0.3)
+    G = 4 * 45.0 / 2.45e6  # four occupants
+    # the default 60 % limit: a 24 degC / 65 % cabin needs only a ~13 degC coil, above the bound's cap
+    default = HumidityPolicy()
+    assert default.base_C(model, 24.0, 0.65, G, 0.10, 25.0) == default.T_hi_C == 12.0
+    # a 40 % limit on a 24 degC / 50 % cabin: more condensation needed -> a colder coil
+    pol = HumidityPolicy(RH_max=0.40)
+    humid = pol.base_C(model, 24.0, 0.50, G, 0.10, 25.0)
+    expected = coil_bound_C(model, w_from_rh(24.0, 0.50), w_from_rh(24.0, 0.40), G, 0.10, pol.tau_s)
+    assert humid == pytest.approx(min(max(expected - pol.coil_margin_K, pol.T_lo_C), pol.T_hi_C))
+    assert pol.T_lo_C <= humid < 9.0
+    # the same cabin at 30 % RH: no condensation needed, the coil may run warm
+    assert pol.base_C(model, 24.0, 0.30, G, 0.10, 25.0) == pol.T_hi_C
+    # a cold windscreen tightens it (dew point 3 K below the glass)
+    assert default.base_C(model, 24.0, 0.55, G, 0.10, 14.0) < default.base_C(model, 24.0, 0.55, G, 0.10, 25.0)
+    # a sensor dropout leaves the coil free (the MPC's inputs are checked elsewhere)
+    assert pol.base_C(model, float("nan"), 0.5, G, 0.1, 25.0) == pol.T_hi_C
+
+
+def test_pull_down_envelope_comes_down_and_never_ratchets_up():
+    pol = HumidityPolicy()
+    env = pol.envelope_C(None, 10.0, 40.0)  # hot soak: from the wall + margin
+    assert env == pytest.approx(40.5)
+    walls = [39.0, 38.8, 38.9, 39.5, 36.0]
+    seen = [env]
+    for wall in walls:
+        env = pol.envelope_C(env, 10.0, wall)
+        seen.append(env)
+    assert all(b <= a - pol.pull_rate_K + 1e-12 or b == 10.0 for a, b in zip(seen, seen[1:]))  # always down
+    assert seen[-1] <= walls[-1] + pol.pull_margin_K  # never above the wall + margin
+    tb = pol.preview(10.0, env, 10)
+    assert tb.size == 11 and np.all(np.diff(tb) <= 0) and tb[-1] >= 10.0
+    # below the humidity bound the envelope is the bound, and a higher bound applies at once
+    assert pol.envelope_C(8.0, 9.0, 5.0) == 9.0 and pol.envelope_C(9.0, 12.0, 5.0) == 12.0
+
+
+@pytest.mark.parametrize("rh_max", [0.40, 1.0])
+def test_humidity_bound_binds_in_the_closed_loop(built_lib, rh_max):
+    """Humid 30 degC / 70 %, four occupants: with the limit the cabin stays under it, without it it does not."""
+    from dataclasses import replace
+
+    from pcs.hil.report import summarize
+    from pcs.plant.params import DEFAULT_PARAMS
+
+    cfg = HilConfig(backend=BACKEND, conditions={"T_amb_C": 30.0, "RH_amb": 0.70, "solar_Wm2": 200.0},
+                    params=replace(DEFAULT_PARAMS, n_occupants=4), humidity=HumidityPolicy(RH_max=rh_max))
+    r = run_hil(load_cycle("udds"), ["pcs-warm"], cfg)
+    s = summarize(r, cfg.calibration())["controllers"]["pcs-warm"]
+    c = r["runs"]["pcs-warm"]["ctrl"]
+    if rh_max < 1.0:
+        assert s["RH_cab_final_pct"] <= 100 * rh_max + 0.5, s["RH_cab_final_pct"]
+        assert np.mean(c["T_evap_max_humidity_C"] < 10.0) > 0.1  # the bound binds
+        assert s["T_evap_max_overshoot_K"] < 0.1  # the plant's coil follows it within 0.1 K
+    else:
+        assert s["RH_cab_final_pct"] > 40.5  # without the limit this cabin would exceed 40 %
+        assert np.all(c["T_evap_max_humidity_C"] == HumidityPolicy().T_hi_C)
+    assert s["fog_margin_min_K"] >= 3.0 and r["runs"]["pcs-warm"]["ts"]["T_evap_C"].min() >= 0.0
 
 
 def test_degraded_preview():

@@ -54,3 +54,20 @@ def test_free_running_cabin_is_less_informative():
     held = identify(ident_s=1800.0, valid_s=900.0)
     assert free["r2_dTevap"] < held["r2_dTevap"]
     assert np.isfinite(free["gamma"]).all()
+
+
+def test_moisture_balance_identified_on_the_plant():
+    """pcs identify --moisture: the condensate model and the cabin's moisture store, validated."""
+    from pcs.design.moisture import load_moisture
+    from pcs.plant.identify import identify_moisture
+    from pcs.plant.params import DEFAULT_PARAMS
+
+    r = identify_moisture()  # the settings of the committed preset
+    m = r["model"]
+    assert r["r2_condensate"] >= 0.9 and r["r2_dw_dt"] >= 0.9
+    p = DEFAULT_PARAMS
+    assert m.M_kg == pytest.approx(p.m_air_cab_kg * p.moisture_buffer, rel=0.1)  # the plant's air + textiles
+    assert -0.6 < m.a_eps < -0.2  # NTU ~ W^-0.4 on the plant's coil
+    assert r["source"]["G0_kgps"] == pytest.approx(4 * p.m_occ_water_kgps, rel=0.2)  # four occupants
+    committed = load_moisture()
+    assert committed.to_dict() == pytest.approx(m.to_dict(), rel=1e-9)  # the committed preset is reproducible

@@ -1,0 +1,122 @@
+"""The cabin's moisture balance, the control side's model of dehumidification (written once).
+
+Recirculated cabin air of humidity ratio ``w`` (kg/kg) over a wet coil at
+``T_evap``: the coil condenses
+
+    m_cond = W_bl * eps(W_bl) * max(w - w_sat(T_evap), 0)          [kg/s]
+    eps(W) = 1 - exp(-k_eps * W**a_eps)                             [-]
+
+(the coil's moisture effectiveness, Lewis number 1; ``a_eps`` is the
+exponent of NTU ~ UA(W)/W), and the cabin's moisture store ``M`` (air plus
+what the textiles buffer, kg) follows
+
+    M dw/dt = G - m_cond
+
+with ``G`` the moisture source (occupants, leakage of outside air), kg/s.
+``k_eps``, ``a_eps`` and ``M`` are identified on the plant (``pcs identify
+--moisture``, :func:`pcs.plant.identify.identify_moisture`) and stored in
+``design/presets/moisture.json``; ``G`` changes with the occupants and the
+weather and is estimated on line (:class:`pcs.hil.estimator.MoistureSource`).
+
+:func:`coil_bound_C` inverts the balance: the warmest coil that removes the
+moisture needed to bring ``w`` to (or keep it at) ``w_max`` within ``tau_s``.
+"""
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from pcs.errors import ProblemError
+
+__all__ = ["MoistureModel", "load_moisture", "MOISTURE_PRESET", "w_sat", "w_from_rh", "t_dew", "coil_bound_C"]
+
+#: The identified model (``pcs identify --moisture --write-preset``).
+MOISTURE_PRESET = Path(__file__).resolve().parent / "presets" / "moisture.json"
+
+_P_ATM = 101325.0
+
+
+def w_sat(T_C):
+    """Saturation humidity ratio at ``T_C`` degC, kg/kg (Magnus, as the plant's psychrometrics)."""
+    p = 610.94 * math.exp(17.625 * T_C / (T_C + 243.04))
+    return 0.621945 * p / (_P_ATM - p)
+
+
+def w_from_rh(T_C, rh):
+    """Humidity ratio of air at ``T_C`` degC and relative humidity ``rh`` (0..1), kg/kg."""
+    p = rh * 610.94 * math.exp(17.625 * T_C / (T_C + 243.04))
+    return 0.621945 * p / (_P_ATM - p)
+
+
+def t_dew(w):
+    """Dew point of air of humidity ratio ``w`` (kg/kg), degC."""
+    p = w * _P_ATM / (0.621945 + w)
+    a = math.log(max(p, 1e-6) / 610.94)
+    return 243.04 * a / (17.625 - a)
+
+
+@dataclass(frozen=True)
+class MoistureModel:
+    """The identified moisture balance.
+
+    Attributes
+    ----------
+    k_eps : float
+        Effectiveness coefficient, (kg/s)^-a_eps.
+    a_eps : float
+        Exponent of the effectiveness' NTU in the flow, -.
+    M_kg : float
+        Effective moisture store of the cabin, kg of dry air.
+    """
+
+    k_eps: float
+    a_eps: float
+    M_kg: float
+
+    def eps(self, W_bl_kgps):
+        """The coil's moisture effectiveness at a blower flow, -."""
+        return 1.0 - math.exp(-self.k_eps * max(W_bl_kgps, 1e-4) ** self.a_eps)
+
+    def condensation_kgps(self, W_bl_kgps, w, T_evap_C):
+        """Condensate of a wet coil, kg/s (0 on a dry coil)."""
+        return W_bl_kgps * self.eps(W_bl_kgps) * max(w - w_sat(T_evap_C), 0.0)
+
+    def to_dict(self):
+        return asdict(self)
+
+
+def load_moisture(path=None):
+    """The identified :class:`MoistureModel` (default ``design/presets/moisture.json``).
+
+    Raises
+    ------
+    ProblemError
+        Missing or malformed file (names it and the field).
+    """
+    path = Path(path) if path else MOISTURE_PRESET
+    try:
+        data = json.loads(path.read_text())
+        return MoistureModel(float(data["k_eps"]), float(data["a_eps"]), float(data["M_kg"]))
+    except OSError as exc:
+        raise ProblemError(f"{path}: cannot read the moisture model ({exc.strerror}); run `pcs identify --moisture "
+                           f"--write-preset`") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ProblemError(f"{path}: field {exc}: malformed moisture model") from None
+
+
+def coil_bound_C(model, w, w_max, G_kgps, W_bl_kgps, tau_s):
+    """The warmest coil wall that holds the cabin at ``w_max`` by the moisture balance, degC.
+
+    Needed condensation: ``G + M (w - w_max) / tau`` (the source, plus the
+    excess removed within ``tau``); the coil's saturation humidity that gives
+    it at flow ``W_bl``: ``w - m_req / (W eps(W))``.  Returns ``+inf`` when no
+    condensation is needed and ``-inf`` when none is enough.
+    """
+    m_req = G_kgps + model.M_kg * (w - w_max) / tau_s
+    if m_req <= 0.0:
+        return math.inf
+    w_coil = w - m_req / (max(W_bl_kgps, 1e-4) * model.eps(W_bl_kgps))
+    if w_coil <= 1e-5:
+        return -math.inf
+    return t_dew(w_coil)
