@@ -218,7 +218,7 @@ def test_humidity_bound_binds_in_the_closed_loop(built_lib, rh_max):
     if rh_max < 1.0:
         assert s["RH_cab_final_pct"] <= 100 * rh_max + 0.5, s["RH_cab_final_pct"]
         assert np.mean(c["T_evap_max_humidity_C"] < 10.0) > 0.1  # the bound binds
-        assert s["T_evap_max_overshoot_K"] < 0.1  # the plant's coil follows it within 0.1 K
+        assert s["T_evap_max_overshoot_K"] < 0.05  # the plant's coil follows it within 0.05 K
     else:
         assert s["RH_cab_final_pct"] > 40.5  # without the limit this cabin would exceed 40 %
         assert np.all(c["T_evap_max_humidity_C"] == HumidityPolicy().T_hi_C)
