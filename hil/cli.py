@@ -179,8 +179,29 @@ def cmd_simulate(args):
         beta = BetaMap(**kw)
     except ValueError as exc:
         raise PcsError(f"--beta-*: {exc}") from None
+    from dataclasses import replace
+
+    from pcs.hil.preview import HumidityPolicy
+    from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS
+
+    cond = dict(SC03_CONDITIONS)
+    for key, value, lo, hi, flag in (("T_amb_C", args.t_amb, -30.0, 55.0, "--t-amb"),
+                                     ("RH_amb", None if args.rh_amb is None else args.rh_amb / 100.0, 0.0, 1.0,
+                                      "--rh-amb"),
+                                     ("solar_Wm2", args.solar, 0.0, 1400.0, "--solar")):
+        if value is not None:
+            if not (lo <= value <= hi):
+                raise PcsError(f"{flag}: {value:g} outside {lo:g}..{hi:g}")
+            cond[key] = value
+    if args.occupants is not None and not 1 <= args.occupants <= 5:
+        raise PcsError(f"--occupants: must be 1..5, got {args.occupants}")
+    if args.rh_max is not None and not 10.0 <= args.rh_max <= 100.0:
+        raise PcsError(f"--rh-max: must be 10..100 %, got {args.rh_max:g}")
+    params = DEFAULT_PARAMS if args.occupants is None else replace(DEFAULT_PARAMS, n_occupants=args.occupants)
+    humidity = HumidityPolicy() if args.rh_max is None else HumidityPolicy(RH_max=args.rh_max / 100.0)
     config = HilConfig(backend=args.backend, gamma_preset=args.preset, beta_map=beta, degradation=deg,
-                       duration_s=args.duration, bias_gain=args.bias_gain)
+                       duration_s=args.duration, bias_gain=args.bias_gain, conditions=cond, params=params,
+                       humidity=humidity)
     from pcs.hil.faults import parse_faults
 
     faults = parse_faults(args.faults)
@@ -237,5 +258,10 @@ def register(sub):
                    help="also report E_all at the benchmark's comfort: scale each PCS controller's cooling target "
                         "until its SET (default), PMV or cabin temperature over the last 300 s equals the "
                         "benchmark's (a few runs per controller)")
+    p.add_argument("--t-amb", type=float, default=None, help="ambient temperature, degC (default SC03's 35)")
+    p.add_argument("--rh-amb", type=float, default=None, help="ambient relative humidity, %% (default 40)")
+    p.add_argument("--solar", type=float, default=None, help="solar irradiance, W/m2 (default 850)")
+    p.add_argument("--occupants", type=int, default=None, help="occupants in the cabin, 1..5 (default 1, SC03's driver)")
+    p.add_argument("--rh-max", type=float, default=None, help="cabin humidity limit of the coil bound, %% (default 60)")
     p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
     p.set_defaults(func=cmd_simulate)

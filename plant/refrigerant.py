@@ -95,6 +95,9 @@ class Refrigerant:
         self.T_e = 278.0
         self.T_c = 318.0
         self.n_iter_last = 0
+        # the range the Newton iteration keeps to: above the fluid's triple point + 30 K, 3 K below critical
+        self._T_lo_K = self.AS.Ttriple() + 30.0
+        self._T_hi_K = self.AS.T_critical() - 3.0
 
     def saturation_pressure(self, T_K):
         """Saturation pressure at ``T_K`` (K), Pa."""
@@ -212,13 +215,20 @@ class Refrigerant:
                 dTc = 5.0
             elif dTc < -5.0:
                 dTc = -5.0
-            T_e += dTe
-            T_c += dTc
-            if T_e > T_wall_evap_K - 0.01:
-                T_e = T_wall_evap_K - 0.01
-            if T_c < T_wall_cond_K + 0.01:
-                T_c = T_wall_cond_K + 0.01
-            r1, r2, q = self._eval(T_e, T_c, T_wall_evap_K, T_wall_cond_K, n_rps)
+            # a Newton step that leaves the fluid's valid range (CoolProp raises) is halved, up to 6
+            # times; then the last valid state is kept (the plant goes on from it next step)
+            for _ in range(7):
+                T_e_n = min(max(T_e + dTe, self._T_lo_K), T_wall_evap_K - 0.01)
+                T_c_n = max(min(T_c + dTc, self._T_hi_K), T_wall_cond_K + 0.01, T_e_n + 1.0)
+                try:
+                    r1_n, r2_n, q_n = self._eval(T_e_n, T_c_n, T_wall_evap_K, T_wall_cond_K, n_rps)
+                    break
+                except ValueError:
+                    dTe *= 0.5
+                    dTc *= 0.5
+            else:
+                break
+            T_e, T_c, r1, r2, q = T_e_n, T_c_n, r1_n, r2_n, q_n
             it += 1
         self.n_iter_last = it
         self.T_e, self.T_c = T_e, T_c

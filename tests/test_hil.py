@@ -286,6 +286,11 @@ def test_bad_inputs_name_the_field(tmp_path, capsys):
     assert f"{bad}:3" in err and "speed_kmh" in err
     assert main(["simulate", "--controllers", "benchmark,mpc", "--backend", "ipopt", "--quiet"]) == 2
     assert "mpc" in capsys.readouterr().err
+    for flags, name in ((["--rh-amb", "150"], "--rh-amb"), (["--occupants", "9"], "--occupants"),
+                        (["--rh-max", "5"], "--rh-max"), (["--t-amb", "80"], "--t-amb")):
+        assert main(["simulate", "--backend", "ipopt", "--quiet", "--out", str(tmp_path / "o"), *flags]) == 2
+        assert name in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
 
 
 @pytest.mark.skipif(not SQP, reason="libpcs_sqp.so not built yet (pcs build)")
