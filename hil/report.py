@@ -265,6 +265,14 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, title, path):
+    """Title, lay out, write (PNG, 110 dpi) and close one figure."""
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def write_figures(result, out_dir, calib):
     """Fig. 8-11 like the paper's, as PNG files in ``out_dir``; returns their names."""
     plt = _plt()
@@ -310,11 +318,9 @@ def write_figures(result, out_dir, calib):
         ax[4].axhline(lim, color="r", ls=":", lw=0.8)
     ax[4].set_ylabel("T_evap,targ [°C]")
     ax[4].set_xlabel("time [s]")
-    fig.suptitle(f"Fig. 8 — PCS vs benchmark on the plant, {result['cycle'].name} (key control variables)")
-    fig.tight_layout()
+    _save(plt, fig, f"Fig. 8 — PCS vs benchmark on the plant, {result['cycle'].name} (key control variables)",
+          out_dir / "fig8_control.png")
     files["fig8"] = "fig8_control.png"
-    fig.savefig(out_dir / files["fig8"], dpi=110)
-    plt.close(fig)
 
     # Fig. 9: beta vs speed
     cfg = result["config"]
@@ -335,11 +341,8 @@ def write_figures(result, out_dir, calib):
         ax2.set_ylabel("speed [km/h]", color="0.4")
     ax[1].set_xlabel("time [s]")
     ax[1].set_ylabel("β(0|k) [-]")
-    fig.suptitle("Fig. 9 — speed-dependent β")
-    fig.tight_layout()
+    _save(plt, fig, "Fig. 9 — speed-dependent β", out_dir / "fig9_beta.png")
     files["fig9"] = "fig9_beta.png"
-    fig.savefig(out_dir / files["fig9"], dpi=110)
-    plt.close(fig)
 
     # Fig. 10: energies and temperatures
     dt = DEFAULT_PARAMS.dt_s
@@ -365,11 +368,8 @@ def write_figures(result, out_dir, calib):
     ax[3].set_ylabel("E_tot (—), E_all (--) [kJ]")
     ax[3].legend(fontsize=7)
     ax[3].set_xlabel("time [s]")
-    fig.suptitle("Fig. 10 — A/C energy and temperatures")
-    fig.tight_layout()
+    _save(plt, fig, "Fig. 10 — A/C energy and temperatures", out_dir / "fig10_energy.png")
     files["fig10"] = "fig10_energy.png"
-    fig.savefig(out_dir / files["fig10"], dpi=110)
-    plt.close(fig)
 
     # Fig. 11: solve time of every control iteration
     fig, ax = plt.subplots(figsize=(8, 3.8))
@@ -410,11 +410,9 @@ def write_figures(result, out_dir, calib):
     ax[4].axhline(0.0, color="r", ls=":", lw=0.8)
     ax[4].set_ylabel("fog margin [K]")
     ax[4].set_xlabel("time [s]")
-    fig.suptitle("Fig. 12 — occupants' comfort: cabin air, humidity, SET, PMV, windscreen fog margin")
-    fig.tight_layout()
+    _save(plt, fig, "Fig. 12 — occupants' comfort: cabin air, humidity, SET, PMV, windscreen fog margin",
+          out_dir / "fig12_comfort.png")
     files["fig12"] = "fig12_comfort.png"
-    fig.savefig(out_dir / files["fig12"], dpi=110)
-    plt.close(fig)
     return files
 
 
