@@ -1,4 +1,6 @@
-"""The cabin's moisture balance, the control side's model of dehumidification (written once).
+"""Moist air and the cabin's moisture balance, written once: the psychrometrics the plant
+(:mod:`pcs.plant.cabin`) and the controller side share, and the control side's model of
+dehumidification.
 
 Recirculated cabin air of humidity ratio ``w`` (kg/kg) over a wet coil at
 ``T_evap``: the coil condenses
@@ -29,30 +31,43 @@ from pathlib import Path
 
 from pcs.errors import ProblemError
 
-__all__ = ["MoistureModel", "load_moisture", "MOISTURE_PRESET", "w_sat", "w_from_rh", "t_dew", "coil_bound_C"]
+__all__ = ["MoistureModel", "load_moisture", "MOISTURE_PRESET", "P_ATM", "p_ws", "w_sat", "w_from_rh", "rh_from_w",
+           "t_dew", "coil_bound_C"]
 
 #: The identified model (``pcs identify --moisture --write-preset``).
 MOISTURE_PRESET = Path(__file__).resolve().parent / "presets" / "moisture.json"
 
-_P_ATM = 101325.0
+#: Standard atmospheric pressure, Pa.
+P_ATM = 101325.0
 
 
-def w_sat(T_C):
-    """Saturation humidity ratio at ``T_C`` degC, kg/kg (Magnus, as the plant's psychrometrics)."""
-    p = 610.94 * math.exp(17.625 * T_C / (T_C + 243.04))
-    return 0.621945 * p / (_P_ATM - p)
+def p_ws(T_C):
+    """Saturation pressure of water vapour over liquid, Pa, at ``T_C`` degC (Magnus form,
+    Alduchov & Eskridge 1996: 610.94 exp(17.625 T / (T + 243.04)), -40..50 degC within 0.4 %)."""
+    return 610.94 * math.exp(17.625 * T_C / (T_C + 243.04))
 
 
-def w_from_rh(T_C, rh):
-    """Humidity ratio of air at ``T_C`` degC and relative humidity ``rh`` (0..1), kg/kg."""
-    p = rh * 610.94 * math.exp(17.625 * T_C / (T_C + 243.04))
-    return 0.621945 * p / (_P_ATM - p)
+def w_from_rh(T_C, rh, p=P_ATM):
+    """Humidity ratio, kg water / kg dry air, from temperature (degC) and RH (0..1)."""
+    pw = rh * p_ws(T_C)
+    return 0.621945 * pw / (p - pw)
 
 
-def t_dew(w):
-    """Dew point of air of humidity ratio ``w`` (kg/kg), degC."""
-    p = w * _P_ATM / (0.621945 + w)
-    a = math.log(max(p, 1e-6) / 610.94)
+def rh_from_w(T_C, w, p=P_ATM):
+    """Relative humidity (0..1) from temperature (degC) and humidity ratio (kg/kg)."""
+    pw = w * p / (0.621945 + w)
+    return pw / p_ws(T_C)
+
+
+def w_sat(T_C, p=P_ATM):
+    """Saturation humidity ratio at ``T_C`` degC, kg/kg."""
+    return w_from_rh(T_C, 1.0, p)
+
+
+def t_dew(w, p=P_ATM):
+    """Dew point (degC) of air with humidity ratio ``w`` (kg/kg)."""
+    pw = w * p / (0.621945 + w)
+    a = math.log(pw / 610.94)
     return 243.04 * a / (17.625 - a)
 
 

@@ -21,8 +21,11 @@ Commands to the plant: ``T_evap_targ_C`` as returned; blower command
 
 import math
 
+import numpy as np
+
 from pcs.design import fields as F
 from pcs.design.moisture import load_moisture
+from pcs.design.status import STATUS_BY_NAME
 from pcs.hil.comfort import glass_temperature_C
 from pcs.hil.estimator import CoilBias, CopEstimator, DacpBias, MoistureSource
 from pcs.hil.faults import FaultInjector
@@ -108,13 +111,16 @@ class MpcAdapter:
         self.envelope = self.humidity.envelope_C(self.envelope, base, m.T_evap_C)
         bound = self.humidity.preview(base, self.envelope, self.N)
         tighten = self.coil_bias.update(m.T_evap_C)
-        preview = self.previews.preview(k, beta, bias, bound - tighten)
+        preview = self.previews.preview(k, beta, bias, np.maximum(bound - tighten, self.humidity.T_lo_C))
         meas = {name: getattr(m, name) for name in _SENSED}
         meas["COP"] = cop
         self.faults.before_step(self.ctrl, t_s)
         res = self.ctrl.step(meas, self.faults.preview(preview, t_s))
         pred = getattr(res, "T_evap_pred_C", None)
-        self.coil_bias.predicted(pred[1] if pred is not None else None)
+        status = getattr(res, "status", STATUS_BY_NAME["OK"])
+        # predictions are written only for valid inputs (0 otherwise): no coil-model error from those steps
+        self.coil_bias.predicted(pred[1] if pred is not None else None,
+                                 valid=status not in (STATUS_BY_NAME["BAD_MEASUREMENT"], STATUS_BY_NAME["BAD_PREVIEW"]))
         w_cmd = m.W_bl_kgps + res.dW_bl_kgps
         self.cmd = PlantCommand(res.T_evap_targ_C, w_cmd)
         self.log.record(t_s, meas=meas, preview=preview, result=res, W_bl_cmd_kgps=w_cmd, T_dew_cab_C=T_dew,

@@ -120,7 +120,6 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
     calib = config.calibration()
     summary = summarize(result, calib)
     summary["wall_time_closed_loop_s"] = wall
-    summary["settings"]["T_evap_max_policy"] = dataclasses.asdict(config.humidity)
     if equal_comfort:
         from pcs.hil.equal_comfort import equal_comfort as find_equal_comfort
 
@@ -185,14 +184,13 @@ def cmd_simulate(args):
     from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS
 
     cond = dict(SC03_CONDITIONS)
-    for key, value, lo, hi, flag in (("T_amb_C", args.t_amb, -30.0, 55.0, "--t-amb"),
-                                     ("RH_amb", None if args.rh_amb is None else args.rh_amb / 100.0, 0.0, 1.0,
-                                      "--rh-amb"),
-                                     ("solar_Wm2", args.solar, 0.0, 1400.0, "--solar")):
+    for key, value, lo, hi, scale, flag, unit in (("T_amb_C", args.t_amb, -30.0, 55.0, 1.0, "--t-amb", "degC"),
+                                                  ("RH_amb", args.rh_amb, 0.0, 100.0, 0.01, "--rh-amb", "%"),
+                                                  ("solar_Wm2", args.solar, 0.0, 1400.0, 1.0, "--solar", "W/m2")):
         if value is not None:
             if not (lo <= value <= hi):
-                raise PcsError(f"{flag}: {value:g} outside {lo:g}..{hi:g}")
-            cond[key] = value
+                raise PcsError(f"{flag}: {value:g} outside {lo:g}..{hi:g} {unit}")
+            cond[key] = value * scale
     if args.occupants is not None and not 1 <= args.occupants <= 5:
         raise PcsError(f"--occupants: must be 1..5, got {args.occupants}")
     if args.rh_max is not None and not 10.0 <= args.rh_max <= 100.0:

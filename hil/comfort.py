@@ -22,8 +22,8 @@ Assumptions (:class:`ComfortModel`; stated in every report):
   ``solar_gain``: solar altitude 60°, sun from the side, side-glazing
   transmittance 0.48 as the plant's glazing, a car's sky-vault fraction 0.3,
   a quarter of the body sunlit -- arms and lap --, short-wave absorptance
-  0.7: ΔMRT ≈ 8.5 K at 850 W/m2, scaled in proportion to the irradiance
-  outside SolarCal's 200-1000 W/m2).
+  0.7: ΔMRT ≈ 9.1 K at 850 W/m2; SolarCal is linear in the irradiance, so
+  it is evaluated at 1000 W/m2 and scaled).
 * **Humidity**: the plant's cabin RH.
 * **Windscreen inner surface**: a thin glass node in steady state between
   the cabin air (h_in = 8 W/(m2 K), still air at a tilted glass, ISO 6946)
@@ -33,7 +33,8 @@ Assumptions (:class:`ComfortModel`; stated in every report):
   ``T_glass = (h_in T_cab + h_out T_amb + 0.1 G) / (h_in + h_out)``; the
   fog margin is ``T_glass - T_dew,cab`` (fog forms where it is below 0).
 
-ISO 7730 gives PMV for |PMV| <= 2 only (and inputs within its limits).
+ISO 7730 gives PMV for |PMV| <= 2 only, with air 10-30 °C, radiant 10-40 °C,
+relative air speed <= 1 m/s and vapour pressure <= 2700 Pa.
 PMV is computed without clipping the inputs; samples with |PMV| > 2 or an
 input outside ISO 7730's range are flagged, and the last-300-s PMV and PPD
 are reported together with the share of valid samples (``PMV_valid_frac_*``):
@@ -49,7 +50,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from pcs.plant.cabin import t_dew
+from pcs.design.moisture import p_ws, t_dew, w_from_rh
 
 __all__ = ["ComfortModel", "DEFAULT_COMFORT", "comfort_series", "comfort_summary", "glass_temperature_C",
            "COMFORT_KEYS"]
@@ -117,7 +118,8 @@ DEFAULT_COMFORT = ComfortModel()
 
 
 def _delta_mrt(model, solar_Wm2):
-    """Rise of the mean radiant temperature from direct sun through the glazing, K."""
+    """Rise of the mean radiant temperature from direct sun through the glazing, K (SolarCal at
+    1000 W/m2, scaled: ERF and ΔMRT are linear in the direct irradiance)."""
     from pcs.paths import setup_caches
 
     setup_caches()
@@ -125,10 +127,10 @@ def _delta_mrt(model, solar_Wm2):
 
     if solar_Wm2 <= 0.0:
         return 0.0
-    g = solar_gain(sol_altitude=model.sol_altitude_deg, sharp=model.sharp_deg,
-                   sol_radiation_dir=min(max(solar_Wm2, 200.0), 1000.0), sol_transmittance=model.sol_transmittance,
-                   f_svv=model.f_svv, f_bes=model.f_bes, asw=model.asw, posture="sitting", round_output=False)
-    return float(g.delta_mrt) * (solar_Wm2 / min(max(solar_Wm2, 200.0), 1000.0))
+    g = solar_gain(sol_altitude=model.sol_altitude_deg, sharp=model.sharp_deg, sol_radiation_dir=1000.0,
+                   sol_transmittance=model.sol_transmittance, f_svv=model.f_svv, f_bes=model.f_bes, asw=model.asw,
+                   posture="sitting", round_output=False)
+    return float(g.delta_mrt) * solar_Wm2 / 1000.0
 
 
 def comfort_series(ts, conditions, model=DEFAULT_COMFORT, every=10):
@@ -171,10 +173,11 @@ def comfort_series(ts, conditions, model=DEFAULT_COMFORT, every=10):
     st = set_tmp(tdb=tdb, tr=tr, v=v_air, rh=rh, met=model.met, clo=model.clo, position="sitting",
                  limit_inputs=False, round_output=False)
     pmv_v = np.asarray(pmv.pmv, dtype=float)
+    pa_Pa = rh / 100.0 * np.asarray([p_ws(t) for t in tdb])
     pmv_ok = ((np.abs(pmv_v) <= 2.0) & (tdb >= 10.0) & (tdb <= 30.0) & (tr >= 10.0) & (tr <= 40.0)
-              & (vr <= 1.0))
+              & (vr <= 1.0) & (pa_Pa <= 2700.0))  # ISO 7730 section 4: ranges of the inputs
     set_ok = (tdb >= 10.0) & (tdb <= 40.0) & (tr >= 10.0) & (tr <= 40.0)
-    w = np.asarray([_w(t, r / 100.0) for t, r in zip(tdb, rh)])
+    w = np.asarray([w_from_rh(t, max(r / 100.0, 1e-4)) for t, r in zip(tdb, rh)])
     T_dew = np.asarray([t_dew(x) for x in w])
     T_glass = glass_temperature_C(tdb, ts["T_amb_C"][sl], ts["speed_kmh"][sl], float(conditions.get("solar_Wm2", 0.0)),
                                   model)
@@ -189,12 +192,6 @@ def glass_temperature_C(T_cab_C, T_amb_C, speed_kmh, solar_Wm2, model=DEFAULT_CO
     h_out = model.h_out_still_W_m2K + model.h_out_per_ms_W_m2K * np.asarray(speed_kmh, dtype=float) / 3.6
     return (model.h_in_W_m2K * np.asarray(T_cab_C, dtype=float) + h_out * np.asarray(T_amb_C, dtype=float)
             + model.glass_solar_absorptance * solar_Wm2) / (model.h_in_W_m2K + h_out)
-
-
-def _w(T_C, rh):
-    from pcs.plant.cabin import w_from_rh
-
-    return w_from_rh(T_C, max(rh, 1e-4))
 
 
 def comfort_summary(series, ts, dt_s, model=DEFAULT_COMFORT):
@@ -217,10 +214,10 @@ def comfort_summary(series, ts, dt_s, model=DEFAULT_COMFORT):
         PPD (%), SET (degC) and T_cab (degC), the minimum fog margin (K), and
         the share of valid PMV and SET samples in the window.
     """
-    t = series["t_s"]
-    last = t >= (t[-1] + (t[1] - t[0] if t.size > 1 else 0.0)) - model.window_s
+    t_end = float(ts["t_s"][-1]) + dt_s  # the window: the last window_s of the run, on both series
+    last = series["t_s"] >= t_end - model.window_s
+    last_ts = np.asarray(ts["t_s"]) >= t_end - model.window_s - 1e-9
     rh = np.asarray(ts["RH_cab"], dtype=float) * 100.0
-    n_last = int(round(model.window_s / dt_s))
 
     def mean(x, mask):
         return float(np.mean(x[mask])) if np.any(mask) else math.nan
@@ -233,7 +230,7 @@ def comfort_summary(series, ts, dt_s, model=DEFAULT_COMFORT):
         "PMV_last300s": mean(series["PMV"], last),
         "PPD_last300s": mean(series["PPD_pct"], last),
         "SET_last300s_C": mean(series["SET_C"], last),
-        "T_cab_last300s_C": float(np.mean(np.asarray(ts["T_cab_C"])[-n_last:])),
+        "T_cab_last300s_C": float(np.mean(np.asarray(ts["T_cab_C"])[last_ts])),
         "fog_margin_min_K": float(np.min(series["fog_margin_K"])),
         "PMV_valid_frac_last300s": float(np.mean(series["PMV_valid"][last])) if np.any(last) else 0.0,
         "SET_valid_frac_last300s": float(np.mean(series["SET_valid"][last])) if np.any(last) else 0.0,

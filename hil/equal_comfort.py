@@ -4,10 +4,12 @@ A controller that saves energy by cooling or drying the cabin less has not
 saved anything.  For each non-benchmark controller, :func:`equal_comfort`
 finds the constant scaling ``s`` of its cooling target (the benchmark's DACP
 trajectory, P_DACP,targ x s) at which its comfort metric over the last 300 s
-equals the benchmark's, by the secant method safeguarded by bracketing
-(Illinois) -- a few closed-loop runs per controller -- and reports E_all
-(compressor + front-end fan + blower) at that scaling against the
-benchmark's.
+equals the benchmark's, by the secant method with bisection inside the
+bracket once one is found -- a few closed-loop runs per controller -- and
+reports E_all (compressor + front-end fan + blower) at equal comfort against
+the benchmark's: interpolated linearly in the metric between the two runs
+that bracket the benchmark's comfort (or the two nearest runs), so the
+search's tolerance does not bias the energy.
 
 Metrics (:data:`METRICS`): ``set`` (ASHRAE 55's Standard Effective
 Temperature, the default: it weighs air and radiant temperature, humidity
@@ -36,6 +38,25 @@ def _run(name, cycle, config, p_targ_3s_W, scale):
     return r, s
 
 
+def _at_equal_comfort(hist, target):
+    """Scale and energies at ``metric == target``: linear in the metric between the bracketing runs
+    nearest to it, else between the two nearest runs; the nearest run alone when only one exists."""
+    hist = [h for h in hist if all(math.isfinite(x) for x in h)] or hist  # a failed run is no point
+    above = [h for h in hist if h[1] >= target]
+    below = [h for h in hist if h[1] < target]
+    if above and below:
+        a, b = min(above, key=lambda h: h[1]), max(below, key=lambda h: h[1])
+    else:
+        near = sorted(hist, key=lambda h: abs(h[1] - target))[:2]
+        if len(near) < 2 or abs(near[0][1] - near[1][1]) < 1e-12:
+            return tuple(near[0])
+        a, b = near
+    t = (target - a[1]) / (b[1] - a[1])
+    if not 0.0 <= t <= 1.0:  # extrapolation: only within one search step of the nearest run
+        t = min(max(t, -1.0), 2.0)
+    return tuple(a[i] + t * (b[i] - a[i]) for i in range(5))
+
+
 def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 1.6), progress=None):
     """E_all at equal comfort for every PCS controller of a :func:`pcs.hil.loop.run_hil` result.
 
@@ -57,11 +78,12 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
     -------
     dict
         ``metric``, ``key``, ``tolerance``, ``benchmark`` (its metric), and per
-        controller: ``scale`` (the target scaling found), ``metric`` (reached),
-        ``residual``, ``converged``, ``runs``, ``E_all_kJ``,
+        controller: ``scale`` (the target scaling at equal comfort, interpolated),
+        ``metric`` and ``residual`` of the nearest run, ``converged`` (nearest run
+        within the tolerance), ``runs``, ``E_all_kJ``,
         ``E_all_equal_comfort_vs_benchmark_pct``, ``E_tot_equal_comfort_vs_benchmark_pct``,
-        ``E_DACE_vs_benchmark_pct`` at that scaling, and the search's ``history``
-        [(scale, metric, E_all_kJ), ...].
+        ``E_DACE_vs_benchmark_pct`` at equal comfort (interpolated), ``nearest_run``
+        and the search's ``history`` [(scale, metric, E_all_kJ, E_tot_kJ, E_DACE_kJ), ...].
     """
     if metric not in METRICS:
         raise ValueError(f"--equal-comfort: unknown metric {metric!r}; choose from {', '.join(METRICS)}")
@@ -93,6 +115,8 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
         runs = 0
         while abs(hist[-1][1] - target) > tol and runs < max_runs:
             x = min(max(x, lo_b), hi_b)
+            if any(abs(x - h[0]) < 1e-9 for h in hist):
+                break  # at a limit of the scaling range (or a repeat): no new information
             r, s = _run(name, cycle, cfg, result["p_targ_3s_W"], x)
             e = r["totals"]
             e_all = e["E_tot_kJ"] + e["E_blower_kJ"]
@@ -110,15 +134,15 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
                 x_new = 0.5 * (lo + hi)  # bisection inside the bracket
             x_prev, f_prev, x = x, f, x_new
         best = min(hist, key=lambda h: abs(h[1] - target))
-        scale, m, e_all, e_tot, e_dace = best
+        scale, m, e_all, e_tot, e_dace = _at_equal_comfort(hist, target)
         out["controllers"][name] = {
-            "scale": scale, "metric": m, "residual": m - target, "converged": abs(m - target) <= tol,
-            "runs": runs, "E_all_kJ": e_all,
+            "scale": scale, "metric": best[1], "residual": best[1] - target, "converged": abs(best[1] - target) <= tol,
+            "runs": runs, "E_all_kJ": e_all, "nearest_run": list(best),
             "E_all_equal_comfort_vs_benchmark_pct": (e_all / b["E_all_kJ"] - 1.0) * 100.0,
             "E_tot_equal_comfort_vs_benchmark_pct": (e_tot / b["E_tot_kJ"] - 1.0) * 100.0,
             "E_DACE_vs_benchmark_pct": (e_dace / b["E_DACE_kJ"] - 1.0) * 100.0,
             "history": [list(h) for h in hist],
         }
-        if not math.isfinite(m):
+        if not (math.isfinite(m) and math.isfinite(e_all)):
             out["controllers"][name]["converged"] = False
     return out

@@ -152,6 +152,7 @@ class CoilBias:
             self.bias_K = min(max(self.bias_K, -self.limit_K), self.limit_K)
         return max(self.bias_K, 0.0)
 
-    def predicted(self, T_evap_pred_1_C):
-        """The controller's prediction of the next wall temperature (0 / not finite: none)."""
-        self._pred = float(T_evap_pred_1_C) if T_evap_pred_1_C else math.nan
+    def predicted(self, T_evap_pred_1_C, valid=True):
+        """The controller's prediction of the next wall temperature (``valid`` False or None: none;
+        the C writes 0 predictions when its inputs were rejected)."""
+        self._pred = float(T_evap_pred_1_C) if (valid and T_evap_pred_1_C is not None) else math.nan

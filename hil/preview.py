@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pcs.plant.cabin import t_dew, w_from_rh
+from pcs.design.moisture import t_dew, w_from_rh
 
 __all__ = ["dew_point_C", "HumidityPolicy", "PreviewDegradation", "PreviewBuilder", "benchmark_target"]
 

@@ -58,8 +58,9 @@ def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K
 
     Returns
     -------
-    dict
-        ``total`` and the count per constraint.
+    (dict, float)
+        ``total`` and the count per constraint; the largest excess of the plant's
+        coil over the humidity requirement's bound, K (0 if none).
     """
     c = run["ctrl"]
     w_cmd = c["W_bl_cmd_kgps"]
@@ -80,8 +81,7 @@ def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K
         if te.size > 1:
             over = float(max(np.max(te[1:] - c["T_evap_bound_1_C"][:-1]), 0.0))
     out["total"] = int(sum(out.values()))
-    out["T_evap_max_overshoot_K"] = over
-    return out
+    return out, over
 
 
 def _dacp_rmse(run, p_targ_3s_W, dt_s, Ts_s):
@@ -139,9 +139,9 @@ def summarize(result, calib):
         s["T_cab_final_above_benchmark_C"] = float(ts["T_cab_C"][-1] - bench["T_cab_C"][-1])
         s["T_cab_max_above_benchmark_C"] = float(np.max(ts["T_cab_C"] - bench["T_cab_C"]))
         s["dacp_rmse_W"] = _dacp_rmse(runs[name], result["p_targ_3s_W"], dt, Ts_s)
-        cc = constraint_check(runs[name], calib)
+        cc, over = constraint_check(runs[name], calib)
         s["constraint_violations"] = cc["total"]
-        s["T_evap_max_overshoot_K"] = cc["T_evap_max_overshoot_K"]
+        s["T_evap_max_overshoot_K"] = over
         s["constraint_violations_by_kind"] = cc
         c = runs[name]["ctrl"]
         if name == "benchmark":
@@ -186,7 +186,7 @@ def summarize(result, calib):
 
 def _unit(name):
     for suffix, unit in (("_MPa_g", "MPa(g)"), ("_kgps", "kg/s"), ("_kmh", "km/h"), ("_rpm", "rpm"),
-                         ("_C", "degC"), ("_W", "W"), ("_s", "s")):
+                         ("_C", "degC"), ("_W", "W"), ("_K", "K"), ("_s", "s")):
         if name.endswith(suffix):
             return name[: -len(suffix)], unit
     return name, "-"
@@ -204,7 +204,9 @@ def _zoh(ctrl_values, n, stride):
 #: ``<controller>:ctrl.<name>[stage]``: what the controller was fed and returned, by the field table's names.
 _CTRL_COLUMNS = (("COP", None), ("beta", 0), ("P_targ_W", 0), ("P_targ_bench_W", None), ("DACP_bias_W", None),
                  ("T_evap_max_C", 0), ("T_dew_cab_C", None), ("DACP_pred_W", 1), ("status", None),
-                 ("fallback", None), ("iterations", None), ("solve_time_s", None))
+                 ("fallback", None), ("iterations", None), ("solve_time_s", None),
+                 ("T_evap_max_humidity_C", None), ("T_evap_bound_1_C", None), ("coil_bias_K", None),
+                 ("moisture_source_kgps", None), ("T_glass_C", None))
 
 
 #: Comfort series in ``timeseries.csv`` (key, (unit, name suffix)), as ``<controller>:comfort.<name> [unit]``.

@@ -17,39 +17,22 @@ Moisture: occupants' water, leakage of ambient air, condensate removed at the
 evaporator; ``moisture_buffer`` multiplies the air's moisture capacity
 (hygroscopic textiles).
 
-Psychrometrics use the Magnus form of the saturation pressure
-(Alduchov & Eskridge 1996, 610.94 exp(17.625 T / (T + 243.04)) Pa, T in degC),
-valid -40..50 degC within 0.4 %.
+Psychrometrics (saturation pressure, humidity ratio, dew point) are written
+once, in :mod:`pcs.design.moisture` (Magnus form, Alduchov & Eskridge 1996),
+shared with the controller side; enthalpy helpers are here.
 """
 
 import math
 
+from pcs.design.moisture import P_ATM, p_ws, rh_from_w, t_dew, w_from_rh
+
 __all__ = ["P_ATM", "H_FG0", "CP_V", "p_ws", "w_from_rh", "rh_from_w", "h_moist", "t_from_hw",
            "t_dew"]
 
-#: Standard atmospheric pressure, Pa.
-P_ATM = 101325.0
 #: Latent heat of vaporization of water at 0 degC, J/kg.
 H_FG0 = 2501.0e3
 #: Specific heat of water vapour, J/(kg K).
 CP_V = 1860.0
-
-
-def p_ws(T_C):
-    """Saturation pressure of water vapour over liquid, Pa, at ``T_C`` degC."""
-    return 610.94 * math.exp(17.625 * T_C / (T_C + 243.04))
-
-
-def w_from_rh(T_C, rh, p=P_ATM):
-    """Humidity ratio, kg water / kg dry air, from temperature (degC) and RH (0..1)."""
-    pw = rh * p_ws(T_C)
-    return 0.621945 * pw / (p - pw)
-
-
-def rh_from_w(T_C, w, p=P_ATM):
-    """Relative humidity (0..1) from temperature (degC) and humidity ratio (kg/kg)."""
-    pw = w * p / (0.621945 + w)
-    return pw / p_ws(T_C)
 
 
 def h_moist(T_C, w):
@@ -60,13 +43,6 @@ def h_moist(T_C, w):
 def t_from_hw(h, w):
     """Temperature (degC) of moist air from enthalpy (J/kg dry air) and ``w`` (kg/kg)."""
     return (h - H_FG0 * w) / (1006.0 + CP_V * w)
-
-
-def t_dew(w, p=P_ATM):
-    """Dew point (degC) of air with humidity ratio ``w`` (kg/kg)."""
-    pw = w * p / (0.621945 + w)
-    a = math.log(pw / 610.94)
-    return 243.04 * a / (17.625 - a)
 
 
 def cabin_fluxes(p, T_cab, T_int, T_amb, G, Q_aux):

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pcs.paths import setup_caches, project_root
+from pcs.errors import PcsError
+from pcs.paths import project_root, setup_caches
 
 __all__ = ["register", "cmd_plant_run", "cmd_speed_sensitivity", "cmd_identify", "cmd_cop_study"]
 
@@ -147,6 +148,8 @@ def cmd_identify(args):
     from pcs.plant.identify import identify, write_preset
 
     if args.moisture:
+        if args.free_cabin:
+            raise PcsError("--free-cabin: not with --moisture (the moisture identification holds the cabin at 26 degC)")
         return _identify_moisture(args)
     out = _out(args, "out/identify")
     r = identify(hold_cabin=not args.free_cabin)
@@ -231,7 +234,8 @@ def register(sub):
     p.add_argument("--moisture", action="store_true",
                    help="identify the cabin moisture balance instead (design/moisture.py; design/presets/moisture.json)")
     p.add_argument("--out", default=None, help="output folder (default out/identify)")
-    p.add_argument("--write-preset", action="store_true", help="write design/presets/plant.json")
+    p.add_argument("--write-preset", action="store_true",
+                   help="write design/presets/plant.json (with --moisture: design/presets/moisture.json)")
     p.add_argument("--free-cabin", action="store_true", help="let the cabin run free (for comparison)")
     p.set_defaults(func=cmd_identify)
 

@@ -98,6 +98,9 @@ class Refrigerant:
         # the range the Newton iteration keeps to: above the fluid's triple point + 30 K, 3 K below critical
         self._T_lo_K = self.AS.Ttriple() + 30.0
         self._T_hi_K = self.AS.T_critical() - 3.0
+        #: Solves that kept the last valid state after every halved step failed, and warm starts restarted.
+        self.n_unconverged = 0
+        self.n_restarts = 0
 
     def saturation_pressure(self, T_K):
         """Saturation pressure at ``T_K`` (K), Pa."""
@@ -145,6 +148,9 @@ class Refrigerant:
         Qc = m * (h2 - h3)
         r1 = p.UA_evap_ref_W_K * (T_we - T_e) - Qe
         r2 = p.UA_cond_ref_W_K * (T_c - T_wc) - Qc
+        if not (math.isfinite(r1) and math.isfinite(r2) and math.isfinite(h2)):
+            # CoolProp's tables can answer NaN instead of raising outside their range
+            raise ValueError(f"refrigerant state outside the fluid's range (T_e {T_e:.2f} K, T_c {T_c:.2f} K)")
         return r1, r2, (p_e, p_c, m, Qe, Qc, h1, h2, h3, PR, eta_v, eta_is)
 
     def solve(self, T_wall_evap_K, T_wall_cond_K, N_rpm, out=None, max_iter=3, tol_W=0.5):
@@ -193,12 +199,21 @@ class Refrigerant:
             T_e = T_wall_evap_K - 0.5
         if T_c < T_wall_cond_K + 0.05:
             T_c = T_wall_cond_K + 0.5
-        r1, r2, q = self._eval(T_e, T_c, T_wall_evap_K, T_wall_cond_K, n_rps)
+        try:
+            r1, r2, q = self._eval(T_e, T_c, T_wall_evap_K, T_wall_cond_K, n_rps)
+        except ValueError:  # a warm start outside the fluid's range: restart from the walls
+            T_e, T_c = T_wall_evap_K - 3.0, max(T_wall_cond_K + 3.0, T_wall_evap_K + 1.0)
+            r1, r2, q = self._eval(T_e, T_c, T_wall_evap_K, T_wall_cond_K, n_rps)
+            self.n_restarts += 1
         it = 0
         h = 0.01
         while (abs(r1) > tol_W or abs(r2) > tol_W) and it < max_iter:
-            a1, a2, _ = self._eval(T_e + h, T_c, T_wall_evap_K, T_wall_cond_K, n_rps)
-            b1, b2, _ = self._eval(T_e, T_c + h, T_wall_evap_K, T_wall_cond_K, n_rps)
+            try:
+                a1, a2, _ = self._eval(T_e + h, T_c, T_wall_evap_K, T_wall_cond_K, n_rps)
+                b1, b2, _ = self._eval(T_e, T_c + h, T_wall_evap_K, T_wall_cond_K, n_rps)
+            except ValueError:
+                self.n_unconverged += 1  # the Jacobian's probe left the range: keep the last valid state
+                break
             j11 = (a1 - r1) / h
             j21 = (a2 - r2) / h
             j12 = (b1 - r1) / h
@@ -227,6 +242,7 @@ class Refrigerant:
                     dTe *= 0.5
                     dTc *= 0.5
             else:
+                self.n_unconverged += 1  # no valid step left: keep the last valid state
                 break
             T_e, T_c, r1, r2, q = T_e_n, T_c_n, r1_n, r2_n, q_n
             it += 1

@@ -42,14 +42,22 @@ def test_metrics_are_pythermalcomfort_on_the_stated_assumptions():
     assert s["PMV"] == pytest.approx(float(pmv.pmv), abs=1e-9)
     assert s["SET_C"] == pytest.approx(float(st.set), abs=1e-9)
     assert s["T_r_C"] == pytest.approx(25.0) and np.all(s["PMV_valid"]) and np.all(s["SET_valid"])
-    assert 23.0 < s["SET_C"][0] < 27.0 and abs(s["PMV"][0]) < 0.5  # near neutral, as hand-checked
+    # pinned: 25 degC air and radiant, 50 % RH, 0.2 m/s, met 1.2, clo 0.6 seated (values of the pinned
+    # pythermalcomfort 4.8.1; a neutral occupant: PMV ~ -0.1, SET ~ the air temperature)
+    assert s["PMV"][0] == pytest.approx(-0.0973, abs=0.002)
+    assert s["SET_C"][0] == pytest.approx(25.078, abs=0.01)
+    # PPD from PMV by ISO 7730's formula
+    p = float(s["PMV"][0])
+    assert s["PPD_pct"][0] == pytest.approx(100.0 - 95.0 * math.exp(-0.03353 * p ** 4 - 0.2179 * p ** 2), abs=1e-6)
 
 
 def test_sun_raises_the_radiant_temperature_and_the_set():
     dark = comfort_series(_ts(), {"solar_Wm2": 0.0})
     sun = comfort_series(_ts(), {"solar_Wm2": 850.0})
     d_mrt = float(sun["T_r_C"][0] - dark["T_r_C"][0])
-    assert 5.0 < d_mrt < 12.0  # SolarCal with a quarter of the body sunlit through side glazing
+    assert d_mrt == pytest.approx(9.07, abs=0.02)  # SolarCal, a quarter of the body sunlit through side glazing
+    half = comfort_series(_ts(), {"solar_Wm2": 425.0})
+    assert float(half["T_r_C"][0] - 25.0) == pytest.approx(d_mrt / 2.0, rel=1e-9)  # linear in the irradiance
     assert sun["SET_C"][0] > dark["SET_C"][0] + 1.0
 
 
@@ -83,7 +91,9 @@ def test_summary_over_the_last_300_s():
     assert out["T_cab_last300s_C"] == pytest.approx(np.mean(ts["T_cab_C"][-3000:]))
     last = s["t_s"] >= 300.0
     assert out["SET_last300s_C"] == pytest.approx(float(np.mean(s["SET_C"][last])))
-    assert ComfortModel(window_s=60.0).window_s == 60.0
+    short = comfort_summary(s, ts, 0.1, ComfortModel(window_s=60.0))
+    assert short["T_cab_last300s_C"] == pytest.approx(np.mean(ts["T_cab_C"][-600:]))
+    assert short["SET_last300s_C"] < out["SET_last300s_C"]  # the later window of a cooling cabin is cooler
 
 
 def test_equal_comfort_search_on_a_short_cycle(built_lib):
@@ -95,13 +105,17 @@ def test_equal_comfort_search_on_a_short_cycle(built_lib):
     from pcs.plant.cycles import load_cycle
 
     backend = "sqp" if library_path("sqp").exists() else "ipopt"
-    cfg = HilConfig(backend=backend, duration_s=240.0)
+    cfg = HilConfig(backend=backend, duration_s=420.0)  # longer than the 300 s window
     r = run_hil(load_cycle("sc03"), ["pcs-const", "pcs-warm"], cfg)
     summary = summarize(r, cfg.calibration())
     eq = equal_comfort(r, summary, "set")
     w = eq["controllers"]["pcs-warm"]
     assert w["converged"] and abs(w["metric"] - eq["benchmark"]) <= TOLERANCES["set"]
-    assert w["scale"] > 1.0 and w["runs"] >= 1
+    assert w["scale"] > 1.0 and 1 <= w["runs"] <= 6
+    above = [h for h in w["history"] if h[1] >= eq["benchmark"]]
+    below = [h for h in w["history"] if h[1] < eq["benchmark"]]
+    assert above and below  # bracketed: the energy at equal comfort is interpolated, not the nearest run
+    assert min(h[2] for h in above + below) <= w["E_all_kJ"] <= max(h[2] for h in above + below)
     assert w["E_all_equal_comfort_vs_benchmark_pct"] > summary["controllers"]["pcs-warm"]["E_all_vs_benchmark_pct"]
     assert summary["controllers"]["pcs-warm"]["SET_last300s_C"] > eq["benchmark"]  # warmer before the search
     with pytest.raises(ValueError, match="unknown metric 'ppd'"):
