@@ -143,10 +143,57 @@ def _identify_moisture(args):
     return 0
 
 
+def _identify_power(args):
+    """``pcs identify --power``: the electric-power model of pcs-eco (design/power.py) -> power.json, figure."""
+    import sys
+
+    from pcs.design.power import POWER_PRESET
+    from pcs.plant.identify import identify_power, write_power_preset
+
+    out = _out(args, "out/identify-power")
+    say = lambda i, n, label: print(f"pcs identify --power: run {i}/{n} ({label})", file=sys.stderr, flush=True)
+    r = identify_power(progress=say)
+    data = {"model": r["model"].to_dict(), "validation": r["validation"], "ident_fit": r["ident_fit"],
+            "settings": r["settings"]}
+    _dump(out / "power.json", data)
+    if args.write_preset:
+        write_power_preset(r, POWER_PRESET)
+        print("wrote preset design/presets/power.json")
+    plt = _plt()
+    fig, ax = plt.subplots(1, 3, figsize=(12, 4))
+    v = r["valid_samples"]
+    on = v["P_comp_W"] > 100.0
+    m = r["model"]
+    g = {k: x[on] for k, x in v.items()}
+    pairs = (("P_comp_W", m.P_comp_W(g["DACP_W"], g["Q_latent_W"], g["T_evap_C"], g["T_amb_C"], g["speed_kmh"])),
+             ("P_EDF_W", m.P_EDF_W(g["DACP_W"], g["Q_latent_W"], g["T_amb_C"], g["speed_kmh"])),
+             ("P_blower_W", m.P_blower_W(g["W_bl_kgps"])))
+    for a, (k, pred) in zip(ax, pairs):
+        a.plot(g[k], pred, ".", ms=3)
+        lo, hi = float(min(g[k].min(), pred.min())), float(max(g[k].max(), pred.max()))
+        a.plot([lo, hi], [lo, hi], "k--", lw=1)
+        a.set_xlabel(f"plant {k} [W] (3-s means)")
+        a.set_ylabel("model [W]")
+        a.set_title(f"{k}: R² {r['validation']['r2_' + k]:.3f}")
+    fig.suptitle("Power model vs plant on the validation runs")
+    fig.tight_layout()
+    fig.savefig(out / "fig_power_validation.png", dpi=120)
+    plt.close(fig)
+    print(json.dumps({"model": data["model"], "validation": data["validation"]}))
+    print(f"wrote {out}")
+    return 0
+
+
 def cmd_identify(args):
     """Paper Sec. III-B / Fig. 5: identify.json, fig5_validation.png; optional preset."""
     from pcs.plant.identify import identify, write_preset
 
+    if args.moisture and args.power:
+        raise PcsError("--moisture and --power: choose one model to identify")
+    if args.power:
+        if args.free_cabin:
+            raise PcsError("--free-cabin: not with --power (the power identification runs drive cycles)")
+        return _identify_power(args)
     if args.moisture:
         if args.free_cabin:
             raise PcsError("--free-cabin: not with --moisture (the moisture identification holds the cabin at 26 degC)")
@@ -230,12 +277,16 @@ def register(sub):
     p.set_defaults(func=cmd_speed_sensitivity)
 
     p = sub.add_parser("identify", help="paper Sec. III-B: identify gamma of eq. (1), (3) on the plant "
-                                        "(--moisture: the cabin moisture balance of the humidity bound)")
+                                        "(--moisture: the cabin moisture balance of the humidity bound; --power: the electric-power model)")
     p.add_argument("--moisture", action="store_true",
                    help="identify the cabin moisture balance instead (design/moisture.py; design/presets/moisture.json)")
-    p.add_argument("--out", default=None, help="output folder (default out/identify)")
+    p.add_argument("--power", action="store_true",
+                   help="identify the electric-power model of pcs-eco instead (design/power.py; "
+                        "design/presets/power.json)")
+    p.add_argument("--out", default=None, help="output folder (default out/identify, out/identify-moisture, "
+                                               "out/identify-power)")
     p.add_argument("--write-preset", action="store_true",
-                   help="write design/presets/plant.json (with --moisture: design/presets/moisture.json)")
+                   help="write design/presets/plant.json (with --moisture: moisture.json, with --power: power.json)")
     p.add_argument("--free-cabin", action="store_true", help="let the cabin run free (for comparison)")
     p.set_defaults(func=cmd_identify)
 

@@ -34,7 +34,8 @@ from pcs.plant.plant import PlantCommand
 from pcs.plant.run import run_cycle
 
 __all__ = ["Multisine", "CabinHeater", "excite", "samples", "fit", "metrics", "identify", "write_preset",
-           "TS_S", "IDENT_SOAK"]
+           "TS_S", "IDENT_SOAK", "power_samples", "fit_power", "power_r2", "identify_power", "write_power_preset",
+           "POWER_RUNS_IDENT", "POWER_RUNS_VALID"]
 
 #: Sample time of the control model, s (paper Sec. III-B).
 TS_S = MpcProblem().Ts_s  # the control model's sampling time is the controller's period
@@ -399,6 +400,129 @@ def write_moisture_preset(result, path):
                       "26 degC, 30 degC / 70 % outside, four occupants; validation on a separate run",
             "r2_condensate_validation": result["r2_condensate"], "r2_dw_dt_validation": result["r2_dw_dt"],
             "fitted_source": result["source"], "settings": result["settings"]}
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=2, sort_keys=True)
+        fh.write("\n")
+    return data
+
+
+#: Identification and validation runs of the power model: (cycle, T_amb degC, RH, seed). Three climates and
+#: the stop-and-go and highway speeds for the fit; a fourth climate and another cycle for validation.
+POWER_RUNS_IDENT = (("udds", 30.0, 0.70, 5), ("udds", 35.0, 0.40, 6), ("hwfet", 43.0, 0.20, 7),
+                    ("hwfet", 30.0, 0.70, 8))
+POWER_RUNS_VALID = (("sc03", 25.0, 0.50, 9), ("udds", 40.0, 0.30, 10))
+
+
+def power_samples(run, params=DEFAULT_PARAMS, every_s=3.0, skip_s=60.0):
+    """3-s window means of the plant's loads and the power model's inputs (after ``skip_s`` of start-up).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``P_comp_W``, ``P_EDF_W``, ``P_blower_W``, ``DACP_W``, ``Q_latent_W``, ``T_evap_C``, ``T_amb_C``,
+        ``speed_kmh``, ``W_bl_kgps``.
+    """
+    ts = run["ts"]
+    stride = int(round(every_s / params.dt_s))
+    n = len(ts["t_s"]) // stride
+    first = int(round(skip_s / every_s))
+    keys = ("P_comp_W", "P_EDF_W", "P_blower_W", "DACP_W", "Q_latent_W", "T_evap_C", "T_amb_C", "speed_kmh",
+            "W_bl_kgps")
+    return {k: np.asarray(ts[k][: n * stride]).reshape(n, stride).mean(axis=1)[first:] for k in keys}
+
+
+def _cat(samples):
+    return {k: np.concatenate([s[k] for s in samples]) for k in samples[0]}
+
+
+def fit_power(s):
+    """Least squares of :class:`pcs.design.power.PowerModel` from :func:`power_samples` (compressor on).
+
+    The compressor and blower maps are linear in their coefficients; the EDF map is fitted on the cube root
+    of its power where the fan is above its minimum duty, and the floor is the cube root at the minimum.
+    """
+    from pcs.design.power import PowerModel
+
+    on = s["P_comp_W"] > 100.0
+    q = s["DACP_W"][on] + s["Q_latent_W"][on]
+    v = s["speed_kmh"][on] / 100.0
+    X = np.column_stack([q, q * s["T_evap_C"][on], q * s["T_amb_C"][on], q * v, q * v * v])
+    a = np.linalg.lstsq(X, s["P_comp_W"][on], rcond=None)[0]
+    r = np.cbrt(s["P_EDF_W"][on])
+    d_min = float(np.min(r))
+    up = r > d_min + 0.05 * (np.max(r) - d_min)
+    Xd = np.column_stack([np.ones(up.sum()), q[up] / 1000.0, s["T_amb_C"][on][up], v[up]])
+    d = np.linalg.lstsq(Xd, r[up], rcond=None)[0]
+    W3 = s["W_bl_kgps"] ** 3
+    k_bl = float(np.dot(W3, s["P_blower_W"]) / np.dot(W3, W3))
+    return PowerModel(tuple(float(x) for x in a), tuple(float(x) for x in d), d_min, k_bl)
+
+
+def power_r2(model, s):
+    """Validation R² of each load and of the total (compressor-on samples), and the energy error, %."""
+    on = s["P_comp_W"] > 100.0
+    g = {k: v[on] for k, v in s.items()}
+    pred = {"P_comp_W": model.P_comp_W(g["DACP_W"], g["Q_latent_W"], g["T_evap_C"], g["T_amb_C"], g["speed_kmh"]),
+            "P_EDF_W": model.P_EDF_W(g["DACP_W"], g["Q_latent_W"], g["T_amb_C"], g["speed_kmh"]),
+            "P_blower_W": model.P_blower_W(g["W_bl_kgps"])}
+    out = {f"r2_{k}": _r2(g[k], pred[k]) for k in pred}
+    meas = sum(g[k] for k in pred)
+    tot = sum(pred.values())
+    out["r2_P_total_W"] = _r2(meas, tot)
+    out["energy_err_pct"] = float((np.sum(tot) / np.sum(meas) - 1.0) * 100.0)
+    out["n_samples"] = int(on.sum())
+    return out
+
+
+def identify_power(params=DEFAULT_PARAMS, runs_ident=POWER_RUNS_IDENT, runs_valid=POWER_RUNS_VALID,
+                   duration_s=None, progress=None):
+    """Identify the electric-power model on the plant: multisine coil target and blower over drive cycles.
+
+    Parameters
+    ----------
+    params : PlantParams
+        Plant parameters.
+    runs_ident, runs_valid : sequence of (cycle, T_amb_C, RH_amb, seed)
+        Identification and validation runs.
+    duration_s : float, optional
+        Cut every run to this many seconds (tests).
+    progress : callable, optional
+        ``progress(i, n, label)`` after each run.
+
+    Returns
+    -------
+    dict
+        ``model`` (:class:`pcs.design.power.PowerModel`), ``validation`` (:func:`power_r2` on the
+        validation runs), ``ident_fit`` (the same on the identification runs), ``valid_samples``
+        (:func:`power_samples` of the validation runs), ``settings``.
+    """
+    from pcs.plant.cycles import load_cycle
+
+    all_runs = list(runs_ident) + list(runs_valid)
+    got = []
+    for i, (cyc, T_amb, rh, seed) in enumerate(all_runs):
+        cond = {"T_amb_C": T_amb, "RH_amb": rh, "solar_Wm2": 850.0}
+        r = run_cycle(Multisine(seed, T_mean_C=6.5, T_amp_C=4.0, W_mean_kgps=0.10, W_amp_kgps=0.05),
+                      load_cycle(cyc), params=params, conditions=cond, duration_s=duration_s)
+        got.append(power_samples(r, params))
+        if progress is not None:
+            progress(i + 1, len(all_runs), f"{cyc} {T_amb:g} degC / {rh * 100:g} %")
+    s_id = _cat(got[: len(runs_ident)])
+    s_va = _cat(got[len(runs_ident):])
+    m = fit_power(s_id)
+    return {"model": m, "validation": power_r2(m, s_va), "ident_fit": power_r2(m, s_id), "valid_samples": s_va,
+            "settings": {"runs_ident": [list(r) for r in runs_ident], "runs_valid": [list(r) for r in runs_valid],
+                         "duration_s": duration_s, "solar_Wm2": 850.0, "window_s": 3.0, "skip_s": 60.0,
+                         "excitation": "multisine T_evap,targ 6.5 +/- 4 degC, W_bl 0.10 +/- 0.05 kg/s"}}
+
+
+def write_power_preset(result, path):
+    """Write the identified power model (``design/presets/power.json``), deterministic (no timestamp)."""
+    data = {**result["model"].to_dict(),
+            "source": "pcs identify --power: least squares of the power model (pcs.design.power) on the "
+                      "physics-based plant, 3 s means, multisine coil target and blower over drive cycles and "
+                      "climates; validation on other cycles and climates",
+            "validation": result["validation"], "ident_fit": result["ident_fit"], "settings": result["settings"]}
     with open(path, "w", encoding="utf-8") as fh:
         json.dump(data, fh, indent=2, sort_keys=True)
         fh.write("\n")

@@ -1,0 +1,124 @@
+"""The control side's model of the A/C's electric power, written once (the economic cost of ``pcs-eco``).
+
+Three loads, each a static map of what the controller knows at a step
+(3-s means):
+
+    P_comp = Q_coil * (a0 + a1*T_evap + a2*T_amb + a3*v + a4*v**2)      [W]
+    Q_coil = DACP + Q_latent                                              [W]
+    P_EDF  = smax(d_min, d0 + d1*Q_coil + d2*T_amb + d3*v) ** 3           [W]
+    P_bl   = k_bl * W_bl**3                                               [W]
+
+with ``v`` the vehicle speed in units of 100 km/h, ``Q_coil`` in kW inside
+the EDF map, and ``smax`` a smooth maximum (so the same expressions are
+differentiable CasADi graphs). The compressor term is the coil load over
+a COP that falls with ambient (a hotter condenser) and rises with the coil
+temperature (a higher suction pressure) and with ram air; the EDF term is a
+duty map whose cube is the fan power, floored at the fan's minimum duty;
+the blower term is the fan law.
+
+The coefficients are identified on the plant by least squares
+(``pcs identify --power``, :func:`pcs.plant.identify.identify_power`) and
+stored in ``design/presets/power.json`` with their validation R².
+Every function here takes floats, numpy arrays or CasADi symbols.
+"""
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from pcs.errors import ProblemError
+
+__all__ = ["PowerModel", "load_power", "POWER_PRESET", "smax"]
+
+#: The identified model (``pcs identify --power --write-preset``).
+POWER_PRESET = Path(__file__).resolve().parent / "presets" / "power.json"
+
+#: Smoothing of :func:`smax`, in the units of its arguments squared.
+SMAX_EPS = 1e-6
+
+
+def smax(a, b, eps=SMAX_EPS):
+    """Smooth maximum of ``a`` and ``b`` (error ≤ sqrt(eps)/2), for floats, arrays and CasADi symbols."""
+    return 0.5 * (a + b + ((a - b) ** 2 + eps) ** 0.5)
+
+
+@dataclass(frozen=True)
+class PowerModel:
+    """Identified electric-power model of the A/C (see the module docstring for the equations).
+
+    Attributes
+    ----------
+    a : tuple of float
+        Inverse-COP coefficients ``a0`` [-], ``a1`` [1/K], ``a2`` [1/K], ``a3``, ``a4`` [per (100 km/h)^k].
+    d : tuple of float
+        EDF cube-root-power map ``d0`` [W^(1/3)], ``d1`` [W^(1/3)/kW], ``d2`` [W^(1/3)/K],
+        ``d3`` [W^(1/3) per 100 km/h].
+    d_min : float
+        Cube root of the EDF's power at its minimum duty, W^(1/3).
+    k_bl : float
+        Blower law, W/(kg/s)^3.
+    """
+
+    a: tuple
+    d: tuple
+    d_min: float
+    k_bl: float
+
+    def P_comp_W(self, DACP_W, Q_latent_W, T_evap_C, T_amb_C, speed_kmh):
+        """Compressor electric power, W (DACP and latent load in W, temperatures in degC, speed in km/h)."""
+        v = speed_kmh / 100.0
+        a0, a1, a2, a3, a4 = self.a
+        return (DACP_W + Q_latent_W) * (a0 + a1 * T_evap_C + a2 * T_amb_C + a3 * v + a4 * v * v)
+
+    def P_EDF_W(self, DACP_W, Q_latent_W, T_amb_C, speed_kmh):
+        """Front-end (condenser) fan power, W."""
+        d0, d1, d2, d3 = self.d
+        x = d0 + d1 * (DACP_W + Q_latent_W) / 1000.0 + d2 * T_amb_C + d3 * speed_kmh / 100.0
+        return smax(self.d_min, x) ** 3
+
+    def P_blower_W(self, W_bl_kgps):
+        """Blower power, W (flow in kg/s)."""
+        return self.k_bl * W_bl_kgps ** 3
+
+    def P_total_W(self, DACP_W, Q_latent_W, T_evap_C, T_amb_C, speed_kmh, W_bl_kgps):
+        """Compressor + EDF + blower, W: the stage cost of ``pcs-eco``."""
+        return (self.P_comp_W(DACP_W, Q_latent_W, T_evap_C, T_amb_C, speed_kmh)
+                + self.P_EDF_W(DACP_W, Q_latent_W, T_amb_C, speed_kmh) + self.P_blower_W(W_bl_kgps))
+
+    def to_dict(self):
+        """The coefficients as a JSON-ready dict."""
+        d = asdict(self)
+        return {"a": list(d["a"]), "d": list(d["d"]), "d_min": d["d_min"], "k_bl": d["k_bl"]}
+
+
+def load_power(path=None):
+    """Load the identified power model (default ``design/presets/power.json``).
+
+    Raises
+    ------
+    ProblemError
+        If the file is missing, is not JSON, or a coefficient is missing, of the wrong length or not finite;
+        the message names the file and the field.
+    """
+    import math
+
+    p = Path(path) if path is not None else POWER_PRESET
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ProblemError(f"{p.name}: power model not found (run `pcs identify --power --write-preset`)") from None
+    except json.JSONDecodeError as e:
+        raise ProblemError(f"{p.name}, line {e.lineno}: not JSON ({e.msg})") from None
+    lengths = {"a": 5, "d": 4, "d_min": None, "k_bl": None}
+    vals = {}
+    for key, n in lengths.items():
+        if key not in data:
+            raise ProblemError(f"{p.name}: field '{key}' missing")
+        v = data[key]
+        seq = v if n is not None else [v]
+        if (n is not None and (not isinstance(v, list) or len(v) != n)) or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in seq):
+            want = f"a list of {n} finite numbers" if n is not None else "a finite number"
+            raise ProblemError(f"{p.name}: field '{key}' must be {want}, got {v!r}")
+        vals[key] = tuple(float(x) for x in v) if n is not None else float(v)
+    return PowerModel(**vals)

@@ -1,0 +1,98 @@
+"""design/power.py and its identification (plant/identify.py: identify_power)."""
+
+import json
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from pcs.design.power import POWER_PRESET, PowerModel, load_power, smax
+from pcs.errors import ProblemError
+from pcs.plant.params import DEFAULT_PARAMS
+
+
+def test_smax_is_a_smooth_maximum_within_its_stated_error():
+    a = np.linspace(-3, 3, 61)
+    err = smax(a, 0.5) - np.maximum(a, 0.5)
+    assert np.all(err >= 0.0) and np.max(err) <= 0.5 * 1e-3 + 1e-15
+
+
+def test_the_preset_loads_and_numpy_and_casadi_evaluate_the_same_equations():
+    m = load_power()
+    x = ca.SX.sym("x", 6)
+    f = ca.Function("P", [x], [m.P_total_W(x[0], x[1], x[2], x[3], x[4], x[5])])
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        v = [rng.uniform(500, 4000), rng.uniform(0, 800), rng.uniform(2, 12), rng.uniform(20, 45),
+             rng.uniform(0, 120), rng.uniform(0.04, 0.15)]
+        assert float(f(v)) == pytest.approx(m.P_total_W(*v), rel=1e-12)
+
+
+def test_the_power_model_is_monotone_where_the_physics_says_so():
+    m = load_power()
+    base = dict(DACP_W=2000.0, Q_latent_W=300.0, T_evap_C=5.0, T_amb_C=35.0, speed_kmh=40.0)
+    p0 = m.P_comp_W(**base)
+    assert m.P_comp_W(**{**base, "T_evap_C": 9.0}) < p0      # a warmer coil: higher COP
+    assert m.P_comp_W(**{**base, "T_amb_C": 43.0}) > p0      # a hotter condenser: lower COP
+    assert m.P_comp_W(**{**base, "DACP_W": 2500.0}) > p0     # more load, more power
+    assert m.P_blower_W(0.12) > m.P_blower_W(0.08)
+
+
+def test_identification_recovers_the_blower_law_and_predicts_the_total(tmp_path):
+    from pcs.plant.identify import identify_power, write_power_preset
+
+    r = identify_power(runs_ident=(("udds", 35.0, 0.40, 5), ("hwfet", 43.0, 0.20, 7), ("udds", 30.0, 0.70, 9)),
+                       runs_valid=(("sc03", 25.0, 0.50, 11),))          # measured: R² total 0.885, -1.8 %
+    k_plant = DEFAULT_PARAMS.P_bl_max_W / DEFAULT_PARAMS.W_bl_max_kgps ** 3
+    assert r["model"].k_bl == pytest.approx(k_plant, rel=1e-3)
+    v = r["validation"]
+    assert v["r2_P_blower_W"] > 0.999
+    assert v["r2_P_total_W"] > 0.8 and abs(v["energy_err_pct"]) < 5.0
+    p = tmp_path / "power.json"
+    write_power_preset(r, p)
+    assert load_power(p) == r["model"]
+    text = p.read_text()
+    write_power_preset(r, p)
+    assert p.read_text() == text                            # deterministic, no timestamp
+
+
+def test_the_committed_preset_records_its_validation():
+    data = json.loads(POWER_PRESET.read_text())
+    assert data["validation"]["r2_P_total_W"] > 0.85
+    assert data["validation"]["r2_P_EDF_W"] > 0.9
+
+
+@pytest.mark.parametrize("text, where", [
+    ('{"a": [1, 2, 3, 4, 5], "d": [1, 2, 3, 4], "d_min": 1.0}', "field 'k_bl' missing"),
+    ('{"a": [1, 2, 3], "d": [1, 2, 3, 4], "d_min": 1.0, "k_bl": 1}', "field 'a' must be a list of 5"),
+    ('{"a": [1, 2, 3, 4, 5], "d": [1, 2, 3, 4], "d_min": "x", "k_bl": 1}', "field 'd_min' must be a finite"),
+    ('{"a": [1, 2, 3, 4, 5],\n "d": [1, 2, 3, 4\n', "line 3: not JSON"),
+])
+def test_a_bad_preset_names_the_file_and_the_field(tmp_path, text, where):
+    p = tmp_path / "bad.json"
+    p.write_text(text)
+    with pytest.raises(ProblemError, match=f"bad.json.*{where}"):
+        load_power(p)
+
+
+def test_a_missing_preset_says_how_to_make_it(tmp_path):
+    with pytest.raises(ProblemError, match="pcs identify --power --write-preset"):
+        load_power(tmp_path / "none.json")
+
+
+def test_power_model_round_trips_through_its_dict():
+    m = PowerModel((0.1, -0.02, 0.01, 0.05, -0.09), (-2.0, 1.0, 0.15, -0.9), 3.3, 74000.0)
+    assert PowerModel(**{k: tuple(v) if isinstance(v, list) else v for k, v in m.to_dict().items()}) == m
+
+
+def test_the_command_line_writes_results_and_a_figure_and_rejects_conflicting_flags(tmp_path, capsys):
+    from pcs.cli import main
+
+    assert main(["identify", "--power", "--moisture"]) == 2
+    assert "--moisture and --power" in capsys.readouterr().err
+    assert main(["identify", "--power", "--free-cabin"]) == 2
+    assert main(["identify", "--power", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "power.json").read_text())
+    assert set(data["validation"]) >= {"r2_P_comp_W", "r2_P_EDF_W", "r2_P_blower_W", "r2_P_total_W"}
+    assert (tmp_path / "fig_power_validation.png").stat().st_size > 10_000
+    assert "run 6/6" in capsys.readouterr().err                 # progress, one line per run
