@@ -22,11 +22,10 @@ stored in ``design/presets/power.json`` with their validation R².
 Every function here takes floats, numpy arrays or CasADi symbols.
 """
 
-import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from pcs.errors import ProblemError
+from pcs.design.presets import number_fields, read_model_file
 
 __all__ = ["PowerModel", "load_power", "POWER_PRESET", "smax"]
 
@@ -100,25 +99,6 @@ def load_power(path=None):
         If the file is missing, is not JSON, or a coefficient is missing, of the wrong length or not finite;
         the message names the file and the field.
     """
-    import math
-
     p = Path(path) if path is not None else POWER_PRESET
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ProblemError(f"{p.name}: power model not found (run `pcs identify --power --write-preset`)") from None
-    except json.JSONDecodeError as e:
-        raise ProblemError(f"{p.name}, line {e.lineno}: not JSON ({e.msg})") from None
-    lengths = {"a": 5, "d": 4, "d_min": None, "k_bl": None}
-    vals = {}
-    for key, n in lengths.items():
-        if key not in data:
-            raise ProblemError(f"{p.name}: field '{key}' missing")
-        v = data[key]
-        seq = v if n is not None else [v]
-        if (n is not None and (not isinstance(v, list) or len(v) != n)) or not all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in seq):
-            want = f"a list of {n} finite numbers" if n is not None else "a finite number"
-            raise ProblemError(f"{p.name}: field '{key}' must be {want}, got {v!r}")
-        vals[key] = tuple(float(x) for x in v) if n is not None else float(v)
-    return PowerModel(**vals)
+    data = read_model_file(p, "pcs identify --power --write-preset")
+    return PowerModel(**number_fields(data, p, {"a": 5, "d": 4, "d_min": None, "k_bl": None}))

@@ -143,22 +143,30 @@ def _identify_moisture(args):
     return 0
 
 
-def _identify_power(args):
-    """``pcs identify --power``: the electric-power model of pcs-eco (design/power.py) -> power.json, figure."""
+def _identify_model(args, name, identify, write, preset):
+    """Shared part of ``pcs identify --power`` / ``--cabin``: run (progress per run), write
+    ``out/identify-NAME/NAME.json`` and, with ``--write-preset``, the preset; returns (out, result)."""
     import sys
 
+    out = _out(args, f"out/identify-{name}")
+    say = lambda i, n, label: print(f"pcs identify --{name}: run {i}/{n} ({label})", file=sys.stderr, flush=True)
+    r = identify(progress=say)
+    data = {"model": r["model"].to_dict(), "validation": r["validation"], "ident_fit": r["ident_fit"],
+            "settings": r["settings"]}
+    _dump(out / f"{name}.json", data)
+    if args.write_preset:
+        write(r, preset)
+        print(f"wrote preset design/presets/{name}.json")
+    print(json.dumps({"model": data["model"], "validation": data["validation"]}))
+    return out, r
+
+
+def _identify_power(args):
+    """``pcs identify --power``: the electric-power model of pcs-eco (design/power.py) -> power.json, figure."""
     from pcs.design.power import POWER_PRESET
     from pcs.plant.identify import identify_power, write_power_preset
 
-    out = _out(args, "out/identify-power")
-    say = lambda i, n, label: print(f"pcs identify --power: run {i}/{n} ({label})", file=sys.stderr, flush=True)
-    r = identify_power(progress=say)
-    data = {"model": r["model"].to_dict(), "validation": r["validation"], "ident_fit": r["ident_fit"],
-            "settings": r["settings"]}
-    _dump(out / "power.json", data)
-    if args.write_preset:
-        write_power_preset(r, POWER_PRESET)
-        print("wrote preset design/presets/power.json")
+    out, r = _identify_model(args, "power", identify_power, write_power_preset, POWER_PRESET)
     plt = _plt()
     fig, ax = plt.subplots(1, 3, figsize=(12, 4))
     v = r["valid_samples"]
@@ -179,7 +187,36 @@ def _identify_power(args):
     fig.tight_layout()
     fig.savefig(out / "fig_power_validation.png", dpi=120)
     plt.close(fig)
-    print(json.dumps({"model": data["model"], "validation": data["validation"]}))
+    print(f"wrote {out}")
+    return 0
+
+
+def _identify_cabin(args):
+    """``pcs identify --cabin``: the two-node cabin model of pcs-eco (design/cabin.py) -> cabin.json, figure."""
+    import numpy as np
+
+    from pcs.design.cabin import CABIN_PRESET
+    from pcs.plant.identify import identify_cabin, write_cabin_preset
+
+    out, r = _identify_model(args, "cabin", identify_cabin, write_cabin_preset, CABIN_PRESET)
+    plt = _plt()
+    runs = r["valid_runs"]
+    fig, ax = plt.subplots(1, len(runs), figsize=(6 * len(runs), 4), squeeze=False)
+    for a, s, spec in zip(ax[0], runs, r["settings"]["runs_valid"]):
+        t = np.arange(len(s["T_cab_C"])) * r["settings"]["Ts_s"]
+        free = r["model"].simulate(s["T_cab_C"][0], s["T_int_C"][0], s["DACP_W"], s["T_amb_C"], s["solar_Wm2"],
+                                   s["n_occupants"])
+        a.plot(t, s["T_cab_C"], "k", label="plant T_cab")
+        a.plot(t, free, "r--", label="model, free run")
+        a.set_title(f"{spec[0]} {spec[1]:g} °C, {spec[3]:g} W/m², {spec[4]} occupant(s)")
+        a.set_xlabel("time [s]")
+        a.set_ylabel("[°C]")
+        a.legend(fontsize=8)
+    fig.suptitle(f"Cabin model vs plant on the validation runs: free-run RMSE "
+                 f"{r['validation']['freerun_rmse_T_cab_K']:.2f} K")
+    fig.tight_layout()
+    fig.savefig(out / "fig_cabin_validation.png", dpi=120)
+    plt.close(fig)
     print(f"wrote {out}")
     return 0
 
@@ -188,8 +225,13 @@ def cmd_identify(args):
     """Paper Sec. III-B / Fig. 5: identify.json, fig5_validation.png; optional preset."""
     from pcs.plant.identify import identify, write_preset
 
-    if args.moisture and args.power:
-        raise PcsError("--moisture and --power: choose one model to identify")
+    chosen = [f"--{k}" for k in ("moisture", "power", "cabin") if getattr(args, k)]
+    if len(chosen) > 1:
+        raise PcsError(f"{' and '.join(chosen)}: choose one model to identify")
+    if args.cabin:
+        if args.free_cabin:
+            raise PcsError("--free-cabin: not with --cabin (the cabin identification always runs the cabin free)")
+        return _identify_cabin(args)
     if args.power:
         if args.free_cabin:
             raise PcsError("--free-cabin: not with --power (the power identification runs drive cycles)")
@@ -277,16 +319,20 @@ def register(sub):
     p.set_defaults(func=cmd_speed_sensitivity)
 
     p = sub.add_parser("identify", help="paper Sec. III-B: identify gamma of eq. (1), (3) on the plant "
-                                        "(--moisture: the cabin moisture balance of the humidity bound; --power: the electric-power model)")
+                                        "(--moisture: the cabin moisture balance of the humidity bound; --power: the electric-power model; --cabin: the cabin model)")
     p.add_argument("--moisture", action="store_true",
                    help="identify the cabin moisture balance instead (design/moisture.py; design/presets/moisture.json)")
     p.add_argument("--power", action="store_true",
                    help="identify the electric-power model of pcs-eco instead (design/power.py; "
                         "design/presets/power.json)")
+    p.add_argument("--cabin", action="store_true",
+                   help="identify the two-node cabin model of pcs-eco instead (design/cabin.py; "
+                        "design/presets/cabin.json)")
     p.add_argument("--out", default=None, help="output folder (default out/identify, out/identify-moisture, "
-                                               "out/identify-power)")
+                                               "out/identify-power, out/identify-cabin)")
     p.add_argument("--write-preset", action="store_true",
-                   help="write design/presets/plant.json (with --moisture: moisture.json, with --power: power.json)")
+                   help="write design/presets/plant.json (with --moisture: moisture.json, --power: power.json, "
+                        "--cabin: cabin.json)")
     p.add_argument("--free-cabin", action="store_true", help="let the cabin run free (for comparison)")
     p.set_defaults(func=cmd_identify)
 

@@ -35,7 +35,8 @@ from pcs.plant.run import run_cycle
 
 __all__ = ["Multisine", "CabinHeater", "excite", "samples", "fit", "metrics", "identify", "write_preset",
            "TS_S", "IDENT_SOAK", "power_samples", "fit_power", "power_r2", "identify_power", "write_power_preset",
-           "POWER_RUNS_IDENT", "POWER_RUNS_VALID"]
+           "POWER_RUNS_IDENT", "POWER_RUNS_VALID", "cabin_samples", "fit_cabin", "cabin_validation", "identify_cabin",
+           "write_cabin_preset", "CABIN_RUNS_IDENT", "CABIN_RUNS_VALID"]
 
 #: Sample time of the control model, s (paper Sec. III-B).
 TS_S = MpcProblem().Ts_s  # the control model's sampling time is the controller's period
@@ -311,6 +312,19 @@ def write_preset(result, path, version=1):
     return data
 
 
+def _write_model_file(path, data):
+    """Write an identified model as sorted, indented JSON, atomically (a temp file renamed over the target)."""
+    import os
+    from pathlib import Path
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=2, sort_keys=True)
+        fh.write("\n")
+    os.replace(tmp, path)
+
+
 #: Conditions of the moisture identification: humid climate, four occupants (a wet coil most of the time).
 MOISTURE_CONDITIONS = {"T_amb_C": 30.0, "RH_amb": 0.70, "solar_Wm2": 850.0}
 MOISTURE_SOAK = SoakState(T_cab_C=28.0, T_int_C=29.0, T_evap_C=8.0, T_cond_C=40.0, RH_cab=0.60)
@@ -400,9 +414,7 @@ def write_moisture_preset(result, path):
                       "26 degC, 30 degC / 70 % outside, four occupants; validation on a separate run",
             "r2_condensate_validation": result["r2_condensate"], "r2_dw_dt_validation": result["r2_dw_dt"],
             "fitted_source": result["source"], "settings": result["settings"]}
-    with open(path, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=2, sort_keys=True)
-        fh.write("\n")
+    _write_model_file(path, data)
     return data
 
 
@@ -523,7 +535,122 @@ def write_power_preset(result, path):
                       "physics-based plant, 3 s means, multisine coil target and blower over drive cycles and "
                       "climates; validation on other cycles and climates",
             "validation": result["validation"], "ident_fit": result["ident_fit"], "settings": result["settings"]}
-    with open(path, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=2, sort_keys=True)
-        fh.write("\n")
+    _write_model_file(path, data)
+    return data
+
+
+#: Identification and validation runs of the cabin model: (cycle, T_amb degC, RH, solar W/m2, occupants, seed),
+#: each from the SC03 soak (hot cabin, pull-down) under a multisine coil target and blower.
+CABIN_RUNS_IDENT = (("udds", 35.0, 0.40, 850.0, 1, 12), ("hwfet", 43.0, 0.20, 1000.0, 2, 13),
+                    ("udds", 30.0, 0.70, 400.0, 4, 14), ("hwfet", 25.0, 0.50, 0.0, 1, 15))
+CABIN_RUNS_VALID = (("sc03", 35.0, 0.40, 850.0, 1, 16), ("udds", 40.0, 0.30, 600.0, 3, 17))
+
+
+def cabin_samples(run, params=DEFAULT_PARAMS, every_s=TS_S):
+    """Samples of the cabin model, one per control step: states at the step, DACP and T_amb means over it.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``T_cab_C``, ``T_int_C`` (at the step), ``T_cab_next_C``, ``T_int_next_C`` (one step later),
+        ``DACP_W``, ``T_amb_C`` (means over the step).
+    """
+    ts = run["ts"]
+    stride = int(round(every_s / params.dt_s))
+    n = len(ts["t_s"]) // stride - 1
+    idx = np.arange(n) * stride
+    mean = lambda k: np.asarray(ts[k][: n * stride]).reshape(n, stride).mean(axis=1)
+    return {"T_cab_C": ts["T_cab_C"][idx], "T_int_C": ts["T_int_C"][idx], "T_cab_next_C": ts["T_cab_C"][idx + stride],
+            "T_int_next_C": ts["T_int_C"][idx + stride], "DACP_W": mean("DACP_W"), "T_amb_C": mean("T_amb_C")}
+
+
+def fit_cabin(s):
+    """Least squares of :class:`pcs.design.cabin.CabinModel` on the one-step increments of both nodes.
+
+    ``s`` also carries ``solar_Wm2`` and ``n_occupants`` per sample (see :func:`identify_cabin`).
+    """
+    from pcs.design.cabin import CabinModel
+
+    G = s["solar_Wm2"] / 1000.0
+    X = np.column_stack([s["T_amb_C"] - s["T_cab_C"], s["T_int_C"] - s["T_cab_C"], G, s["n_occupants"],
+                         np.ones_like(G), -s["DACP_W"] / 1000.0])
+    c = np.linalg.lstsq(X, s["T_cab_next_C"] - s["T_cab_C"], rcond=None)[0]
+    Xi = np.column_stack([s["T_cab_C"] - s["T_int_C"], G])
+    i = np.linalg.lstsq(Xi, s["T_int_next_C"] - s["T_int_C"], rcond=None)[0]
+    return CabinModel(*(float(x) for x in c), *(float(x) for x in i))
+
+
+def cabin_validation(model, runs):
+    """Validation of the cabin model: one-step R² of the T_cab increments, free-run RMSE and worst error of T_cab.
+
+    ``runs`` are :func:`cabin_samples` dicts with ``solar_Wm2`` and ``n_occupants`` (scalars) added.
+    """
+    pred, meas, err = [], [], []
+    for s in runs:
+        nxt, _ = model.step(s["T_cab_C"], s["T_int_C"], s["DACP_W"], s["T_amb_C"], s["solar_Wm2"], s["n_occupants"])
+        pred.append(nxt - s["T_cab_C"])
+        meas.append(s["T_cab_next_C"] - s["T_cab_C"])
+        free = model.simulate(s["T_cab_C"][0], s["T_int_C"][0], s["DACP_W"], s["T_amb_C"], s["solar_Wm2"],
+                              s["n_occupants"])
+        err.append(free - s["T_cab_C"])
+    e = np.concatenate(err)
+    return {"r2_dT_cab": _r2(np.concatenate(meas), np.concatenate(pred)),
+            "freerun_rmse_T_cab_K": float(np.sqrt(np.mean(e ** 2))), "freerun_max_err_T_cab_K": float(np.max(np.abs(e))),
+            "n_samples": int(e.size)}
+
+
+def identify_cabin(params=DEFAULT_PARAMS, runs_ident=CABIN_RUNS_IDENT, runs_valid=CABIN_RUNS_VALID, progress=None):
+    """Identify the two-node cabin model on the plant (free cabin, pull-downs from the SC03 soak).
+
+    Parameters
+    ----------
+    params : PlantParams
+        Plant parameters (the occupants of each run replace ``n_occupants``).
+    runs_ident, runs_valid : sequence of (cycle, T_amb_C, RH_amb, solar_Wm2, n_occupants, seed)
+        Identification and validation runs.
+    progress : callable, optional
+        ``progress(i, n, label)`` after each run.
+
+    Returns
+    -------
+    dict
+        ``model`` (:class:`pcs.design.cabin.CabinModel`), ``validation`` and ``ident_fit``
+        (:func:`cabin_validation`), ``valid_runs`` (the validation samples), ``settings``.
+    """
+    from dataclasses import replace
+
+    from pcs.plant.cycles import load_cycle
+
+    all_runs = list(runs_ident) + list(runs_valid)
+    got = []
+    for i, (cyc, T_amb, rh, G, n_occ, seed) in enumerate(all_runs):
+        p = replace(params, n_occupants=n_occ)
+        r = run_cycle(Multisine(seed, T_mean_C=6.5, T_amp_C=4.0, W_mean_kgps=0.10, W_amp_kgps=0.05),
+                      load_cycle(cyc), params=p, conditions={"T_amb_C": T_amb, "RH_amb": rh, "solar_Wm2": G})
+        s = cabin_samples(r, p)
+        s["solar_Wm2"], s["n_occupants"] = G, n_occ
+        got.append(s)
+        if progress is not None:
+            progress(i + 1, len(all_runs), f"{cyc} {T_amb:g} degC / {rh * 100:g} %, {G:g} W/m2, {n_occ} occupants")
+    ident, valid = got[: len(runs_ident)], got[len(runs_ident):]
+    stacked = {k: np.concatenate([s[k] for s in ident]) for k in ident[0] if k not in ("solar_Wm2", "n_occupants")}
+    stacked["solar_Wm2"] = np.concatenate([np.full(len(s["T_cab_C"]), s["solar_Wm2"]) for s in ident])
+    stacked["n_occupants"] = np.concatenate([np.full(len(s["T_cab_C"]), float(s["n_occupants"])) for s in ident])
+    m = fit_cabin(stacked)
+    return {"model": m, "validation": cabin_validation(m, valid), "ident_fit": cabin_validation(m, ident),
+            "valid_runs": valid,
+            "settings": {"runs_ident": [list(r) for r in runs_ident], "runs_valid": [list(r) for r in runs_valid],
+                         "soak": "SC03", "Ts_s": TS_S,
+                         "excitation": "multisine T_evap,targ 6.5 +/- 4 degC, W_bl 0.10 +/- 0.05 kg/s"}}
+
+
+def write_cabin_preset(result, path):
+    """Write the identified cabin model (``design/presets/cabin.json``), deterministic (no timestamp)."""
+    data = {**result["model"].to_dict(),
+            "source": "pcs identify --cabin: least squares of the two-node cabin model (pcs.design.cabin) on the "
+                      "physics-based plant, one sample per 3-s control step, pull-downs from the SC03 soak under a "
+                      "multisine coil target and blower, climates, solar and occupants varied; validation on other "
+                      "runs (free-running simulation)",
+            "validation": result["validation"], "ident_fit": result["ident_fit"], "settings": result["settings"]}
+    _write_model_file(path, data)
     return data

@@ -76,7 +76,7 @@ def test_a_bad_preset_names_the_file_and_the_field(tmp_path, text, where):
 
 
 def test_a_missing_preset_says_how_to_make_it(tmp_path):
-    with pytest.raises(ProblemError, match="pcs identify --power --write-preset"):
+    with pytest.raises(ProblemError, match="none.json: model not found .run .pcs identify --power --write-preset"):
         load_power(tmp_path / "none.json")
 
 
@@ -89,10 +89,17 @@ def test_the_command_line_writes_results_and_a_figure_and_rejects_conflicting_fl
     from pcs.cli import main
 
     assert main(["identify", "--power", "--moisture"]) == 2
-    assert "--moisture and --power" in capsys.readouterr().err
+    assert "--moisture and --power: choose one" in capsys.readouterr().err
     assert main(["identify", "--power", "--free-cabin"]) == 2
     assert main(["identify", "--power", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "power.json").read_text())
     assert set(data["validation"]) >= {"r2_P_comp_W", "r2_P_EDF_W", "r2_P_blower_W", "r2_P_total_W"}
     assert (tmp_path / "fig_power_validation.png").stat().st_size > 10_000
     assert "run 6/6" in capsys.readouterr().err                 # progress, one line per run
+
+
+def test_identified_models_are_not_listed_as_gamma_presets():
+    from pcs.design.presets import preset_names
+
+    names = preset_names()
+    assert "plant" in names and not {"power", "cabin", "moisture"} & set(names)
