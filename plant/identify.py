@@ -22,7 +22,6 @@ from the first sample, :func:`pcs.design.model.simulate`) for the figure.
 """
 
 import json
-from datetime import datetime, timezone
 
 import numpy as np
 
@@ -300,27 +299,24 @@ def write_preset(result, path, version=1):
         "source": ("pcs identify: least squares of eq. (1), (3) on the physics-based plant (pcs.plant), "
                    "3 s samples of multisine excitation with the cabin held at 28-32 degC; "
                    f"validation on a separate run (seed {result['settings']['seed_valid']})"),
-        "created_utc": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "r2_dTevap": result["r2_dTevap"], "nrmse_dTevap": result["nrmse_dTevap"],
         "r2_Tdischarge": result["r2_Tdischarge"], "nrmse_Tdischarge": result["nrmse_Tdischarge"],
         "frac_at_limits": result["frac_at_limits"],
         "settings": result["settings"],
     }
-    with open(path, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=2)
-        fh.write("\n")
+    _write_model_file(path, data, sort_keys=False)
     return data
 
 
-def _write_model_file(path, data):
-    """Write an identified model as sorted, indented JSON, atomically (a temp file renamed over the target)."""
+def _write_model_file(path, data, sort_keys=True):
+    """Write an identified model as indented JSON, atomically (a temp file renamed over the target); no timestamp."""
     import os
     from pathlib import Path
 
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=2, sort_keys=True)
+        json.dump(data, fh, indent=2, sort_keys=sort_keys)
         fh.write("\n")
     os.replace(tmp, path)
 

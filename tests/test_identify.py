@@ -47,6 +47,10 @@ def test_preset_written_and_loadable(result, tmp_path):
     # the gamma drive the shared model equations
     te = model.t_evap_next(back["gamma"], 10.0, 0.1, 0.0, 5.0, 35.0)
     assert te < 10.0
+    text = f.read_text()
+    write_preset(result, f)
+    assert f.read_text() == text and "created" not in text     # deterministic: no timestamp
+    assert not list(tmp_path.glob(".*.tmp"))                     # written atomically, no temp file left
 
 
 def test_free_running_cabin_is_less_informative():
