@@ -4,17 +4,20 @@ Three loads, each a static map of what the controller knows at a step
 (3-s means):
 
     P_comp = Q_coil * (a0 + a1*T_evap + a2*T_amb + a3*v + a4*v**2)      [W]
-    Q_coil = DACP + Q_latent                                              [W]
+    Q_coil = DACP + Q_latent + P_bl                                       [W]
     P_EDF  = smax(d_min, d0 + d1*Q_coil + d2*T_amb + d3*v) ** 3           [W]
     P_bl   = k_bl * W_bl**3                                               [W]
 
 with ``v`` the vehicle speed in units of 100 km/h, ``Q_coil`` in kW inside
 the EDF map, and ``smax`` a smooth maximum (so the same expressions are
-differentiable CasADi graphs). The compressor term is the coil load over
-a COP that falls with ambient (a hotter condenser) and rises with the coil
-temperature (a higher suction pressure) and with ram air; the EDF term is a
-duty map whose cube is the fan power, floored at the fan's minimum duty;
-the blower term is the fan law.
+differentiable CasADi graphs). The coil load is what the cabin receives
+(DACP, measured after the blower), the condensate's latent heat and the
+blower's own heat, which the coil removes too. The compressor term is that
+load over a COP map of the coil temperature (a higher suction pressure),
+the ambient (a hotter condenser) and the speed (ram air; the sign of each
+coefficient is the fit's, reported with it); the EDF term is a duty map
+whose cube is the fan power, with a fitted floor (see the record); the blower term
+is the fan law.
 
 The coefficients are identified on the plant by least squares
 (``pcs identify --power``, :func:`pcs.plant.identify.identify_power`) and
@@ -53,7 +56,7 @@ class PowerModel:
         EDF cube-root-power map ``d0`` [W^(1/3)], ``d1`` [W^(1/3)/kW], ``d2`` [W^(1/3)/K],
         ``d3`` [W^(1/3) per 100 km/h].
     d_min : float
-        Cube root of the EDF's power at its minimum duty, W^(1/3).
+        Cube root of the EDF's power at its minimum duty, W^(1/3) (fitted with the map).
     k_bl : float
         Blower law, W/(kg/s)^3.
     """
@@ -63,16 +66,22 @@ class PowerModel:
     d_min: float
     k_bl: float
 
-    def P_comp_W(self, DACP_W, Q_latent_W, T_evap_C, T_amb_C, speed_kmh):
-        """Compressor electric power, W (DACP and latent load in W, temperatures in degC, speed in km/h)."""
+    def Q_coil_W(self, DACP_W, Q_latent_W, W_bl_kgps):
+        """Coil load, W: delivered cooling, latent heat and the blower's heat (flow in kg/s)."""
+        return DACP_W + Q_latent_W + self.P_blower_W(W_bl_kgps)
+
+    def P_comp_W(self, DACP_W, Q_latent_W, T_evap_C, T_amb_C, speed_kmh, W_bl_kgps):
+        """Compressor electric power, W (loads in W, temperatures in degC, speed in km/h, flow in kg/s)."""
         v = speed_kmh / 100.0
         a0, a1, a2, a3, a4 = self.a
-        return (DACP_W + Q_latent_W) * (a0 + a1 * T_evap_C + a2 * T_amb_C + a3 * v + a4 * v * v)
+        return self.Q_coil_W(DACP_W, Q_latent_W, W_bl_kgps) * (a0 + a1 * T_evap_C + a2 * T_amb_C + a3 * v
+                                                                + a4 * v * v)
 
-    def P_EDF_W(self, DACP_W, Q_latent_W, T_amb_C, speed_kmh):
+    def P_EDF_W(self, DACP_W, Q_latent_W, T_amb_C, speed_kmh, W_bl_kgps):
         """Front-end (condenser) fan power, W."""
         d0, d1, d2, d3 = self.d
-        x = d0 + d1 * (DACP_W + Q_latent_W) / 1000.0 + d2 * T_amb_C + d3 * speed_kmh / 100.0
+        x = (d0 + d1 * self.Q_coil_W(DACP_W, Q_latent_W, W_bl_kgps) / 1000.0 + d2 * T_amb_C
+             + d3 * speed_kmh / 100.0)
         return smax(self.d_min, x) ** 3
 
     def P_blower_W(self, W_bl_kgps):
@@ -81,8 +90,8 @@ class PowerModel:
 
     def P_total_W(self, DACP_W, Q_latent_W, T_evap_C, T_amb_C, speed_kmh, W_bl_kgps):
         """Compressor + EDF + blower, W: the stage cost of ``pcs-eco``."""
-        return (self.P_comp_W(DACP_W, Q_latent_W, T_evap_C, T_amb_C, speed_kmh)
-                + self.P_EDF_W(DACP_W, Q_latent_W, T_amb_C, speed_kmh) + self.P_blower_W(W_bl_kgps))
+        return (self.P_comp_W(DACP_W, Q_latent_W, T_evap_C, T_amb_C, speed_kmh, W_bl_kgps)
+                + self.P_EDF_W(DACP_W, Q_latent_W, T_amb_C, speed_kmh, W_bl_kgps) + self.P_blower_W(W_bl_kgps))
 
     def to_dict(self):
         """The coefficients as a JSON-ready dict."""

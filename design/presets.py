@@ -40,9 +40,10 @@ def preset_names():
 
 def _has_gamma(path):
     try:
-        return "gamma" in json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return True  # listed, so that load_preset names what is wrong with it
+    return not isinstance(data, dict) or "gamma" in data
 
 
 def load_preset(name):
@@ -84,11 +85,18 @@ def read_model_file(path, command):
         Missing file (names ``command``) or not JSON (names the line).
     """
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ProblemError(f"{path.name}: model not found (run `{command}`)") from None
+        raise ProblemError(f"{path}: model not found (run `{command}`)") from None
     except json.JSONDecodeError as e:
-        raise ProblemError(f"{path.name}, line {e.lineno}: not JSON ({e.msg})") from None
+        raise ProblemError(f"{path}, line {e.lineno}: not JSON ({e.msg})") from None
+    except UnicodeDecodeError as e:
+        raise ProblemError(f"{path}: not UTF-8 text (byte {e.start})") from None
+    except OSError as e:
+        raise ProblemError(f"{path}: cannot read ({e.strerror})") from None
+    if not isinstance(data, dict):
+        raise ProblemError(f"{path}: the top level must be a JSON object of fields, got {type(data).__name__}")
+    return data
 
 
 def number_fields(data, path, spec):
@@ -116,12 +124,20 @@ def number_fields(data, path, spec):
     out = {}
     for key, n in spec.items():
         if key not in data:
-            raise ProblemError(f"{path.name}: field '{key}' missing")
+            raise ProblemError(f"{path}: field '{key}' missing")
         v = data[key]
         seq = v if n is not None else [v]
-        if (n is not None and (not isinstance(v, list) or len(v) != n)) or not all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in seq):
+        if (n is not None and (not isinstance(v, list) or len(v) != n)) or not all(map(_finite, seq)):
             want = f"a list of {n} finite numbers" if n is not None else "a finite number"
-            raise ProblemError(f"{path.name}: field '{key}' must be {want}, got {v!r}")
+            raise ProblemError(f"{path}: field '{key}' must be {want}, got {str(v)[:80]}")
         out[key] = tuple(float(x) for x in v) if n is not None else float(v)
     return out
+
+
+def _finite(x):
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an integer too large for a float
+        return False

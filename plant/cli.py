@@ -164,19 +164,13 @@ def _identify_model(args, name, identify, write, preset):
 def _identify_power(args):
     """``pcs identify --power``: the electric-power model of pcs-eco (design/power.py) -> power.json, figure."""
     from pcs.design.power import POWER_PRESET
-    from pcs.plant.identify import identify_power, write_power_preset
+    from pcs.plant.identify import identify_power, power_predictions, write_power_preset
 
     out, r = _identify_model(args, "power", identify_power, write_power_preset, POWER_PRESET)
     plt = _plt()
     fig, ax = plt.subplots(1, 3, figsize=(12, 4))
-    v = r["valid_samples"]
-    on = v["P_comp_W"] > 100.0
-    m = r["model"]
-    g = {k: x[on] for k, x in v.items()}
-    pairs = (("P_comp_W", m.P_comp_W(g["DACP_W"], g["Q_latent_W"], g["T_evap_C"], g["T_amb_C"], g["speed_kmh"])),
-             ("P_EDF_W", m.P_EDF_W(g["DACP_W"], g["Q_latent_W"], g["T_amb_C"], g["speed_kmh"])),
-             ("P_blower_W", m.P_blower_W(g["W_bl_kgps"])))
-    for a, (k, pred) in zip(ax, pairs):
+    g, preds = power_predictions(r["model"], r["valid_samples"])
+    for a, (k, pred) in zip(ax, preds.items()):
         a.plot(g[k], pred, ".", ms=3)
         lo, hi = float(min(g[k].min(), pred.min())), float(max(g[k].max(), pred.max()))
         a.plot([lo, hi], [lo, hi], "k--", lw=1)

@@ -33,7 +33,7 @@ from pcs.plant.plant import PlantCommand
 from pcs.plant.run import run_cycle
 
 __all__ = ["Multisine", "CabinHeater", "excite", "samples", "fit", "metrics", "identify", "write_preset",
-           "TS_S", "IDENT_SOAK", "power_samples", "fit_power", "power_r2", "identify_power", "write_power_preset",
+           "TS_S", "IDENT_SOAK", "power_samples", "fit_power", "power_predictions", "power_r2", "identify_power", "write_power_preset",
            "POWER_RUNS_IDENT", "POWER_RUNS_VALID", "cabin_samples", "fit_cabin", "cabin_validation", "identify_cabin",
            "write_cabin_preset", "CABIN_RUNS_IDENT", "CABIN_RUNS_VALID"]
 
@@ -311,14 +311,20 @@ def write_preset(result, path, version=1):
 def _write_model_file(path, data, sort_keys=True):
     """Write an identified model as indented JSON, atomically (a temp file renamed over the target); no timestamp."""
     import os
+    import tempfile
     from pathlib import Path
 
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=2, sort_keys=sort_keys)
-        fh.write("\n")
-    os.replace(tmp, path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=2, sort_keys=sort_keys)
+            fh.write("\n")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
 
 
 #: Conditions of the moisture identification: humid climate, four occupants (a wet coil most of the time).
@@ -446,39 +452,51 @@ def _cat(samples):
 def fit_power(s):
     """Least squares of :class:`pcs.design.power.PowerModel` from :func:`power_samples` (compressor on).
 
-    The compressor and blower maps are linear in their coefficients; the EDF map is fitted on the cube root
-    of its power where the fan is above its minimum duty, and the floor is the cube root at the minimum.
+    The blower law and the compressor map are linear in their coefficients (the blower first: its heat is
+    part of the coil load); the EDF map, floor included, is fitted by nonlinear least squares on the cube
+    root of its power (started from the linear fit above the 5th percentile and that percentile as the floor).
     """
-    from pcs.design.power import PowerModel
+    from scipy.optimize import least_squares
 
+    from pcs.design.power import PowerModel, smax
+
+    W3 = s["W_bl_kgps"] ** 3
+    k_bl = float(np.dot(W3, s["P_blower_W"]) / np.dot(W3, W3))
     on = s["P_comp_W"] > 100.0
-    q = s["DACP_W"][on] + s["Q_latent_W"][on]
+    q = s["DACP_W"][on] + s["Q_latent_W"][on] + k_bl * W3[on]
     v = s["speed_kmh"][on] / 100.0
     X = np.column_stack([q, q * s["T_evap_C"][on], q * s["T_amb_C"][on], q * v, q * v * v])
     a = np.linalg.lstsq(X, s["P_comp_W"][on], rcond=None)[0]
     r = np.cbrt(s["P_EDF_W"][on])
-    d_min = float(np.min(r))
-    up = r > d_min + 0.05 * (np.max(r) - d_min)
-    Xd = np.column_stack([np.ones(up.sum()), q[up] / 1000.0, s["T_amb_C"][on][up], v[up]])
-    d = np.linalg.lstsq(Xd, r[up], rcond=None)[0]
-    W3 = s["W_bl_kgps"] ** 3
-    k_bl = float(np.dot(W3, s["P_blower_W"]) / np.dot(W3, W3))
+    Xd = np.column_stack([np.ones(on.sum()), q / 1000.0, s["T_amb_C"][on], v])
+    floor0 = float(np.percentile(r, 5.0))
+    up = r > floor0
+    d0 = np.linalg.lstsq(Xd[up], r[up], rcond=None)[0]
+    sol = least_squares(lambda x: smax(x[4], Xd @ x[:4]) - r, np.append(d0, floor0))
+    d, d_min = sol.x[:4], float(sol.x[4])
     return PowerModel(tuple(float(x) for x in a), tuple(float(x) for x in d), d_min, k_bl)
+
+
+def power_predictions(model, s):
+    """The compressor-on samples of ``s`` and the model's three loads on them: ``(samples, predictions)``."""
+    on = s["P_comp_W"] > 100.0
+    g = {k: v[on] for k, v in s.items()}
+    pred = {"P_comp_W": model.P_comp_W(g["DACP_W"], g["Q_latent_W"], g["T_evap_C"], g["T_amb_C"], g["speed_kmh"],
+                                       g["W_bl_kgps"]),
+            "P_EDF_W": model.P_EDF_W(g["DACP_W"], g["Q_latent_W"], g["T_amb_C"], g["speed_kmh"], g["W_bl_kgps"]),
+            "P_blower_W": model.P_blower_W(g["W_bl_kgps"])}
+    return g, pred
 
 
 def power_r2(model, s):
     """Validation R² of each load and of the total (compressor-on samples), and the energy error, %."""
-    on = s["P_comp_W"] > 100.0
-    g = {k: v[on] for k, v in s.items()}
-    pred = {"P_comp_W": model.P_comp_W(g["DACP_W"], g["Q_latent_W"], g["T_evap_C"], g["T_amb_C"], g["speed_kmh"]),
-            "P_EDF_W": model.P_EDF_W(g["DACP_W"], g["Q_latent_W"], g["T_amb_C"], g["speed_kmh"]),
-            "P_blower_W": model.P_blower_W(g["W_bl_kgps"])}
+    g, pred = power_predictions(model, s)
     out = {f"r2_{k}": _r2(g[k], pred[k]) for k in pred}
     meas = sum(g[k] for k in pred)
     tot = sum(pred.values())
     out["r2_P_total_W"] = _r2(meas, tot)
     out["energy_err_pct"] = float((np.sum(tot) / np.sum(meas) - 1.0) * 100.0)
-    out["n_samples"] = int(on.sum())
+    out["n_samples"] = int(len(meas))
     return out
 
 
@@ -539,7 +557,7 @@ def write_power_preset(result, path):
 #: each from the SC03 soak (hot cabin, pull-down) under a multisine coil target and blower.
 CABIN_RUNS_IDENT = (("udds", 35.0, 0.40, 850.0, 1, 12), ("hwfet", 43.0, 0.20, 1000.0, 2, 13),
                     ("udds", 30.0, 0.70, 400.0, 4, 14), ("hwfet", 25.0, 0.50, 0.0, 1, 15))
-CABIN_RUNS_VALID = (("sc03", 35.0, 0.40, 850.0, 1, 16), ("udds", 40.0, 0.30, 600.0, 3, 17))
+CABIN_RUNS_VALID = (("sc03", 38.0, 0.35, 700.0, 2, 16), ("udds", 40.0, 0.30, 600.0, 3, 17))
 
 
 def cabin_samples(run, params=DEFAULT_PARAMS, every_s=TS_S):

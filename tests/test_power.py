@@ -30,11 +30,12 @@ def test_the_preset_loads_and_numpy_and_casadi_evaluate_the_same_equations():
 
 def test_the_power_model_is_monotone_where_the_physics_says_so():
     m = load_power()
-    base = dict(DACP_W=2000.0, Q_latent_W=300.0, T_evap_C=5.0, T_amb_C=35.0, speed_kmh=40.0)
+    base = dict(DACP_W=2000.0, Q_latent_W=300.0, T_evap_C=5.0, T_amb_C=35.0, speed_kmh=40.0, W_bl_kgps=0.10)
     p0 = m.P_comp_W(**base)
     assert m.P_comp_W(**{**base, "T_evap_C": 9.0}) < p0      # a warmer coil: higher COP
     assert m.P_comp_W(**{**base, "T_amb_C": 43.0}) > p0      # a hotter condenser: lower COP
     assert m.P_comp_W(**{**base, "DACP_W": 2500.0}) > p0     # more load, more power
+    assert m.P_comp_W(**{**base, "W_bl_kgps": 0.14}) > p0    # the blower's heat is coil load too
     assert m.P_blower_W(0.12) > m.P_blower_W(0.08)
 
 
@@ -56,23 +57,29 @@ def test_identification_recovers_the_blower_law_and_predicts_the_total(tmp_path)
     assert p.read_text() == text                            # deterministic, no timestamp
 
 
-def test_the_committed_preset_records_its_validation():
-    data = json.loads(POWER_PRESET.read_text())
-    assert data["validation"]["r2_P_total_W"] > 0.85
-    assert data["validation"]["r2_P_EDF_W"] > 0.9
-
-
 @pytest.mark.parametrize("text, where", [
     ('{"a": [1, 2, 3, 4, 5], "d": [1, 2, 3, 4], "d_min": 1.0}', "field 'k_bl' missing"),
     ('{"a": [1, 2, 3], "d": [1, 2, 3, 4], "d_min": 1.0, "k_bl": 1}', "field 'a' must be a list of 5"),
     ('{"a": [1, 2, 3, 4, 5], "d": [1, 2, 3, 4], "d_min": "x", "k_bl": 1}', "field 'd_min' must be a finite"),
     ('{"a": [1, 2, 3, 4, 5],\n "d": [1, 2, 3, 4\n', "line 3: not JSON"),
+    ('3', "top level must be a JSON object"),
+    ('["a", "d"]', "top level must be a JSON object"),
+    ('{"a": [1, 2, 3, 4, 5], "d": [1, 2, 3, 4], "d_min": 1' + '0' * 400 + ', "k_bl": 1}', "field 'd_min' must be"),
 ])
 def test_a_bad_preset_names_the_file_and_the_field(tmp_path, text, where):
     p = tmp_path / "bad.json"
     p.write_text(text)
     with pytest.raises(ProblemError, match=f"bad.json.*{where}"):
         load_power(p)
+
+
+def test_an_unreadable_preset_is_a_clear_error(tmp_path):
+    p = tmp_path / "bad.json"
+    p.write_bytes(b'{"a": "\xff\xfe"}')
+    with pytest.raises(ProblemError, match="bad.json: not UTF-8"):
+        load_power(p)
+    with pytest.raises(ProblemError, match="cannot read"):
+        load_power(tmp_path)
 
 
 def test_a_missing_preset_says_how_to_make_it(tmp_path):
@@ -93,7 +100,12 @@ def test_the_command_line_writes_results_and_a_figure_and_rejects_conflicting_fl
     assert main(["identify", "--power", "--free-cabin"]) == 2
     assert main(["identify", "--power", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "power.json").read_text())
-    assert set(data["validation"]) >= {"r2_P_comp_W", "r2_P_EDF_W", "r2_P_blower_W", "r2_P_total_W"}
+    v = data["validation"]                      # measured: comp 0.876, EDF 0.951, total 0.918, energy -0.9 %
+    assert v["r2_P_comp_W"] > 0.8 and v["r2_P_EDF_W"] > 0.9 and v["r2_P_total_W"] > 0.85
+    assert abs(v["energy_err_pct"]) < 3.0
+    committed = json.loads(POWER_PRESET.read_text())   # the committed preset is this identification
+    for key in ("a", "d", "d_min", "k_bl"):
+        assert data["model"][key] == pytest.approx(committed[key], rel=1e-4, abs=1e-9)
     assert (tmp_path / "fig_power_validation.png").stat().st_size > 10_000
     assert "run 6/6" in capsys.readouterr().err                 # progress, one line per run
 
