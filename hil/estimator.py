@@ -15,13 +15,17 @@
 * :class:`MoistureSource` -- the cabin's moisture source (occupants, leakage)
   from the humidity sensor and the identified moisture balance, for the
   humidity bound (:class:`pcs.hil.preview.HumidityPolicy`).
+* :class:`CabinObserver` -- the cabin state of the economic controller: the
+  interior-mass temperature (no sensor in a car) and a heat-offset
+  disturbance, from the cabin-air sensor and the identified two-node cabin
+  model (:mod:`pcs.design.cabin`), by a steady-state Kalman filter.
 """
 
 import math
 
 from pcs.design import model
 
-__all__ = ["CopEstimator", "DacpBias", "MoistureSource", "CoilBias"]
+__all__ = ["CopEstimator", "DacpBias", "MoistureSource", "CoilBias", "CabinObserver"]
 
 
 class CopEstimator:
@@ -156,3 +160,72 @@ class CoilBias:
         """The controller's prediction of the next wall temperature (``valid`` False or None: none;
         the C writes 0 predictions when its inputs were rejected)."""
         self._pred = float(T_evap_pred_1_C) if (valid and T_evap_pred_1_C is not None) else math.nan
+
+
+class CabinObserver:
+    """Steady-state Kalman filter of the two-node cabin model with a heat-offset state.
+
+    States ``x = (T_cab, T_int, d)``: the cabin model of :mod:`pcs.design.cabin` with ``d`` (K per step)
+    added to the air node, a random walk that takes up what the model misses (duct exchange, sun,
+    occupants), so that the prediction is offset-free. Measurement: the cabin-air sensor. One
+    :meth:`update` per control step, after the step's inputs are known.
+
+    Parameters
+    ----------
+    model : pcs.design.cabin.CabinModel
+        The identified cabin model.
+    q_K : tuple of 3 float
+        Process noise standard deviations per step: T_cab, T_int (K) and the offset d (K per step).
+    r_K : float
+        Cabin-air sensor noise standard deviation, K.
+    """
+
+    def __init__(self, model, q_K=(0.02, 0.1, 0.0002), r_K=0.05):
+        import numpy as np
+
+        m = model
+        self.model = m
+        self.A = np.array([[1.0 - m.c_amb - m.c_int, m.c_int, 1.0],
+                           [m.i_cab, 1.0 - m.i_cab, 0.0],
+                           [0.0, 0.0, 1.0]])
+        self.C = np.array([1.0, 0.0, 0.0])
+        Q = np.diag(np.square(q_K))
+        R = float(r_K) ** 2
+        P = np.eye(3)
+        for _ in range(5000):                     # the filter's Riccati recursion to its fixed point
+            Pp = self.A @ P @ self.A.T + Q
+            K = Pp @ self.C / (self.C @ Pp @ self.C + R)
+            P_new = Pp - np.outer(K, self.C @ Pp)
+            if np.max(np.abs(P_new - P)) < 1e-14:
+                break
+            P = P_new
+        self.K = K
+        self.x = None
+
+    def reset(self, T_cab_C, T_int_C=None):
+        """Start from a measured cabin (the interior assumed at the cabin's temperature unless given)."""
+        import numpy as np
+
+        self.x = np.array([float(T_cab_C), float(T_cab_C if T_int_C is None else T_int_C), 0.0])
+
+    def update(self, T_cab_meas_C, DACP_W, T_amb_C, solar_Wm2, n_occupants):
+        """Predict over the last step's inputs, then correct with the new cabin-air measurement.
+
+        A measurement that is not finite is skipped (prediction only). Returns the estimate
+        ``(T_cab, T_int, d)``.
+        """
+        if self.x is None:
+            self.reset(T_cab_meas_C)
+            return tuple(self.x)
+        tc, ti = self.model.step(self.x[0], self.x[1], DACP_W, T_amb_C, solar_Wm2, n_occupants)
+        x = self.x.copy()
+        x[0], x[1] = tc + x[2], ti
+        if math.isfinite(T_cab_meas_C):
+            x = x + self.K * (T_cab_meas_C - x[0])
+        self.x = x
+        return tuple(x)
+
+    def predict(self, DACP_W, T_amb_C, solar_Wm2, n_occupants):
+        """One step ahead of the current estimate (offset included): ``(T_cab, T_int)``, degC."""
+        tc, ti = self.model.step(self.x[0], self.x[1], DACP_W, T_amb_C, solar_Wm2, n_occupants)
+        return tc + self.x[2], ti
