@@ -27,9 +27,9 @@ def _plt():
 
 
 def _out(args, default):
-    d = Path(args.out or default)
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+    from pcs.outdir import claim_dir
+
+    return claim_dir(args.out or default)
 
 
 def _dump(path, data):

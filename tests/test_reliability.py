@@ -253,7 +253,7 @@ def test_unparsable_option_value_is_named(capsys):
 
 
 def test_failed_run_leaves_no_half_written_folder(tmp_path):
-    from pcs.outdir import atomic_dir
+    from pcs.outdir import MARKER, atomic_dir
 
     target = tmp_path / "out"
     with pytest.raises(RuntimeError):
@@ -261,16 +261,38 @@ def test_failed_run_leaves_no_half_written_folder(tmp_path):
             (tmp / "summary.json").write_text("{}")
             raise RuntimeError("midway")
     assert not target.exists() and list(tmp_path.iterdir()) == []
-    target.mkdir()
-    (target / "old.txt").write_text("previous run")
+    with atomic_dir(target) as tmp:                       # a previous run (a pcs output folder)
+        (tmp / "old.txt").write_text("previous run")
+    names = lambda: sorted(p.name for p in target.iterdir() if p.name != MARKER)
     with pytest.raises(KeyboardInterrupt):
         with atomic_dir(target) as tmp:
             (tmp / "new.txt").write_text("half")
             raise KeyboardInterrupt
-    assert [p.name for p in target.iterdir()] == ["old.txt"] and len(list(tmp_path.iterdir())) == 1
+    assert names() == ["old.txt"] and len(list(tmp_path.iterdir())) == 1
     with atomic_dir(target) as tmp:
         (tmp / "new.txt").write_text("complete")
-    assert [p.name for p in target.iterdir()] == ["new.txt"] and len(list(tmp_path.iterdir())) == 1
+    assert names() == ["new.txt"] and len(list(tmp_path.iterdir())) == 1
+
+
+def test_no_command_replaces_or_writes_into_a_folder_it_did_not_write(tmp_path, capsys):
+    from pcs.cli import main
+    from pcs.errors import InputFileError
+    from pcs.outdir import atomic_dir
+
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("the user's work")
+    with pytest.raises(InputFileError, match="mine: the folder holds files pcs did not write"):
+        with atomic_dir(mine):
+            pass
+    assert main(["identify", "--power", "--out", str(mine)]) == 2
+    assert "pcs did not write" in capsys.readouterr().err
+    assert [p.name for p in mine.iterdir()] == ["thesis.tex"] and (mine / "thesis.tex").read_text() == "the user's work"
+    afile = tmp_path / "a.txt"
+    afile.write_text("x")
+    with pytest.raises(InputFileError, match="not a folder"):
+        with atomic_dir(afile):
+            pass
 
 
 def test_simulate_failing_midway_writes_nothing(tmp_path, monkeypatch, built_lib):
@@ -285,3 +307,12 @@ def test_simulate_failing_midway_writes_nothing(tmp_path, monkeypatch, built_lib
     with pytest.raises(RuntimeError, match="figure writer failed"):
         main(["simulate", "--duration", "30", "--controllers", "pcs-const", "--quiet", "--out", str(out)])
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_folders_in_the_projects_own_out_folder_stay_replaceable():
+    from pcs.outdir import check_target
+    from pcs.paths import project_root
+
+    check_target(project_root() / "out" / "simulate-sc03")        # earlier versions' outputs carry no marker
+    with pytest.raises(Exception, match="pcs did not write"):
+        check_target(project_root() / "docs")
