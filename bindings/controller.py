@@ -303,7 +303,7 @@ class Controller:
             elif arr.size != n_prev:
                 problems.append(f"preview field {name!r}: expected {n_prev} values (N_p + 1), got {arr.size}")
                 arr = np.full(n_prev, math.nan)
-            ffi.memmove(getattr(c_prev, name), arr.astype(np.float64).tobytes(), 8 * n_prev)
+            ffi.memmove(getattr(c_prev, name), ffi.from_buffer(np.ascontiguousarray(arr, np.float64)), 8 * n_prev)
         for name in self._meas_names:
             setattr(c_meas, name, _as_float(m[name]))
         if self._solver is not None:

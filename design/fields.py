@@ -28,6 +28,7 @@ plant's ``Measurement.T_evap_C`` is the controller's ``T_evap_C`` is
 ``pcs_measurement.T_evap_C`` is the log's ``meas["T_evap_C"]``.
 """
 
+import functools
 import hashlib
 import json
 import math
@@ -253,6 +254,7 @@ def _self_check():
 _self_check()
 
 
+@functools.cache
 def of_role(role):
     """The fields of one role, in table order."""
     return tuple(f for f in FIELDS if f.role == role)
@@ -269,6 +271,7 @@ def field(name):
     return _BY_NAME[name]
 
 
+@functools.cache
 def names(role):
     """Names of the fields of one role, in table order."""
     return tuple(f.name for f in of_role(role))

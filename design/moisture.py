@@ -24,15 +24,14 @@ weather and is estimated on line (:class:`pcs.hil.estimator.MoistureSource`).
 moisture needed to bring ``w`` to (or keep it at) ``w_max`` within ``tau_s``.
 """
 
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from pcs.errors import ProblemError
+from pcs.design.presets import number_fields, read_model_file
 
 __all__ = ["MoistureModel", "load_moisture", "MOISTURE_PRESET", "P_ATM", "p_ws", "w_sat", "w_from_rh", "rh_from_w",
-           "t_dew", "coil_bound_C"]
+           "t_dew", "coil_bound_C", "cabin_w"]
 
 #: The identified model (``pcs identify --moisture --write-preset``).
 MOISTURE_PRESET = Path(__file__).resolve().parent / "presets" / "moisture.json"
@@ -62,6 +61,11 @@ def rh_from_w(T_C, w, p=P_ATM):
 def w_sat(T_C, p=P_ATM):
     """Saturation humidity ratio at ``T_C`` degC, kg/kg."""
     return w_from_rh(T_C, 1.0, p)
+
+
+def cabin_w(T_C, rh):
+    """Humidity ratio of the cabin air from its sensors, kg/kg (the RH reading clipped to 1e-4..1)."""
+    return w_from_rh(T_C, min(max(rh, 1e-4), 1.0))
 
 
 def t_dew(w, p=P_ATM):
@@ -110,14 +114,8 @@ def load_moisture(path=None):
         Missing or malformed file (names it and the field).
     """
     path = Path(path) if path else MOISTURE_PRESET
-    try:
-        data = json.loads(path.read_text())
-        return MoistureModel(float(data["k_eps"]), float(data["a_eps"]), float(data["M_kg"]))
-    except OSError as exc:
-        raise ProblemError(f"{path}: cannot read the moisture model ({exc.strerror}); run `pcs identify --moisture "
-                           f"--write-preset`") from None
-    except (ValueError, KeyError, TypeError) as exc:
-        raise ProblemError(f"{path}: field {exc}: malformed moisture model") from None
+    data = read_model_file(path, "pcs identify --moisture --write-preset")
+    return MoistureModel(**number_fields(data, path, dict.fromkeys(("k_eps", "a_eps", "M_kg"))))
 
 
 def coil_bound_C(model, w, w_max, G_kgps, W_bl_kgps, tau_s):

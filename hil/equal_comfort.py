@@ -119,8 +119,7 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
                 break  # at a limit of the scaling range (or a repeat): no new information
             r, s = _run(name, cycle, cfg, result["p_targ_3s_W"], x)
             e = r["totals"]
-            e_all = e["E_tot_kJ"] + e["E_blower_kJ"]
-            hist.append((x, s[key], e_all, e["E_tot_kJ"], e["E_DACE_kJ"]))
+            hist.append((x, s[key], e["E_all_kJ"], e["E_tot_kJ"], e["E_DACE_kJ"]))
             runs += 1
             f = s[key] - target
             note(x, f)

@@ -23,7 +23,10 @@
 
 import math
 
+import numpy as np
+
 from pcs.design import model
+from pcs.design.moisture import cabin_w
 
 __all__ = ["CopEstimator", "DacpBias", "MoistureSource", "CoilBias", "CabinObserver"]
 
@@ -118,12 +121,10 @@ class MoistureSource:
 
     def update(self, m):
         """Filter in measurement ``m`` (``T_cab_C``, ``RH_cab``, ``W_bl_kgps``, ``T_evap_C``); return G, kg/s."""
-        from pcs.design.moisture import w_from_rh
-
         vals = (m.T_cab_C, m.RH_cab, m.W_bl_kgps, m.T_evap_C)
         if not all(math.isfinite(x) for x in vals):
             return self.G_kgps
-        w = w_from_rh(m.T_cab_C, min(max(m.RH_cab, 1e-4), 1.0))
+        w = cabin_w(m.T_cab_C, m.RH_cab)
         if self._prev is not None:
             w0, W0, T0 = self._prev
             g = self.model.M_kg * (w - w0) / self.Ts_s + self.model.condensation_kgps(W0, w0, T0)
@@ -181,8 +182,6 @@ class CabinObserver:
     """
 
     def __init__(self, model, q_K=(0.02, 0.1, 0.0002), r_K=0.05):
-        import numpy as np
-
         m = model
         self.model = m
         self.A = np.array([[1.0 - m.c_amb - m.c_int, m.c_int, 1.0],
@@ -204,8 +203,6 @@ class CabinObserver:
 
     def reset(self, T_cab_C, T_int_C=None):
         """Start from a measured cabin (the interior assumed at the cabin's temperature unless given)."""
-        import numpy as np
-
         self.x = np.array([float(T_cab_C), float(T_cab_C if T_int_C is None else T_int_C), 0.0])
 
     def update(self, T_cab_meas_C, DACP_W, T_amb_C, solar_Wm2, n_occupants):

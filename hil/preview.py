@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pcs.design.moisture import t_dew, w_from_rh
+from pcs.design.moisture import cabin_w, coil_bound_C, t_dew, w_from_rh, w_sat
 
 __all__ = ["dew_point_C", "HumidityPolicy", "PreviewDegradation", "PreviewBuilder", "benchmark_target"]
 
@@ -86,11 +86,9 @@ class HumidityPolicy:
 
     def base_C(self, model, T_cab_C, RH_cab, G_kgps, W_bl_kgps, T_glass_C):
         """The humidity bound before the pull-down envelope, degC (``T_hi_C`` without a usable input)."""
-        from pcs.design.moisture import coil_bound_C, w_from_rh, w_sat
-
         if not all(math.isfinite(x) for x in (T_cab_C, RH_cab, G_kgps, W_bl_kgps, T_glass_C)):
             return self.T_hi_C
-        w = w_from_rh(T_cab_C, min(max(RH_cab, 1e-4), 1.0))
+        w = cabin_w(T_cab_C, RH_cab)
         w_max = min(w_from_rh(T_cab_C, self.RH_max), w_sat(T_glass_C - self.fog_margin_K))
         b = coil_bound_C(model, w, w_max, G_kgps, W_bl_kgps, self.tau_s) - self.coil_margin_K
         return min(max(b, self.T_lo_C), self.T_hi_C)

@@ -16,6 +16,7 @@ import numpy as np
 
 from pcs.hil.comfort import COMFORT_KEYS, DEFAULT_COMFORT as COMFORT, comfort_series, comfort_summary
 from pcs.plant.params import DEFAULT_PARAMS
+from pcs.plant.run import e_all_kJ
 
 __all__ = ["PAPER_TABLE_I", "summarize", "write_timeseries", "write_figures", "write_report",
            "constraint_check", "SUMMARY_KEYS", "findings", "ANALYSIS"]
@@ -129,7 +130,7 @@ def summarize(result, calib):
         e = {k: _energy(ts, f, dt) for k, f in (("E_DACE_kJ", "DACP_W"), ("E_comp_kJ", "P_comp_W"),
                                                  ("E_EDF_kJ", "P_EDF_W"), ("E_blower_kJ", "P_blower_W"))}
         e["E_tot_kJ"] = e["E_comp_kJ"] + e["E_EDF_kJ"]
-        e["E_all_kJ"] = e["E_tot_kJ"] + e["E_blower_kJ"]
+        e["E_all_kJ"] = e_all_kJ(e)
         if name == "benchmark":
             e_b = e
         s = dict(e)

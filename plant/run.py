@@ -16,7 +16,12 @@ import numpy as np
 from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS, SC03_SOAK
 from pcs.plant.plant import Conditions, Measurement, Plant
 
-__all__ = ["Preview", "run_cycle", "energy_totals", "MEASUREMENT_FIELDS"]
+__all__ = ["Preview", "run_cycle", "energy_totals", "e_all_kJ", "MEASUREMENT_FIELDS"]
+
+
+def e_all_kJ(e):
+    """Every electric load of the A/C, kJ: the paper's E_tot (compressor + EDF) plus the blower."""
+    return e["E_tot_kJ"] + e["E_blower_kJ"]
 
 #: Names of the :class:`Measurement` fields, in order (the time-series keys).
 MEASUREMENT_FIELDS = tuple(f.name for f in fields(Measurement))
@@ -58,7 +63,7 @@ def energy_totals(ts, dt_s=DEFAULT_PARAMS.dt_s):
     dict
         ``E_DACE_kJ`` (integral of DACP), ``E_comp_kJ``, ``E_EDF_kJ``,
         ``E_blower_kJ``, ``E_tot_kJ`` (= compressor + EDF, as the paper's
-        Table I), ``duration_s``, and average powers ``*_avg_W``.
+        Table I), ``E_all_kJ`` (:func:`e_all_kJ`), ``duration_s``, and average powers ``*_avg_W``.
     """
     e = {
         "E_DACE_kJ": float(np.sum(ts["DACP_W"]) * dt_s / 1e3),
@@ -67,6 +72,7 @@ def energy_totals(ts, dt_s=DEFAULT_PARAMS.dt_s):
         "E_blower_kJ": float(np.sum(ts["P_blower_W"]) * dt_s / 1e3),
     }
     e["E_tot_kJ"] = e["E_comp_kJ"] + e["E_EDF_kJ"]
+    e["E_all_kJ"] = e_all_kJ(e)
     dur = len(ts["t_s"]) * dt_s
     e["duration_s"] = dur
     for k in ("DACE", "comp", "EDF", "blower"):
