@@ -542,15 +542,20 @@ def identify_power(params=DEFAULT_PARAMS, runs_ident=POWER_RUNS_IDENT, runs_vali
                          "excitation": "multisine T_evap,targ 6.5 +/- 4 degC, W_bl 0.10 +/- 0.05 kg/s"}}
 
 
-def write_power_preset(result, path):
-    """Write the identified power model (``design/presets/power.json``), deterministic (no timestamp)."""
-    data = {**result["model"].to_dict(),
-            "source": "pcs identify --power: least squares of the power model (pcs.design.power) on the "
-                      "physics-based plant, 3 s means, multisine coil target and blower over drive cycles and "
-                      "climates; validation on other cycles and climates",
-            "validation": result["validation"], "ident_fit": result["ident_fit"], "settings": result["settings"]}
+def _write_identified(result, path, source):
+    """Write an identified model with its provenance and validation (``model``, ``validation``, ``ident_fit``,
+    ``settings`` of ``result``), deterministic: no timestamp."""
+    data = {**result["model"].to_dict(), "source": source, "validation": result["validation"],
+            "ident_fit": result["ident_fit"], "settings": result["settings"]}
     _write_model_file(path, data)
     return data
+
+
+def write_power_preset(result, path):
+    """Write the identified power model (``design/presets/power.json``), deterministic (no timestamp)."""
+    return _write_identified(result, path, "pcs identify --power: least squares of the power model (pcs.design.power) "
+                             "on the physics-based plant, 3 s means, multisine coil target and blower over drive "
+                             "cycles and climates; validation on other cycles and climates")
 
 
 #: Identification and validation runs of the cabin model: (cycle, T_amb degC, RH, solar W/m2, occupants, seed),
@@ -660,11 +665,7 @@ def identify_cabin(params=DEFAULT_PARAMS, runs_ident=CABIN_RUNS_IDENT, runs_vali
 
 def write_cabin_preset(result, path):
     """Write the identified cabin model (``design/presets/cabin.json``), deterministic (no timestamp)."""
-    data = {**result["model"].to_dict(),
-            "source": "pcs identify --cabin: least squares of the two-node cabin model (pcs.design.cabin) on the "
-                      "physics-based plant, one sample per 3-s control step, pull-downs from the SC03 soak under a "
-                      "multisine coil target and blower, climates, solar and occupants varied; validation on other "
-                      "runs (free-running simulation)",
-            "validation": result["validation"], "ident_fit": result["ident_fit"], "settings": result["settings"]}
-    _write_model_file(path, data)
-    return data
+    return _write_identified(result, path, "pcs identify --cabin: least squares of the two-node cabin model "
+                             "(pcs.design.cabin) on the physics-based plant, one sample per 3-s control step, "
+                             "pull-downs from the SC03 soak under a multisine coil target and blower, climates, solar "
+                             "and occupants varied; validation on other runs (free-running simulation)")
