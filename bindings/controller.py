@@ -146,7 +146,9 @@ def load_ffi(include_dir=None):
     return _FFI_CACHE[key]
 
 
-def _as_mapping(obj, names, what):
+def _as_mapping(obj, names, what, n_prev=None):
+    """The named fields of ``obj`` (a mapping or an object); a field left out that has a ``neutral``
+    value in the field table (the economic mode's inputs) gets it, N+1 times for a preview."""
     if isinstance(obj, dict):
         get = obj.__getitem__
     else:
@@ -157,7 +159,10 @@ def _as_mapping(obj, names, what):
         try:
             out[name] = get(name)
         except (KeyError, AttributeError):
-            raise ValueError(f"{what}: missing field {name!r}") from None
+            neutral = F.field(name).neutral
+            if neutral is None:
+                raise ValueError(f"{what}: missing field {name!r}") from None
+            out[name] = neutral if n_prev is None else np.full(n_prev, neutral)
     return out
 
 
@@ -292,7 +297,7 @@ class Controller:
         """
         ffi, c_meas, c_prev, out = self.ffi, self.meas, self.preview, self.out
         m = _as_mapping(meas, self._meas_names, "measurement")
-        pv = _as_mapping(preview, self._preview_names, "preview")
+        pv = _as_mapping(preview, self._preview_names, "preview", self.N + 1)
         problems = []
         n_prev = self.N + 1
         for name in self._preview_names:

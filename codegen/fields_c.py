@@ -180,6 +180,21 @@ def _pack_step():
             + "\n".join(body) + "\n}")
 
 
+def _neutral_inputs():
+    body = []
+    for f in F.of_role(F.MEASUREMENT):
+        if f.neutral is not None:
+            body.append(f"    m->{f.name} = {w.c_number(float(f.neutral))};")
+    for f in F.of_role(F.PREVIEW):
+        if f.neutral is not None:
+            body += [f"    for (i = 0; i < {_dim(f)}; ++i) {{", f"        pv->{f.name}[i] = {w.c_number(float(f.neutral))};",
+                     "    }"]
+    body = _declare_i(body)
+    head = ["void pcs_neutral_inputs(pcs_measurement *m, pcs_preview *pv)", "{",
+            "    if (m == NULL || pv == NULL) {", "        return;", "    }"]
+    return "\n".join(head + body + ["}"])
+
+
 def fields_source(problem):
     """The text of ``pcs_fields.c``; the default calibration is ``problem.calibration()``."""
     cal = F.of_role(F.CALIBRATION)
@@ -201,5 +216,6 @@ def fields_source(problem):
         _preview_ok(),
         _pack_calibration(),
         _pack_step(),
+        _neutral_inputs(),
     ]
     return "\n\n".join(parts) + "\n"

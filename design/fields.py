@@ -43,7 +43,7 @@ __all__ = [
     "Field", "Rule", "Ref", "RangeOf", "CALIBRATION", "MEASUREMENT", "STATE", "PREVIEW", "OUTPUT", "ROLES",
     "FIELDS", "SIZES", "SQP_MAX_ITER", "CALIB_ABS_MAX", "GAMMA_MAX", "of_role", "field", "names", "length",
     "defaults", "ranges", "param_layout", "param_offsets", "n_param", "check_calibration", "pack_params",
-    "table_digest",
+    "neutral_value", "table_digest",
 ]
 
 CALIBRATION = "calibration"  #: runtime calibration (pcs_calibration), checked by pcs_init
@@ -55,7 +55,9 @@ ROLES = (CALIBRATION, MEASUREMENT, STATE, PREVIEW, OUTPUT)
 
 #: Symbolic lengths: C macro and its value for a horizon N.
 SIZES = {"NGAMMA": ("PCS_NGAMMA", lambda N: 7), "NP": ("PCS_NP", lambda N: N),
-         "NPREV": ("PCS_NPREV", lambda N: N + 1)}
+         "NPREV": ("PCS_NPREV", lambda N: N + 1), "NCABIN": ("PCS_NCABIN", lambda N: 4),
+         "NMOIST": ("PCS_NMOIST", lambda N: 3), "NPOWA": ("PCS_NPOWA", lambda N: 5),
+         "NPOWD": ("PCS_NPOWD", lambda N: 4)}
 
 #: Most SQP iterations a calibration may ask for (PCS_SQP_MAX_ITER).
 SQP_MAX_ITER = 20
@@ -130,6 +132,11 @@ class Field:
         Calibration: the value must be a whole number.
     param : bool
         Enters the NLP parameter vector p (:func:`param_layout`).
+    neutral : float or None
+        Measurements and previews used only by the economic mode
+        (``economic = 1``): the value the Python bindings fill in when a caller
+        leaves the field out (every stage, for a preview).  The paper's
+        calibration ignores these fields; in C the caller fills every field.
     """
 
     name: str
@@ -144,6 +151,7 @@ class Field:
     abs_max: float = CALIB_ABS_MAX
     integer: bool = False
     param: bool = True
+    neutral: float = None
 
 
 def _cal(name, unit, default, doc, *rules, **kw):
@@ -154,8 +162,8 @@ def _meas(name, unit, lo, hi, doc, **kw):
     return Field(name, MEASUREMENT, unit, doc, range=(lo, hi), **kw)
 
 
-def _prev(name, unit, lo, hi, doc, *rules):
-    return Field(name, PREVIEW, unit, doc, length="NPREV", range=(lo, hi), rules=tuple(rules))
+def _prev(name, unit, lo, hi, doc, *rules, **kw):
+    return Field(name, PREVIEW, unit, doc, length="NPREV", range=(lo, hi), rules=tuple(rules), **kw)
 
 
 def _out(name, unit, doc, ctype="double", length=1):
@@ -196,12 +204,50 @@ FIELDS = (
     _cal("kappa_T_W_K", "W/K", 0.0,
          "warm-coil incentive: W per K that a planned target sits below T_targ_max_C, per stage (0: the paper)",
          Rule(">=", 0.0)),
+    # -- the economic mode (pcs-eco; docs/design.md "pcs-eco").  economic = 0: the paper's problem --------
+    _cal("economic", "-", 0.0,
+         "1: economic cost (identified electric power) with the cabin predicted and the comfort ceiling; "
+         "0: the paper's cost", Rule(">=", 0.0), Rule("<=", 1.0), integer=True),
+    _cal("cabin", "-, -, K/kW, -", (0.011372, 0.016254, 0.148203, 0.003666),
+         "cabin model per control step: c_amb, c_int (air node), c_hvac (K per kW of DACP), i_cab "
+         "(interior mass) (design/cabin.py)", length="NCABIN", abs_max=10.0),
+    _cal("moisture", "(kg/s)^-a, -, kg", (0.925073, -0.402385, 4.511816),
+         "moisture balance: k_eps, a_eps of the coil effectiveness, M_kg the cabin's store (design/moisture.py)",
+         length="NMOIST", abs_max=1e3),
+    _cal("power_a", "-, 1/K, 1/K, -, -", (0.080485, -0.022183, 0.012465, 0.065841, -0.086059),
+         "inverse-COP map a0..a4 of the compressor (design/power.py; speed in 100 km/h)", length="NPOWA",
+         abs_max=100.0),
+    _cal("power_d", "W^(1/3), W^(1/3)/kW, W^(1/3)/K, W^(1/3)", (-2.263564, 0.950906, 0.156030, -0.873063),
+         "front-end fan map d0..d3 (design/power.py)", length="NPOWD", abs_max=100.0),
+    _cal("P_EDF_min_cbrt", "W^(1/3)", 3.385826, "cube root of the front-end fan's least power",
+         Rule(">=", 0.0)),
+    _cal("k_bl_W_kgps3", "W/(kg/s)^3", 74076.09, "blower power law P_bl = k_bl W_bl^3", Rule(">=", 0.0)),
+    _cal("rho_SET_W_K2", "W/K^2", 0.0,
+         "comfort ceiling: W of cost per K^2 that a predicted SET sits above SET_max_C, per stage (0: none)",
+         Rule(">=", 0.0)),
     # -- measurements (pcs_measurement) ----------------------------------------------------
     _meas("T_evap_C", "degC", -30.0, 60.0, "measured evaporator wall temperature"),
     _meas("W_bl_kgps", "kg/s", 0.0, 0.5, "measured blower air flow"),
     _meas("T_cab_C", "degC", -40.0, 85.0, "cabin air temperature (held over the horizon)"),
     _meas("T_amb_C", "degC", -40.0, 60.0, "ambient temperature"),
     _meas("COP", "-", 0.2, 20.0, "A/C coefficient of performance estimate (held over the horizon)"),
+    _meas("T_int_C", "degC", -40.0, 85.0, "interior-mass temperature, estimated (economic mode)", neutral=25.0),
+    _meas("q_cab_K", "K", -5.0, 5.0,
+          "heat gain of the cabin air per control step, estimated: sun, occupants, offset (economic mode)",
+          neutral=0.0),
+    _meas("q_int_K", "K", -5.0, 5.0, "solar gain of the interior mass per control step (economic mode)",
+          neutral=0.0),
+    _meas("w_cab_kgkg", "kg/kg", 0.0, 0.05, "cabin humidity ratio (economic mode)", neutral=0.01),
+    _meas("m_src_kgps", "kg/s", -0.01, 0.01, "moisture source of the cabin, estimated (economic mode)",
+          neutral=0.0),
+    _meas("SET_C", "degC", -40.0, 80.0, "standard effective temperature of the cabin now, estimated (economic mode)",
+          neutral=0.0),
+    _meas("s_Tcab", "-", 0.0, 5.0, "SET's sensitivity to the cabin air temperature, K per K (economic mode)",
+          neutral=0.0),
+    _meas("s_Tint", "-", 0.0, 5.0, "SET's sensitivity to the interior-mass temperature, K per K (economic mode)",
+          neutral=0.0),
+    _meas("s_w_K_gkg", "K/(g/kg)", 0.0, 5.0, "SET's sensitivity to the cabin humidity ratio (economic mode)",
+          neutral=0.0),
     # -- state kept by the workspace -------------------------------------------------------
     Field("T_targ_prev_C", STATE, "degC", "evaporator target commanded at the previous step (move penalty)"),
     # -- previews over the horizon, stages 0..N_p (pcs_preview) ----------------------------
@@ -209,6 +255,10 @@ FIELDS = (
     _prev("beta", "-", 0.0, 5.0, "target scaling beta(i)"),
     _prev("T_evap_max_C", "degC", -30.0, 60.0, "upper bound of T_evap(i) (stages 1..N_p used)",
           Rule(">=", Ref("T_evap_min_C"), "an empty state constraint set is infeasible", first=1)),
+    _prev("speed_preview_kmh", "km/h", 0.0, 250.0, "vehicle speed preview (economic mode)", neutral=0.0),
+    _prev("SET_max_C", "degC", -100.0, 200.0,
+          "comfort ceiling of the predicted SET, linearised at the present state (stages 1..N_p; rho_SET_W_K2)",
+          neutral=200.0),
     # -- what a step returns (pcs_output) --------------------------------------------------
     _out("dW_bl_kgps", "kg/s", "command: blower flow increment"),
     _out("T_evap_targ_C", "degC", "command: evaporator temperature target"),
@@ -223,6 +273,8 @@ FIELDS = (
     _out("T_evap_pred_C", "degC", "predicted T_evap(0..N_p)", length="NPREV"),
     _out("W_bl_pred_kgps", "kg/s", "predicted W_bl(0..N_p)", length="NPREV"),
     _out("DACP_pred_W", "W", "predicted DACP(0..N_p)", length="NPREV"),
+    _out("T_cab_pred_C", "degC", "predicted cabin air T_cab(0..N_p) (economic mode; else held)", length="NPREV"),
+    _out("P_elec_pred_W", "W", "predicted electric power (power model) at stages 0..N_p", length="NPREV"),
 )
 
 _BY_NAME = {f.name: f for f in FIELDS}
@@ -395,7 +447,8 @@ def pack_params(N, calib, meas, preview, state):
     N : int
         Horizon N_p.
     calib, meas, preview, state : mapping
-        Values by field name (previews N+1 values each); extra keys are ignored.
+        Values by field name (previews N+1 values each); extra keys are ignored;
+        a field left out that has a ``neutral`` value gets it.
 
     Returns
     -------
@@ -410,14 +463,26 @@ def pack_params(N, calib, meas, preview, state):
     out = np.empty(n_param(N))
     offsets = param_offsets(N)
     for name, (off, n) in offsets.items():
-        src = sources[_BY_NAME[name].role]
-        if name not in src:
-            raise ProblemError(f"{_BY_NAME[name].role} field {name!r}: missing")
-        val = np.atleast_1d(np.asarray(src[name], dtype=float)).ravel()
+        fl = _BY_NAME[name]
+        src = sources[fl.role]
+        if name in src:
+            val = np.atleast_1d(np.asarray(src[name], dtype=float)).ravel()
+        elif fl.neutral is not None:  # an economic-mode input left out: its neutral value
+            val = np.full(n, float(fl.neutral))
+        else:
+            raise ProblemError(f"{fl.role} field {name!r}: missing")
         if val.size != n:
             raise ProblemError(f"{_BY_NAME[name].role} field {name!r}: expected {n} values, got {val.size}")
         out[off:off + n] = val
     return out
+
+
+def neutral_value(name, N):
+    """The neutral value of an economic-mode input (a preview: N+1 copies), or None if it has none."""
+    f = _BY_NAME[name]
+    if f.neutral is None:
+        return None
+    return f.neutral if f.role != PREVIEW else [float(f.neutral)] * (N + 1)
 
 
 def table_digest():

@@ -31,6 +31,7 @@ import numpy as np
 
 from pcs.design import fields as F
 from pcs.design import model
+from pcs.design.power import smax
 
 __all__ = ["Nlp", "build_nlp", "pack_params", "nlp_bounds", "shift_plan", "cold_guess", "INF"]
 
@@ -84,14 +85,8 @@ def build_nlp(problem):
     dw = [v[2 * i] for i in range(n)]
     tt = [v[2 * i + 1] for i in range(n)]
     t_evap, w_bl = model.simulate(gamma, q["T_evap_C"], q["W_bl_kgps"], dw, tt, q["T_amb_C"])
-    p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], q["T_cab_C"], q["c_p_J_kgK"]) for i in range(n + 1)]
     span = q["T_targ_max_C"] - q["T_targ_min_C"]
 
-    paper_cost = 0
-    err_kw = []
-    for i in range(n + 1):
-        err_kw.append((p_dacp[i] - q["beta"][i] * q["P_targ_W"][i]) / 1000.0)
-        paper_cost += model.p_comp(p_dacp[i], q["COP"]) + q["alpha_W_kW2"] * err_kw[i] ** 2
     reg = 0
     moves_t = []
     for i in range(n):
@@ -100,7 +95,30 @@ def build_nlp(problem):
         reg += q["rho_dW_W"] * (dw[i] / q["dW_bl_max_kgps"]) ** 2
         reg += q["rho_dT_W"] * (moves_t[i] / span) ** 2
         reg += q["kappa_T_W_K"] * (q["T_targ_max_C"] - tt[i])  # warm-coil incentive (0: the paper)
-    f = paper_cost + reg
+
+    # The economic mode (economic = 1, pcs-eco): the cabin is predicted and
+    # feeds the DACP, and the identified electric power replaces the paper's
+    # P_DACP/COP.  economic = 0 leaves the paper's cost exactly; the cabin and
+    # comfort predictions then only feed the comfort rows, whose neutral
+    # ceiling never binds.
+    econ = q["economic"]
+    t_cab, t_int, w_cab, p_elec, comfort, edf_cbrt = _economic(q, t_evap, w_bl, gamma, n, problem.Ts_s)
+    p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], q["T_cab_C"] + econ * (t_cab[i] - q["T_cab_C"]),
+                         q["c_p_J_kgK"]) for i in range(n + 1)]
+    p_elec = [pe(p_dacp[i]) for i, pe in enumerate(p_elec)]
+    edf_cbrt = [y(p_dacp[i]) for i, y in enumerate(edf_cbrt)]
+    paper_cost = 0
+    err_kw = []
+    for i in range(n + 1):
+        err_kw.append((p_dacp[i] - q["beta"][i] * q["P_targ_W"][i]) / 1000.0)
+        paper_cost += model.p_comp(p_dacp[i], q["COP"]) + q["alpha_W_kW2"] * err_kw[i] ** 2
+    e_elec = sum(p_elec)
+    e_paper = sum(model.p_comp(p_dacp[i], q["COP"]) for i in range(n + 1))
+    # The comfort requirement: a soft ceiling on the predicted SET, one quadratic penalty per stage
+    # (always feasible: a cabin behind its reference is pulled down as hard as the weight says).
+    over = [smax(comfort[i] - q["SET_max_C"][i], 0, SMAX_EPS_K2) for i in range(1, n + 1)]
+    e_comf = q["rho_SET_W_K2"] * sum(o * o for o in over)
+    f = paper_cost + econ * (e_elec - e_paper) + e_comf + reg
 
     g = ca.vertcat(
         *[w_bl[i] for i in range(1, n + 1)],
@@ -132,6 +150,19 @@ def build_nlp(problem):
         + q["rho_dW_W"] / q["dW_bl_max_kgps"] ** 2 * ca.mtimes(j_w.T, j_w)
         + q["rho_dT_W"] / span ** 2 * ca.mtimes(j_t.T, j_t)
     )
+    # Economic mode: the generalised Gauss-Newton Hessian of the electric
+    # energy's convex parts, the fan laws P_bl = k_bl W^3 and P_EDF = y^3
+    # (y the EDF map's smooth maximum): 6 k_bl W grad(W) grad(W)' and
+    # 6 y grad(y) grad(y)' per stage.  The compressor's bilinear
+    # Q_coil * COP^-1(T_evap, ...) enters through its gradient only (its
+    # curvature is indefinite); the QP stays convex (docs/design.md "pcs-eco").
+    j_wb = ca.jacobian(ca.vertcat(*w_bl), v)
+    j_y = ca.jacobian(ca.vertcat(*edf_cbrt), v)
+    d_bl = ca.diag(ca.vertcat(*[6 * q["k_bl_W_kgps3"] * ca.fmax(w_bl[i], 0) for i in range(n + 1)]))
+    d_y = ca.diag(ca.vertcat(*[6 * ca.fmax(edf_cbrt[i], 0) for i in range(n + 1)]))
+    h_gn = h_gn + econ * (ca.mtimes([j_wb.T, d_bl, j_wb]) + ca.mtimes([j_y.T, d_y, j_y]))
+    j_o = ca.jacobian(ca.vertcat(*over), v)
+    h_gn = h_gn + 2 * q["rho_SET_W_K2"] * ca.mtimes(j_o.T, j_o)
 
     # Common-subexpression elimination keeps the generated C small and fast.
     opt = {"cse": True}
@@ -153,11 +184,71 @@ def build_nlp(problem):
         ),
         "predict": ca.Function(
             "pcs_predict", [v, p],
-            [ca.vertcat(*t_evap), ca.vertcat(*w_bl), ca.vertcat(*p_dacp), paper_cost],
-            ["v", "p"], ["T_evap", "W_bl", "DACP", "paper_cost"], opt,
+            [ca.vertcat(*t_evap), ca.vertcat(*w_bl), ca.vertcat(*p_dacp), paper_cost, ca.vertcat(*t_cab),
+             ca.vertcat(*p_elec)],
+            ["v", "p"], ["T_evap", "W_bl", "DACP", "paper_cost", "T_cab", "P_elec"], opt,
         ),
     }
     return Nlp(v=v, p=p, f=f, g=g, functions=fn)
+
+
+#: Smoothing of the comfort penalty's hinge, K^2 (error <= 0.5 mK).
+SMAX_EPS_K2 = 1e-6
+
+#: Latent heat of condensation at 0 degC and the vapour's heat capacity, J/kg and J/(kg K).
+H_FG0_J_KG, CP_V_J_KGK = 2.501e6, 1860.0
+
+
+def _economic(q, t_evap, w_bl, gamma, n, Ts_s):
+    """Cabin, humidity and comfort predictions and the electric power of the economic mode.
+
+    The cabin (design/cabin.py) and the moisture balance (design/moisture.py)
+    are rolled over the horizon with the DACP of each stage; the electric
+    power (design/power.py) of stage i is returned as a function of its DACP,
+    since the DACP itself depends on the predicted cabin.
+
+    Returns
+    -------
+    (list, list, list, list, list, list)
+        T_cab(0..N), T_int(0..N), w(0..N), P_elec(i)(DACP), the predicted SET (0..N, linearised at
+        the present state) and the
+        EDF's cube-root power y(i)(DACP) (for the SQP's Hessian).
+    """
+    from pcs.design.cabin import CabinModel
+    from pcs.design.moisture import MoistureModel
+    from pcs.design.power import PowerModel, smax
+
+    econ = q["economic"]
+    c = q["cabin"]
+    cab = CabinModel(c_amb=c[0], c_int=c[1], c_sol=0, c_occ=0, c0=0, c_hvac=c[2], i_cab=c[3], i_sol=0)
+    mo = q["moisture"]
+    pm = PowerModel(a=[q["power_a"][i] for i in range(5)], d=[q["power_d"][i] for i in range(4)],
+                    d_min=q["P_EDF_min_cbrt"], k_bl=q["k_bl_W_kgps3"])
+    t_cab, t_int, w = [q["T_cab_C"]], [q["T_int_C"]], [q["w_cab_kgkg"]]
+    p_elec, edf_cbrt = [], []
+    for i in range(n + 1):
+        w_b = smax(w_bl[i], 1e-4, 1e-12)
+        eps = 1 - ca.exp(-mo[0] * w_b ** mo[1])
+        t_e = ca.fmin(ca.fmax(t_evap[i], -50.0), 60.0)  # the Magnus form's range (finite for any plan)
+        pws = 610.94 * ca.exp(17.625 * t_e / (t_e + 243.04))
+        w_sat = 0.621945 * pws / (101325.0 - pws)
+        m_cond = w_b * eps * smax(w[i] - w_sat, 0, 1e-12)
+        q_lat = m_cond * (H_FG0_J_KG + CP_V_J_KGK * t_evap[i])
+        p_elec.append(lambda dacp, i=i, q_lat=q_lat: pm.P_total_W(dacp, q_lat, t_evap[i], q["T_amb_C"],
+                                                                  q["speed_preview_kmh"][i], w_bl[i]))
+        edf_cbrt.append(lambda dacp, i=i, q_lat=q_lat: pm.P_EDF_W(dacp, q_lat, q["T_amb_C"], q["speed_preview_kmh"][i],
+                                                                 w_bl[i]) ** (1.0 / 3.0))
+        if i == n:
+            break
+        dacp_i = model.dacp(gamma, t_evap[i], w_bl[i], q["T_cab_C"] + econ * (t_cab[i] - q["T_cab_C"]),
+                            q["c_p_J_kgK"])
+        tc, ti = cab.step(t_cab[i], t_int[i], dacp_i, q["T_amb_C"], 0.0, 0.0)
+        t_cab.append(tc + q["q_cab_K"])
+        t_int.append(ti + q["q_int_K"])
+        w.append(w[i] + Ts_s * (q["m_src_kgps"] - m_cond) / mo[2])
+    comfort = [q["SET_C"] + q["s_Tcab"] * (t_cab[i] - t_cab[0]) + q["s_Tint"] * (t_int[i] - t_int[0])
+               + 1000.0 * q["s_w_K_gkg"] * (w[i] - w[0]) for i in range(n + 1)]
+    return t_cab, t_int, w, p_elec, comfort, edf_cbrt
 
 
 def _calibration(problem, calib):

@@ -113,7 +113,7 @@ class ReferenceSolver:
         if v0 is None:
             v0 = self.initial_guess(T_targ_prev_C)
         v, status, iterations, cost = self.solve_packed(p, v0)
-        t_evap, w_bl, p_dacp, paper_cost = self.predict(v, p)
+        t_evap, w_bl, p_dacp, paper_cost, t_cab, p_elec = self.predict(v, p)
         return {
             "v": v,
             "cost_W": cost,
@@ -124,5 +124,7 @@ class ReferenceSolver:
             "T_evap_pred_C": np.asarray(t_evap).ravel(),
             "W_bl_pred_kgps": np.asarray(w_bl).ravel(),
             "DACP_pred_W": np.asarray(p_dacp).ravel(),
+            "T_cab_pred_C": np.asarray(t_cab).ravel(),
+            "P_elec_pred_W": np.asarray(p_elec).ravel(),
             "p": p,
         }

@@ -37,7 +37,8 @@ from pcs.plant.plant import PlantCommand
 
 __all__ = ["MpcAdapter", "BenchmarkAdapter"]
 
-_SENSED = tuple(name for name in F.names(F.MEASUREMENT) if name != "COP")  # COP: the estimator's
+#: What the plant's sensors give directly (COP: the estimator's; the economic mode's fields: :mod:`pcs.hil.eco`).
+_SENSED = tuple(f.name for f in F.of_role(F.MEASUREMENT) if f.name != "COP" and f.neutral is None)
 
 
 class MpcAdapter:
@@ -64,10 +65,13 @@ class MpcAdapter:
         The sun-load sensor's irradiance (the windscreen estimate of the fog limit), W/m2.
     moisture : pcs.design.moisture.MoistureModel, optional
         Default: the identified preset.
+    eco : pcs.hil.eco.EcoInputs, optional
+        The economic mode's inputs (``pcs-eco``): cabin estimate, humidity, speed preview, comfort ceiling.
     """
 
     def __init__(self, controller, p_targ_3s_W, beta_map=None, humidity=None, degradation=None,
-                 plant_dt_s=DEFAULT_PARAMS.dt_s, bias_gain=0.5, faults=None, solar_Wm2=0.0, moisture=None):
+                 plant_dt_s=DEFAULT_PARAMS.dt_s, bias_gain=0.5, faults=None, solar_Wm2=0.0, moisture=None,
+                 eco=None):
         problem = controller.problem
         self.ctrl = controller
         self.N = problem.N
@@ -84,6 +88,7 @@ class MpcAdapter:
         self.bias = DacpBias(controller.calib["gamma"], controller.calib["c_p_J_kgK"], bias_gain)
         self.faults = faults or FaultInjector(Ts_s=self.Ts_s)
         self.log = ControlLog()
+        self.eco = eco
         self.calls = 0
         self.k = 0
         self.cmd = None
@@ -94,6 +99,8 @@ class MpcAdapter:
         self.calls += 1
         if not first:
             self.cop.add(m)
+            if self.eco is not None:
+                self.eco.add(m)
         if not first and (self.calls - 1) % self.stride != 0:
             return self.cmd
         cop = self.cop.update()
@@ -114,6 +121,10 @@ class MpcAdapter:
         preview = self.previews.preview(k, beta, bias, np.maximum(bound - tighten, self.humidity.T_lo_C))
         meas = {name: getattr(m, name) for name in _SENSED}
         meas["COP"] = cop
+        if self.eco is not None:
+            meas.update(self.eco.update(m, G))
+            preview["speed_preview_kmh"] = speeds
+            preview["SET_max_C"] = self.eco.ceiling(k, self.N)
         self.faults.before_step(self.ctrl, t_s)
         res = self.ctrl.step(meas, self.faults.preview(preview, t_s))
         pred = getattr(res, "T_evap_pred_C", None)
@@ -149,7 +160,7 @@ class BenchmarkAdapter:
         cmd = self.inner.step(m, pv)
         if self.calls % self.stride == 0:
             self.log.record(self.calls // self.stride * self.Ts_s,
-                            meas={name: getattr(m, name) for name in F.names(F.MEASUREMENT)},
+                            meas={name: getattr(m, name) for name in F.names(F.MEASUREMENT) if hasattr(m, name)},
                             result=cmd, W_bl_cmd_kgps=cmd.W_bl_cmd_kgps,
                             speed_kmh=pv.speed_kmh[0] if len(pv.speed_kmh) else 0.0)
         self.calls += 1

@@ -210,11 +210,15 @@ def cmd_simulate(args):
     keys = ("E_tot_kJ", "E_tot_vs_benchmark_pct", "E_all_kJ", "E_all_vs_benchmark_pct", "E_DACE_vs_benchmark_pct",
             "T_cab_final_C", "constraint_violations")
     eq = summary.get("equal_comfort")
+
+    def knob(x):
+        return f"ceiling {x['offset_K']:+.3f} K" if x.get("knob") == "offset" else f"target x{x['scale']:.4f}"
+
     if eq:
         print(f"energy at equal comfort ({eq['key']} = the benchmark's {eq['benchmark']:.3f}):")
         for name, x in eq["controllers"].items():
             print(f"  {name:14s} E_all_equal_comfort_vs_benchmark_pct={x['E_all_equal_comfort_vs_benchmark_pct']:+.2f} "
-                  f"(target x{x['scale']:.4f}, {'matched' if x['converged'] else 'NOT matched'}, "
+                  f"({knob(x)}, {'matched' if x['converged'] else 'NOT matched'}, "
                   f"residual {x['residual']:+.3f}, {x['runs']} runs)")
         print("the paper's view, energy at the benchmark's delivered cooling (E_DACE):")
     for name, s in summary["controllers"].items():

@@ -50,10 +50,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from pcs.design.moisture import p_ws, t_dew, w_from_rh
+from pcs.design.moisture import p_ws, rh_from_w, t_dew, w_from_rh
 
 __all__ = ["ComfortModel", "DEFAULT_COMFORT", "comfort_series", "comfort_summary", "glass_temperature_C",
-           "COMFORT_KEYS"]
+           "set_sensitivities", "COMFORT_KEYS"]
 
 #: Keys of every controller's comfort entry in ``summary.json``.
 COMFORT_KEYS = ("RH_cab_final_pct", "RH_cab_max_pct", "T_dew_cab_max_C", "E_latent_kJ", "PMV_last300s",
@@ -185,6 +185,42 @@ def comfort_series(ts, conditions, model=DEFAULT_COMFORT, every=10):
             "SET_C": np.asarray(st.set, dtype=float), "T_r_C": tr, "v_air_ms": v_air, "RH_cab_pct": rh,
             "T_dew_cab_C": T_dew, "T_glass_C": T_glass, "fog_margin_K": T_glass - T_dew,
             "PMV_valid": pmv_ok, "SET_valid": set_ok}
+
+
+def set_sensitivities(T_cab_C, T_int_C, w_kgkg, solar_Wm2, model=DEFAULT_COMFORT, dT_K=0.1, dw_kgkg=1e-4):
+    """SET and its sensitivities at a cabin state, as the economic controller's comfort ceiling uses them.
+
+    The mean radiant temperature is the interior-mass temperature plus the sun's rise (as
+    :func:`comfort_series`); the sensitivities are forward differences (vectorised: one
+    pythermalcomfort call per array of states).
+
+    Parameters
+    ----------
+    T_cab_C, T_int_C, w_kgkg : float or numpy.ndarray
+        Cabin air, interior mass (degC) and humidity ratio (kg/kg).
+    solar_Wm2 : float
+    model : ComfortModel
+
+    Returns
+    -------
+    (SET_C, s_Tcab, s_Tint, s_w_K_gkg) : numpy.ndarray
+        SET (degC) and K of SET per K of cabin air, per K of interior mass and per g/kg.
+    """
+    from pcs.paths import setup_caches
+
+    setup_caches()
+    from pythermalcomfort.models import set_tmp
+
+    tc, ti, w = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (T_cab_C, T_int_C, w_kgkg))
+    n = tc.size
+    tdb = np.concatenate([tc, tc + dT_K, tc, tc])
+    tr = np.concatenate([ti, ti, ti + dT_K, ti]) + _delta_mrt(model, float(solar_Wm2))
+    ww = np.concatenate([w, w, w, w + dw_kgkg])
+    rh = np.clip(100.0 * np.asarray([rh_from_w(t, x) for t, x in zip(tdb, ww)]), 0.5, 100.0)
+    st = np.asarray(set_tmp(tdb=tdb, tr=tr, v=np.full(tdb.shape, model.v_air_ms), rh=rh, met=model.met,
+                            clo=model.clo, position="sitting", limit_inputs=False, round_output=False).set, dtype=float)
+    s0, sT, sR, sW = st[:n], st[n:2 * n], st[2 * n:3 * n], st[3 * n:]
+    return s0, (sT - s0) / dT_K, (sR - s0) / dT_K, (sW - s0) / (1000.0 * dw_kgkg)
 
 
 def glass_temperature_C(T_cab_C, T_amb_C, speed_kmh, solar_Wm2, model=DEFAULT_COMFORT):

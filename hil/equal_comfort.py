@@ -28,12 +28,32 @@ METRICS = {"set": "SET_last300s_C", "pmv": "PMV_last300s", "tcab": "T_cab_last30
 TOLERANCES = {"set": 0.01, "pmv": 0.005, "tcab": 0.01}
 
 
-def _run(name, cycle, config, p_targ_3s_W, scale):
+#: The knob of a ceiling controller (pcs-eco): x = -offset of its comfort ceiling, K, searched in
+#: OFFSET_BOUNDS_K with first step OFFSET_STEP_K (more x: a cooler ceiling, a lower metric, as the scaling).
+OFFSET_BOUNDS_K = (-3.0, 3.0)
+OFFSET_STEP_K = 0.5
+
+
+def _knob(name):
+    """(kind, start, (lo, hi) or None for the caller's bounds, first step) of a controller's comfort knob."""
+    from pcs.hil.loop import CEILING_CONTROLLERS
+
+    if name in CEILING_CONTROLLERS:
+        return "offset", 0.0, OFFSET_BOUNDS_K, OFFSET_STEP_K
+    return "scale", 1.0, None, 0.05
+
+
+def _configured(config, name, x):
+    return (replace(config, comfort_offset_K=-x) if _knob(name)[0] == "offset"
+            else replace(config, target_scale=x))
+
+
+def _run(name, cycle, config, p_targ_3s_W, x, comfort_ref_C=None):
     from pcs.hil.comfort import DEFAULT_COMFORT, comfort_series, comfort_summary
     from pcs.hil.loop import run_controller
     from pcs.plant.params import DEFAULT_PARAMS
 
-    r = run_controller(name, cycle, replace(config, target_scale=scale), p_targ_3s_W)
+    r = run_controller(name, cycle, _configured(config, name, x), p_targ_3s_W, comfort_ref_C=comfort_ref_C)
     s = comfort_summary(comfort_series(r["ts"], config.conditions, DEFAULT_COMFORT), r["ts"], DEFAULT_PARAMS.dt_s)
     return r, s
 
@@ -70,7 +90,8 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
     max_runs : int
         Closed-loop runs per controller beyond the one at scaling 1.
     scale_bounds : (float, float)
-        Range of the scaling searched, -.
+        Range of the scaling searched, - (the target-scaling controllers; ``pcs-eco``'s ceiling offset is
+        searched in :data:`OFFSET_BOUNDS_K`).
     progress : callable, optional
         ``progress(text)`` after each run.
 
@@ -79,6 +100,8 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
     dict
         ``metric``, ``key``, ``tolerance``, ``benchmark`` (its metric), and per
         controller: ``scale`` (the target scaling at equal comfort, interpolated),
+        ``knob`` (``scale`` or ``offset``: ``pcs-eco`` moves its comfort ceiling; ``offset_K`` then holds
+        the ceiling's offset at equal comfort, and ``scale`` the searched variable, minus that offset),
         ``metric`` and ``residual`` of the nearest run, ``converged`` (nearest run
         within the tolerance), ``runs``, ``E_all_kJ``,
         ``E_all_equal_comfort_vs_benchmark_pct``, ``E_tot_equal_comfort_vs_benchmark_pct``,
@@ -93,12 +116,13 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
     b = ctrl["benchmark"]
     target = b[key]
     out = {"metric": metric, "key": key, "tolerance": tol, "benchmark": target, "controllers": {}}
-    lo_b, hi_b = scale_bounds
     for name in result["controllers"]:
         if name == "benchmark":
             continue
+        kind, x0, bounds, step0 = _knob(name)
+        lo_b, hi_b = bounds or scale_bounds
         s0 = ctrl[name]
-        hist = [(1.0, s0[key], s0["E_all_kJ"], s0["E_tot_kJ"], s0["E_DACE_kJ"])]
+        hist = [(x0, s0[key], s0["E_all_kJ"], s0["E_tot_kJ"], s0["E_DACE_kJ"])]
         f0 = s0[key] - target
         lo = hi = None  # bracket: f(lo) > 0 > f(hi) (more cooling, lower metric)
 
@@ -109,39 +133,42 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
             else:
                 hi = s if hi is None or s < hi else hi
 
-        note(1.0, f0)
-        x_prev, f_prev = 1.0, f0
-        x = 1.0 + (0.05 if f0 > 0 else -0.05)
+        note(x0, f0)
+        x_prev, f_prev = x0, f0
+        x = x0 + (step0 if f0 > 0 else -step0)
         runs = 0
         while abs(hist[-1][1] - target) > tol and runs < max_runs:
             x = min(max(x, lo_b), hi_b)
             if any(abs(x - h[0]) < 1e-9 for h in hist):
                 break  # at a limit of the scaling range (or a repeat): no new information
-            r, s = _run(name, cycle, cfg, result["p_targ_3s_W"], x)
+            r, s = _run(name, cycle, cfg, result["p_targ_3s_W"], x, result.get("comfort_ref_C"))
             e = r["totals"]
             hist.append((x, s[key], e["E_all_kJ"], e["E_tot_kJ"], e["E_DACE_kJ"]))
             runs += 1
             f = s[key] - target
             note(x, f)
             if progress is not None:
-                progress(f"equal comfort ({metric}) {name}: scale {x:.4f} -> {key} {s[key]:.3f} (target {target:.3f})")
+                what = f"ceiling offset {-x:+.3f} K" if kind == "offset" else f"scale {x:.4f}"
+                progress(f"equal comfort ({metric}) {name}: {what} -> {key} {s[key]:.3f} (target {target:.3f})")
             if abs(f) <= tol:
                 break
             slope = (f - f_prev) / (x - x_prev) if x != x_prev else 0.0
-            x_new = x - f / slope if slope < 0 else x + (0.05 if f > 0 else -0.05)
+            x_new = x - f / slope if slope < 0 else x + (step0 if f > 0 else -step0)
             if lo is not None and hi is not None and not (min(lo, hi) < x_new < max(lo, hi)):
                 x_new = 0.5 * (lo + hi)  # bisection inside the bracket
             x_prev, f_prev, x = x, f, x_new
         best = min(hist, key=lambda h: abs(h[1] - target))
         scale, m, e_all, e_tot, e_dace = _at_equal_comfort(hist, target)
         out["controllers"][name] = {
-            "scale": scale, "metric": best[1], "residual": best[1] - target, "converged": abs(best[1] - target) <= tol,
+            "knob": kind, "scale": scale, "metric": best[1], "residual": best[1] - target, "converged": abs(best[1] - target) <= tol,
             "runs": runs, "E_all_kJ": e_all, "nearest_run": list(best),
             "E_all_equal_comfort_vs_benchmark_pct": (e_all / b["E_all_kJ"] - 1.0) * 100.0,
             "E_tot_equal_comfort_vs_benchmark_pct": (e_tot / b["E_tot_kJ"] - 1.0) * 100.0,
             "E_DACE_vs_benchmark_pct": (e_dace / b["E_DACE_kJ"] - 1.0) * 100.0,
             "history": [list(h) for h in hist],
         }
+        if kind == "offset":
+            out["controllers"][name]["offset_K"] = -scale
         if not (math.isfinite(m) and math.isfinite(e_all)):
             out["controllers"][name]["converged"] = False
     return out

@@ -58,9 +58,10 @@ class ControlLog:
             raise KeyError(f"ControlLog.record: unknown signal {unknown[0]!r} (declare it in EXTRAS)")
         row = {"t_s": t_s}
         if meas is not None:
-            row.update((name, meas[name]) for name in F.names(F.MEASUREMENT))
+            row.update((name, meas[name]) for name in F.names(F.MEASUREMENT) if name in meas)
         if preview is not None:
-            row.update((name, np.asarray(preview[name], dtype=float)) for name in F.names(F.PREVIEW))
+            row.update((name, np.asarray(preview[name], dtype=float)) for name in F.names(F.PREVIEW)
+                       if name in preview)
         if result is not None:
             row.update((name, getattr(result, name)) for name in F.names(F.OUTPUT) if hasattr(result, name))
             if hasattr(result, "solve_time_s"):

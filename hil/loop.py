@@ -23,14 +23,16 @@ from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS, SC03_SOAK, PlantPa
 from pcs.plant.run import run_cycle
 
 __all__ = [
-    "CONTROLLERS", "PAPER_CONTROLLERS", "WARM_KAPPA_W_PER_K", "HIL_CALIB", "HilConfig", "make_controller",
+    "CONTROLLERS", "PAPER_CONTROLLERS", "CEILING_CONTROLLERS", "WARM_KAPPA_W_PER_K", "HIL_CALIB", "HilConfig", "make_controller",
     "run_controller", "run_hil", "run_faults",
 ]
 
 #: Controller names accepted by :func:`run_hil`.
 #: The paper's controllers (the default of every run).
 PAPER_CONTROLLERS = ("benchmark", "pcs-const", "pcs-speed")
-CONTROLLERS = PAPER_CONTROLLERS + ("pcs-warm", "pcs-warm-speed")
+CONTROLLERS = PAPER_CONTROLLERS + ("pcs-warm", "pcs-warm-speed", "pcs-eco")
+#: Controllers whose equal-comfort knob is their comfort ceiling's offset (K), not a target scaling.
+CEILING_CONTROLLERS = ("pcs-eco",)
 
 #: Beyond the paper: the ``pcs-warm`` controllers add the warm-coil incentive
 #: ``kappa_T_W_K`` (W per K that the planned evaporator target sits below its upper
@@ -90,6 +92,12 @@ class HilConfig:
     target_scale : float
         Constant scaling of the PCS controllers' cooling target (the benchmark's
         DACP), - (1: the paper's target; :mod:`pcs.hil.equal_comfort` searches it).
+    comfort_offset_K : float
+        ``pcs-eco``: offset of its comfort ceiling over the benchmark's comfort index, K
+        (:mod:`pcs.hil.equal_comfort` searches it).
+    eco_calib : dict
+        ``pcs-eco``: calibration overrides on top of :func:`pcs.hil.eco.eco_calibration`
+        (e.g. switching a lever off for the "where the saving comes from" breakdown).
     """
 
     backend: str = "sqp"
@@ -105,8 +113,10 @@ class HilConfig:
     fault: Fault = None
     params: PlantParams = DEFAULT_PARAMS
     target_scale: float = 1.0
+    comfort_offset_K: float = 0.0
+    eco_calib: dict = field(default_factory=dict)
 
-    def calibration(self, warm=False):
+    def calibration(self, warm=False, eco=False):
         """The controller's calibration: the problem's, γ of ``gamma_preset``, the overrides.
 
         ``warm``: add the warm-coil incentive :data:`WARM_KAPPA_W_PER_K` (the
@@ -119,17 +129,22 @@ class HilConfig:
         if warm:
             c["kappa_T_W_K"] = WARM_KAPPA_W_PER_K
         c.update(self.calib)
+        if eco:
+            from pcs.hil.eco import eco_calibration
+
+            c.update(eco_calibration())
+            c.update(self.eco_calib)
         return c
 
 
-def make_controller(config, warm=False):
+def make_controller(config, warm=False, eco=False):
     """The PCS controller of ``config`` (:meth:`HilConfig.calibration`)."""
     from pcs.bindings.controller import Controller
 
-    return Controller(config.backend, config.problem, config.calibration(warm))
+    return Controller(config.backend, config.problem, config.calibration(warm, eco))
 
 
-def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None):
+def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None, comfort_ref_C=None):
     """Run one controller over ``cycle``.
 
     Parameters
@@ -141,6 +156,9 @@ def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None):
         P_DACP,targ at the control period (required for the PCS controllers), W.
     progress : callable, optional
         ``progress(name, k, n_k)`` called every control step.
+    comfort_ref_C : numpy.ndarray, optional
+        The benchmark's SET at the control period (required for ``pcs-eco``,
+        :func:`pcs.hil.eco.comfort_reference`), degC.
 
     Returns
     -------
@@ -157,10 +175,21 @@ def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None):
             raise ValueError("run_controller: p_targ_3s_W is required for the PCS controllers")
         beta = config.beta_map if name in _BETA_CONTROLLERS else None
         faults = FaultInjector(config.fault, problem.Ts_s)
-        p_targ = np.asarray(p_targ_3s_W, dtype=float) * config.target_scale
-        ctl = MpcAdapter(make_controller(config, warm=name in _WARM_CONTROLLERS), p_targ, beta, config.humidity,
-                         config.degradation, dt, bias_gain=config.bias_gain, faults=faults,
-                         solar_Wm2=config.conditions.get("solar_Wm2", 0.0))
+        eco = None
+        solar = config.conditions.get("solar_Wm2", 0.0)
+        if name in CEILING_CONTROLLERS:
+            from pcs.hil.eco import EcoInputs
+
+            if comfort_ref_C is None:
+                raise ValueError(f"run_controller: comfort_ref_C is required for {name}")
+            ctrl = make_controller(config, eco=True)
+            eco = EcoInputs(comfort_ref_C, solar, config.params.n_occupants, config.comfort_offset_K)
+            p_targ = np.asarray(p_targ_3s_W, dtype=float)
+        else:
+            ctrl = make_controller(config, warm=name in _WARM_CONTROLLERS)
+            p_targ = np.asarray(p_targ_3s_W, dtype=float) * config.target_scale
+        ctl = MpcAdapter(ctrl, p_targ, beta, config.humidity, config.degradation, dt, bias_gain=config.bias_gain,
+                         faults=faults, solar_Wm2=solar, eco=eco)
     else:
         raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
     step = ctl.step
@@ -200,12 +229,22 @@ def run_hil(cycle, controllers=PAPER_CONTROLLERS, config=None, progress=None):
             raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
     bench = run_controller("benchmark", cycle, config, progress=progress)
     p_targ = benchmark_target(bench["ts"]["DACP_W"], DEFAULT_PARAMS.dt_s, config.problem.Ts_s)
+    ref = benchmark_comfort(bench, config)
     runs = {"benchmark": bench}
     for name in controllers:
         if name != "benchmark":
-            runs[name] = run_controller(name, cycle, config, p_targ, progress=progress)
-    return {"runs": runs, "p_targ_3s_W": p_targ, "cycle": cycle, "config": config,
+            runs[name] = run_controller(name, cycle, config, p_targ, progress=progress, comfort_ref_C=ref)
+    return {"runs": runs, "p_targ_3s_W": p_targ, "comfort_ref_C": ref, "cycle": cycle, "config": config,
             "controllers": ["benchmark"] + [c for c in controllers if c != "benchmark"]}
+
+
+def benchmark_comfort(bench, config):
+    """The benchmark run's SET at the control period (:func:`pcs.hil.eco.comfort_reference`), degC."""
+    from pcs.hil.eco import comfort_reference
+
+    stride = int(round(config.problem.Ts_s / DEFAULT_PARAMS.dt_s))
+    return comfort_reference(bench["ts"], stride, config.conditions.get("solar_Wm2", 0.0),
+                             config.params.n_occupants)
 
 
 def run_faults(cycle, faults, config=None, controller="pcs-const", p_targ_3s_W=None, reference=None, progress=None):

@@ -36,9 +36,10 @@ SUMMARY_KEYS = (
 ) + COMFORT_KEYS
 
 _LABELS = {"benchmark": "benchmark", "pcs-const": "PCS, β = 1", "pcs-speed": "PCS, speed-dependent β",
-           "pcs-warm": "PCS + warm coil, β = 1", "pcs-warm-speed": "PCS + warm coil, speed-dependent β"}
+           "pcs-warm": "PCS + warm coil, β = 1", "pcs-warm-speed": "PCS + warm coil, speed-dependent β",
+           "pcs-eco": "PCS economic (pcs-eco)"}
 _COLORS = {"benchmark": "k", "pcs-const": "tab:blue", "pcs-speed": "tab:red", "pcs-warm": "tab:green",
-           "pcs-warm-speed": "tab:orange"}
+           "pcs-warm-speed": "tab:orange", "pcs-eco": "tab:purple"}
 
 
 def _energy(ts, key, dt):
@@ -464,15 +465,16 @@ def equal_comfort_table(summary):
                 "below compare controllers that deliver *different* comfort: read them with the comfort table.")
     unit = {"set": "°C", "pmv": "", "tcab": "°C"}[eq["metric"]]
     rows = [f"Each PCS controller's cooling target (the benchmark's DACP) scaled until its `{eq['key']}` equals the "
-            f"benchmark's {eq['benchmark']:.3f}{unit} (within {eq['tolerance']:g}); E_all = compressor + front-end fan "
-            "+ blower.", "",
-            "| | E_all at equal comfort vs benchmark | target scaling | comfort reached | runs | E_tot at equal comfort "
+            f"benchmark's {eq['benchmark']:.3f}{unit} (within {eq['tolerance']:g}); pcs-eco's comfort ceiling moved "
+            "instead (an offset, K); E_all = compressor + front-end fan + blower.", "",
+            "| | E_all at equal comfort vs benchmark | target scaling (ceiling offset) | comfort reached | runs | E_tot at equal comfort "
             "| E_DACE at equal comfort | E_all at the paper's target (scaling 1) |",
             "|---|---|---|---|---|---|---|---|"]
     c = summary["controllers"]
     for name, x in eq["controllers"].items():
         ok = "" if x["converged"] else " (**not matched**)"
-        rows.append(f"| {_LABELS[name]} | **{x['E_all_equal_comfort_vs_benchmark_pct']:+.2f} %** | ×{x['scale']:.4f} | "
+        knob = f"ceiling {x['offset_K']:+.3f} K" if x.get("knob") == "offset" else f"×{x['scale']:.4f}"
+        rows.append(f"| {_LABELS[name]} | **{x['E_all_equal_comfort_vs_benchmark_pct']:+.2f} %** | {knob} | "
                     f"{x['metric']:.3f} ({x['residual']:+.3f}){ok} | {x['runs']} | "
                     f"{x['E_tot_equal_comfort_vs_benchmark_pct']:+.2f} % | {x['E_DACE_vs_benchmark_pct']:+.2f} % | "
                     f"{c[name]['E_all_vs_benchmark_pct']:+.2f} % |")

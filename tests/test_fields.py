@@ -85,11 +85,11 @@ def test_c_and_python_renderings_agree(built_lib):
         for f in rng.choice(cal, size=rng.integers(1, 4), replace=False):
             pick = (lambda: float(rng.choice(specials)) if rng.random() < 0.5
                     else float(f.default if f.length == 1 else f.default[0]) * float(rng.uniform(-2.0, 3.0)))
-            calib[f.name] = [pick() for _ in range(7)] if f.length != 1 else pick()
+            calib[f.name] = [pick() for _ in range(F.length(f, 10))] if f.length != 1 else pick()
         lib.pcs_default_calibration(c_calib)
         for f in cal:
             if f.length != 1:
-                getattr(c_calib, f.name)[0:7] = calib[f.name]
+                getattr(c_calib, f.name)[0:F.length(f, 10)] = calib[f.name]
             else:
                 setattr(c_calib, f.name, calib[f.name])
         idx = lib.pcs_check_calibration(c_calib)

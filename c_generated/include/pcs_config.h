@@ -19,11 +19,15 @@ extern "C" {
 #define PCS_NV 20 /* decision variables, interleaved [dW_bl(i), T_evap_targ(i)] */
 #define PCS_NPREV 11 /* preview length, stages 0..N_p */
 #define PCS_NGAMMA 7 /* model parameters gamma1..gamma7 */
-#define PCS_NCALIB 15 /* calibration fields */
+#define PCS_NCABIN 4 /* cabin model coefficients (economic mode) */
+#define PCS_NMOIST 3 /* moisture balance coefficients (economic mode) */
+#define PCS_NPOWA 5 /* inverse-COP map coefficients (economic mode) */
+#define PCS_NPOWD 4 /* front-end fan map coefficients (economic mode) */
+#define PCS_NCALIB 23 /* calibration fields */
 #define PCS_NSTATUS 9 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
-#define PCS_WORKSPACE_BYTES 34368 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_WORKSPACE_BYTES 39168 /* bytes of pcs_workspace (the caller's storage) */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -68,7 +72,15 @@ enum pcs_calibration_field {
     PCS_CALIB_SQP_ITER = 11, /* sqp_iter */
     PCS_CALIB_SOFT_PENALTY_W = 12, /* soft_penalty_W */
     PCS_CALIB_SOFT_L2_W = 13, /* soft_l2_W */
-    PCS_CALIB_KAPPA_T_W_K = 14 /* kappa_T_W_K */
+    PCS_CALIB_KAPPA_T_W_K = 14, /* kappa_T_W_K */
+    PCS_CALIB_ECONOMIC = 15, /* economic */
+    PCS_CALIB_CABIN = 16, /* cabin */
+    PCS_CALIB_MOISTURE = 17, /* moisture */
+    PCS_CALIB_POWER_A = 18, /* power_a */
+    PCS_CALIB_POWER_D = 19, /* power_d */
+    PCS_CALIB_P_EDF_MIN_CBRT = 20, /* P_EDF_min_cbrt */
+    PCS_CALIB_K_BL_W_KGPS3 = 21, /* k_bl_W_kgps3 */
+    PCS_CALIB_RHO_SET_W_K2 = 22 /* rho_SET_W_K2 */
 };
 
 /*
@@ -90,6 +102,14 @@ typedef struct pcs_calibration {
     double soft_penalty_W; /* exact penalty on state-constraint violation, W per unit (sqp backend) [W] */
     double soft_l2_W; /* quadratic slack penalty, W per unit^2 (sqp backend) [W] */
     double kappa_T_W_K; /* warm-coil incentive: W per K that a planned target sits below T_targ_max_C, per stage (0: the paper) [W/K] */
+    double economic; /* 1: economic cost (identified electric power) with the cabin predicted and the comfort ceiling; 0: the paper's cost */
+    double cabin[PCS_NCABIN]; /* cabin model per control step: c_amb, c_int (air node), c_hvac (K per kW of DACP), i_cab (interior mass) (design/cabin.py) [-, -, K/kW, -] */
+    double moisture[PCS_NMOIST]; /* moisture balance: k_eps, a_eps of the coil effectiveness, M_kg the cabin's store (design/moisture.py) [(kg/s)^-a, -, kg] */
+    double power_a[PCS_NPOWA]; /* inverse-COP map a0..a4 of the compressor (design/power.py; speed in 100 km/h) [-, 1/K, 1/K, -, -] */
+    double power_d[PCS_NPOWD]; /* front-end fan map d0..d3 (design/power.py) [W^(1/3), W^(1/3)/kW, W^(1/3)/K, W^(1/3)] */
+    double P_EDF_min_cbrt; /* cube root of the front-end fan's least power [W^(1/3)] */
+    double k_bl_W_kgps3; /* blower power law P_bl = k_bl W_bl^3 [W/(kg/s)^3] */
+    double rho_SET_W_K2; /* comfort ceiling: W of cost per K^2 that a predicted SET sits above SET_max_C, per stage (0: none) [W/K^2] */
 } pcs_calibration;
 
 /*
@@ -101,6 +121,15 @@ typedef struct pcs_measurement {
     double T_cab_C; /* cabin air temperature (held over the horizon) [degC]; range -40.0..85.0 */
     double T_amb_C; /* ambient temperature [degC]; range -40.0..60.0 */
     double COP; /* A/C coefficient of performance estimate (held over the horizon); range 0.2..20.0 */
+    double T_int_C; /* interior-mass temperature, estimated (economic mode) [degC]; range -40.0..85.0 */
+    double q_cab_K; /* heat gain of the cabin air per control step, estimated: sun, occupants, offset (economic mode) [K]; range -5.0..5.0 */
+    double q_int_K; /* solar gain of the interior mass per control step (economic mode) [K]; range -5.0..5.0 */
+    double w_cab_kgkg; /* cabin humidity ratio (economic mode) [kg/kg]; range 0.0..0.05 */
+    double m_src_kgps; /* moisture source of the cabin, estimated (economic mode) [kg/s]; range -0.01..0.01 */
+    double SET_C; /* standard effective temperature of the cabin now, estimated (economic mode) [degC]; range -40.0..80.0 */
+    double s_Tcab; /* SET's sensitivity to the cabin air temperature, K per K (economic mode); range 0.0..5.0 */
+    double s_Tint; /* SET's sensitivity to the interior-mass temperature, K per K (economic mode); range 0.0..5.0 */
+    double s_w_K_gkg; /* SET's sensitivity to the cabin humidity ratio (economic mode) [K/(g/kg)]; range 0.0..5.0 */
 } pcs_measurement;
 
 /*
@@ -110,6 +139,8 @@ typedef struct pcs_preview {
     double P_targ_W[PCS_NPREV]; /* DACP target P_DACP,targ(i) [W]; range -2000.0..20000.0 */
     double beta[PCS_NPREV]; /* target scaling beta(i); range 0.0..5.0 */
     double T_evap_max_C[PCS_NPREV]; /* upper bound of T_evap(i) (stages 1..N_p used) [degC]; range -30.0..60.0 */
+    double speed_preview_kmh[PCS_NPREV]; /* vehicle speed preview (economic mode) [km/h]; range 0.0..250.0 */
+    double SET_max_C[PCS_NPREV]; /* comfort ceiling of the predicted SET, linearised at the present state (stages 1..N_p; rho_SET_W_K2) [degC]; range -100.0..200.0 */
 } pcs_preview;
 
 /*
@@ -129,10 +160,12 @@ typedef struct pcs_output {
     double T_evap_pred_C[PCS_NPREV]; /* predicted T_evap(0..N_p) [degC] */
     double W_bl_pred_kgps[PCS_NPREV]; /* predicted W_bl(0..N_p) [kg/s] */
     double DACP_pred_W[PCS_NPREV]; /* predicted DACP(0..N_p) [W] */
+    double T_cab_pred_C[PCS_NPREV]; /* predicted cabin air T_cab(0..N_p) (economic mode; else held) [degC] */
+    double P_elec_pred_W[PCS_NPREV]; /* predicted electric power (power model) at stages 0..N_p [W] */
 } pcs_output;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "0b06f5c47e1db3b4e5711c3ced3e9562029f9f3761b64beab7692fe47383544f" /* SHA-256 of the problem description */
+#define PCS_DIGEST "ea36984743beb898c3d9bf568692c269383ce0b2c6d45a0556b5445cb42e2690" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */
@@ -146,12 +179,34 @@ typedef struct pcs_output {
 #define PCS_RANGE_T_AMB_C_HI (60.0) /* T_amb_C: physical range, degC */
 #define PCS_RANGE_COP_LO (0.2) /* COP: physical range, - */
 #define PCS_RANGE_COP_HI (20.0) /* COP: physical range, - */
+#define PCS_RANGE_T_INT_C_LO (-40.0) /* T_int_C: physical range, degC */
+#define PCS_RANGE_T_INT_C_HI (85.0) /* T_int_C: physical range, degC */
+#define PCS_RANGE_Q_CAB_K_LO (-5.0) /* q_cab_K: physical range, K */
+#define PCS_RANGE_Q_CAB_K_HI (5.0) /* q_cab_K: physical range, K */
+#define PCS_RANGE_Q_INT_K_LO (-5.0) /* q_int_K: physical range, K */
+#define PCS_RANGE_Q_INT_K_HI (5.0) /* q_int_K: physical range, K */
+#define PCS_RANGE_W_CAB_KGKG_LO (0.0) /* w_cab_kgkg: physical range, kg/kg */
+#define PCS_RANGE_W_CAB_KGKG_HI (0.05) /* w_cab_kgkg: physical range, kg/kg */
+#define PCS_RANGE_M_SRC_KGPS_LO (-0.01) /* m_src_kgps: physical range, kg/s */
+#define PCS_RANGE_M_SRC_KGPS_HI (0.01) /* m_src_kgps: physical range, kg/s */
+#define PCS_RANGE_SET_C_LO (-40.0) /* SET_C: physical range, degC */
+#define PCS_RANGE_SET_C_HI (80.0) /* SET_C: physical range, degC */
+#define PCS_RANGE_S_TCAB_LO (0.0) /* s_Tcab: physical range, - */
+#define PCS_RANGE_S_TCAB_HI (5.0) /* s_Tcab: physical range, - */
+#define PCS_RANGE_S_TINT_LO (0.0) /* s_Tint: physical range, - */
+#define PCS_RANGE_S_TINT_HI (5.0) /* s_Tint: physical range, - */
+#define PCS_RANGE_S_W_K_GKG_LO (0.0) /* s_w_K_gkg: physical range, K/(g/kg) */
+#define PCS_RANGE_S_W_K_GKG_HI (5.0) /* s_w_K_gkg: physical range, K/(g/kg) */
 #define PCS_RANGE_P_TARG_W_LO (-2000.0) /* P_targ_W: physical range, W */
 #define PCS_RANGE_P_TARG_W_HI (20000.0) /* P_targ_W: physical range, W */
 #define PCS_RANGE_BETA_LO (0.0) /* beta: physical range, - */
 #define PCS_RANGE_BETA_HI (5.0) /* beta: physical range, - */
 #define PCS_RANGE_T_EVAP_MAX_C_LO (-30.0) /* T_evap_max_C: physical range, degC */
 #define PCS_RANGE_T_EVAP_MAX_C_HI (60.0) /* T_evap_max_C: physical range, degC */
+#define PCS_RANGE_SPEED_PREVIEW_KMH_LO (0.0) /* speed_preview_kmh: physical range, km/h */
+#define PCS_RANGE_SPEED_PREVIEW_KMH_HI (250.0) /* speed_preview_kmh: physical range, km/h */
+#define PCS_RANGE_SET_MAX_C_LO (-100.0) /* SET_max_C: physical range, degC */
+#define PCS_RANGE_SET_MAX_C_HI (200.0) /* SET_max_C: physical range, degC */
 
 #ifdef __cplusplus
 }

@@ -93,6 +93,9 @@ typedef union pcs_workspace {
 
 /* Fill a calibration with the generation-time defaults. */
 void pcs_default_calibration(pcs_calibration *calib);
+/* Set the economic mode's measurement and preview fields (those the paper's calibration,
+   economic = 0, ignores) to their neutral values; the other fields are left as they are. */
+void pcs_neutral_inputs(pcs_measurement *m, pcs_preview *pv);
 /* Check a calibration by the rules of design/fields.py (the ones pcs_init applies);
    NULL = the defaults.  Returns -1 if it is accepted, else the pcs_calibration_field
    (PCS_CALIB_*) of the first field it rejects. */

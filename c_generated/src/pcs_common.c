@@ -244,7 +244,7 @@ void pcs_get_stats(const pcs_workspace *ws, pcs_stats *stats)
 }
 
 int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w_bl, pcs_real *dacp,
-                     pcs_real *paper_cost)
+                     pcs_real *paper_cost, pcs_real *t_cab, pcs_real *p_elec)
 {
     w->arg[0] = v;
     w->arg[1] = w->p;
@@ -252,6 +252,8 @@ int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w
     w->res[1] = w_bl;
     w->res[2] = dacp;
     w->res[3] = paper_cost;
+    w->res[4] = t_cab;
+    w->res[5] = p_elec;
     return pcs_predict(w->arg, w->res, w->iw, w->w, 0);
 }
 
@@ -318,18 +320,22 @@ static void write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, 
     memset(out->T_evap_pred_C, 0, sizeof(out->T_evap_pred_C));
     memset(out->W_bl_pred_kgps, 0, sizeof(out->W_bl_pred_kgps));
     memset(out->DACP_pred_W, 0, sizeof(out->DACP_pred_W));
+    memset(out->T_cab_pred_C, 0, sizeof(out->T_cab_pred_C));
+    memset(out->P_elec_pred_W, 0, sizeof(out->P_elec_pred_W));
     if (valid_inputs) {
-        pcs_real tmp_v[PCS_NV], te[PCS_NPREV], wb[PCS_NPREV], pd[PCS_NPREV];
+        pcs_real tmp_v[PCS_NV], te[PCS_NPREV], wb[PCS_NPREV], pd[PCS_NPREV], tc[PCS_NPREV], pe[PCS_NPREV];
         for (i = 0; i < PCS_NP; ++i) {
             tmp_v[2 * i] = (pcs_real)out->dW_plan_kgps[i];
             tmp_v[2 * i + 1] = (pcs_real)out->T_evap_targ_plan_C[i];
         }
-        if (pcs_eval_predict(w, tmp_v, te, wb, pd, &paper_cost) == 0) {
+        if (pcs_eval_predict(w, tmp_v, te, wb, pd, &paper_cost, tc, pe) == 0) {
             for (i = 0; i < PCS_NPREV; ++i) {
-                if (isfinite(te[i]) && isfinite(wb[i]) && isfinite(pd[i])) {
+                if (isfinite(te[i]) && isfinite(wb[i]) && isfinite(pd[i]) && isfinite(tc[i]) && isfinite(pe[i])) {
                     out->T_evap_pred_C[i] = te[i];
                     out->W_bl_pred_kgps[i] = wb[i];
                     out->DACP_pred_W[i] = pd[i];
+                    out->T_cab_pred_C[i] = tc[i];
+                    out->P_elec_pred_W[i] = pe[i];
                 }
             }
         }

@@ -23,7 +23,15 @@ const pcs_calibration pcs_calibration_default = {
     4.0 /* sqp_iter */,
     1000000.0 /* soft_penalty_W */,
     100.0 /* soft_l2_W */,
-    0.0 /* kappa_T_W_K */
+    0.0 /* kappa_T_W_K */,
+    0.0 /* economic */,
+    {0.011372, 0.016254, 0.148203, 0.003666} /* cabin */,
+    {0.925073, -0.402385, 4.511816} /* moisture */,
+    {0.080485, -0.022183, 0.012465, 0.065841, -0.086059} /* power_a */,
+    {-2.263564, 0.950906, 0.15603, -0.873063} /* power_d */,
+    3.385826 /* P_EDF_min_cbrt */,
+    74076.09 /* k_bl_W_kgps3 */,
+    0.0 /* rho_SET_W_K2 */
 };
 
 static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
@@ -41,7 +49,15 @@ static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
     "sqp_iter",
     "soft_penalty_W",
     "soft_l2_W",
-    "kappa_T_W_K"
+    "kappa_T_W_K",
+    "economic",
+    "cabin",
+    "moisture",
+    "power_a",
+    "power_d",
+    "P_EDF_min_cbrt",
+    "k_bl_W_kgps3",
+    "rho_SET_W_K2"
 };
 
 static int finite_abs(double x, double limit)
@@ -113,6 +129,38 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!finite_abs(c->kappa_T_W_K, 1000000000.0)) {
         return PCS_CALIB_KAPPA_T_W_K;
     }
+    if (!finite_abs(c->economic, 1000000000.0)) {
+        return PCS_CALIB_ECONOMIC;
+    }
+    for (i = 0; i < PCS_NCABIN; ++i) {
+        if (!finite_abs(c->cabin[i], 10.0)) {
+            return PCS_CALIB_CABIN;
+        }
+    }
+    for (i = 0; i < PCS_NMOIST; ++i) {
+        if (!finite_abs(c->moisture[i], 1000.0)) {
+            return PCS_CALIB_MOISTURE;
+        }
+    }
+    for (i = 0; i < PCS_NPOWA; ++i) {
+        if (!finite_abs(c->power_a[i], 100.0)) {
+            return PCS_CALIB_POWER_A;
+        }
+    }
+    for (i = 0; i < PCS_NPOWD; ++i) {
+        if (!finite_abs(c->power_d[i], 100.0)) {
+            return PCS_CALIB_POWER_D;
+        }
+    }
+    if (!finite_abs(c->P_EDF_min_cbrt, 1000000000.0)) {
+        return PCS_CALIB_P_EDF_MIN_CBRT;
+    }
+    if (!finite_abs(c->k_bl_W_kgps3, 1000000000.0)) {
+        return PCS_CALIB_K_BL_W_KGPS3;
+    }
+    if (!finite_abs(c->rho_SET_W_K2, 1000000000.0)) {
+        return PCS_CALIB_RHO_SET_W_K2;
+    }
     /* the rules of design/fields.py, in table order */
     if (!(c->c_p_J_kgK > 0.0)) {
         return PCS_CALIB_C_P_J_KGK;
@@ -168,6 +216,24 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!(c->kappa_T_W_K >= 0.0)) {
         return PCS_CALIB_KAPPA_T_W_K;
     }
+    if (!(c->economic >= 0.0)) {
+        return PCS_CALIB_ECONOMIC;
+    }
+    if (!(c->economic <= 1.0)) {
+        return PCS_CALIB_ECONOMIC;
+    }
+    if (!(c->economic == floor(c->economic))) {
+        return PCS_CALIB_ECONOMIC;
+    }
+    if (!(c->P_EDF_min_cbrt >= 0.0)) {
+        return PCS_CALIB_P_EDF_MIN_CBRT;
+    }
+    if (!(c->k_bl_W_kgps3 >= 0.0)) {
+        return PCS_CALIB_K_BL_W_KGPS3;
+    }
+    if (!(c->rho_SET_W_K2 >= 0.0)) {
+        return PCS_CALIB_RHO_SET_W_K2;
+    }
     return -1;
 }
 
@@ -177,7 +243,16 @@ int pcs_measurement_ok(const pcs_measurement *m)
            in_range(m->W_bl_kgps, PCS_RANGE_W_BL_KGPS_LO, PCS_RANGE_W_BL_KGPS_HI) &&
            in_range(m->T_cab_C, PCS_RANGE_T_CAB_C_LO, PCS_RANGE_T_CAB_C_HI) &&
            in_range(m->T_amb_C, PCS_RANGE_T_AMB_C_LO, PCS_RANGE_T_AMB_C_HI) &&
-           in_range(m->COP, PCS_RANGE_COP_LO, PCS_RANGE_COP_HI);
+           in_range(m->COP, PCS_RANGE_COP_LO, PCS_RANGE_COP_HI) &&
+           in_range(m->T_int_C, PCS_RANGE_T_INT_C_LO, PCS_RANGE_T_INT_C_HI) &&
+           in_range(m->q_cab_K, PCS_RANGE_Q_CAB_K_LO, PCS_RANGE_Q_CAB_K_HI) &&
+           in_range(m->q_int_K, PCS_RANGE_Q_INT_K_LO, PCS_RANGE_Q_INT_K_HI) &&
+           in_range(m->w_cab_kgkg, PCS_RANGE_W_CAB_KGKG_LO, PCS_RANGE_W_CAB_KGKG_HI) &&
+           in_range(m->m_src_kgps, PCS_RANGE_M_SRC_KGPS_LO, PCS_RANGE_M_SRC_KGPS_HI) &&
+           in_range(m->SET_C, PCS_RANGE_SET_C_LO, PCS_RANGE_SET_C_HI) &&
+           in_range(m->s_Tcab, PCS_RANGE_S_TCAB_LO, PCS_RANGE_S_TCAB_HI) &&
+           in_range(m->s_Tint, PCS_RANGE_S_TINT_LO, PCS_RANGE_S_TINT_HI) &&
+           in_range(m->s_w_K_gkg, PCS_RANGE_S_W_K_GKG_LO, PCS_RANGE_S_W_K_GKG_HI);
 }
 
 int pcs_preview_ok(const pcs_preview *pv, const pcs_calibration *c)
@@ -186,7 +261,9 @@ int pcs_preview_ok(const pcs_preview *pv, const pcs_calibration *c)
     for (i = 0; i < PCS_NPREV; ++i) {
         if (!(in_range(pv->P_targ_W[i], PCS_RANGE_P_TARG_W_LO, PCS_RANGE_P_TARG_W_HI) &&
               in_range(pv->beta[i], PCS_RANGE_BETA_LO, PCS_RANGE_BETA_HI) &&
-              in_range(pv->T_evap_max_C[i], PCS_RANGE_T_EVAP_MAX_C_LO, PCS_RANGE_T_EVAP_MAX_C_HI))) {
+              in_range(pv->T_evap_max_C[i], PCS_RANGE_T_EVAP_MAX_C_LO, PCS_RANGE_T_EVAP_MAX_C_HI) &&
+              in_range(pv->speed_preview_kmh[i], PCS_RANGE_SPEED_PREVIEW_KMH_LO, PCS_RANGE_SPEED_PREVIEW_KMH_HI) &&
+              in_range(pv->SET_max_C[i], PCS_RANGE_SET_MAX_C_LO, PCS_RANGE_SET_MAX_C_HI))) {
             return 0;
         }
         if (i >= 1 && !(pv->T_evap_max_C[i] >= c->T_evap_min_C)) { /* an empty state constraint set is infeasible */
@@ -213,6 +290,22 @@ void pcs_pack_calibration(pcs_real *p, const pcs_calibration *c)
     p[PCS_P_T_TARG_MIN_C] = (pcs_real)c->T_targ_min_C;
     p[PCS_P_T_TARG_MAX_C] = (pcs_real)c->T_targ_max_C;
     p[PCS_P_KAPPA_T_W_K] = (pcs_real)c->kappa_T_W_K;
+    p[PCS_P_ECONOMIC] = (pcs_real)c->economic;
+    for (i = 0; i < PCS_NCABIN; ++i) {
+        p[PCS_P_CABIN + i] = (pcs_real)c->cabin[i];
+    }
+    for (i = 0; i < PCS_NMOIST; ++i) {
+        p[PCS_P_MOISTURE + i] = (pcs_real)c->moisture[i];
+    }
+    for (i = 0; i < PCS_NPOWA; ++i) {
+        p[PCS_P_POWER_A + i] = (pcs_real)c->power_a[i];
+    }
+    for (i = 0; i < PCS_NPOWD; ++i) {
+        p[PCS_P_POWER_D + i] = (pcs_real)c->power_d[i];
+    }
+    p[PCS_P_P_EDF_MIN_CBRT] = (pcs_real)c->P_EDF_min_cbrt;
+    p[PCS_P_K_BL_W_KGPS3] = (pcs_real)c->k_bl_W_kgps3;
+    p[PCS_P_RHO_SET_W_K2] = (pcs_real)c->rho_SET_W_K2;
 }
 
 void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv, double T_targ_prev_C)
@@ -223,6 +316,15 @@ void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv,
     p[PCS_P_T_CAB_C] = (pcs_real)m->T_cab_C;
     p[PCS_P_T_AMB_C] = (pcs_real)m->T_amb_C;
     p[PCS_P_COP] = (pcs_real)m->COP;
+    p[PCS_P_T_INT_C] = (pcs_real)m->T_int_C;
+    p[PCS_P_Q_CAB_K] = (pcs_real)m->q_cab_K;
+    p[PCS_P_Q_INT_K] = (pcs_real)m->q_int_K;
+    p[PCS_P_W_CAB_KGKG] = (pcs_real)m->w_cab_kgkg;
+    p[PCS_P_M_SRC_KGPS] = (pcs_real)m->m_src_kgps;
+    p[PCS_P_SET_C] = (pcs_real)m->SET_C;
+    p[PCS_P_S_TCAB] = (pcs_real)m->s_Tcab;
+    p[PCS_P_S_TINT] = (pcs_real)m->s_Tint;
+    p[PCS_P_S_W_K_GKG] = (pcs_real)m->s_w_K_gkg;
     p[PCS_P_T_TARG_PREV_C] = (pcs_real)T_targ_prev_C;
     for (i = 0; i < PCS_NPREV; ++i) {
         p[PCS_P_P_TARG_W + i] = (pcs_real)pv->P_targ_W[i];
@@ -232,5 +334,34 @@ void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv,
     }
     for (i = 0; i < PCS_NPREV; ++i) {
         p[PCS_P_T_EVAP_MAX_C + i] = (pcs_real)pv->T_evap_max_C[i];
+    }
+    for (i = 0; i < PCS_NPREV; ++i) {
+        p[PCS_P_SPEED_PREVIEW_KMH + i] = (pcs_real)pv->speed_preview_kmh[i];
+    }
+    for (i = 0; i < PCS_NPREV; ++i) {
+        p[PCS_P_SET_MAX_C + i] = (pcs_real)pv->SET_max_C[i];
+    }
+}
+
+void pcs_neutral_inputs(pcs_measurement *m, pcs_preview *pv)
+{
+    if (m == NULL || pv == NULL) {
+        return;
+    }
+    int i;
+    m->T_int_C = 25.0;
+    m->q_cab_K = 0.0;
+    m->q_int_K = 0.0;
+    m->w_cab_kgkg = 0.01;
+    m->m_src_kgps = 0.0;
+    m->SET_C = 0.0;
+    m->s_Tcab = 0.0;
+    m->s_Tint = 0.0;
+    m->s_w_K_gkg = 0.0;
+    for (i = 0; i < PCS_NPREV; ++i) {
+        pv->speed_preview_kmh[i] = 0.0;
+    }
+    for (i = 0; i < PCS_NPREV; ++i) {
+        pv->SET_max_C[i] = 200.0;
     }
 }

@@ -14,7 +14,7 @@ extern "C" {
 
 /* PCS_CDEF_BEGIN (pcs.eval.qp_compare reads the sizes) */
 #define PCS_NG 30 /* constraints: W_bl(1..N), T_evap(1..N), T_evap(i)-Tbar(i) */
-#define PCS_NPARAM 57 /* length of the NLP parameter vector */
+#define PCS_NPARAM 108 /* length of the NLP parameter vector */
 #define PCS_NNZ_JAC 275 /* nonzeros of the constraint Jacobian */
 #define PCS_NNZ_HESS 210 /* nonzeros of tril(Hessian of the Lagrangian) */
 #define PCS_QP_N 21 /* QP variables: scaled input steps + one slack */
@@ -28,31 +28,50 @@ extern "C" {
 #define PCS_SR_W_HI_KGPS 4 /* index of W_hi_kgps in pcs_safe_rule (design/status.py) */
 #define PCS_SR_T_EVAP_TARG_C 5 /* index of T_evap_targ_C in pcs_safe_rule (design/status.py) */
 #define PCS_SZ_ARG 4 /* CasADi work size (arg) */
-#define PCS_SZ_RES 5 /* CasADi work size (res) */
+#define PCS_SZ_RES 6 /* CasADi work size (res) */
 #define PCS_SZ_IW 1 /* CasADi work size (iw) */
-#define PCS_SZ_W 306 /* CasADi work size (w) */
+#define PCS_SZ_W 834 /* CasADi work size (w) */
 
 #define PCS_P_T_EVAP_C 0 /* parameter offset of T_evap_C (1) */
 #define PCS_P_W_BL_KGPS 1 /* parameter offset of W_bl_kgps (1) */
 #define PCS_P_T_CAB_C 2 /* parameter offset of T_cab_C (1) */
 #define PCS_P_T_AMB_C 3 /* parameter offset of T_amb_C (1) */
 #define PCS_P_COP 4 /* parameter offset of COP (1) */
-#define PCS_P_T_TARG_PREV_C 5 /* parameter offset of T_targ_prev_C (1) */
-#define PCS_P_P_TARG_W 6 /* parameter offset of P_targ_W (11) */
-#define PCS_P_BETA 17 /* parameter offset of beta (11) */
-#define PCS_P_T_EVAP_MAX_C 28 /* parameter offset of T_evap_max_C (11) */
-#define PCS_P_GAMMA 39 /* parameter offset of gamma (7) */
-#define PCS_P_C_P_J_KGK 46 /* parameter offset of c_p_J_kgK (1) */
-#define PCS_P_ALPHA_W_KW2 47 /* parameter offset of alpha_W_kW2 (1) */
-#define PCS_P_RHO_DW_W 48 /* parameter offset of rho_dW_W (1) */
-#define PCS_P_RHO_DT_W 49 /* parameter offset of rho_dT_W (1) */
-#define PCS_P_T_EVAP_MIN_C 50 /* parameter offset of T_evap_min_C (1) */
-#define PCS_P_W_BL_MIN_KGPS 51 /* parameter offset of W_bl_min_kgps (1) */
-#define PCS_P_W_BL_MAX_KGPS 52 /* parameter offset of W_bl_max_kgps (1) */
-#define PCS_P_DW_BL_MAX_KGPS 53 /* parameter offset of dW_bl_max_kgps (1) */
-#define PCS_P_T_TARG_MIN_C 54 /* parameter offset of T_targ_min_C (1) */
-#define PCS_P_T_TARG_MAX_C 55 /* parameter offset of T_targ_max_C (1) */
-#define PCS_P_KAPPA_T_W_K 56 /* parameter offset of kappa_T_W_K (1) */
+#define PCS_P_T_INT_C 5 /* parameter offset of T_int_C (1) */
+#define PCS_P_Q_CAB_K 6 /* parameter offset of q_cab_K (1) */
+#define PCS_P_Q_INT_K 7 /* parameter offset of q_int_K (1) */
+#define PCS_P_W_CAB_KGKG 8 /* parameter offset of w_cab_kgkg (1) */
+#define PCS_P_M_SRC_KGPS 9 /* parameter offset of m_src_kgps (1) */
+#define PCS_P_SET_C 10 /* parameter offset of SET_C (1) */
+#define PCS_P_S_TCAB 11 /* parameter offset of s_Tcab (1) */
+#define PCS_P_S_TINT 12 /* parameter offset of s_Tint (1) */
+#define PCS_P_S_W_K_GKG 13 /* parameter offset of s_w_K_gkg (1) */
+#define PCS_P_T_TARG_PREV_C 14 /* parameter offset of T_targ_prev_C (1) */
+#define PCS_P_P_TARG_W 15 /* parameter offset of P_targ_W (11) */
+#define PCS_P_BETA 26 /* parameter offset of beta (11) */
+#define PCS_P_T_EVAP_MAX_C 37 /* parameter offset of T_evap_max_C (11) */
+#define PCS_P_SPEED_PREVIEW_KMH 48 /* parameter offset of speed_preview_kmh (11) */
+#define PCS_P_SET_MAX_C 59 /* parameter offset of SET_max_C (11) */
+#define PCS_P_GAMMA 70 /* parameter offset of gamma (7) */
+#define PCS_P_C_P_J_KGK 77 /* parameter offset of c_p_J_kgK (1) */
+#define PCS_P_ALPHA_W_KW2 78 /* parameter offset of alpha_W_kW2 (1) */
+#define PCS_P_RHO_DW_W 79 /* parameter offset of rho_dW_W (1) */
+#define PCS_P_RHO_DT_W 80 /* parameter offset of rho_dT_W (1) */
+#define PCS_P_T_EVAP_MIN_C 81 /* parameter offset of T_evap_min_C (1) */
+#define PCS_P_W_BL_MIN_KGPS 82 /* parameter offset of W_bl_min_kgps (1) */
+#define PCS_P_W_BL_MAX_KGPS 83 /* parameter offset of W_bl_max_kgps (1) */
+#define PCS_P_DW_BL_MAX_KGPS 84 /* parameter offset of dW_bl_max_kgps (1) */
+#define PCS_P_T_TARG_MIN_C 85 /* parameter offset of T_targ_min_C (1) */
+#define PCS_P_T_TARG_MAX_C 86 /* parameter offset of T_targ_max_C (1) */
+#define PCS_P_KAPPA_T_W_K 87 /* parameter offset of kappa_T_W_K (1) */
+#define PCS_P_ECONOMIC 88 /* parameter offset of economic (1) */
+#define PCS_P_CABIN 89 /* parameter offset of cabin (4) */
+#define PCS_P_MOISTURE 93 /* parameter offset of moisture (3) */
+#define PCS_P_POWER_A 96 /* parameter offset of power_a (5) */
+#define PCS_P_POWER_D 101 /* parameter offset of power_d (4) */
+#define PCS_P_P_EDF_MIN_CBRT 105 /* parameter offset of P_EDF_min_cbrt (1) */
+#define PCS_P_K_BL_W_KGPS3 106 /* parameter offset of k_bl_W_kgps3 (1) */
+#define PCS_P_RHO_SET_W_K2 107 /* parameter offset of rho_SET_W_K2 (1) */
 /* PCS_CDEF_END */
 
 #ifdef __cplusplus

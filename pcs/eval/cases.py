@@ -58,6 +58,9 @@ def parse_case(text, n):
         raise ValueError(f"unknown field {unknown[0]!r}")
     meas = {}
     for key in _SCALARS:
+        if key not in obj and F.field(key).neutral is not None:
+            meas[key] = F.field(key).neutral  # an economic-mode input left out
+            continue
         if key not in obj:
             raise ValueError(f"missing field {key!r}")
         if not _number(obj[key]):
@@ -65,6 +68,9 @@ def parse_case(text, n):
         meas[key] = float(obj[key])
     preview = {}
     for key in _LISTS:
+        if key not in obj and F.field(key).neutral is not None:
+            preview[key] = F.neutral_value(key, n)  # an economic-mode input left out
+            continue
         if key not in obj:
             raise ValueError(f"missing field {key!r}")
         val = obj[key]

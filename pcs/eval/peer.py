@@ -112,7 +112,7 @@ class PeerController:
 
     def step(self, meas, preview):
         """One control step; same fields as :class:`pcs.bindings.StepResult`."""
-        m = meas if isinstance(meas, dict) else {k: getattr(meas, k) for k in F.names(F.MEASUREMENT)}
+        m = meas if isinstance(meas, dict) else {k: getattr(meas, k) for k in F.names(F.MEASUREMENT) if hasattr(meas, k)}
         p = pack_params(self.problem, m, preview, T_targ_prev_C=self.t_prev)
         if self.plan is None:
             v0 = cold_guess(self.t_prev, self.lbv, self.ubv)
@@ -129,7 +129,7 @@ class PeerController:
         v = np.clip(v if ok else v0, self.lbv, self.ubv)
         self.plan = v
         self.t_prev = float(v[1])
-        t_evap, w_bl, dacp, paper = (np.asarray(a).ravel() for a in self.predict(v, p))
+        t_evap, w_bl, dacp, paper = (np.asarray(a).ravel() for a in self.predict(v, p)[:4])
         return StepResult(
             dW_bl_kgps=float(v[0]), T_evap_targ_C=float(v[1]), status=STATUS_BY_NAME["OK" if ok else "SOLVER_FAILED"],
             fallback=FALLBACK_BY_NAME["NONE" if ok else "PLAN"], iterations=self.iterations,

@@ -40,8 +40,10 @@ class _Recorder:
 
     def step(self, meas, preview):
         res = self.inner.step(meas, preview)
-        m = [getattr(meas, name) for name in F.names(F.MEASUREMENT)]  # the order pcs_replay.c reads
-        pv = [x for name in F.names(F.PREVIEW) for x in preview[name]]
+        # the order pcs_replay.c reads; the economic mode's inputs left out: their neutral values
+        m = [getattr(meas, name, F.neutral_value(name, self.N)) for name in F.names(F.MEASUREMENT)]
+        pv = [x for name in F.names(F.PREVIEW) for x in (preview[name] if name in preview
+                                                         else F.neutral_value(name, self.N))]
         self.rows.append((m + pv, (res.dW_bl_kgps, res.T_evap_targ_C, float(res.DACP_pred_W[1]))))
         return res
 

@@ -100,6 +100,12 @@ static void random_calibration(pcs_calibration *c)
         c->dW_bl_max_kgps = uniform(0.001, 0.1);
         c->T_evap_min_C = uniform(-2.0, 3.0);
         c->sqp_iter = (double)(1 + (int)(rng_next() % 6ULL));
+        if (chance(50)) { /* the economic mode (pcs-eco's calibration) */
+            c->economic = 1.0;
+            c->alpha_W_kW2 = 10.0;
+            c->rho_SET_W_K2 = chance(70) ? 1e5 : uniform(0.0, 1e6);
+            c->rho_dT_W = c->rho_dW_W = uniform(0.0, 1000.0);
+        }
         return;
     }
     /* adversarial: one or more fields anything */
@@ -137,7 +143,8 @@ static int check_output(const pcs_calibration *c, const pcs_measurement *m, int 
             o->T_evap_targ_plan_C[i] > c->T_targ_max_C + tol) bad |= 64;
     }
     for (i = 0; i < PCS_NPREV; ++i) {
-        if (!isfinite(o->T_evap_pred_C[i]) || !isfinite(o->W_bl_pred_kgps[i]) || !isfinite(o->DACP_pred_W[i])) bad |= 128;
+        if (!isfinite(o->T_evap_pred_C[i]) || !isfinite(o->W_bl_pred_kgps[i]) || !isfinite(o->DACP_pred_W[i]) ||
+            !isfinite(o->T_cab_pred_C[i]) || !isfinite(o->P_elec_pred_W[i])) bad |= 128;
     }
     if (!isfinite(o->cost_W) || !isfinite(o->paper_cost_W)) bad |= 128;
     return bad;
@@ -166,6 +173,7 @@ int main(int argc, char **argv)
     m.T_cab_C = 30.0;
     m.T_amb_C = 35.0;
     m.COP = 2.0;
+    pcs_neutral_inputs(&m, &pv);
     for (k = 0; k < n; ++k) {
         int status, bad;
         const pcs_calibration *ref;
@@ -214,12 +222,30 @@ int main(int argc, char **argv)
             m.T_cab_C = value(15.0, 50.0, bad_pct);
             m.T_amb_C = value(-10.0, 45.0, bad_pct);
             m.COP = value(0.5, 8.0, bad_pct);
+            m.T_int_C = m.T_cab_C + value(-5.0, 15.0, bad_pct);
+            m.q_cab_K = value(-0.1, 0.3, bad_pct);
+            m.q_int_K = value(0.0, 0.05, bad_pct);
+            m.w_cab_kgkg = value(0.002, 0.025, bad_pct);
+            m.m_src_kgps = value(-2e-4, 5e-4, bad_pct);
+            m.SET_C = value(20.0, 45.0, bad_pct);
+            m.s_Tcab = value(0.1, 0.9, bad_pct);
+            m.s_Tint = value(0.1, 0.6, bad_pct);
+            m.s_w_K_gkg = value(0.05, 0.5, bad_pct);
         } else {
             m.T_evap_C = value(-30.0, 60.0, 30);
             m.W_bl_kgps = value(0.0, 0.5, 30);
             m.T_cab_C = value(-40.0, 85.0, 30);
             m.T_amb_C = value(-40.0, 60.0, 30);
             m.COP = value(0.2, 20.0, 30);
+            m.T_int_C = value(-40.0, 85.0, 30);
+            m.q_cab_K = value(-5.0, 5.0, 30);
+            m.q_int_K = value(-5.0, 5.0, 30);
+            m.w_cab_kgkg = value(0.0, 0.05, 30);
+            m.m_src_kgps = value(-0.01, 0.01, 30);
+            m.SET_C = value(-40.0, 80.0, 30);
+            m.s_Tcab = value(0.0, 5.0, 30);
+            m.s_Tint = value(0.0, 5.0, 30);
+            m.s_w_K_gkg = value(0.0, 5.0, 30);
         }
         {
             double p0 = uniform(0.0, 3500.0), tb = uniform(3.0, 12.0);
@@ -227,6 +253,8 @@ int main(int argc, char **argv)
                 pv.P_targ_W[i] = chance(bad_pct / 4) ? value(-2000.0, 20000.0, 100) : p0 + uniform(-200.0, 200.0);
                 pv.beta[i] = chance(bad_pct / 4) ? value(0.0, 5.0, 100) : uniform(0.8, 1.2);
                 pv.T_evap_max_C[i] = chance(bad_pct / 4) ? value(-30.0, 60.0, 100) : tb;
+                pv.speed_preview_kmh[i] = chance(bad_pct / 4) ? value(0.0, 250.0, 100) : uniform(0.0, 120.0);
+                pv.SET_max_C[i] = chance(bad_pct / 4) ? value(-100.0, 200.0, 100) : m.SET_C + uniform(-1.0, 0.5);
             }
         }
         if (chance(1)) {

@@ -63,6 +63,7 @@ int main(int argc, char **argv)
     meas.T_cab_C = 30.0;
     meas.T_amb_C = 35.0;
     meas.COP = 2.0;
+    pcs_neutral_inputs(&meas, &preview);
     for (k = 0; k < n; ++k) {
         pcs_measurement m = meas;
         for (i = 0; i < PCS_NPREV; ++i) {

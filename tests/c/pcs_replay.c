@@ -48,8 +48,8 @@ int main(int argc, char **argv)
     }
     /* optional calibration line: "#calib gamma1..gamma7" */
     while (fgets(line, sizeof line, fh) != NULL) {
-        double vals[3 * PCS_NPREV + 8];
-        const int need = 5 + 3 * PCS_NPREV;
+        double vals[5 * PCS_NPREV + 20];
+        const int need = 14 + 5 * PCS_NPREV; /* the field table's measurement and preview order */
         int n, i, pos = 0, used;
         struct timespec t0, t1;
         char *p = line;
@@ -82,9 +82,20 @@ int main(int argc, char **argv)
         m.T_cab_C = vals[pos++];
         m.T_amb_C = vals[pos++];
         m.COP = vals[pos++];
+        m.T_int_C = vals[pos++];
+        m.q_cab_K = vals[pos++];
+        m.q_int_K = vals[pos++];
+        m.w_cab_kgkg = vals[pos++];
+        m.m_src_kgps = vals[pos++];
+        m.SET_C = vals[pos++];
+        m.s_Tcab = vals[pos++];
+        m.s_Tint = vals[pos++];
+        m.s_w_K_gkg = vals[pos++];
         for (i = 0; i < PCS_NPREV; ++i) pv.P_targ_W[i] = vals[pos++];
         for (i = 0; i < PCS_NPREV; ++i) pv.beta[i] = vals[pos++];
         for (i = 0; i < PCS_NPREV; ++i) pv.T_evap_max_C[i] = vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.speed_preview_kmh[i] = vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.SET_max_C[i] = vals[pos++];
         clock_gettime(CLOCK_MONOTONIC, &t0);
         pcs_step(&ws, &m, &pv, &out);
         clock_gettime(CLOCK_MONOTONIC, &t1);

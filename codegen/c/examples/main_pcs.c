@@ -28,6 +28,7 @@ int main(void)
         printf("pcs_init: %s\n", pcs_status_message(rc));
         return 1;
     }
+    pcs_neutral_inputs(&meas, &preview); /* the economic mode's inputs: unused with economic = 0 */
     meas.T_evap_C = 8.0;
     meas.W_bl_kgps = 0.10;
     meas.T_cab_C = 30.0;
