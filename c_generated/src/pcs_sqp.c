@@ -26,6 +26,9 @@
 #include "pcs_internal.h"
 #include "pcs_nlp_funcs.h"
 
+/* Most halvings of the economic mode's line search. */
+#define PCS_SQP_LS_MAX 6
+
 /* Relative Levenberg damping of the scaled Hessian (see build_qp). */
 #ifdef PCS_FLOAT
 #define PCS_SQP_LEVENBERG 1e-6f
@@ -68,6 +71,37 @@ static int eval_sqp(pcs_ws *ws, const pcs_real *v)
     ws->res[3] = ws->sqp.g;
     ws->res[4] = ws->sqp.jac;
     return pcs_sqp_eval(ws->arg, ws->res, ws->iw, ws->w, 0);
+}
+
+/* Merit of a plan for the economic mode's line search: the objective plus the QP's
+   own penalty on the largest scaled state-constraint violation (the exact L-infinity
+   penalty soft_penalty_W and the quadratic soft_l2_W of the slack).  f and g at v. */
+static pcs_real merit(const pcs_ws *ws, pcs_real f, const pcs_real *g)
+{
+    pcs_real worst = 0;
+    int i;
+    for (i = 0; i < PCS_NG; ++i) {
+        pcs_real lo = (ws->lbg[i] - g[i]) / (pcs_real)pcs_g_scale[i];
+        pcs_real hi = (g[i] - ws->ubg[i]) / (pcs_real)pcs_g_scale[i];
+        worst = lo > worst ? lo : worst;
+        worst = hi > worst ? hi : worst;
+    }
+    return f + (pcs_real)ws->calib.soft_penalty_W * worst + (pcs_real)(0.5 * ws->calib.soft_l2_W) * worst * worst;
+}
+
+/* f and g of the NLP at v (the line search's trial points). */
+static int eval_fg(pcs_ws *ws, const pcs_real *v, pcs_real *f, pcs_real *g)
+{
+    ws->arg[0] = v;
+    ws->arg[1] = ws->p;
+    ws->res[0] = f;
+    if (pcs_nlp_f(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) {
+        return -1;
+    }
+    ws->arg[0] = v;
+    ws->arg[1] = ws->p;
+    ws->res[0] = g;
+    return pcs_nlp_g(ws->arg, ws->res, ws->iw, ws->w, 0);
 }
 
 /* Fill the QP of one SQP iteration at v (scaling D in ws->sqp.D).
@@ -230,10 +264,35 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
         ws->sqp.qp.n_warm = ws->sqp.qp.n_active;
         step = 0;
         for (j = 0; j < PCS_NV; ++j) {
-            pcs_real x = v[j] + ws->sqp.D[j] * ws->sqp.qp.x[j];
             pcs_real a = ws->sqp.qp.x[j] < 0 ? -ws->sqp.qp.x[j] : ws->sqp.qp.x[j];
-            v[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
             step = a > step ? a : step;
+        }
+        {
+            /* The paper's problem is a near least-squares one: full steps.  The economic
+               mode's cost is not (the compressor's bilinear term enters the QP by its
+               gradient only): the step is halved, at most PCS_SQP_LS_MAX times, until the
+               merit decreases; the last trial is taken if none does. */
+            pcs_real alpha = 1, vt[PCS_NV];
+            const int search = ws->calib.economic != 0.0;
+            const pcs_real phi0 = search ? merit(ws, ws->sqp.f, ws->sqp.g) : 0;
+            int ls;
+            for (ls = 0;; ++ls) {
+                pcs_real ft = 0, gt[PCS_NG];
+                for (j = 0; j < PCS_NV; ++j) {
+                    pcs_real x = v[j] + alpha * ws->sqp.D[j] * ws->sqp.qp.x[j];
+                    vt[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
+                }
+                if (!search || ls >= PCS_SQP_LS_MAX) {
+                    break;
+                }
+                if (eval_fg(ws, vt, &ft, gt) == 0 && isfinite(ft) && merit(ws, ft, gt) <= phi0) {
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            for (j = 0; j < PCS_NV; ++j) {
+                v[j] = vt[j];
+            }
         }
         *iterations = it + 1;
         converged = step < (pcs_real)pcs_sqp_step_tol;

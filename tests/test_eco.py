@@ -1,0 +1,139 @@
+"""The economic mode (pcs.hil.eco, design/nlp.py economic = 1): pcs-eco's inputs, its optimiser against
+the Python Ipopt reference, its comfort ceiling in the closed loop and its equal-comfort knob.
+
+Tolerances: cost 1e-4 relative and the first blower move within 1e-3 of its range between the sqp
+backend (K = 20) and the reference, as for the paper's problem (tests/test_sqp.py); SET tracked within
+0.1 K of the benchmark's over the last 300 s of a short run; the comfort metrics by pythermalcomfort
+directly.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from dataclasses import replace
+
+from pcs.design import fields as F
+from pcs.design.problem import MpcProblem
+from pcs.design.reference import ReferenceSolver
+from pcs.hil.comfort import DEFAULT_COMFORT, set_sensitivities
+from pcs.hil.eco import ECO_CALIB, eco_calibration
+from pcs.hil.loop import HilConfig, run_hil
+from pcs.hil.report import summarize
+from pcs.paths import setup_caches
+from pcs.plant.cycles import load_cycle
+
+setup_caches()
+
+
+@pytest.fixture(scope="module")
+def loop(built_lib):
+    """SC03's first 330 s with the benchmark and pcs-eco (sqp): the hot-soak pull-down and 30 s of cruise."""
+    cfg = HilConfig(backend="sqp", duration_s=330.0)
+    r = run_hil(load_cycle("sc03"), ["benchmark", "pcs-eco"], cfg)
+    return cfg, r, summarize(r, cfg.calibration())
+
+
+def test_set_and_its_sensitivities_are_pythermalcomfort():
+    from pythermalcomfort.models import set_tmp
+
+    from pcs.design.moisture import rh_from_w, w_from_rh
+
+    m = DEFAULT_COMFORT
+    w = w_from_rh(28.0, 0.35)
+    s0, s_t, s_r, s_w = (float(x[0]) for x in set_sensitivities(28.0, 38.0, w, 0.0))
+
+    def ref(t, tr, ww):
+        return float(set_tmp(tdb=t, tr=tr, v=m.v_air_ms, rh=100 * rh_from_w(t, ww), met=m.met, clo=m.clo,
+                             position="sitting", limit_inputs=False, round_output=False).set)
+
+    assert s0 == pytest.approx(ref(28.0, 38.0, w), abs=1e-9)
+    assert s_t == pytest.approx((ref(28.1, 38.0, w) - ref(28.0, 38.0, w)) / 0.1, abs=1e-9)
+    assert s_r == pytest.approx((ref(28.0, 38.1, w) - ref(28.0, 38.0, w)) / 0.1, abs=1e-9)
+    assert s_w == pytest.approx((ref(28.0, 38.0, w + 1e-4) - ref(28.0, 38.0, w)) / 0.1, abs=1e-9)
+    # a warm cabin: each sensitivity positive and the radiant one the larger (hot interior)
+    assert 0.1 < s_t < s_r and s_w > 0.05
+
+
+def test_the_paper_calibration_ignores_the_economic_inputs(built_lib):
+    from pcs.bindings.controller import Controller
+
+    meas = {"T_evap_C": 8.0, "W_bl_kgps": 0.1, "T_cab_C": 30.0, "T_amb_C": 35.0, "COP": 2.0}
+    prev = {"P_targ_W": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max_C": [10.0] * 11}
+    eco_m = {"T_int_C": 40.0, "q_cab_K": 0.08, "q_int_K": 0.02, "w_cab_kgkg": 0.012, "m_src_kgps": 1e-4,
+             "SET_C": 33.0, "s_Tcab": 0.3, "s_Tint": 0.4, "s_w_K_gkg": 0.3}
+    eco_p = {"speed_preview_kmh": list(np.linspace(0, 80, 11)), "SET_max_C": [32.0] * 11}
+    a, b = Controller("sqp"), Controller("sqp")
+    ra, rb = a.step(meas, prev), b.step({**meas, **eco_m}, {**prev, **eco_p})
+    assert ra.status == rb.status == 0
+    assert ra.dW_bl_kgps == rb.dW_bl_kgps and ra.T_evap_targ_C == rb.T_evap_targ_C and ra.cost_W == rb.cost_W
+    # ... the economic one does not: the same inputs move its plan
+    c = Controller("sqp", calib=eco_calibration() | {"rho_SET_W_K2": 1e5})
+    rc = c.step({**meas, **eco_m}, {**prev, **eco_p})
+    assert rc.status <= 1 and abs(rc.T_evap_targ_C - ra.T_evap_targ_C) + abs(rc.dW_bl_kgps - ra.dW_bl_kgps) > 1e-3
+
+
+def test_eco_calibration_is_the_identified_models():
+    from pcs.design.cabin import load_cabin
+    from pcs.design.power import load_power
+
+    c = eco_calibration()
+    cab, pw = load_cabin(), load_power()
+    assert c["cabin"] == [cab.c_amb, cab.c_int, cab.c_hvac, cab.i_cab] and c["power_a"] == list(pw.a)
+    assert c["economic"] == 1.0 and all(c[k] == v for k, v in ECO_CALIB.items())
+    F.check_calibration({**MpcProblem().calibration(), **c})  # a valid calibration
+
+
+def test_sqp_agrees_with_the_reference_along_the_eco_loop(loop, built_lib):
+    from pcs.bindings.controller import Controller
+
+    cfg, r, _ = loop
+    c = r["runs"]["pcs-eco"]["ctrl"]
+    calib = {**cfg.calibration(eco=True), "sqp_iter": 20.0}
+    ref = ReferenceSolver(cfg.problem, calib)
+    checked = 0
+    mid = 0.5 * (calib["T_targ_min_C"] + calib["T_targ_max_C"])  # a fresh workspace's previous target
+    for k in (15, 40, 70, 100):
+        meas = {n: float(c[n][k]) for n in F.names(F.MEASUREMENT)}
+        prev = {n: np.asarray(c[n][k], dtype=float) for n in F.names(F.PREVIEW)}
+        want = ref.solve(meas, prev, T_targ_prev_C=mid)
+        if want["status"] != 0:
+            continue
+        got = Controller("sqp", cfg.problem, calib).step(meas, prev)  # cold, as the reference
+        assert got.status <= 1, got.message
+        assert got.cost_W == pytest.approx(want["cost_W"], rel=1e-4)
+        assert abs(got.dW_bl_kgps - want["v"][0]) <= 1e-3 * 2 * calib["dW_bl_max_kgps"]
+        checked += 1
+    assert checked >= 3
+
+
+def test_pcs_eco_keeps_the_contract_and_tracks_the_benchmarks_set(loop):
+    cfg, r, s = loop
+    e = s["controllers"]["pcs-eco"]
+    assert e["constraint_violations"] == 0
+    assert e["RH_cab_max_pct"] <= 100 * cfg.humidity.RH_max and e["fog_margin_min_K"] >= cfg.humidity.fog_margin_K
+    c = r["runs"]["pcs-eco"]["ctrl"]
+    assert np.all(np.isin(c["status"], (0, 1)))  # fresh solutions all along
+    ts = r["runs"]["pcs-eco"]["ts"]
+    assert ts["T_evap_C"].min() > 0.0
+    # the comfort ceiling binds: SET within 0.1 K of the benchmark's (the reference) over the last 300 s
+    ref, own = r["comfort_ref_C"], c["SET_C"]
+    tail = slice(len(own) - 100, len(own))
+    assert np.max(np.abs(own[tail] - ref[tail])) < 0.1
+    assert abs(e["SET_last300s_C"] - s["controllers"]["benchmark"]["SET_last300s_C"]) < 0.1
+
+
+def test_equal_comfort_moves_the_ceiling_of_pcs_eco(loop):
+    from pcs.hil.equal_comfort import equal_comfort
+
+    cfg, r, s = loop
+    r2 = dict(r, config=replace(cfg, duration_s=330.0))
+    # a target 0.2 K of SET cooler than the benchmark: the search must lower pcs-eco's ceiling to meet it
+    s2 = {"controllers": {k: dict(v) for k, v in s["controllers"].items()}}
+    s2["controllers"]["benchmark"]["SET_last300s_C"] -= 0.2
+    eq = equal_comfort(r2, s2, "set", max_runs=4)
+    x = eq["controllers"]["pcs-eco"]
+    assert x["knob"] == "offset" and x["converged"], x["history"]
+    assert -0.4 < x["offset_K"] < -0.05
+    assert math.isfinite(x["E_all_equal_comfort_vs_benchmark_pct"])
