@@ -40,7 +40,7 @@ import casadi as ca
 from pcs.codegen import fields_c
 from pcs.codegen import writers as w
 from pcs.design import fields as F
-from pcs.design.nlp import INF, build_nlp, nlp_bounds
+from pcs.design.nlp import INF, VARIANT_FUNCS, build_nlp, nlp_bounds
 from pcs.design.status import FALLBACKS, SAFE_RULE, STATUSES
 from pcs.errors import BuildError
 from pcs.paths import c_generated_dir
@@ -59,7 +59,8 @@ RUNTIME_SOURCES = (
     "CMakeLists.txt",
 )
 
-_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "nlp_bounds", "predict", "sqp_eval")
+_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "nlp_bounds", "predict", "sqp_eval") + tuple(
+    "eco_" + key for key in VARIANT_FUNCS)
 _SAFE_RULE_KEYS = ("T_set_C", "err_lo_K", "err_hi_K", "W_lo_kgps", "W_hi_kgps", "T_evap_targ_C")
 
 

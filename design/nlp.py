@@ -32,8 +32,9 @@ import numpy as np
 from pcs.design import fields as F
 from pcs.design import model
 from pcs.design.power import smax
+from pcs.errors import ProblemError
 
-__all__ = ["Nlp", "build_nlp", "pack_params", "nlp_bounds", "shift_plan", "cold_guess", "INF"]
+__all__ = ["Nlp", "build_nlp", "VARIANT_FUNCS", "pack_params", "nlp_bounds", "shift_plan", "cold_guess", "INF"]
 
 INF = 1e20  # Ipopt's default nlp_{lower,upper}_bound_inf
 
@@ -66,8 +67,19 @@ class Nlp:
     functions: dict
 
 
+#: The per-step functions generated twice: the paper's (economic = 0) and the economic mode's,
+#: ``eco_<name>`` (CasADi name ``pcs_eco_<name>``); the C picks by the calibration.
+VARIANT_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "predict", "sqp_eval")
+
+
 def build_nlp(problem):
-    """Build the NLP symbols and its CasADi functions.
+    """Build the NLP symbols and its CasADi functions, both variants.
+
+    The paper's variant (calibration ``economic = 0``) has none of the
+    economic mode's terms, so its per-step work is the paper problem's alone;
+    the economic variant's functions are ``eco_<name>`` (:data:`VARIANT_FUNCS`).
+    Both share the decision vector, the parameter layout, the constraints and
+    their sparsity.
 
     Parameters
     ----------
@@ -76,7 +88,21 @@ def build_nlp(problem):
     Returns
     -------
     Nlp
+        ``f`` and ``g`` of the paper's variant.
     """
+    paper = _build(problem, economic=False)
+    eco = _build(problem, economic=True)
+    for key in ("nlp_jac_g", "nlp_hess_l"):
+        if paper.functions[key].sparsity_out(0 if key == "nlp_hess_l" else 1) != \
+                eco.functions[key].sparsity_out(0 if key == "nlp_hess_l" else 1):
+            raise ProblemError(f"design/nlp.py: {key} has another sparsity in the economic mode")
+    fn = dict(paper.functions)
+    for key in VARIANT_FUNCS:
+        fn["eco_" + key] = eco.functions[key]
+    return Nlp(v=paper.v, p=paper.p, f=paper.f, g=paper.g, functions=fn)
+
+
+def _build(problem, economic):
     n = problem.N
     v = ca.SX.sym("v", 2 * n)
     p = ca.SX.sym("p", problem.n_param)
@@ -101,24 +127,30 @@ def build_nlp(problem):
     # P_DACP/COP.  economic = 0 leaves the paper's cost exactly; the cabin and
     # comfort predictions then only feed the comfort rows, whose neutral
     # ceiling never binds.
-    econ = q["economic"]
-    t_cab, t_int, w_cab, p_elec, comfort, edf_cbrt = _economic(q, t_evap, w_bl, gamma, n, problem.Ts_s)
-    p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], q["T_cab_C"] + econ * (t_cab[i] - q["T_cab_C"]),
-                         q["c_p_J_kgK"]) for i in range(n + 1)]
-    p_elec = [pe(p_dacp[i]) for i, pe in enumerate(p_elec)]
-    edf_cbrt = [y(p_dacp[i]) for i, y in enumerate(edf_cbrt)]
+    if economic:
+        t_cab, t_int, w_cab, p_elec, comfort, edf_cbrt = _economic(q, t_evap, w_bl, gamma, n, problem.Ts_s)
+    else:
+        t_cab = [q["T_cab_C"]] * (n + 1)  # held over the horizon (the paper)
+    p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], t_cab[i], q["c_p_J_kgK"]) for i in range(n + 1)]
+    if economic:
+        p_elec = [pe(p_dacp[i]) for i, pe in enumerate(p_elec)]
+        edf_cbrt = [y(p_dacp[i]) for i, y in enumerate(edf_cbrt)]
+    else:
+        p_elec = [model.p_comp(p_dacp[i], q["COP"]) for i in range(n + 1)]  # the paper's eq. (4)
     paper_cost = 0
     err_kw = []
     for i in range(n + 1):
         err_kw.append((p_dacp[i] - q["beta"][i] * q["P_targ_W"][i]) / 1000.0)
         paper_cost += model.p_comp(p_dacp[i], q["COP"]) + q["alpha_W_kW2"] * err_kw[i] ** 2
-    e_elec = sum(p_elec)
-    e_paper = sum(model.p_comp(p_dacp[i], q["COP"]) for i in range(n + 1))
-    # The comfort requirement: a soft ceiling on the predicted SET, one quadratic penalty per stage
-    # (always feasible: a cabin behind its reference is pulled down as hard as the weight says).
-    over = [smax(comfort[i] - q["SET_max_C"][i], 0, SMAX_EPS_K2) for i in range(1, n + 1)]
-    e_comf = q["rho_SET_W_K2"] * sum(o * o for o in over)
-    f = paper_cost + econ * (e_elec - e_paper) + e_comf + reg
+    f = paper_cost + reg
+    if economic:
+        # The identified electric power replaces the paper's P_DACP/COP, and the comfort requirement
+        # is a soft ceiling on the predicted SET, one quadratic penalty per stage (always feasible: a
+        # cabin behind its reference is pulled down as hard as the weight says).
+        e_elec = sum(p_elec)
+        e_paper = sum(model.p_comp(p_dacp[i], q["COP"]) for i in range(n + 1))
+        over = [smax(comfort[i] - q["SET_max_C"][i], 0, SMAX_EPS_K2) for i in range(1, n + 1)]
+        f = f + (e_elec - e_paper) + q["rho_SET_W_K2"] * sum(o * o for o in over)
 
     g = ca.vertcat(
         *[w_bl[i] for i in range(1, n + 1)],
@@ -156,34 +188,36 @@ def build_nlp(problem):
     # 6 y grad(y) grad(y)' per stage.  The compressor's bilinear
     # Q_coil * COP^-1(T_evap, ...) enters through its gradient only (its
     # curvature is indefinite); the QP stays convex (docs/design.md "pcs-eco").
-    j_wb = ca.jacobian(ca.vertcat(*w_bl), v)
-    j_y = ca.jacobian(ca.vertcat(*edf_cbrt), v)
-    d_bl = ca.diag(ca.vertcat(*[6 * q["k_bl_W_kgps3"] * ca.fmax(w_bl[i], 0) for i in range(n + 1)]))
-    d_y = ca.diag(ca.vertcat(*[6 * ca.fmax(edf_cbrt[i], 0) for i in range(n + 1)]))
-    h_gn = h_gn + econ * (ca.mtimes([j_wb.T, d_bl, j_wb]) + ca.mtimes([j_y.T, d_y, j_y]))
-    j_o = ca.jacobian(ca.vertcat(*over), v)
-    h_gn = h_gn + 2 * q["rho_SET_W_K2"] * ca.mtimes(j_o.T, j_o)
+    if economic:
+        j_wb = ca.jacobian(ca.vertcat(*w_bl), v)
+        j_y = ca.jacobian(ca.vertcat(*edf_cbrt), v)
+        d_bl = ca.diag(ca.vertcat(*[6 * q["k_bl_W_kgps3"] * ca.fmax(w_bl[i], 0) for i in range(n + 1)]))
+        d_y = ca.diag(ca.vertcat(*[6 * ca.fmax(edf_cbrt[i], 0) for i in range(n + 1)]))
+        j_o = ca.jacobian(ca.vertcat(*over), v)
+        h_gn = (h_gn + ca.mtimes([j_wb.T, d_bl, j_wb]) + ca.mtimes([j_y.T, d_y, j_y])
+                + 2 * q["rho_SET_W_K2"] * ca.mtimes(j_o.T, j_o))
 
     # Common-subexpression elimination keeps the generated C small and fast.
     opt = {"cse": True}
+    pre = "pcs_eco_" if economic else "pcs_"
     fn = {
         "sqp_eval": ca.Function(
-            "pcs_sqp_eval", [v, p], [f, grad, ca.densify(h_gn), g, ca.densify(jac.T)],
+            pre + "sqp_eval", [v, p], [f, grad, ca.densify(h_gn), g, ca.densify(jac.T)],
             ["v", "p"], ["f", "grad", "H_gn", "g", "jac_g_T"], opt,
         ),
-        "nlp_f": ca.Function("pcs_nlp_f", [v, p], [f], ["v", "p"], ["f"], opt),
-        "nlp_grad_f": ca.Function("pcs_nlp_grad_f", [v, p], [f, grad], ["v", "p"], ["f", "grad"], opt),
-        "nlp_g": ca.Function("pcs_nlp_g", [v, p], [g], ["v", "p"], ["g"], opt),
-        "nlp_jac_g": ca.Function("pcs_nlp_jac_g", [v, p], [g, jac], ["v", "p"], ["g", "jac"], opt),
+        "nlp_f": ca.Function(pre + "nlp_f", [v, p], [f], ["v", "p"], ["f"], opt),
+        "nlp_grad_f": ca.Function(pre + "nlp_grad_f", [v, p], [f, grad], ["v", "p"], ["f", "grad"], opt),
+        "nlp_g": ca.Function(pre + "nlp_g", [v, p], [g], ["v", "p"], ["g"], opt),
+        "nlp_jac_g": ca.Function(pre + "nlp_jac_g", [v, p], [g, jac], ["v", "p"], ["g", "jac"], opt),
         "nlp_hess_l": ca.Function(
-            "pcs_nlp_hess_l", [v, p, sigma, lam], [hess], ["v", "p", "sigma", "lam"], ["hess"], opt
+            pre + "nlp_hess_l", [v, p, sigma, lam], [hess], ["v", "p", "sigma", "lam"], ["hess"], opt
         ),
         "nlp_bounds": ca.Function(
-            "pcs_nlp_bounds", [p], [ca.densify(lbv), ca.densify(ubv), ca.densify(lbg), ca.densify(ubg)],
+            pre + "nlp_bounds", [p], [ca.densify(lbv), ca.densify(ubv), ca.densify(lbg), ca.densify(ubg)],
             ["p"], ["lbv", "ubv", "lbg", "ubg"], opt,
         ),
         "predict": ca.Function(
-            "pcs_predict", [v, p],
+            pre + "predict", [v, p],
             [ca.vertcat(*t_evap), ca.vertcat(*w_bl), ca.vertcat(*p_dacp), paper_cost, ca.vertcat(*t_cab),
              ca.vertcat(*p_elec)],
             ["v", "p"], ["T_evap", "W_bl", "DACP", "paper_cost", "T_cab", "P_elec"], opt,

@@ -48,12 +48,14 @@ class ReferenceSolver:
                 "sb": "yes",
             },
         }
+        eco = float(self.calib.get("economic", 0.0)) != 0.0  # the variant the C would pick
+        fn = self.nlp.functions
+        f = fn["eco_nlp_f"](self.nlp.v, self.nlp.p) if eco else self.nlp.f
         self.solver = ca.nlpsol(
-            "pcs_reference", "ipopt",
-            {"x": self.nlp.v, "p": self.nlp.p, "f": self.nlp.f, "g": self.nlp.g}, opts,
+            "pcs_reference", "ipopt", {"x": self.nlp.v, "p": self.nlp.p, "f": f, "g": self.nlp.g}, opts,
         )
         self.lbv, self.ubv, self.lbg, self.ubg = nlp_bounds(problem, self.calib)
-        self.predict = self.nlp.functions["predict"]
+        self.predict = fn["eco_predict" if eco else "predict"]
 
     def initial_guess(self, T_targ_prev_C=None):
         """Cold-start guess: no blower move, target held at the previous target."""

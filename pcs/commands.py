@@ -92,6 +92,16 @@ def cmd_bench(args):
                 for name, b in result["c_timing"]["backends"].items()}
     if args.instructions:
         result["instructions"] = run_instructions(sqp, n_steps=args.steps, problem=problem, rows=rows)
+    if args.eco and sqp:
+        from pcs.eval.replay import record_eco
+
+        print("pcs bench: recording pcs-eco's closed loop on SC03 (HIL) ...", file=sys.stderr)
+        eco_rows = record_eco("sc03")
+        n = len(eco_rows) - 1
+        result["eco"] = {"scenario": "pcs-eco on SC03, 35 degC / 40 %, the HIL's inputs replayed",
+                         "c_timing": run_c_timing(sqp, n_steps=n, problem=problem, rows=eco_rows)}
+        if args.instructions:
+            result["eco"]["instructions"] = run_instructions(sqp, n_steps=n, problem=problem, rows=eco_rows)
     print(format_table(result))
     with atomic_dir(args.out) as tmp:
         (tmp / "bench.json").write_text(dumps(result))
@@ -131,5 +141,7 @@ def register(sub):
     p.add_argument("--no-peer", action="store_true", help="skip the CasADi sqpmethod+qrqp peer baseline")
     p.add_argument("--instructions", action="store_true",
                    help="also count instructions per step of the sqp backends under valgrind's callgrind")
+    p.add_argument("--eco", action="store_true",
+                   help="also time (and with --instructions count) pcs-eco's steps, replayed from its SC03 HIL run")
     p.add_argument("--out", default="out/bench", help="output folder (default out/bench)")
     p.set_defaults(func=cmd_bench)

@@ -62,6 +62,11 @@ extern const double pcs_g_scale[PCS_NG];
 extern const double pcs_sqp_step_tol;
 extern const double pcs_safe_rule[PCS_NSAFE_RULE];
 
+/* The generated per-step functions exist twice (design/nlp.py VARIANT_FUNCS): the paper's
+   (calibration economic = 0) and the economic mode's, pcs_eco_<name>.  PCS_FN picks by the
+   workspace's calibration. */
+#define PCS_FN(ws, name) ((ws)->calib.economic != 0.0 ? pcs_eco_##name : pcs_##name)
+
 /* Common helpers (pcs_common.c). */
 int pcs_is_initialised(const pcs_ws *w);
 int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w_bl, pcs_real *dacp,

@@ -162,6 +162,132 @@ int pcs_sqp_eval_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *
 #define pcs_sqp_eval_SZ_RES 5
 #define pcs_sqp_eval_SZ_IW 0
 #define pcs_sqp_eval_SZ_W 0
+int pcs_eco_nlp_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pcs_eco_nlp_f_checkout(void);
+void pcs_eco_nlp_f_release(int mem);
+void pcs_eco_nlp_f_incref(void);
+void pcs_eco_nlp_f_decref(void);
+casadi_int pcs_eco_nlp_f_n_in(void);
+casadi_int pcs_eco_nlp_f_n_out(void);
+casadi_real pcs_eco_nlp_f_default_in(casadi_int i);
+const char* pcs_eco_nlp_f_name_in(casadi_int i);
+const char* pcs_eco_nlp_f_name_out(casadi_int i);
+const casadi_int* pcs_eco_nlp_f_sparsity_in(casadi_int i);
+const casadi_int* pcs_eco_nlp_f_sparsity_out(casadi_int i);
+int pcs_eco_nlp_f_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pcs_eco_nlp_f_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pcs_eco_nlp_f_SZ_ARG 2
+#define pcs_eco_nlp_f_SZ_RES 1
+#define pcs_eco_nlp_f_SZ_IW 0
+#define pcs_eco_nlp_f_SZ_W 0
+int pcs_eco_nlp_grad_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pcs_eco_nlp_grad_f_checkout(void);
+void pcs_eco_nlp_grad_f_release(int mem);
+void pcs_eco_nlp_grad_f_incref(void);
+void pcs_eco_nlp_grad_f_decref(void);
+casadi_int pcs_eco_nlp_grad_f_n_in(void);
+casadi_int pcs_eco_nlp_grad_f_n_out(void);
+casadi_real pcs_eco_nlp_grad_f_default_in(casadi_int i);
+const char* pcs_eco_nlp_grad_f_name_in(casadi_int i);
+const char* pcs_eco_nlp_grad_f_name_out(casadi_int i);
+const casadi_int* pcs_eco_nlp_grad_f_sparsity_in(casadi_int i);
+const casadi_int* pcs_eco_nlp_grad_f_sparsity_out(casadi_int i);
+int pcs_eco_nlp_grad_f_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pcs_eco_nlp_grad_f_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pcs_eco_nlp_grad_f_SZ_ARG 2
+#define pcs_eco_nlp_grad_f_SZ_RES 2
+#define pcs_eco_nlp_grad_f_SZ_IW 0
+#define pcs_eco_nlp_grad_f_SZ_W 0
+int pcs_eco_nlp_g(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pcs_eco_nlp_g_checkout(void);
+void pcs_eco_nlp_g_release(int mem);
+void pcs_eco_nlp_g_incref(void);
+void pcs_eco_nlp_g_decref(void);
+casadi_int pcs_eco_nlp_g_n_in(void);
+casadi_int pcs_eco_nlp_g_n_out(void);
+casadi_real pcs_eco_nlp_g_default_in(casadi_int i);
+const char* pcs_eco_nlp_g_name_in(casadi_int i);
+const char* pcs_eco_nlp_g_name_out(casadi_int i);
+const casadi_int* pcs_eco_nlp_g_sparsity_in(casadi_int i);
+const casadi_int* pcs_eco_nlp_g_sparsity_out(casadi_int i);
+int pcs_eco_nlp_g_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pcs_eco_nlp_g_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pcs_eco_nlp_g_SZ_ARG 2
+#define pcs_eco_nlp_g_SZ_RES 1
+#define pcs_eco_nlp_g_SZ_IW 0
+#define pcs_eco_nlp_g_SZ_W 0
+int pcs_eco_nlp_jac_g(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pcs_eco_nlp_jac_g_checkout(void);
+void pcs_eco_nlp_jac_g_release(int mem);
+void pcs_eco_nlp_jac_g_incref(void);
+void pcs_eco_nlp_jac_g_decref(void);
+casadi_int pcs_eco_nlp_jac_g_n_in(void);
+casadi_int pcs_eco_nlp_jac_g_n_out(void);
+casadi_real pcs_eco_nlp_jac_g_default_in(casadi_int i);
+const char* pcs_eco_nlp_jac_g_name_in(casadi_int i);
+const char* pcs_eco_nlp_jac_g_name_out(casadi_int i);
+const casadi_int* pcs_eco_nlp_jac_g_sparsity_in(casadi_int i);
+const casadi_int* pcs_eco_nlp_jac_g_sparsity_out(casadi_int i);
+int pcs_eco_nlp_jac_g_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pcs_eco_nlp_jac_g_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pcs_eco_nlp_jac_g_SZ_ARG 2
+#define pcs_eco_nlp_jac_g_SZ_RES 2
+#define pcs_eco_nlp_jac_g_SZ_IW 0
+#define pcs_eco_nlp_jac_g_SZ_W 0
+int pcs_eco_nlp_hess_l(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pcs_eco_nlp_hess_l_checkout(void);
+void pcs_eco_nlp_hess_l_release(int mem);
+void pcs_eco_nlp_hess_l_incref(void);
+void pcs_eco_nlp_hess_l_decref(void);
+casadi_int pcs_eco_nlp_hess_l_n_in(void);
+casadi_int pcs_eco_nlp_hess_l_n_out(void);
+casadi_real pcs_eco_nlp_hess_l_default_in(casadi_int i);
+const char* pcs_eco_nlp_hess_l_name_in(casadi_int i);
+const char* pcs_eco_nlp_hess_l_name_out(casadi_int i);
+const casadi_int* pcs_eco_nlp_hess_l_sparsity_in(casadi_int i);
+const casadi_int* pcs_eco_nlp_hess_l_sparsity_out(casadi_int i);
+int pcs_eco_nlp_hess_l_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pcs_eco_nlp_hess_l_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pcs_eco_nlp_hess_l_SZ_ARG 4
+#define pcs_eco_nlp_hess_l_SZ_RES 1
+#define pcs_eco_nlp_hess_l_SZ_IW 0
+#define pcs_eco_nlp_hess_l_SZ_W 0
+int pcs_eco_predict(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pcs_eco_predict_checkout(void);
+void pcs_eco_predict_release(int mem);
+void pcs_eco_predict_incref(void);
+void pcs_eco_predict_decref(void);
+casadi_int pcs_eco_predict_n_in(void);
+casadi_int pcs_eco_predict_n_out(void);
+casadi_real pcs_eco_predict_default_in(casadi_int i);
+const char* pcs_eco_predict_name_in(casadi_int i);
+const char* pcs_eco_predict_name_out(casadi_int i);
+const casadi_int* pcs_eco_predict_sparsity_in(casadi_int i);
+const casadi_int* pcs_eco_predict_sparsity_out(casadi_int i);
+int pcs_eco_predict_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pcs_eco_predict_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pcs_eco_predict_SZ_ARG 2
+#define pcs_eco_predict_SZ_RES 6
+#define pcs_eco_predict_SZ_IW 0
+#define pcs_eco_predict_SZ_W 0
+int pcs_eco_sqp_eval(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pcs_eco_sqp_eval_checkout(void);
+void pcs_eco_sqp_eval_release(int mem);
+void pcs_eco_sqp_eval_incref(void);
+void pcs_eco_sqp_eval_decref(void);
+casadi_int pcs_eco_sqp_eval_n_in(void);
+casadi_int pcs_eco_sqp_eval_n_out(void);
+casadi_real pcs_eco_sqp_eval_default_in(casadi_int i);
+const char* pcs_eco_sqp_eval_name_in(casadi_int i);
+const char* pcs_eco_sqp_eval_name_out(casadi_int i);
+const casadi_int* pcs_eco_sqp_eval_sparsity_in(casadi_int i);
+const casadi_int* pcs_eco_sqp_eval_sparsity_out(casadi_int i);
+int pcs_eco_sqp_eval_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pcs_eco_sqp_eval_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pcs_eco_sqp_eval_SZ_ARG 2
+#define pcs_eco_sqp_eval_SZ_RES 5
+#define pcs_eco_sqp_eval_SZ_IW 0
+#define pcs_eco_sqp_eval_SZ_W 0
 void pcs_nlp_funcs_casadi_version(int* major, int* minor, int* patch);
 int pcs_nlp_funcs_casadi_int_size(void);
 int pcs_nlp_funcs_casadi_real_size(void);

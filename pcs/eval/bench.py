@@ -196,6 +196,12 @@ def format_table(result):
         lines.append(f"{name}: instructions/step median {b['median']}, max {b['max']} "
                      f"(300 MHz MCU: {b['mcu_us_median']:.0f} / {b['mcu_us_max']:.0f} us); "
                      f"text {fp.get('text', 0)} B, data {fp.get('data', 0)} B, bss {fp.get('bss', 0)} B")
+    eco = result.get("eco", {})
+    for name, b in eco.get("c_timing", {}).get("backends", {}).items():
+        lines.append(f"pcs-eco {name} (timed in C, {b['n_steps']} HIL steps): median {b['median_us']:.1f} us, "
+                     f"p99 {b['p99_us']:.1f} us, max {b['max_us']:.1f} us")
+    for name, b in eco.get("instructions", {}).get("backends", {}).items():
+        lines.append(f"pcs-eco {name}: instructions/step median {b['median']}, max {b['max']}")
     return "\n".join(lines)
 
 

@@ -23,7 +23,7 @@ from pcs.errors import BuildError
 from pcs.paths import build_dir
 from pcs.eval.simple_loop import Scenario, run_simple_loop
 
-__all__ = ["record_loop", "write_replay", "callgrind_per_step", "replay_times_ns", "static_footprint", "MCU_HZ"]
+__all__ = ["record_loop", "record_eco", "calibration_values", "write_replay", "callgrind_per_step", "replay_times_ns", "static_footprint", "MCU_HZ"]
 
 #: Clock of the single-issue MCU core used for the time estimate, Hz.
 MCU_HZ = 300e6
@@ -61,14 +61,43 @@ def record_loop(controller, n_steps=240):
     return rec.rows
 
 
+def calibration_values(calib):
+    """A calibration flattened in ``pcs_calibration``'s order (the replay's ``#calfull`` line)."""
+    out = []
+    for f in F.of_role(F.CALIBRATION):
+        v = calib[f.name]
+        out += [float(x) for x in v] if f.length != 1 else [float(v)]
+    return out
+
+
+def record_eco(cycle="sc03", duration_s=None, backend="sqp"):
+    """pcs-eco's closed loop on the plant (HIL), as replay rows: ``("#calfull", calibration)`` first.
+
+    The inputs are those its adapter gave the controller each step (measurement, its estimator's
+    fields, previews), read back from the control log; the expected commands are the logged ones.
+    """
+    from pcs.hil.loop import HilConfig, run_hil
+    from pcs.plant.cycles import load_cycle
+
+    cfg = HilConfig(backend=backend, duration_s=duration_s)
+    r = run_hil(load_cycle(cycle), ["benchmark", "pcs-eco"], cfg)
+    c = r["runs"]["pcs-eco"]["ctrl"]
+    rows = [("#calfull", tuple(calibration_values(cfg.calibration(eco=True))))]
+    for k in range(len(c["t_s"])):
+        m = [float(c[n][k]) for n in F.names(F.MEASUREMENT)]
+        pv = [float(x) for n in F.names(F.PREVIEW) for x in c[n][k]]
+        rows.append((m + pv, (float(c["dW_bl_kgps"][k]), float(c["T_evap_targ_C"][k]), float(c["DACP_pred_W"][k][1]))))
+    return rows
+
+
 def write_replay(rows, path, with_expected=True):
     """Write a replay file (see ``tests/c/pcs_replay.c`` for the format)."""
     with open(path, "w") as fh:
-        fh.write("# pcs replay: T_evap W_bl T_cab T_amb COP P_targ[N+1] beta[N+1] T_evap_max[N+1]"
-                 " [dW_bl T_evap_targ DACP_pred1]\n")
+        fh.write("# pcs replay: " + " ".join(F.names(F.MEASUREMENT)) + " "
+                 + " ".join(f"{n}[N+1]" for n in F.names(F.PREVIEW)) + " [dW_bl T_evap_targ DACP_pred1]\n")
         for inputs, expected in rows:
-            if inputs == "#calib":
-                fh.write("#calib " + " ".join(repr(float(g)) for g in expected) + "\n")
+            if inputs in ("#calib", "#calfull"):
+                fh.write(inputs + " " + " ".join(repr(float(g)) for g in expected) + "\n")
                 continue
             vals = list(inputs) + (list(expected) if with_expected else [])
             fh.write(" ".join(repr(float(v)) for v in vals) + "\n")

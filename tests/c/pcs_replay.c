@@ -4,10 +4,11 @@
  * Usage: pcs_replay_<backend> FILE [SQP_ITER]
  *
  * FILE is text written by Python (pcs.replay): one control step per line,
- *   T_evap W_bl T_cab T_amb COP P_targ[NPREV] beta[NPREV] T_evap_max[NPREV]
- *   [dW_bl_expected T_evap_targ_expected DACP1_expected]
+ *   the measurement fields, then the preview fields (NPREV values each), in the
+ *   field table's order (design/fields.py), [dW_bl_expected T_evap_targ_expected DACP1_expected]
  * Lines starting with '#' are comments, except "#calib g1 .. g7", which
- * sets gamma and re-initialises the controller before the next data line.  For each step it prints
+ * sets gamma, and "#calfull v...", the whole calibration in struct order (the
+ * economic mode's replay); both re-initialise the controller before the next data line.  For each step it prints
  *   k status iterations qp_iterations dW_bl T_evap_targ DACP_pred[1] ns
  * where ns is the wall time of pcs_step (CLOCK_MONOTONIC).  With expected
  * values present it checks |dW_bl - e| <= 1e-3 * (2 dW_bl_max) and
@@ -19,6 +20,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 
 #include "pcs_mpc.h"
@@ -53,6 +55,24 @@ int main(int argc, char **argv)
         int n, i, pos = 0, used;
         struct timespec t0, t1;
         char *p = line;
+        if (strncmp(line, "#calfull ", 9) == 0) { /* the whole calibration, in struct order */
+            double *d = (double *)&calib;
+            const size_t nd = sizeof calib / sizeof(double);
+            size_t j;
+            char *q = line + 9;
+            for (j = 0; j < nd; ++j) {
+                if (sscanf(q, "%lf%n", &d[j], &used) != 1) {
+                    fprintf(stderr, "%s: #calfull has fewer than %zu values\n", argv[0], nd);
+                    return 2;
+                }
+                q += used;
+            }
+            if (argc > 2) {
+                calib.sqp_iter = atof(argv[2]);
+            }
+            need_init = 1;
+            continue;
+        }
         if (line[0] == '#') {
             if (sscanf(line, "#calib %lf %lf %lf %lf %lf %lf %lf", &calib.gamma[0], &calib.gamma[1],
                        &calib.gamma[2], &calib.gamma[3], &calib.gamma[4], &calib.gamma[5],

@@ -253,7 +253,7 @@ int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w
     w->res[3] = paper_cost;
     w->res[4] = t_cab;
     w->res[5] = p_elec;
-    return pcs_predict(w->arg, w->res, w->iw, w->w, 0);
+    return PCS_FN(w, predict)(w->arg, w->res, w->iw, w->w, 0);
 }
 
 /* A solution is accepted only if finite and inside the variable bounds. */

@@ -36,7 +36,7 @@ static pcs_ipbool eval_f(pcs_ipindex n, pcs_ipnumber *x, pcs_ipbool new_x, pcs_i
     ws->arg[0] = x;
     ws->arg[1] = ws->p;
     ws->res[0] = obj;
-    return pcs_nlp_f(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 && isfinite(*obj) ? PCS_IP_TRUE : PCS_IP_FALSE;
+    return PCS_FN(ws, nlp_f)(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 && isfinite(*obj) ? PCS_IP_TRUE : PCS_IP_FALSE;
 }
 
 static pcs_ipbool eval_grad_f(pcs_ipindex n, pcs_ipnumber *x, pcs_ipbool new_x, pcs_ipnumber *grad,
@@ -50,7 +50,7 @@ static pcs_ipbool eval_grad_f(pcs_ipindex n, pcs_ipnumber *x, pcs_ipbool new_x, 
     ws->arg[1] = ws->p;
     ws->res[0] = &f;
     ws->res[1] = grad;
-    return pcs_nlp_grad_f(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 ? PCS_IP_TRUE : PCS_IP_FALSE;
+    return PCS_FN(ws, nlp_grad_f)(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 ? PCS_IP_TRUE : PCS_IP_FALSE;
 }
 
 static pcs_ipbool eval_g(pcs_ipindex n, pcs_ipnumber *x, pcs_ipbool new_x, pcs_ipindex m, pcs_ipnumber *g,
@@ -63,7 +63,7 @@ static pcs_ipbool eval_g(pcs_ipindex n, pcs_ipnumber *x, pcs_ipbool new_x, pcs_i
     ws->arg[0] = x;
     ws->arg[1] = ws->p;
     ws->res[0] = g;
-    return pcs_nlp_g(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 ? PCS_IP_TRUE : PCS_IP_FALSE;
+    return PCS_FN(ws, nlp_g)(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 ? PCS_IP_TRUE : PCS_IP_FALSE;
 }
 
 static pcs_ipbool eval_jac_g(pcs_ipindex n, pcs_ipnumber *x, pcs_ipbool new_x, pcs_ipindex m,
@@ -86,7 +86,7 @@ static pcs_ipbool eval_jac_g(pcs_ipindex n, pcs_ipnumber *x, pcs_ipbool new_x, p
     ws->arg[1] = ws->p;
     ws->res[0] = ws->g;
     ws->res[1] = values;
-    return pcs_nlp_jac_g(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 ? PCS_IP_TRUE : PCS_IP_FALSE;
+    return PCS_FN(ws, nlp_jac_g)(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 ? PCS_IP_TRUE : PCS_IP_FALSE;
 }
 
 static pcs_ipbool eval_h(pcs_ipindex n, pcs_ipnumber *x, pcs_ipbool new_x, pcs_ipnumber obj_factor,
@@ -111,7 +111,7 @@ static pcs_ipbool eval_h(pcs_ipindex n, pcs_ipnumber *x, pcs_ipbool new_x, pcs_i
     ws->arg[2] = &obj_factor;
     ws->arg[3] = lambda;
     ws->res[0] = values;
-    return pcs_nlp_hess_l(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 ? PCS_IP_TRUE : PCS_IP_FALSE;
+    return PCS_FN(ws, nlp_hess_l)(ws->arg, ws->res, ws->iw, ws->w, 0) == 0 ? PCS_IP_TRUE : PCS_IP_FALSE;
 }
 
 static pcs_ipbool intermediate(pcs_ipindex alg_mod, pcs_ipindex iter_count, pcs_ipnumber obj_value,

@@ -69,7 +69,7 @@ static int eval_sqp(pcs_ws *ws, const pcs_real *v)
     ws->res[2] = ws->sqp.H;
     ws->res[3] = ws->sqp.g;
     ws->res[4] = ws->sqp.jac;
-    return pcs_sqp_eval(ws->arg, ws->res, ws->iw, ws->w, 0);
+    return PCS_FN(ws, sqp_eval)(ws->arg, ws->res, ws->iw, ws->w, 0);
 }
 
 /* Merit of a plan for the economic mode's line search: the objective plus the QP's
@@ -94,13 +94,13 @@ static int eval_fg(pcs_ws *ws, const pcs_real *v, pcs_real *f, pcs_real *g)
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
     ws->res[0] = f;
-    if (pcs_nlp_f(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) {
+    if (PCS_FN(ws, nlp_f)(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) {
         return -1;
     }
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
     ws->res[0] = g;
-    return pcs_nlp_g(ws->arg, ws->res, ws->iw, ws->w, 0);
+    return PCS_FN(ws, nlp_g)(ws->arg, ws->res, ws->iw, ws->w, 0);
 }
 
 /* Fill the QP of one SQP iteration at v (scaling D in ws->sqp.D).
@@ -302,7 +302,7 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
     ws->res[0] = &f;
-    if (pcs_nlp_f(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) {
+    if (PCS_FN(ws, nlp_f)(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) {
         return PCS_STATUS_SOLVER_FAILED;
     }
     *cost = f;
