@@ -42,6 +42,6 @@ export PIP_CACHE_DIR="$PWD/.cache/pip"
 #    (benchmark, pcs-const, pcs-speed as the paper; pcs-warm, pcs-warm-speed beyond
 #    it: the warm-coil incentive kappa_T_W_K; sqp backend), paper Sec. IV-B, with the
 #    headline yardstick: E_all at the benchmark's comfort (SET over the last 300 s).
-.venv/bin/pcs simulate --cycle sc03 --controllers benchmark,pcs-const,pcs-speed,pcs-warm,pcs-warm-speed \
+.venv/bin/pcs simulate --cycle sc03 --controllers benchmark,pcs-const,pcs-speed,pcs-warm,pcs-warm-speed,pcs-eco \
   --equal-comfort set --out out/simulate-sc03
 echo "run.sh: report in out/simulate-sc03/ (report.md, summary.json, timeseries.csv, fig8-fig12 PNGs)"

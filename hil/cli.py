@@ -239,7 +239,8 @@ def register(sub):
     p = sub.add_parser("simulate", help="HIL validation (paper Sec. IV-B): PCS vs benchmark on the plant, Table I, Fig. 8-11")
     p.add_argument("--cycle", default="sc03", help="bundled cycle (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
     p.add_argument("--controllers", default="benchmark,pcs-const,pcs-speed",
-                   help="comma-separated: benchmark, pcs-const, pcs-speed (the benchmark always runs: it gives the target)")
+                   help="comma-separated: benchmark, pcs-const, pcs-speed, pcs-warm, pcs-warm-speed, pcs-eco (the "
+                        "benchmark always runs: it gives the target and pcs-eco's SET reference)")
     p.add_argument("--backend", default="sqp", help="controller backend: sqp (default), sqp-float, ipopt, casadi")
     p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
     p.add_argument("--preset", default="plant", help="gamma preset of the controller model (default: plant)")
@@ -267,3 +268,27 @@ def register(sub):
     p.add_argument("--rh-max", type=float, default=None, help="cabin humidity limit of the coil bound, %% (default 60)")
     p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
     p.set_defaults(func=cmd_simulate)
+
+    q = sub.add_parser("eco-levers", help="where pcs-eco's saving comes from: each lever switched off, E_all at "
+                                          "equal SET, per cycle (levers.json, levers.md, levers.png)")
+    q.add_argument("--cycles", default="sc03,udds,hwfet", help="comma-separated bundled cycles (default all three)")
+    q.add_argument("--t-amb", type=float, default=35.0, help="ambient temperature, degC (default 35)")
+    q.add_argument("--rh-amb", type=float, default=40.0, help="ambient relative humidity, %% (default 40)")
+    q.add_argument("--out", default="out/eco-levers", help="output folder (default out/eco-levers)")
+    q.set_defaults(func=cmd_eco_levers)
+
+
+def cmd_eco_levers(args):
+    from pcs.hil.eco import LEVERS, lever_study, lever_markdown, plot_levers
+    from pcs.outdir import atomic_dir
+
+    cycles = [c.strip() for c in args.cycles.split(",") if c.strip()]
+    say = lambda text: print(f"pcs eco-levers: {text}", file=sys.stderr)  # noqa: E731
+    res = lever_study(cycles, {"T_amb_C": args.t_amb, "RH_amb": args.rh_amb / 100.0}, progress=say)
+    with atomic_dir(args.out) as tmp:
+        (tmp / "levers.json").write_text(json.dumps(res, indent=2) + "\n")
+        (tmp / "levers.md").write_text(lever_markdown(res) + "\n")
+        plot_levers(res, tmp / "levers.png")
+    print(lever_markdown(res))
+    print(f"wrote {Path(args.out) / 'levers.json'}, levers.md, levers.png ({len(LEVERS)} variants x {len(cycles)} cycles)")
+    return 0

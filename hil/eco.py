@@ -44,7 +44,8 @@ from pcs.design.power import load_power
 from pcs.hil.comfort import set_sensitivities
 from pcs.hil.estimator import CabinObserver
 
-__all__ = ["ECO_CALIB", "eco_calibration", "EcoInputs", "comfort_reference"]
+__all__ = ["ECO_CALIB", "LEVERS", "eco_calibration", "EcoInputs", "comfort_reference", "lever_study",
+           "lever_markdown", "plot_levers"]
 
 #: Calibration overrides of ``pcs-eco`` (on top of the HIL's): the economic cost, a DACP tracking weight
 #: 1e4 times below the paper's (it only regularises: 2.5 W of cost at 0.5 kW off the benchmark's DACP) and
@@ -160,3 +161,99 @@ def comfort_reference(ts, stride, solar_Wm2, n_occupants, cabin=None):
         ti_k.append(ti)
         w_k.append(cabin_w(T_cab[k0], RH[k0]))
     return set_sensitivities(np.asarray(tc_k), np.asarray(ti_k), np.asarray(w_k), solar_Wm2)[0]
+
+
+#: "Where the saving comes from": pcs-eco with one lever switched off at a time (calibration overrides,
+#: and ``speed`` for the preview: ``None`` perfect, ``"held"`` the present speed over the horizon).
+LEVERS = (
+    ("pcs-eco", {}, None),
+    ("no speed preview (speed held)", {}, "held"),
+    ("coil fixed at 3 degC", {"T_targ_max_C": 3.01}, None),
+    ("blower power unpriced", {"k_bl_W_kgps3": 0.0}, None),
+    ("front-end fan unpriced", {"power_d": [0.0, 0.0, 0.0, 0.0], "P_EDF_min_cbrt": 0.0}, None),
+    ("latent heat unpriced", {"moisture": [0.0, -0.402385, 4.511816]}, None),
+)
+
+
+def lever_study(cycles, conditions, progress=None, metric="set"):
+    """E_all of pcs-eco at equal comfort, with each lever of :data:`LEVERS` switched off, per cycle.
+
+    Returns
+    -------
+    dict
+        ``conditions``, ``metric`` and per cycle ``{variant: {E_all_equal_comfort_vs_benchmark_pct,
+        offset_K, converged, E_all_vs_benchmark_pct}}``.
+    """
+    from dataclasses import replace
+
+    from pcs.hil.equal_comfort import equal_comfort
+    from pcs.hil.loop import HilConfig, run_hil
+    from pcs.hil.preview import PreviewDegradation
+    from pcs.hil.report import summarize
+    from pcs.plant.cycles import load_cycle
+    from pcs.plant.params import SC03_CONDITIONS
+
+    cond = {**SC03_CONDITIONS, **conditions}
+    out = {"conditions": cond, "metric": metric, "cycles": {}}
+    for name in cycles:
+        cyc = load_cycle(name)
+        rows = {}
+        for label, over, speed in LEVERS:
+            deg = PreviewDegradation(horizon_steps=0) if speed == "held" else PreviewDegradation()
+            cfg = replace(HilConfig(conditions=cond, degradation=deg), eco_calib=dict(over))
+            r = run_hil(cyc, ["benchmark", "pcs-eco"], cfg)
+            s = summarize(r, cfg.calibration())
+            x = equal_comfort(r, s, metric)["controllers"]["pcs-eco"]
+            rows[label] = {"E_all_equal_comfort_vs_benchmark_pct": x["E_all_equal_comfort_vs_benchmark_pct"],
+                           "offset_K": x["offset_K"], "converged": x["converged"],
+                           "E_all_vs_benchmark_pct": s["controllers"]["pcs-eco"]["E_all_vs_benchmark_pct"]}
+            if progress is not None:
+                progress(f"{name}: {label}: E_all at equal {metric.upper()} "
+                         f"{x['E_all_equal_comfort_vs_benchmark_pct']:+.2f} %")
+        out["cycles"][name] = rows
+    return out
+
+
+def lever_markdown(res):
+    """The study as a Markdown table: E_all at equal comfort per variant and cycle, and each lever's share."""
+    cycles = list(res["cycles"])
+    head = "| variant | " + " | ".join(c.upper() for c in cycles) + " |"
+    rows = [head, "|---|" + "---|" * len(cycles)]
+    for label, _, _ in LEVERS:
+        cells = []
+        for c in cycles:
+            x = res["cycles"][c][label]
+            base = res["cycles"][c]["pcs-eco"]["E_all_equal_comfort_vs_benchmark_pct"]
+            v = x["E_all_equal_comfort_vs_benchmark_pct"]
+            extra = "" if label == "pcs-eco" else f" (lever worth {base - v:+.2f})"
+            cells.append(f"{v:+.2f} %{extra}{'' if x['converged'] else ' (not matched)'}")
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def plot_levers(res, path):
+    """Bar chart of :func:`lever_study`: E_all at equal comfort per variant, one group per cycle."""
+    from pcs.paths import setup_caches
+
+    setup_caches()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cycles = list(res["cycles"])
+    labels = [lab for lab, _, _ in LEVERS]
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    width = 0.8 / len(labels)
+    for j, lab in enumerate(labels):
+        vals = [res["cycles"][c][lab]["E_all_equal_comfort_vs_benchmark_pct"] for c in cycles]
+        ax.bar(np.arange(len(cycles)) + (j - len(labels) / 2 + 0.5) * width, vals, width, label=lab)
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xticks(np.arange(len(cycles)), [c.upper() for c in cycles])
+    ax.set_ylabel(f"E_all at equal {res['metric'].upper()} vs benchmark [%]")
+    ax.set_title(f"pcs-eco, one lever off at a time ({res['conditions']['T_amb_C']:g} °C, "
+                 f"{100 * res['conditions']['RH_amb']:g} % RH)")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -161,6 +161,7 @@ def summarize(result, calib):
             s["mean_W_bl_cmd_kgps"] = float(np.mean(c["W_bl_cmd_kgps"]))
             s["mean_COP_est"] = float(np.mean(c["COP"]))
         s["mean_T_evap_C"] = float(np.mean(ts["T_evap_C"]))
+        s["T_evap_lowest_C"] = float(np.min(ts["T_evap_C"]))  # the plant's coil (freeze protection)
         s["mean_W_bl_kgps"] = float(np.mean(ts["W_bl_kgps"]))
         s.update(comfort_summary(comfort[name], ts, dt, COMFORT))
         out[name] = s

@@ -137,3 +137,33 @@ def test_equal_comfort_moves_the_ceiling_of_pcs_eco(loop):
     assert x["knob"] == "offset" and x["converged"], x["history"]
     assert -0.4 < x["offset_K"] < -0.05
     assert math.isfinite(x["E_all_equal_comfort_vs_benchmark_pct"])
+
+
+def test_pcs_eco_steps_replay_identically_in_c(tmp_path, built_lib):
+    """The HIL's inputs of pcs-eco, replayed through the C replay driver with the whole calibration
+    (``#calfull``), give the logged commands (the driver checks dW_bl to 1e-3 of its range, DACP(1) to 1 W)."""
+    import subprocess
+
+    from pcs.eval.replay import _replay_exe, record_eco, write_replay
+
+    rows = record_eco("sc03", duration_s=120.0)
+    assert rows[0][0] == "#calfull" and len(rows) == 41
+    path = tmp_path / "eco.txt"
+    write_replay(rows, path)
+    proc = subprocess.run([str(_replay_exe("sqp")), str(path)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = proc.stdout.splitlines()
+    assert len(lines) == 40 and all(int(line.split()[1]) <= 1 for line in lines)  # fresh solutions
+
+
+def test_lever_table_and_figure(tmp_path):
+    from pcs.hil.eco import LEVERS, lever_markdown, plot_levers
+
+    res = {"metric": "set", "conditions": {"T_amb_C": 35.0, "RH_amb": 0.4},
+           "cycles": {"sc03": {lab: {"E_all_equal_comfort_vs_benchmark_pct": -1.0 + 0.1 * j, "offset_K": 0.0,
+                                     "converged": True, "E_all_vs_benchmark_pct": 0.0}
+                               for j, (lab, _, _) in enumerate(LEVERS)}}}
+    md = lever_markdown(res)
+    assert md.count("\n") == len(LEVERS) + 1 and "(lever worth -0.10)" in md
+    plot_levers(res, tmp_path / "levers.png")
+    assert (tmp_path / "levers.png").stat().st_size > 10000

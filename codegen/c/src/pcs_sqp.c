@@ -287,7 +287,7 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
                 if (eval_fg(ws, vt, &ft, gt) == 0 && isfinite(ft) && merit(ws, ft, gt) <= phi0) {
                     break;
                 }
-                alpha *= 0.5;
+                alpha *= (pcs_real)0.5;
             }
             for (j = 0; j < PCS_NV; ++j) {
                 v[j] = vt[j];
