@@ -155,10 +155,12 @@ def test_fuzz_driver_finds_no_contract_violation(built_lib, backend, n):
 
 
 @pytest.mark.parametrize("backend", ["sqp", "sqp-float"])
-def test_sqp_step_path_does_not_allocate(built_lib, backend):
-    r = _run([_exe(built_lib, backend, "noalloc"), "240"])
+@pytest.mark.parametrize("mode", ["paper", "eco"])
+def test_sqp_step_path_does_not_allocate(built_lib, backend, mode):
+    r = _run([_exe(built_lib, backend, "noalloc"), "240", mode])
     assert r.returncode == 0, r.stdout + r.stderr
     assert "0 heap calls between pcs_init and the end of the loop" in r.stdout
+    assert ("economic mode" in r.stdout) == (mode == "eco")
 
 
 def test_noalloc_interposer_sees_ipopt_allocating(built_lib):
@@ -167,14 +169,15 @@ def test_noalloc_interposer_sees_ipopt_allocating(built_lib):
     assert r.returncode == 1 and " 0 heap calls" not in r.stdout, r.stdout
 
 
-@pytest.mark.parametrize("backend,steps", [("sqp", 240), ("sqp-float", 240), ("ipopt", 25)])
-def test_valgrind_memcheck_closed_loop_is_clean(built_lib, backend, steps):
+@pytest.mark.parametrize("backend,steps,mode", [("sqp", 240, "paper"), ("sqp-float", 240, "paper"),
+                                                ("ipopt", 25, "paper"), ("sqp", 120, "eco"), ("ipopt", 10, "eco")])
+def test_valgrind_memcheck_closed_loop_is_clean(built_lib, backend, steps, mode):
     import shutil
 
     assert shutil.which("valgrind"), "valgrind is not installed (run.sh installs it)"
     r = _run(["valgrind", "-q", "--tool=memcheck", "--leak-check=full",
               "--show-leak-kinds=definite,indirect,possible", "--errors-for-leak-kinds=definite,indirect,possible",
-              "--error-exitcode=3", _exe(built_lib, backend, "memcheck"), str(steps)])
+              "--error-exitcode=3", _exe(built_lib, backend, "memcheck"), str(steps), mode])
     assert r.returncode == 0, r.stdout + r.stderr
     assert f"{steps} steps" in r.stdout and "0 commands out of bounds" in r.stdout
     assert "==" not in r.stderr  # valgrind -q prints nothing when clean

@@ -16,6 +16,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "pcs_mpc.h"
 
@@ -32,6 +33,7 @@ int main(int argc, char **argv)
     pcs_output out;
     pcs_calibration calib;
     long n = argc > 1 ? atol(argv[1]) : 240L;
+    const int eco = argc > 2 && strcmp(argv[2], "eco") == 0; /* the economic mode (pcs-eco's calibration) */
     long k, bad = 0, fallbacks = 0;
     int i, rc;
 #ifdef PCS_NOALLOC_CHECK
@@ -49,7 +51,14 @@ int main(int argc, char **argv)
     }
     pcs_noalloc_calls = 0;
 #endif
-    rc = pcs_init(&ws, NULL);
+    pcs_default_calibration(&calib);
+    if (eco) {
+        calib.economic = 1.0;
+        calib.alpha_W_kW2 = 10.0;
+        calib.rho_SET_W_K2 = 1e5;
+        calib.rho_dT_W = calib.rho_dW_W = 300.0;
+    }
+    rc = pcs_init(&ws, &calib);
     if (rc != PCS_STATUS_OK) {
         printf("pcs_init: %s\n", pcs_status_message(rc));
         return 2;
@@ -64,6 +73,21 @@ int main(int argc, char **argv)
     meas.T_amb_C = 35.0;
     meas.COP = 2.0;
     pcs_neutral_inputs(&meas, &preview);
+    if (eco) { /* a warm cabin above its comfort ceiling: the penalty and the line search are active */
+        meas.T_int_C = 40.0;
+        meas.q_cab_K = 0.08;
+        meas.q_int_K = 0.02;
+        meas.w_cab_kgkg = 0.010;
+        meas.m_src_kgps = 1e-4;
+        meas.SET_C = 33.0;
+        meas.s_Tcab = 0.3;
+        meas.s_Tint = 0.4;
+        meas.s_w_K_gkg = 0.3;
+        for (i = 0; i < PCS_NPREV; ++i) {
+            preview.speed_preview_kmh[i] = 10.0 * (double)i;
+            preview.SET_max_C[i] = 32.8;
+        }
+    }
     for (k = 0; k < n; ++k) {
         pcs_measurement m = meas;
         for (i = 0; i < PCS_NPREV; ++i) {
@@ -96,8 +120,8 @@ int main(int argc, char **argv)
     calls = pcs_noalloc_calls;
 #endif
     pcs_free(&ws);
-    printf("memcheck: backend %s, %ld steps (%ld fallbacks), %ld commands out of bounds", pcs_backend_name(), n,
-           fallbacks, bad);
+    printf("memcheck: backend %s%s, %ld steps (%ld fallbacks), %ld commands out of bounds", pcs_backend_name(),
+           eco ? " (economic mode)" : "", n, fallbacks, bad);
 #ifdef PCS_NOALLOC_CHECK
     printf(", %ld heap calls between pcs_init and the end of the loop\n", calls);
     return bad == 0 && calls == 0 ? 0 : 1;
