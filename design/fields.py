@@ -56,7 +56,7 @@ ROLES = (CALIBRATION, MEASUREMENT, STATE, PREVIEW, OUTPUT)
 #: Symbolic lengths: C macro and its value for a horizon N.
 SIZES = {"NGAMMA": ("PCS_NGAMMA", lambda N: 7), "NP": ("PCS_NP", lambda N: N),
          "NPREV": ("PCS_NPREV", lambda N: N + 1), "NCABIN": ("PCS_NCABIN", lambda N: 4),
-         "NMOIST": ("PCS_NMOIST", lambda N: 3), "NPOWA": ("PCS_NPOWA", lambda N: 5),
+         "NMOIST": ("PCS_NMOIST", lambda N: 3), "NPOWA": ("PCS_NPOWA", lambda N: 6),
          "NPOWD": ("PCS_NPOWD", lambda N: 4)}
 
 #: Most SQP iterations a calibration may ask for (PCS_SQP_MAX_ITER).
@@ -214,8 +214,8 @@ FIELDS = (
     _cal("moisture", "(kg/s)^-a, -, kg", (0.925073, -0.402385, 4.511816),
          "moisture balance: k_eps, a_eps of the coil effectiveness, M_kg the cabin's store (design/moisture.py)",
          length="NMOIST", abs_max=1e3),
-    _cal("power_a", "-, 1/K, 1/K, -, -", (0.080485, -0.022183, 0.012465, 0.065841, -0.086059),
-         "inverse-COP map a0..a4 of the compressor (design/power.py; speed in 100 km/h)", length="NPOWA",
+    _cal("power_a", "-, 1/K, 1/K, -, -, 1/kW", (-0.129907, -0.012895, 0.011312, -0.002201, -0.037666, 0.082418),
+         "inverse-COP map a0..a5 of the compressor (design/power.py; speed in 100 km/h, load in kW)", length="NPOWA",
          abs_max=100.0),
     _cal("power_d", "W^(1/3), W^(1/3)/kW, W^(1/3)/K, W^(1/3)", (-2.263564, 0.950906, 0.156030, -0.873063),
          "front-end fan map d0..d3 (design/power.py)", length="NPOWD", abs_max=100.0),

@@ -3,12 +3,12 @@
 Three loads, each a static map of what the controller knows at a step
 (3-s means):
 
-    P_comp = Q_coil * (a0 + a1*T_evap + a2*T_amb + a3*v + a4*v**2)      [W]
+    P_comp = Q_coil * (a0 + a1*T_evap + a2*T_amb + a3*v + a4*v**2 + a5*Q_coil)   [W]
     Q_coil = DACP + Q_latent + P_bl                                       [W]
     P_EDF  = smax(d_min, d0 + d1*Q_coil + d2*T_amb + d3*v) ** 3           [W]
     P_bl   = k_bl * W_bl**3                                               [W]
 
-with ``v`` the vehicle speed in units of 100 km/h, ``Q_coil`` in kW inside
+with ``v`` the vehicle speed in units of 100 km/h, ``Q_coil`` in kW inside the a5 term and
 the EDF map, and ``smax`` a smooth maximum (so the same expressions are
 differentiable CasADi graphs). The coil load is what the cabin receives
 (DACP, measured after the blower), the condensate's latent heat and the
@@ -51,7 +51,8 @@ class PowerModel:
     Attributes
     ----------
     a : tuple of float
-        Inverse-COP coefficients ``a0`` [-], ``a1`` [1/K], ``a2`` [1/K], ``a3``, ``a4`` [per (100 km/h)^k].
+        Inverse-COP coefficients ``a0`` [-], ``a1`` [1/K], ``a2`` [1/K], ``a3``, ``a4`` [per (100 km/h)^k],
+        ``a5`` [1/kW] (the COP falls with the load: a higher pressure ratio).
     d : tuple of float
         EDF cube-root-power map ``d0`` [W^(1/3)], ``d1`` [W^(1/3)/kW], ``d2`` [W^(1/3)/K],
         ``d3`` [W^(1/3) per 100 km/h].
@@ -73,9 +74,9 @@ class PowerModel:
     def P_comp_W(self, DACP_W, Q_latent_W, T_evap_C, T_amb_C, speed_kmh, W_bl_kgps):
         """Compressor electric power, W (loads in W, temperatures in degC, speed in km/h, flow in kg/s)."""
         v = speed_kmh / 100.0
-        a0, a1, a2, a3, a4 = self.a
-        return self.Q_coil_W(DACP_W, Q_latent_W, W_bl_kgps) * (a0 + a1 * T_evap_C + a2 * T_amb_C + a3 * v
-                                                                + a4 * v * v)
+        a0, a1, a2, a3, a4, a5 = self.a
+        q = self.Q_coil_W(DACP_W, Q_latent_W, W_bl_kgps)
+        return q * (a0 + a1 * T_evap_C + a2 * T_amb_C + a3 * v + a4 * v * v + a5 * q / 1000.0)
 
     def P_EDF_W(self, DACP_W, Q_latent_W, T_amb_C, speed_kmh, W_bl_kgps):
         """Front-end (condenser) fan power, W."""
@@ -110,4 +111,4 @@ def load_power(path=None):
     """
     p = Path(path) if path is not None else POWER_PRESET
     data = read_model_file(p, "pcs identify --power --write-preset")
-    return PowerModel(**number_fields(data, p, {"a": 5, "d": 4, "d_min": None, "k_bl": None}))
+    return PowerModel(**number_fields(data, p, {"a": 6, "d": 4, "d_min": None, "k_bl": None}))

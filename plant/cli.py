@@ -167,6 +167,15 @@ def _identify_power(args):
     from pcs.plant.identify import identify_power, power_predictions, write_power_preset
 
     out, r = _identify_model(args, "power", identify_power, write_power_preset, POWER_PRESET)
+    import sys
+
+    from pcs.plant.identify import power_steady_points, steady_compressor_rms
+
+    print("pcs identify --power: steady-state check of the compressor map's structure (192 points) ...",
+          file=sys.stderr, flush=True)
+    steady = steady_compressor_rms(power_steady_points(), r["model"].k_bl)
+    _dump(out / "steady.json", steady)
+    print(json.dumps({"steady_compressor_rms_W": steady}))
     plt = _plt()
     fig, ax = plt.subplots(1, 3, figsize=(12, 4))
     g, preds = power_predictions(r["model"], r["valid_samples"])

@@ -34,6 +34,7 @@ from pcs.plant.run import run_cycle
 
 __all__ = ["Multisine", "CabinHeater", "excite", "samples", "fit", "metrics", "identify", "write_preset",
            "TS_S", "IDENT_SOAK", "power_samples", "fit_power", "power_predictions", "power_r2", "identify_power", "write_power_preset",
+           "power_steady_points", "steady_compressor_rms",
            "POWER_RUNS_IDENT", "POWER_RUNS_VALID", "cabin_samples", "fit_cabin", "cabin_validation", "identify_cabin",
            "write_cabin_preset", "CABIN_RUNS_IDENT", "CABIN_RUNS_VALID"]
 
@@ -465,7 +466,7 @@ def fit_power(s):
     on = s["P_comp_W"] > 100.0
     q = s["DACP_W"][on] + s["Q_latent_W"][on] + k_bl * W3[on]
     v = s["speed_kmh"][on] / 100.0
-    X = np.column_stack([q, q * s["T_evap_C"][on], q * s["T_amb_C"][on], q * v, q * v * v])
+    X = np.column_stack([q, q * s["T_evap_C"][on], q * s["T_amb_C"][on], q * v, q * v * v, q * q / 1000.0])
     a = np.linalg.lstsq(X, s["P_comp_W"][on], rcond=None)[0]
     r = np.cbrt(s["P_EDF_W"][on])
     Xd = np.column_stack([np.ones(on.sum()), q / 1000.0, s["T_amb_C"][on], v])
@@ -540,6 +541,64 @@ def identify_power(params=DEFAULT_PARAMS, runs_ident=POWER_RUNS_IDENT, runs_vali
             "settings": {"runs_ident": [list(r) for r in runs_ident], "runs_valid": [list(r) for r in runs_valid],
                          "duration_s": duration_s, "solar_Wm2": 850.0, "window_s": 3.0, "skip_s": 60.0,
                          "excitation": "multisine T_evap,targ 6.5 +/- 4 degC, W_bl 0.10 +/- 0.05 kg/s"}}
+
+
+def power_steady_points(params=DEFAULT_PARAMS, hold_s=90.0, average_s=30.0):
+    """Steady-state test points of the plant's loads: each coil target (3, 5, 7, 9 degC) x blower flow (0.06 ..
+    0.15 kg/s) held ``hold_s`` and averaged over its last ``average_s``, at 0, 40 and 90 km/h and 25, 30, 35 and
+    43 degC, the cabin held near a climate's comfort by a heater (192 points, about 10 s).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        The keys of :func:`power_samples`, one value per point.
+    """
+    import itertools
+
+    pts = list(itertools.product((3.0, 5.0, 7.0, 9.0), (0.06, 0.09, 0.12, 0.15)))
+    keys = ("P_comp_W", "P_EDF_W", "P_blower_W", "DACP_W", "Q_latent_W", "T_evap_C", "T_amb_C", "speed_kmh",
+            "W_bl_kgps")
+    out = {k: [] for k in keys}
+    n_hold, n_avg = int(round(hold_s / params.dt_s)), int(round(average_s / params.dt_s))
+
+    class _Schedule:
+        def __init__(self, order):
+            self.order = order
+
+        def step(self, m, pv):
+            T, W = self.order[min(int(m.t_s // hold_s), len(self.order) - 1)]
+            return PlantCommand(T, W)
+
+    for v in (0.0, 40.0, 90.0):
+        for T_amb, rh, T_cab in ((25.0, 0.5, 25.0), (30.0, 0.7, 27.0), (35.0, 0.4, 29.0), (43.0, 0.2, 31.0)):
+            order = [pts[j] for j in np.random.default_rng(int(v + T_amb)).permutation(len(pts))]
+            heater = CabinHeater(T_set_C=T_cab, swing_K=0.0, dt_s=params.dt_s)
+            soak = SoakState(T_cab_C=T_cab, T_int_C=T_cab + 3.0, T_evap_C=8.0, T_cond_C=T_amb + 10.0, RH_cab=0.4)
+            dur = hold_s * len(order)
+            ts = run_cycle(_Schedule(order), constant_cycle(v, dur), params=params, soak=soak,
+                           conditions={"T_amb_C": T_amb, "RH_amb": rh, "solar_Wm2": 850.0}, aux_heater=heater,
+                           duration_s=dur)["ts"]
+            for j in range(len(order)):
+                a, b = (j + 1) * n_hold - n_avg, (j + 1) * n_hold
+                for k in keys:
+                    out[k].append(float(np.mean(ts[k][a:b])))
+    return {k: np.asarray(x) for k, x in out.items()}
+
+
+def steady_compressor_rms(s, k_bl):
+    """RMS error of the compressor map's least-squares fit on steady points ``s``, without and with the load
+    term a5 (the model's structure before and after it), W: ``{"without_load_term": ..., "with_load_term": ...}``."""
+    on = s["P_comp_W"] > 100.0
+    q = s["DACP_W"][on] + s["Q_latent_W"][on] + k_bl * s["W_bl_kgps"][on] ** 3
+    v = s["speed_kmh"][on] / 100.0
+    cols = [q, q * s["T_evap_C"][on], q * s["T_amb_C"][on], q * v, q * v * v]
+    out = {}
+    for label, X in (("without_load_term", np.column_stack(cols)),
+                     ("with_load_term", np.column_stack(cols + [q * q / 1000.0]))):
+        c = np.linalg.lstsq(X, s["P_comp_W"][on], rcond=None)[0]
+        out[label] = float(np.sqrt(np.mean((s["P_comp_W"][on] - X @ c) ** 2)))
+    out["n_points"] = int(on.sum())
+    return out
 
 
 def _write_identified(result, path, source):

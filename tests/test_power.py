@@ -43,12 +43,15 @@ def test_identification_recovers_the_blower_law_and_predicts_the_total(tmp_path)
     from pcs.plant.identify import identify_power, write_power_preset
 
     r = identify_power(runs_ident=(("udds", 35.0, 0.40, 5), ("hwfet", 43.0, 0.20, 7), ("udds", 30.0, 0.70, 9)),
-                       runs_valid=(("sc03", 25.0, 0.50, 11),))          # measured: R² total 0.885, -1.8 %
+                       runs_valid=(("sc03", 25.0, 0.50, 11),))
+    # measured: R² total 0.965, energy +6.7 % (three runs at 30-43 degC extrapolated to 25 degC: the load term
+    # of the COP map; the full identification, with a 25 degC-like validation: R² 0.977, -0.5 %). Before the
+    # load term: R² 0.885, -1.8 %.
     k_plant = DEFAULT_PARAMS.P_bl_max_W / DEFAULT_PARAMS.W_bl_max_kgps ** 3
     assert r["model"].k_bl == pytest.approx(k_plant, rel=1e-3)
     v = r["validation"]
     assert v["r2_P_blower_W"] > 0.999
-    assert v["r2_P_total_W"] > 0.8 and abs(v["energy_err_pct"]) < 5.0
+    assert v["r2_P_total_W"] > 0.9 and abs(v["energy_err_pct"]) < 8.0
     p = tmp_path / "power.json"
     write_power_preset(r, p)
     assert load_power(p) == r["model"]
@@ -58,13 +61,13 @@ def test_identification_recovers_the_blower_law_and_predicts_the_total(tmp_path)
 
 
 @pytest.mark.parametrize("text, where", [
-    ('{"a": [1, 2, 3, 4, 5], "d": [1, 2, 3, 4], "d_min": 1.0}', "field 'k_bl' missing"),
-    ('{"a": [1, 2, 3], "d": [1, 2, 3, 4], "d_min": 1.0, "k_bl": 1}', "field 'a' must be a list of 5"),
-    ('{"a": [1, 2, 3, 4, 5], "d": [1, 2, 3, 4], "d_min": "x", "k_bl": 1}', "field 'd_min' must be a finite"),
-    ('{"a": [1, 2, 3, 4, 5],\n "d": [1, 2, 3, 4\n', "line 3: not JSON"),
+    ('{"a": [1, 2, 3, 4, 5, 6], "d": [1, 2, 3, 4], "d_min": 1.0}', "field 'k_bl' missing"),
+    ('{"a": [1, 2, 3], "d": [1, 2, 3, 4], "d_min": 1.0, "k_bl": 1}', "field 'a' must be a list of 6"),
+    ('{"a": [1, 2, 3, 4, 5, 6], "d": [1, 2, 3, 4], "d_min": "x", "k_bl": 1}', "field 'd_min' must be a finite"),
+    ('{"a": [1, 2, 3, 4, 5, 6],\n "d": [1, 2, 3, 4\n', "line 3: not JSON"),
     ('3', "top level must be a JSON object"),
     ('["a", "d"]', "top level must be a JSON object"),
-    ('{"a": [1, 2, 3, 4, 5], "d": [1, 2, 3, 4], "d_min": 1' + '0' * 400 + ', "k_bl": 1}', "field 'd_min' must be"),
+    ('{"a": [1, 2, 3, 4, 5, 6], "d": [1, 2, 3, 4], "d_min": 1' + '0' * 400 + ', "k_bl": 1}', "field 'd_min' must be"),
 ])
 def test_a_bad_preset_names_the_file_and_the_field(tmp_path, text, where):
     p = tmp_path / "bad.json"

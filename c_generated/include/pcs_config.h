@@ -21,7 +21,7 @@ extern "C" {
 #define PCS_NGAMMA 7 /* model parameters gamma1..gamma7 */
 #define PCS_NCABIN 4 /* cabin model coefficients (economic mode) */
 #define PCS_NMOIST 3 /* moisture balance coefficients (economic mode) */
-#define PCS_NPOWA 5 /* inverse-COP map coefficients (economic mode) */
+#define PCS_NPOWA 6 /* inverse-COP map coefficients (economic mode) */
 #define PCS_NPOWD 4 /* front-end fan map coefficients (economic mode) */
 #define PCS_NCALIB 23 /* calibration fields */
 #define PCS_NSTATUS 9 /* status codes */
@@ -105,7 +105,7 @@ typedef struct pcs_calibration {
     double economic; /* 1: economic cost (identified electric power) with the cabin predicted and the comfort ceiling; 0: the paper's cost */
     double cabin[PCS_NCABIN]; /* cabin model per control step: c_amb, c_int (air node), c_hvac (K per kW of DACP), i_cab (interior mass) (design/cabin.py) [-, -, K/kW, -] */
     double moisture[PCS_NMOIST]; /* moisture balance: k_eps, a_eps of the coil effectiveness, M_kg the cabin's store (design/moisture.py) [(kg/s)^-a, -, kg] */
-    double power_a[PCS_NPOWA]; /* inverse-COP map a0..a4 of the compressor (design/power.py; speed in 100 km/h) [-, 1/K, 1/K, -, -] */
+    double power_a[PCS_NPOWA]; /* inverse-COP map a0..a5 of the compressor (design/power.py; speed in 100 km/h, load in kW) [-, 1/K, 1/K, -, -, 1/kW] */
     double power_d[PCS_NPOWD]; /* front-end fan map d0..d3 (design/power.py) [W^(1/3), W^(1/3)/kW, W^(1/3)/K, W^(1/3)] */
     double P_EDF_min_cbrt; /* cube root of the front-end fan's least power [W^(1/3)] */
     double k_bl_W_kgps3; /* blower power law P_bl = k_bl W_bl^3 [W/(kg/s)^3] */
@@ -165,7 +165,7 @@ typedef struct pcs_output {
 } pcs_output;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "ea36984743beb898c3d9bf568692c269383ce0b2c6d45a0556b5445cb42e2690" /* SHA-256 of the problem description */
+#define PCS_DIGEST "6b715a7fb5091a9a2ecd064f84e01e742dc98147ebb7c03bf438f58c32d348ee" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */

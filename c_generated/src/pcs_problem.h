@@ -14,7 +14,7 @@ extern "C" {
 
 /* PCS_CDEF_BEGIN (pcs.eval.qp_compare reads the sizes) */
 #define PCS_NG 30 /* constraints: W_bl(1..N), T_evap(1..N), T_evap(i)-Tbar(i) */
-#define PCS_NPARAM 108 /* length of the NLP parameter vector */
+#define PCS_NPARAM 109 /* length of the NLP parameter vector */
 #define PCS_NNZ_JAC 275 /* nonzeros of the constraint Jacobian */
 #define PCS_NNZ_HESS 210 /* nonzeros of tril(Hessian of the Lagrangian) */
 #define PCS_QP_N 21 /* QP variables: scaled input steps + one slack */
@@ -67,11 +67,11 @@ extern "C" {
 #define PCS_P_ECONOMIC 88 /* parameter offset of economic (1) */
 #define PCS_P_CABIN 89 /* parameter offset of cabin (4) */
 #define PCS_P_MOISTURE 93 /* parameter offset of moisture (3) */
-#define PCS_P_POWER_A 96 /* parameter offset of power_a (5) */
-#define PCS_P_POWER_D 101 /* parameter offset of power_d (4) */
-#define PCS_P_P_EDF_MIN_CBRT 105 /* parameter offset of P_EDF_min_cbrt (1) */
-#define PCS_P_K_BL_W_KGPS3 106 /* parameter offset of k_bl_W_kgps3 (1) */
-#define PCS_P_RHO_SET_W_K2 107 /* parameter offset of rho_SET_W_K2 (1) */
+#define PCS_P_POWER_A 96 /* parameter offset of power_a (6) */
+#define PCS_P_POWER_D 102 /* parameter offset of power_d (4) */
+#define PCS_P_P_EDF_MIN_CBRT 106 /* parameter offset of P_EDF_min_cbrt (1) */
+#define PCS_P_K_BL_W_KGPS3 107 /* parameter offset of k_bl_W_kgps3 (1) */
+#define PCS_P_RHO_SET_W_K2 108 /* parameter offset of rho_SET_W_K2 (1) */
 /* PCS_CDEF_END */
 
 #ifdef __cplusplus
