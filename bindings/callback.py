@@ -18,6 +18,7 @@ import importlib.util
 import os
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -139,6 +140,10 @@ def load_module(lib_dir=None):
     return mod
 
 
+#: One lock for every callback controller's solve in the process (see :meth:`CallbackSolver.solve`).
+_SOLVE_LOCK = threading.Lock()
+
+
 class CallbackSolver:
     """The optimiser the C calls back: CasADi ``nlpsol('ipopt')`` on the packed problem.
 
@@ -161,11 +166,16 @@ class CallbackSolver:
         return np.frombuffer(self.ffi.buffer(ptr, 8 * n), dtype=np.float64).copy()
 
     def solve(self, p, lbv, ubv, lbg, ubg, v, iterations, cost):
-        """``pcs_solve_fn``: solve from the warm start in ``v``; write the solution back."""
+        """``pcs_solve_fn``: solve from the warm start in ``v``; write the solution back.
+
+        Solves of all callback controllers are serialised by one process-wide lock (:data:`_SOLVE_LOCK`):
+        CasADi's Ipopt and its MUMPS keep global state, so two in two threads would corrupt it.
+        """
         n_param, n_v, n_g = self.n
         try:
             bounds = (self._array(lbv, n_v), self._array(ubv, n_v), self._array(lbg, n_g), self._array(ubg, n_g))
-            x, status, it, f = self.reference.solve_packed(self._array(p, n_param), self._array(v, n_v), bounds)
+            with _SOLVE_LOCK:
+                x, status, it, f = self.reference.solve_packed(self._array(p, n_param), self._array(v, n_v), bounds)
         except BaseException as exc:  # nothing may cross into C: a failed solve; Controller.step re-raises
             self.last_error = exc      # interrupts and names any other error in the step's message
             return _SOLVER_FAILED

@@ -46,6 +46,7 @@ class ReferenceSolver:
                 "max_iter": problem.ipopt_max_iter,
                 "print_level": 0,
                 "sb": "yes",
+                "option_file_name": "",  # no ambient configuration: an ipopt.opt in the cwd is not read
             },
         }
         eco = float(self.calib.get("economic", 0.0)) != 0.0  # the variant the C would pick

@@ -319,3 +319,64 @@ def test_folders_in_the_projects_own_out_folder_stay_replaceable():
     check_target(project_root() / "out" / "simulate-sc03")        # earlier versions' outputs carry no marker
     with pytest.raises(Exception, match="pcs did not write"):
         check_target(project_root() / "docs")
+
+
+def test_no_ambient_configuration_and_nothing_on_stdout(tmp_path, built_lib):
+    """An ipopt.opt in the working directory (max_iter 0, print_level 5) reconfigures neither Ipopt backend,
+    and no backend writes to stdout (issue 14, item 3)."""
+    import subprocess
+    import sys
+
+    (tmp_path / "ipopt.opt").write_text("max_iter 0\nprint_level 5\n")
+    code = (
+        "import sys\n"
+        "from pcs.bindings import Controller\n"
+        "M = {'T_evap_C': 5.0, 'W_bl_kgps': 0.1, 'T_cab_C': 30.0, 'T_amb_C': 35.0, 'COP': 2.0}\n"
+        "P = {'P_targ_W': [2000.0] * 11, 'beta': [1.0] * 11, 'T_evap_max_C': [10.0] * 11}\n"
+        "out = []\n"
+        "for b in ('ipopt', 'casadi', 'sqp', 'sqp-float'):\n"
+        "    r = Controller(b).step(M, P)\n"
+        "    out.append(f'{b}={r.status},{r.iterations}')\n"
+        "sys.stderr.write(' '.join(out) + '\\n')\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout == ""                                   # nothing on stdout, from C or Python
+    got = dict(x.split("=") for x in r.stderr.split()[-4:])
+    for b in ("ipopt", "casadi"):
+        status, iterations = (int(x) for x in got[b].split(","))
+        assert status == STATUS_BY_NAME["OK"] and iterations > 0, got  # max_iter 0 would give MAX_ITER
+
+
+@pytest.mark.parametrize("backend", ["sqp", "sqp-float", "ipopt", "casadi"])
+def test_two_workspaces_in_two_threads(built_lib, backend):
+    """Two controllers of one backend stepped concurrently from two threads (cffi releases the GIL) give the
+    sequential run's commands; before the Ipopt lock, ipopt died 3/3 with MUMPS' "Attempt to DEALLOCATE
+    unallocated 'load_flops'" (issue 14, item 2).  In a subprocess: a crash must not take pytest down."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, threading\n"
+        "from pcs.bindings import Controller\n"
+        "M = {'T_evap_C': 5.0, 'W_bl_kgps': 0.1, 'T_cab_C': 30.0, 'T_amb_C': 35.0, 'COP': 2.0}\n"
+        "def prev(k):\n"
+        "    return {'P_targ_W': [2000.0 + 300.0 * ((k + i) // 10 % 2) for i in range(11)], 'beta': [1.0] * 11,\n"
+        "            'T_evap_max_C': [10.0] * 11}\n"
+        "def run(out):\n"
+        "    c = Controller(sys.argv[1])\n"
+        "    for k in range(30):\n"
+        "        r = c.step(M, prev(k))\n"
+        "        out.append((r.status, r.dW_bl_kgps, r.T_evap_targ_C))\n"
+        "seq = []\n"
+        "run(seq)\n"
+        "outs = [[], []]\n"
+        "th = [threading.Thread(target=run, args=(o,)) for o in outs]\n"
+        "[t.start() for t in th]\n"
+        "[t.join() for t in th]\n"
+        "assert outs[0] == seq and outs[1] == seq, (outs, seq)\n"
+        "assert all(s[0] <= 1 for s in seq), seq\n"
+        "sys.stderr.write('threads: ok\\n')\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code, backend], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and "threads: ok" in r.stderr, r.stderr[-3000:]

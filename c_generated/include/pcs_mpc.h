@@ -20,6 +20,14 @@
  * the sqp backend never allocates.  Zero-initialise it (static storage or
  * memset) before the first call; then pcs_init.
  *
+ * Threads: one workspace is used by one thread at a time.  Different
+ * workspaces may be used concurrently from different threads with every
+ * backend: sqp and sqp-float share nothing, their steps run in parallel; the
+ * ipopt backend (Debian's Ipopt and MUMPS keep global state) holds one
+ * process-wide lock around every Ipopt call (pcs_init, pcs_step's solve,
+ * pcs_free), so its solves run one at a time.  The Python callback backend
+ * holds a process-wide lock around its solve likewise.
+ *
  * Contract of pcs_step, whatever it is fed (NaN, +-Inf, huge or denormal
  * values, out-of-range measurements or previews, NULL pointers, calls before
  * pcs_init or after a rejected pcs_init):

@@ -9,8 +9,16 @@
  * bound), so no problem is re-created on the step path.  Ipopt itself
  * allocates internally: this backend is the desktop/reference route; the
  * allocation-free ECU route is the SQP backend.
+ *
+ * Threads: Debian's Ipopt links MUMPS, which keeps global state (two solves in
+ * two threads crash it: "Attempt to DEALLOCATE unallocated 'load_flops'").  So
+ * every Ipopt call of this backend (create, solve, free) holds one process-wide
+ * lock: workspaces in several threads are safe and their solves run one at a
+ * time (pcs_mpc.h says so).  This lock is the backend's only state outside the
+ * caller's workspace.
  */
 #include <math.h>
+#include <pthread.h>
 #include <stddef.h>
 
 #include "pcs_internal.h"
@@ -22,6 +30,8 @@
 #endif
 
 const char pcs_backend_id[] = "ipopt";
+
+static pthread_mutex_t pcs_ipopt_lock = PTHREAD_MUTEX_INITIALIZER;
 
 static pcs_ws *as_ws(UserDataPtr user_data)
 {
@@ -138,12 +148,18 @@ static pcs_ipbool intermediate(pcs_ipindex alg_mod, pcs_ipindex iter_count, pcs_
 
 int pcs_backend_init(pcs_ws *ws)
 {
-    IpoptProblem prob = CreateIpoptProblem(PCS_NV, ws->lbv, ws->ubv, PCS_NG, ws->lbg, ws->ubg, PCS_NNZ_JAC,
-                                           PCS_NNZ_HESS, 0, eval_f, eval_g, eval_grad_f, eval_jac_g, eval_h);
+    IpoptProblem prob;
+    (void)pthread_mutex_lock(&pcs_ipopt_lock);
+    prob = CreateIpoptProblem(PCS_NV, ws->lbv, ws->ubv, PCS_NG, ws->lbg, ws->ubg, PCS_NNZ_JAC, PCS_NNZ_HESS, 0,
+                              eval_f, eval_g, eval_grad_f, eval_jac_g, eval_h);
     if (prob == NULL) {
+        (void)pthread_mutex_unlock(&pcs_ipopt_lock);
         return -1;
     }
     ws->solver = prob;
+    /* No ambient configuration: an ipopt.opt in the working directory is not read (an empty
+       option_file_name), and nothing is printed. */
+    AddIpoptStrOption(prob, PCS_IPOPT_OPTION_NAME("option_file_name"), PCS_IPOPT_OPTION_NAME(""));
     AddIpoptIntOption(prob, PCS_IPOPT_OPTION_NAME("print_level"), 0);
     AddIpoptStrOption(prob, PCS_IPOPT_OPTION_NAME("sb"), PCS_IPOPT_OPTION_NAME("yes"));
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("tol"), pcs_ipopt_tol);
@@ -151,6 +167,7 @@ int pcs_backend_init(pcs_ws *ws)
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("nlp_lower_bound_inf"), -PCS_INF);
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("nlp_upper_bound_inf"), PCS_INF);
     SetIntermediateCallback(prob, intermediate);
+    (void)pthread_mutex_unlock(&pcs_ipopt_lock);
     return 0;
 }
 
@@ -162,7 +179,9 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
         return PCS_STATUS_SOLVER_FAILED;
     }
     ws->solver_iter = 0;
+    (void)pthread_mutex_lock(&pcs_ipopt_lock);
     rc = IpoptSolve((IpoptProblem)ws->solver, v, ws->g, &obj, ws->lam_g, ws->z_l, ws->z_u, ws);
+    (void)pthread_mutex_unlock(&pcs_ipopt_lock);
     *iterations = ws->solver_iter;
     *cost = obj;
     switch (rc) {
@@ -186,7 +205,9 @@ void pcs_backend_forget(pcs_ws *ws)
 void pcs_backend_free(pcs_ws *ws)
 {
     if (ws->solver != NULL) {
+        (void)pthread_mutex_lock(&pcs_ipopt_lock);
         FreeIpoptProblem((IpoptProblem)ws->solver);
+        (void)pthread_mutex_unlock(&pcs_ipopt_lock);
         ws->solver = NULL;
     }
 }
