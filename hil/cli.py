@@ -133,8 +133,8 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
     if faults:
         from pcs.hil.loop import run_faults
 
-        pcs_names = [c for c in result["controllers"] if c != "benchmark"] or ["pcs-const"]
-        name = pcs_names[0]
+        # the campaign's controller: the first of the paper's PCS controllers run (run_faults takes those)
+        name = next((c for c in result["controllers"] if c in ("pcs-const", "pcs-speed")), "pcs-const")
         campaign = run_faults(cycle, faults, config, name, result["p_targ_3s_W"],
                               reference=result["runs"].get(name), progress=progress)
         summary["faults"] = {"controller": name, "outcomes": campaign["outcomes"]}
@@ -200,9 +200,10 @@ def cmd_simulate(args):
     config = HilConfig(backend=args.backend, gamma_preset=args.preset, beta_map=beta, degradation=deg,
                        duration_s=args.duration, bias_gain=args.bias_gain, conditions=cond, params=params,
                        humidity=humidity)
-    from pcs.hil.faults import parse_faults
+    from pcs.hil.faults import check_faults, parse_faults
 
     faults = parse_faults(args.faults)
+    check_faults(faults, args.duration or cycle.duration_s)
     out = Path(args.out or f"out/simulate-{cycle.name}")
     progress = None if args.quiet else _Progress()
     summary = simulate(cycle, controllers, config, out, progress=progress, faults=faults,
@@ -236,6 +237,9 @@ def cmd_simulate(args):
 
 def register(sub):
     """Add ``simulate`` to the ``pcs`` parser's subparsers."""
+    from pcs.argtypes import integer, number
+    from pcs.plant.cycles import DURATION_MAX_S
+
     p = sub.add_parser("simulate", help="HIL validation (paper Sec. IV-B): PCS vs benchmark on the plant, Table I, Fig. 8-11")
     p.add_argument("--cycle", default="sc03", help="bundled cycle (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
     p.add_argument("--controllers", default="benchmark,pcs-const,pcs-speed",
@@ -244,16 +248,18 @@ def register(sub):
     p.add_argument("--backend", default="sqp", help="controller backend: sqp (default), sqp-float, ipopt, casadi")
     p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
     p.add_argument("--preset", default="plant", help="gamma preset of the controller model (default: plant)")
-    p.add_argument("--duration", type=float, default=None, help="simulated time, s (default: the cycle's)")
-    p.add_argument("--preview-noise", type=float, default=0.0,
+    p.add_argument("--duration", type=number(0.0, DURATION_MAX_S, lo_open=True), default=None,
+                   help="simulated time, s (default: the cycle's)")
+    p.add_argument("--preview-noise", type=number(0.0, 100.0), default=0.0,
                    help="degraded speed preview: std of Gaussian noise on future speeds, km/h (default 0: perfect)")
-    p.add_argument("--preview-horizon", type=int, default=None,
+    p.add_argument("--preview-horizon", type=integer(0, 100), default=None,
                    help="degraded speed preview: future control steps known (default: the full horizon N_p)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the preview noise")
-    p.add_argument("--beta-amplitude", type=float, default=None, help="β map amplitude a (default 0.05)")
-    p.add_argument("--beta-v-mid", type=float, default=None, help="β map mid speed v0, km/h (default 35)")
-    p.add_argument("--beta-v-scale", type=float, default=None, help="β map width s, km/h (default 15)")
-    p.add_argument("--bias-gain", type=float, default=0.5, help="DACP model-error filter gain (0 disables)")
+    p.add_argument("--seed", type=integer(0, 2**32 - 1), default=0, help="seed of the preview noise")
+    p.add_argument("--beta-amplitude", type=number(-1.0, 1.0), default=None, help="β map amplitude a (default 0.05)")
+    p.add_argument("--beta-v-mid", type=number(0.0, 250.0), default=None, help="β map mid speed v0, km/h (default 35)")
+    p.add_argument("--beta-v-scale", type=number(0.0, 250.0, lo_open=True), default=None, help="β map width s, km/h (default 15)")
+    p.add_argument("--bias-gain", type=number(0.0, 1.0), default=0.5,
+                   help="DACP model-error filter gain, 0..1 (0 disables)")
     p.add_argument("--faults", default=None, metavar="SPEC",
                    help="fault campaign: comma-separated KIND@T0[+DURATION][=VALUE] (kinds: tevap-stuck, tevap-nan, "
                         "tcab-nan, spikes, tcab-bias, solver-fail, preview-lost) or 'all'; see pcs.hil.faults")
@@ -261,19 +267,19 @@ def register(sub):
                    help="also report E_all at the benchmark's comfort: scale each PCS controller's cooling target "
                         "until its SET (default), PMV or cabin temperature over the last 300 s equals the "
                         "benchmark's (a few runs per controller)")
-    p.add_argument("--t-amb", type=float, default=None, help="ambient temperature, degC (default SC03's 35)")
-    p.add_argument("--rh-amb", type=float, default=None, help="ambient relative humidity, %% (default 40)")
-    p.add_argument("--solar", type=float, default=None, help="solar irradiance, W/m2 (default 850)")
-    p.add_argument("--occupants", type=int, default=None, help="occupants in the cabin, 1..5 (default 1, SC03's driver)")
-    p.add_argument("--rh-max", type=float, default=None, help="cabin humidity limit of the coil bound, %% (default 60)")
+    p.add_argument("--t-amb", type=number(-30.0, 55.0), default=None, help="ambient temperature, degC (default SC03's 35)")
+    p.add_argument("--rh-amb", type=number(0.0, 100.0), default=None, help="ambient relative humidity, %% (default 40)")
+    p.add_argument("--solar", type=number(0.0, 1400.0), default=None, help="solar irradiance, W/m2 (default 850)")
+    p.add_argument("--occupants", type=integer(1, 5), default=None, help="occupants in the cabin, 1..5 (default 1, SC03's driver)")
+    p.add_argument("--rh-max", type=number(10.0, 100.0), default=None, help="cabin humidity limit of the coil bound, %% (default 60)")
     p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
     p.set_defaults(func=cmd_simulate)
 
     q = sub.add_parser("eco-levers", help="where pcs-eco's saving comes from: each lever switched off, E_all at "
                                           "equal SET, per cycle (levers.json, levers.md, levers.png)")
     q.add_argument("--cycles", default="sc03,udds,hwfet", help="comma-separated bundled cycles (default all three)")
-    q.add_argument("--t-amb", type=float, default=35.0, help="ambient temperature, degC (default 35)")
-    q.add_argument("--rh-amb", type=float, default=40.0, help="ambient relative humidity, %% (default 40)")
+    q.add_argument("--t-amb", type=number(-30.0, 55.0), default=35.0, help="ambient temperature, degC (default 35)")
+    q.add_argument("--rh-amb", type=number(0.0, 100.0), default=40.0, help="ambient relative humidity, %% (default 40)")
     q.add_argument("--out", default="out/eco-levers", help="output folder (default out/eco-levers)")
     q.set_defaults(func=cmd_eco_levers)
 

@@ -41,7 +41,7 @@ from pcs.design import fields as F
 from pcs.design.status import FALLBACK_BY_NAME
 from pcs.errors import PcsError
 
-__all__ = ["Fault", "FaultInjector", "parse_faults", "fault_outcome", "FAULT_KINDS", "STANDARD_CAMPAIGN"]
+__all__ = ["Fault", "FaultInjector", "parse_faults", "fault_outcome", "FAULT_KINDS", "STANDARD_CAMPAIGN", "check_faults"]
 
 #: Fault kinds and the default VALUE of each (None: no value).
 FAULT_KINDS = {
@@ -105,6 +105,20 @@ def _num(text, what, item):
     return x
 
 
+def check_faults(faults, duration_s):
+    """Check parsed faults against the run before it starts: each must begin before the run's end.
+
+    Raises
+    ------
+    PcsError
+        Naming the fault and the limit.
+    """
+    for f in faults:
+        if f.t0_s >= duration_s:
+            raise PcsError(f"--faults: {f.kind}@{f.t0_s:g}: starts at or after the run's end ({duration_s:g} s); "
+                           "it would never fire")
+
+
 def parse_faults(spec):
     """Parse ``--faults SPEC`` into a list of :class:`Fault`.
 
@@ -142,8 +156,9 @@ def parse_faults(spec):
         val = _num(mt["val"], "VALUE", item) if mt["val"] is not None else default
         if kind in ("spikes", "solver-fail") and val <= 0:
             raise PcsError(f"--faults: item {item!r}: VALUE must be > 0, got {val:g}")
-        if kind == "solver-fail" and val != int(val):
-            raise PcsError(f"--faults: item {item!r}: VALUE (control steps) must be an integer, got {val:g}")
+        if kind == "solver-fail" and (val != int(val) or val > 10000):
+            raise PcsError(f"--faults: item {item!r}: VALUE (control steps) must be a whole number in 1..10000, "
+                           f"got {val:g}")
         out.append(Fault(kind, t0, dur, val))
     return out
 

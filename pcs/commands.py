@@ -5,6 +5,7 @@ import os
 import sys
 from pathlib import Path
 
+from pcs.argtypes import integer
 from pcs.bindings.controller import BACKENDS
 from pcs.design.problem import MpcProblem
 from pcs.outdir import atomic_dir
@@ -125,7 +126,7 @@ def register(sub):
 
     p = sub.add_parser("mpc-solve", help="solve a batch of MPC cases (JSON Lines) and print one JSON line each")
     common(p)
-    p.add_argument("--cases", required=True, help="JSONL file of cases")
+    p.add_argument("--cases", required=True, help="JSONL file of cases (- reads standard input)")
     p.set_defaults(func=cmd_mpc_solve)
 
     p = sub.add_parser("simple-loop", help="closed loop on the simplified model (paper Sec. IV-A, Fig. 7)")
@@ -135,8 +136,8 @@ def register(sub):
 
     p = sub.add_parser("bench", help="time every backend over one closed loop; writes bench.json")
     p.add_argument("--backends", help="comma-separated backends (default: all available)")
-    p.add_argument("--steps", type=int, default=240, help="control steps per loop (default 240)")
-    p.add_argument("--repeats", type=int, default=1, help="loops per backend (default 1)")
+    p.add_argument("--steps", type=integer(1, 100000), default=240, help="control steps per loop (default 240)")
+    p.add_argument("--repeats", type=integer(1, 100), default=1, help="loops per backend (default 1)")
     p.add_argument("--preset", default=preset, help="gamma preset")
     p.add_argument("--no-peer", action="store_true", help="skip the CasADi sqpmethod+qrqp peer baseline")
     p.add_argument("--instructions", action="store_true",

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pcs.argtypes import integer, number
 from pcs.errors import PcsError
 from pcs.paths import project_root, setup_caches
 
@@ -313,8 +314,8 @@ def register(sub):
     p = sub.add_parser("plant-run", help="benchmark ATC on a drive cycle (summary.json, timeseries.csv, figure)")
     p.add_argument("--cycle", default="sc03", help="bundled name (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
     p.add_argument("--out", default=None, help="output folder (default out/plant-run-CYCLE)")
-    p.add_argument("--t-set", type=float, default=23.0, help="cabin set point, degC")
-    p.add_argument("--every", type=int, default=1, help="write every n-th 0.1 s sample to the CSV")
+    p.add_argument("--t-set", type=number(15.0, 35.0), default=23.0, help="cabin set point, degC")
+    p.add_argument("--every", type=integer(1, 100000), default=1, help="write every n-th 0.1 s sample to the CSV")
     p.set_defaults(func=cmd_plant_run)
 
     p = sub.add_parser("speed-sensitivity", help="paper Fig. 3-4: energy at constant speeds 0..90 km/h")

@@ -7,6 +7,7 @@ file, the line and the field.
 
 import csv
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,7 +15,8 @@ import numpy as np
 
 from pcs.errors import InputFileError
 
-__all__ = ["Cycle", "load_cycle", "bundled_cycles", "constant_cycle", "CYCLE_DIR"]
+__all__ = ["Cycle", "load_cycle", "bundled_cycles", "constant_cycle", "CYCLE_DIR", "SPEED_MAX_KMH", "DT_MIN_S",
+           "DT_MAX_S", "DURATION_MAX_S"]
 
 #: Folder of the bundled cycles.
 CYCLE_DIR = Path(__file__).resolve().parent / "cycles"
@@ -67,6 +69,23 @@ def constant_cycle(speed_kmh, duration_s, name=None):
     return Cycle(name or f"const{speed_kmh:g}", t, np.full_like(t, float(speed_kmh)), "constant")
 
 
+#: Highest speed a cycle may hold, km/h.
+SPEED_MAX_KMH = 250.0
+#: Time step limits of a cycle file, s (the plant steps at 0.1 s; longer gaps are no drive cycle).
+DT_MIN_S = 0.1
+DT_MAX_S = 60.0
+#: Longest cycle, s (10 h).
+DURATION_MAX_S = 36000.0
+#: Largest cycle file, bytes (10 h at 0.1 s is about 6 MiB).
+FILE_MAX_BYTES = 64 * 2**20
+#: A number as a CSV writes one (no ``1_0``, ``nan``, ``inf``, hex).
+_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+
+
+def _cut(text, n=60):
+    return text if len(text) <= n else text[:n - 3] + "..."
+
+
 def load_cycle(name_or_path):
     """Load a bundled cycle by name, or a CSV ``time_s,speed_kmh`` by path.
 
@@ -82,9 +101,13 @@ def load_cycle(name_or_path):
     Raises
     ------
     InputFileError
-        Missing file, bad header, missing or non-numeric field, negative
-        speed, non-increasing time, or fewer than two rows; the message names
-        the file and the line.
+        Missing file, bad header, a line that is not UTF-8, a missing or
+        non-numeric field (numbers as written in a CSV: ``1_0`` or ``nan`` are
+        refused), a speed outside 0..:data:`SPEED_MAX_KMH`, a negative time, a
+        time step outside :data:`DT_MIN_S`..:data:`DT_MAX_S`, a cycle longer
+        than :data:`DURATION_MAX_S`, or fewer than two rows; the message names
+        the file and the line.  A UTF-8 byte-order mark is accepted; lines are
+        split on ``\\n`` only.
     """
     s = str(name_or_path)
     path = CYCLE_DIR / f"{s.lower()}.csv" if s.lower() in bundled_cycles() else Path(s)
@@ -92,39 +115,56 @@ def load_cycle(name_or_path):
         raise InputFileError(path, None, "drive cycle file not found (bundled: " + ", ".join(bundled_cycles()) + ")")
     times, speeds = [], []
     try:
-        fh = path.open(newline="", encoding="utf-8")
+        if path.stat().st_size > FILE_MAX_BYTES:
+            raise InputFileError(path, None, f"larger than {FILE_MAX_BYTES // 2**20} MiB: not a drive cycle")
+        raw = path.read_bytes()
     except OSError as exc:
         raise InputFileError(path, None, f"cannot open: {exc}") from exc
-    with fh:
-        reader = csv.reader(fh)
-        header = None
-        for lineno, row in enumerate(reader, start=1):
-            if not row or all(not c.strip() for c in row):
-                continue
-            if header is None:
-                header = [c.strip().lower() for c in row]
-                if header[:2] != ["time_s", "speed_kmh"]:
-                    raise InputFileError(path, lineno, f"header must be 'time_s,speed_kmh', got {','.join(row)!r}")
-                continue
-            if len(row) < 2 or not row[0].strip() or not row[1].strip():
-                missing = "time_s" if len(row) < 1 or not row[0].strip() else "speed_kmh"
-                raise InputFileError(path, lineno, f"field '{missing}' is missing")
-            vals = []
-            for field_name, text in (("time_s", row[0]), ("speed_kmh", row[1])):
-                try:
-                    x = float(text)
-                except ValueError:
-                    raise InputFileError(path, lineno, f"field '{field_name}' is not a number: {text.strip()!r}") from None
-                if not math.isfinite(x):
-                    raise InputFileError(path, lineno, f"field '{field_name}' is not finite: {text.strip()!r}")
-                vals.append(x)
-            t, v = vals
-            if v < 0.0:
-                raise InputFileError(path, lineno, f"field 'speed_kmh' is negative: {v:g}")
-            if times and t <= times[-1]:
-                raise InputFileError(path, lineno, f"field 'time_s' does not increase: {t:g} after {times[-1]:g}")
-            times.append(t)
-            speeds.append(v)
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    lines = []
+    for lineno, b in enumerate(raw.split(b"\n"), start=1):
+        try:
+            lines.append(b.decode("utf-8").rstrip("\r"))
+        except UnicodeDecodeError as exc:
+            raise InputFileError(path, lineno, f"not UTF-8 (byte {exc.start + 1} of the line)") from None
+    header = None
+    for lineno, text in enumerate(lines, start=1):
+        row = next(csv.reader([text])) if text else []
+        if not row or all(not c.strip() for c in row):
+            continue
+        if header is None:
+            header = [c.strip().lower() for c in row]
+            if header[:2] != ["time_s", "speed_kmh"]:
+                raise InputFileError(path, lineno, f"header must be 'time_s,speed_kmh', got {_cut(','.join(row))!r}")
+            continue
+        if len(row) < 2 or not row[0].strip() or not row[1].strip():
+            missing = "time_s" if len(row) < 1 or not row[0].strip() else "speed_kmh"
+            raise InputFileError(path, lineno, f"field '{missing}' is missing")
+        vals = []
+        for field_name, cell in (("time_s", row[0]), ("speed_kmh", row[1])):
+            cell = cell.strip()
+            if not _NUMBER.fullmatch(cell):
+                raise InputFileError(path, lineno, f"field '{field_name}' is not a number: {_cut(cell)!r}")
+            x = float(cell)
+            if not math.isfinite(x):
+                raise InputFileError(path, lineno, f"field '{field_name}' is not finite: {_cut(cell)!r}")
+            vals.append(x)
+        t, v = vals
+        if not 0.0 <= v <= SPEED_MAX_KMH:
+            raise InputFileError(path, lineno, f"field 'speed_kmh' = {v:g} is outside 0..{SPEED_MAX_KMH:g} km/h")
+        if t < 0.0:
+            raise InputFileError(path, lineno, f"field 'time_s' is negative: {t:g}")
+        if times and t <= times[-1]:
+            raise InputFileError(path, lineno, f"field 'time_s' does not increase: {t:g} after {times[-1]:g}")
+        if times and not DT_MIN_S - 1e-9 <= t - times[-1] <= DT_MAX_S:
+            raise InputFileError(path, lineno, f"field 'time_s': step {t - times[-1]:g} s after {times[-1]:g} s is "
+                                               f"outside {DT_MIN_S:g}..{DT_MAX_S:g} s")
+        if t > DURATION_MAX_S:
+            raise InputFileError(path, lineno, f"field 'time_s' = {t:g} s: cycles are limited to "
+                                               f"{DURATION_MAX_S:g} s ({DURATION_MAX_S / 3600:g} h)")
+        times.append(t)
+        speeds.append(v)
     if header is None:
         raise InputFileError(path, 1, "empty file (expected header 'time_s,speed_kmh')")
     if len(times) < 2:

@@ -50,3 +50,43 @@ def test_mpc_solve_keeps_going_after_a_bad_line(built_lib, tmp_path, capsys, bac
 def test_missing_cases_file(tmp_path, capsys):
     assert main(["mpc-solve", "--cases", str(tmp_path / "none.jsonl")]) == 2
     assert "none.jsonl: cannot read cases file" in capsys.readouterr().err
+
+
+def test_every_bad_line_is_one_located_error_and_the_rest_is_solved(built_lib, tmp_path, capsys):
+    """Issue 14, item 4: bad bytes, deep nesting, a gamma the rules reject, huge values, a BOM and line
+    separators other than \\n, each on its own line of one file; every good line is still solved."""
+    good = json.dumps(GOOD).encode()
+    cases = [  # (bytes of the line, None for a solved line or the error's words)
+        (b"\xef\xbb\xbf" + good, None),                                   # a BOM on line 1 is accepted
+        (json.dumps(dict(GOOD, gamma=[2000.0] * 7)).encode(), "magnitude <= 1000"),
+        (b"[" * 1000 + b"]" * 1000, "nested too deep"),
+        (good[:-1] + b', "x\xff": 1}', "not UTF-8"),
+        (json.dumps(dict(GOOD, COP="x" * 100000)).encode(), "field 'COP': expected a number"),
+        (good.replace(b'"T_cab_C": 30.0', b'"T_cab_C": 30.0, "note": "a\xe2\x80\xa8b"'), "unknown field 'note'"),
+        (good.replace(b", ", b",\x0c "), "not valid JSON"),              # a form feed: still one line
+        (good, None),
+        (json.dumps(dict(GOOD, T_cab_C=1e300)).encode(), None),           # solved: BAD_MEASUREMENT, a fallback
+    ]
+    path = tmp_path / "cases.jsonl"
+    path.write_bytes(b"\n".join(c for c, _ in cases) + b"\n")
+    rc = main(["mpc-solve", "--backend", "sqp", "--cases", str(path)])
+    rows = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert rc == 1 and [r["line"] for r in rows] == list(range(1, len(cases) + 1))  # U+2028, \f: no new lines
+    for row, (_, err) in zip(rows, cases):
+        if err is None:
+            assert "error" not in row and row["status_name"] in ("OK", "ACCEPTABLE", "BAD_MEASUREMENT")
+            assert row["fallback_name"] in ("NONE", "PLAN", "SAFE_RULE")
+        else:
+            assert err in row["error"] and f"cases.jsonl:{row['line']}" in row["error"], row
+            assert len(row["error"]) <= 200
+    assert rows[-1]["status_name"] == "BAD_MEASUREMENT"
+
+
+def test_mpc_solve_reads_standard_input(built_lib, monkeypatch, capsys):
+    import io
+    import sys
+
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO((json.dumps(GOOD) + "\n").encode())))
+    assert main(["mpc-solve", "--backend", "sqp", "--cases", "-"]) == 0
+    row = json.loads(capsys.readouterr().out)
+    assert row["line"] == 1 and row["status_name"] == "OK" and row["fallback"] == 0

@@ -55,7 +55,7 @@ def test_fallback_chain_in_the_loop(campaign):
     ("", "empty list"), ("bogus@10", "unknown kind 'bogus'"), ("tevap-nan", "expected KIND@T0"),
     ("tevap-nan@x", "T0 is not a number"), ("tevap-nan@-5", "T0 must be >= 0"),
     ("tevap-nan@10+0", "DURATION must be > 0"), ("tevap-nan@10+nan", "DURATION must be finite"),
-    ("tevap-nan@10=3", "takes no VALUE"), ("solver-fail@10=2.5", "must be an integer"),
+    ("tevap-nan@10=3", "takes no VALUE"), ("solver-fail@10=2.5", "must be a whole number"),
     ("spikes@10+30=-1", "VALUE must be > 0"),
 ])
 def test_malformed_fault_spec_names_the_item_and_field(spec, match):

@@ -288,8 +288,9 @@ def test_bad_inputs_name_the_field(tmp_path, capsys):
     assert "mpc" in capsys.readouterr().err
     for flags, name in ((["--rh-amb", "150"], "--rh-amb"), (["--occupants", "9"], "--occupants"),
                         (["--rh-max", "5"], "--rh-max"), (["--t-amb", "80"], "--t-amb")):
-        assert main(["simulate", "--backend", "ipopt", "--quiet", "--out", str(tmp_path / "o"), *flags]) == 2
-        assert name in capsys.readouterr().err
+        with pytest.raises(SystemExit) as exc:  # validated by argparse before anything runs
+            main(["simulate", "--backend", "ipopt", "--quiet", "--out", str(tmp_path / "o"), *flags])
+        assert exc.value.code == 2 and f"argument {name}" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
 
 

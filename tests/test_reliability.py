@@ -189,7 +189,7 @@ def test_valgrind_memcheck_closed_loop_is_clean(built_lib, backend, steps, mode)
     ("time,speed\n0,1\n", 1, "header must be 'time_s,speed_kmh'"),
     ("time_s,speed_kmh\n0,1\n1,\n", 3, "field 'speed_kmh' is missing"),
     ("time_s,speed_kmh\n0,1\nabc,2\n", 3, "field 'time_s' is not a number"),
-    ("time_s,speed_kmh\n0,1\n1,nan\n", 3, "field 'speed_kmh' is not finite"),
+    ("time_s,speed_kmh\n0,1\n1,nan\n", 3, "field 'speed_kmh' is not a number: 'nan'"),
 ])
 def test_malformed_cycle_csv_names_file_line_field(tmp_path, text, line, match):
     from pcs.errors import InputFileError
@@ -231,8 +231,8 @@ def test_missing_cases_file_is_named(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv,match", [
-    (["simulate", "--preview-noise", "-1"], "--preview-noise: must be >= 0"),
-    (["simulate", "--preview-horizon", "-2"], "--preview-horizon: must be >= 0"),
+    (["simulate", "--preview-noise", "-1"], "argument --preview-noise: -1 is not a finite number in [0, 100]"),
+    (["simulate", "--preview-horizon", "-2"], "argument --preview-horizon: -2 is outside 0..100"),
     (["simulate", "--controllers", "pid"], "--controllers: unknown controller 'pid'"),
     (["simulate", "--backend", "nope"], "unknown backend 'nope'"),
     (["simulate", "--cycle", "/nonexistent.csv"], "/nonexistent.csv: drive cycle file not found"),
@@ -241,7 +241,11 @@ def test_bad_options_are_named(tmp_path, capsys, argv, match):
     from pcs.cli import main
 
     out = tmp_path / "o"
-    assert main(argv + ["--quiet", "--out", str(out)]) == 2
+    try:
+        rc = main(argv + ["--quiet", "--out", str(out)])
+    except SystemExit as exc:  # argparse's own errors (the validated number types)
+        rc = exc.code
+    assert rc == 2
     assert match in capsys.readouterr().err
     assert not out.exists()
 
@@ -252,7 +256,7 @@ def test_unparsable_option_value_is_named(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["simulate", "--duration", "ten"])
     assert exc.value.code == 2
-    assert "--duration: invalid float value: 'ten'" in capsys.readouterr().err
+    assert "argument --duration: 'ten' is not a number" in capsys.readouterr().err
 
 
 def test_failed_run_leaves_no_half_written_folder(tmp_path):
@@ -380,3 +384,31 @@ def test_two_workspaces_in_two_threads(built_lib, backend):
     )
     r = subprocess.run([sys.executable, "-c", code, backend], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0 and "threads: ok" in r.stderr, r.stderr[-3000:]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--duration", "nan"], "argument --duration: nan is not a finite number"),
+    (["--duration", "0"], "argument --duration"),
+    (["--duration", "-5"], "argument --duration"),
+    (["--duration", "inf"], "argument --duration"),
+    (["--seed", "-1"], "argument --seed: -1 is outside"),
+    (["--bias-gain", "nan"], "argument --bias-gain"),
+    (["--bias-gain", "1e9"], "argument --bias-gain"),
+    (["--bias-gain", "-1"], "argument --bias-gain"),
+    (["--t-amb", "1e400"], "argument --t-amb"),
+    (["--occupants", "2.5"], "argument --occupants: '2.5' is not a whole number"),
+    (["--faults", "solver-fail@60=3e9"], "VALUE (control steps) must be a whole number in 1..10000"),
+    (["--faults", "tevap-nan@700"], "starts at or after the run's end (600 s)"),
+])
+def test_bad_command_line_numbers_name_the_flag_before_anything_runs(argv, words, capsys, tmp_path):
+    """Issue 14, item 4: CLI numbers are validated (finite, in range) with the flag named; faults against the
+    cycle's length; nothing is written."""
+    from pcs.cli import main
+
+    out = tmp_path / "o"
+    try:
+        rc = main(["simulate", "--cycle", "sc03", "--out", str(out), "--quiet"] + argv)
+    except SystemExit as exc:  # argparse
+        rc = exc.code
+    assert rc == 2 and words in capsys.readouterr().err
+    assert not out.exists()
