@@ -110,8 +110,9 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
     from pcs.design.presets import load_preset
     from pcs.hil.loop import run_hil
     from pcs.hil.report import summarize, write_figures, write_report, write_timeseries, findings
-    from pcs.outdir import atomic_dir
+    from pcs.outdir import atomic_dir, check_target
 
+    check_target(out_dir)  # before the runs: a folder it may not write is refused now, not after them
     check_backend(config.backend)
     load_preset(config.gamma_preset)  # fail early on a bad preset
     t0 = time.perf_counter()
@@ -286,7 +287,9 @@ def register(sub):
 
 def cmd_eco_levers(args):
     from pcs.hil.eco import LEVERS, lever_study, lever_markdown, plot_levers
-    from pcs.outdir import atomic_dir
+    from pcs.outdir import atomic_dir, check_target
+
+    check_target(args.out)
 
     cycles = [c.strip() for c in args.cycles.split(",") if c.strip()]
     say = lambda text: print(f"pcs eco-levers: {text}", file=sys.stderr)  # noqa: E731

@@ -8,7 +8,7 @@ from pathlib import Path
 from pcs.argtypes import integer
 from pcs.bindings.controller import BACKENDS
 from pcs.design.problem import MpcProblem
-from pcs.outdir import atomic_dir
+from pcs.outdir import atomic_dir, check_target
 
 __all__ = ["register"]
 
@@ -51,6 +51,8 @@ def cmd_simple_loop(args):
     from pcs.bindings import Controller
     from pcs.eval.simple_loop import LOG_KEYS, plot_simple_loop, run_simple_loop, tracking_report
 
+    check_target(args.out)
+
     problem = _problem(args)
     with Controller(args.backend, problem) as ctl:
         run = run_simple_loop(ctl, problem.gamma)
@@ -78,6 +80,8 @@ def cmd_simple_loop(args):
 def cmd_bench(args):
     from pcs.bindings.controller import library_path
     from pcs.eval.bench import dumps, format_table, record_reference, run_bench, run_c_timing, run_instructions
+
+    check_target(args.out)
 
     backends = args.backends.split(",") if args.backends else None
     problem = _problem(args)

@@ -412,3 +412,62 @@ def test_bad_command_line_numbers_name_the_flag_before_anything_runs(argv, words
         rc = exc.code
     assert rc == 2 and words in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_killed_run_leaves_nothing_the_next_run_cannot_clean(tmp_path):
+    """Issue 14, item 1: SIGKILL a child while its output is half written (it sleeps inside atomic_dir); its
+    partial folder is left, the target is untouched, and the next run into the target removes the partial."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from pcs.outdir import DIR_MODE, MARKER, atomic_dir
+
+    target = tmp_path / "out"
+    code = ("import sys, time\nfrom pathlib import Path\nfrom pcs.outdir import atomic_dir\n"
+            "with atomic_dir(sys.argv[1]) as tmp:\n"
+            "    (Path(tmp) / 'half.csv').write_text('1,2\\n')\n"
+            "    print('inside', flush=True)\n"
+            "    time.sleep(60)\n")
+    child = subprocess.Popen([sys.executable, "-c", code, str(target)], stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "inside"
+    child.send_signal(signal.SIGKILL)
+    child.wait(timeout=30)
+    partials = [p for p in tmp_path.iterdir() if ".pcs-partial-" in p.name]
+    assert len(partials) == 1 and not target.exists()
+    deadline = time.time() + 10
+    while time.time() < deadline:  # the child is reaped: its pid is gone
+        try:
+            import os
+
+            os.kill(child.pid, 0)
+            time.sleep(0.05)
+        except ProcessLookupError:
+            break
+    with atomic_dir(target) as tmp:
+        (tmp / "done.txt").write_text("ok\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]       # the partial is gone
+    assert (target / "done.txt").is_file() and (target / MARKER).is_file()
+    assert (target.stat().st_mode & 0o777) == DIR_MODE
+
+
+def test_out_that_is_a_file_or_read_only_is_refused_before_the_run(tmp_path, capsys):
+    import os
+
+    from pcs.cli import main
+
+    f = tmp_path / "file.txt"
+    f.write_text("mine\n")
+    assert main(["simulate", "--cycle", "sc03", "--duration", "30", "--quiet", "--out", str(f)]) == 2
+    assert "exists and is not a folder" in capsys.readouterr().err and f.read_text() == "mine\n"
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        if os.access(ro, os.W_OK):
+            pytest.skip("running as a user who can write a 0555 folder (root)")
+        assert main(["simulate", "--cycle", "sc03", "--duration", "30", "--quiet", "--out", str(ro / "o")]) == 2
+        assert "is not writable" in capsys.readouterr().err
+    finally:
+        ro.chmod(0o755)
