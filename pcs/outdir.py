@@ -24,7 +24,7 @@ from pathlib import Path
 
 from pcs.errors import InputFileError
 
-__all__ = ["atomic_dir", "claim_dir", "check_target", "remove_stale_partials", "MARKER", "DIR_MODE"]
+__all__ = ["atomic_dir", "atomic_file", "claim_dir", "check_target", "remove_stale_partials", "MARKER", "DIR_MODE"]
 
 #: The file that marks a folder as a pcs output (safe to replace).
 MARKER = ".pcs-output"
@@ -75,6 +75,21 @@ def claim_dir(target):
     target.chmod(DIR_MODE)
     (target / MARKER).write_text("written by pcs; the folder may be replaced by the next run\n")
     return target
+
+
+@contextlib.contextmanager
+def atomic_file(path):
+    """Yield a temporary path beside ``path`` that replaces it on success (``os.replace``), so a file written
+    into a claimed folder is never seen half-written; on an exception the temporary file is removed."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.pcs-partial-{os.getpid()}{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
 @contextlib.contextmanager

@@ -34,9 +34,19 @@ def _out(args, default):
 
 
 def _dump(path, data):
-    with open(path, "w", encoding="utf-8") as fh:
+    from pcs.outdir import atomic_file
+
+    with atomic_file(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         json.dump(data, fh, indent=2)
         fh.write("\n")
+
+
+def _savefig(fig, path, dpi=120):
+    """``fig.savefig`` through :func:`pcs.outdir.atomic_file` (no half-written figure)."""
+    from pcs.outdir import atomic_file
+
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=dpi)
 
 
 def cmd_plant_run(args):
@@ -53,14 +63,16 @@ def cmd_plant_run(args):
     summ.update({"cycle": cycle.name, "cycle_source": cycle.source, "T_set_C": args.t_set,
                  "T_cab_end_C": float(ts["T_cab_C"][-1]), "p_high_max_MPa_g": float(ts["p_high_MPa_g"].max()),
                  "paper_benchmark_kJ": {"E_DACE": 1378.4, "E_comp": 689.4, "E_EDF": 103.2}})
-    _dump(out / "summary.json", summ)
     keys = list(ts)
-    with open(out / "timeseries.csv", "w", newline="", encoding="utf-8") as fh:
+    from pcs.outdir import atomic_file
+
+    with atomic_file(out / "timeseries.csv") as tmp_csv, open(tmp_csv, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(keys)
         cols = [ts[k] for k in keys]
         for i in range(0, len(ts["t_s"]), max(1, args.every)):
             w.writerow([f"{c[i]:.6g}" for c in cols])
+    _dump(out / "summary.json", summ)  # last: a summary means the series beside it is complete
     plt = _plt()
     fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     t = ts["t_s"]
@@ -83,7 +95,7 @@ def cmd_plant_run(args):
     fig.suptitle(f"Benchmark ATC on {cycle.name}: E_DACE {summ['E_DACE_kJ']:.0f} kJ, "
                  f"E_comp {summ['E_comp_kJ']:.0f} kJ, E_EDF {summ['E_EDF_kJ']:.0f} kJ")
     fig.tight_layout()
-    fig.savefig(out / "plant_run.png", dpi=120)
+    _savefig(fig, out / "plant_run.png")
     print(json.dumps({k: summ[k] for k in ("E_DACE_kJ", "E_comp_kJ", "E_EDF_kJ", "E_tot_kJ")}))
     print(f"wrote {out}")
 
@@ -111,7 +123,7 @@ def cmd_speed_sensitivity(args):
     ax[2].set_xlabel("time [s]")
     fig.suptitle(f"Same DACP (max dev {r['DACP_max_dev_pct']:.2f} %) at constant speeds")
     fig.tight_layout()
-    fig.savefig(out / "fig3_speed_traces.png", dpi=120)
+    _savefig(fig, out / "fig3_speed_traces.png")
     fig, ax = plt.subplots(figsize=(6, 4))
     idx = np.arange(1, len(r["speeds_kmh"]) + 1)
     ax.bar(idx, r["E_comp_kJ"], label="E_comp")
@@ -122,7 +134,7 @@ def cmd_speed_sensitivity(args):
     ax.set_title(f"E_tot falls {r['E_tot_drop_pct']:.1f} % from 0 to 90 km/h (paper 13.6 %)")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(out / "fig4_energy.png", dpi=120)
+    _savefig(fig, out / "fig4_energy.png")
     print(json.dumps({k: data[k] for k in ("E_tot_kJ", "E_tot_drop_pct", "DACP_max_dev_pct")}))
     print(f"wrote {out}")
 
@@ -189,7 +201,7 @@ def _identify_power(args):
         a.set_title(f"{k}: R² {r['validation']['r2_' + k]:.3f}")
     fig.suptitle("Power model vs plant on the validation runs")
     fig.tight_layout()
-    fig.savefig(out / "fig_power_validation.png", dpi=120)
+    _savefig(fig, out / "fig_power_validation.png")
     plt.close(fig)
     print(f"wrote {out}")
     return 0
@@ -219,7 +231,7 @@ def _identify_cabin(args):
     fig.suptitle(f"Cabin model vs plant on the validation runs: free-run RMSE "
                  f"{r['validation']['freerun_rmse_T_cab_K']:.2f} K")
     fig.tight_layout()
-    fig.savefig(out / "fig_cabin_validation.png", dpi=120)
+    _savefig(fig, out / "fig_cabin_validation.png")
     plt.close(fig)
     print(f"wrote {out}")
     return 0
@@ -277,7 +289,7 @@ def cmd_identify(args):
     ax[2].legend(fontsize=8)
     fig.suptitle("Control model vs plant on validation data (cf. paper Fig. 5)")
     fig.tight_layout()
-    fig.savefig(out / "fig5_validation.png", dpi=120)
+    _savefig(fig, out / "fig5_validation.png")
     print(json.dumps({k: data[k] for k in ("gamma", "r2_dTevap", "r2_Tdischarge", "frac_at_limits")}))
     print(f"wrote {out}")
 
@@ -304,7 +316,7 @@ def cmd_cop_study(args):
     fig.suptitle(f"Eq. (4) on the benchmark run: energy error {c['energy_err_pct']:+.2f} %, "
                  f"RMSE {c['rmse_W']:.0f} W")
     fig.tight_layout()
-    fig.savefig(out / "fig6_pcomp_estimate.png", dpi=120)
+    _savefig(fig, out / "fig6_pcomp_estimate.png")
     print(json.dumps(data))
     print(f"wrote {out}")
 

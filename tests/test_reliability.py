@@ -471,3 +471,20 @@ def test_out_that_is_a_file_or_read_only_is_refused_before_the_run(tmp_path, cap
         assert "is not writable" in capsys.readouterr().err
     finally:
         ro.chmod(0o755)
+
+
+def test_a_file_written_into_a_claimed_folder_is_never_half_written(tmp_path):
+    """Issue 14, item 1: the plant studies write each file through atomic_file; a failure midway leaves the
+    previous file whole and no temporary file."""
+    from pcs.outdir import atomic_file
+
+    f = tmp_path / "timeseries.csv"
+    f.write_text("old,complete\n")
+    with pytest.raises(RuntimeError):
+        with atomic_file(f) as tmp:
+            tmp.write_text("new,half")
+            raise RuntimeError("killed")
+    assert f.read_text() == "old,complete\n" and sorted(p.name for p in tmp_path.iterdir()) == ["timeseries.csv"]
+    with atomic_file(f) as tmp:
+        tmp.write_text("new,complete\n")
+    assert f.read_text() == "new,complete\n" and len(list(tmp_path.iterdir())) == 1
