@@ -90,3 +90,14 @@ def test_mpc_solve_reads_standard_input(built_lib, monkeypatch, capsys):
     assert main(["mpc-solve", "--backend", "sqp", "--cases", "-"]) == 0
     row = json.loads(capsys.readouterr().out)
     assert row["line"] == 1 and row["status_name"] == "OK" and row["fallback"] == 0
+
+
+def test_the_shipped_example_cases_file(built_lib, capsys):
+    """examples/cases.jsonl (the README's mpc-solve example): three cases solved, one bad line named."""
+    from pcs.paths import project_root
+
+    path = project_root() / "examples" / "cases.jsonl"
+    assert main(["mpc-solve", "--backend", "sqp", "--cases", str(path)]) == 1
+    rows = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [r.get("status_name") for r in rows[:3]] == ["OK", "OK", "OK"]
+    assert rows[3]["line"] == 4 and "field 'COP': expected a number" in rows[3]["error"]
