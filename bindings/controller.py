@@ -146,7 +146,7 @@ def load_ffi(include_dir=None):
     return _FFI_CACHE[key]
 
 
-def _as_mapping(obj, names, what, n_prev=None):
+def _as_mapping(obj, names, what, N):
     """The named fields of ``obj`` (a mapping or an object); a field left out that has a ``neutral``
     value in the field table (the economic mode's inputs) gets it, N+1 times for a preview."""
     if isinstance(obj, dict):
@@ -159,10 +159,10 @@ def _as_mapping(obj, names, what, n_prev=None):
         try:
             out[name] = get(name)
         except (KeyError, AttributeError):
-            neutral = F.field(name).neutral
+            neutral = F.neutral_value(name, N)
             if neutral is None:
                 raise ValueError(f"{what}: missing field {name!r}") from None
-            out[name] = neutral if n_prev is None else np.full(n_prev, neutral)
+            out[name] = neutral
     return out
 
 
@@ -296,8 +296,8 @@ class Controller:
             A missing field (names it): a programming error, not an input value.
         """
         ffi, c_meas, c_prev, out = self.ffi, self.meas, self.preview, self.out
-        m = _as_mapping(meas, self._meas_names, "measurement")
-        pv = _as_mapping(preview, self._preview_names, "preview", self.N + 1)
+        m = _as_mapping(meas, self._meas_names, "measurement", self.N)
+        pv = _as_mapping(preview, self._preview_names, "preview", self.N)
         problems = []
         n_prev = self.N + 1
         for name in self._preview_names:

@@ -122,20 +122,14 @@ def _build(problem, economic):
         reg += q["rho_dT_W"] * (moves_t[i] / span) ** 2
         reg += q["kappa_T_W_K"] * (q["T_targ_max_C"] - tt[i])  # warm-coil incentive (0: the paper)
 
-    # The economic mode (economic = 1, pcs-eco): the cabin is predicted and
+    # The economic rendering (economic = 1, pcs-eco): the cabin is predicted and
     # feeds the DACP, and the identified electric power replaces the paper's
-    # P_DACP/COP.  economic = 0 leaves the paper's cost exactly; the cabin and
-    # comfort predictions then only feed the comfort rows, whose neutral
-    # ceiling never binds.
+    # P_DACP/COP.  The paper's rendering has none of these terms.
     if economic:
-        t_cab, t_int, w_cab, p_elec, comfort, edf_cbrt = _economic(q, t_evap, w_bl, gamma, n, problem.Ts_s)
+        t_cab, p_dacp, p_elec, comfort, edf_cbrt = _economic(q, t_evap, w_bl, gamma, n, problem.Ts_s)
     else:
         t_cab = [q["T_cab_C"]] * (n + 1)  # held over the horizon (the paper)
-    p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], t_cab[i], q["c_p_J_kgK"]) for i in range(n + 1)]
-    if economic:
-        p_elec = [pe(p_dacp[i]) for i, pe in enumerate(p_elec)]
-        edf_cbrt = [y(p_dacp[i]) for i, y in enumerate(edf_cbrt)]
-    else:
+        p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], t_cab[i], q["c_p_J_kgK"]) for i in range(n + 1)]
         p_elec = [model.p_comp(p_dacp[i], q["COP"]) for i in range(n + 1)]  # the paper's eq. (4)
     paper_cost = 0
     err_kw = []
@@ -237,30 +231,28 @@ def _economic(q, t_evap, w_bl, gamma, n, Ts_s):
     """Cabin, humidity and comfort predictions and the electric power of the economic mode.
 
     The cabin (design/cabin.py) and the moisture balance (design/moisture.py)
-    are rolled over the horizon with the DACP of each stage; the electric
-    power (design/power.py) of stage i is returned as a function of its DACP,
-    since the DACP itself depends on the predicted cabin.
+    are rolled over the horizon with the DACP of each stage, which uses the
+    predicted cabin; the electric power (design/power.py) of each stage.
 
     Returns
     -------
-    (list, list, list, list, list, list)
-        T_cab(0..N), T_int(0..N), w(0..N), P_elec(i)(DACP), the predicted SET (0..N, linearised at
-        the present state) and the
-        EDF's cube-root power y(i)(DACP) (for the SQP's Hessian).
+    (list, list, list, list, list)
+        T_cab(0..N), DACP(0..N), P_elec(0..N), the predicted SET (0..N, linearised at the present
+        state) and the EDF's cube-root power y(0..N) (for the SQP's Hessian).
     """
     from pcs.design.cabin import CabinModel
     from pcs.design.moisture import MoistureModel
     from pcs.design.power import PowerModel, smax
 
-    econ = q["economic"]
     c = q["cabin"]
     cab = CabinModel(c_amb=c[0], c_int=c[1], c_sol=0, c_occ=0, c0=0, c_hvac=c[2], i_cab=c[3], i_sol=0)
     mo = q["moisture"]
     pm = PowerModel(a=[q["power_a"][i] for i in range(6)], d=[q["power_d"][i] for i in range(4)],
                     d_min=q["P_EDF_min_cbrt"], k_bl=q["k_bl_W_kgps3"])
     t_cab, t_int, w = [q["T_cab_C"]], [q["T_int_C"]], [q["w_cab_kgkg"]]
-    p_elec, edf_cbrt = [], []
+    dacp, p_elec, edf_cbrt = [], [], []
     for i in range(n + 1):
+        d_i = model.dacp(gamma, t_evap[i], w_bl[i], t_cab[i], q["c_p_J_kgK"])
         w_b = smax(w_bl[i], 1e-4, 1e-12)
         eps = 1 - ca.exp(-mo[0] * w_b ** mo[1])
         t_e = ca.fmin(ca.fmax(t_evap[i], -50.0), 60.0)  # the Magnus form's range (finite for any plan)
@@ -268,21 +260,19 @@ def _economic(q, t_evap, w_bl, gamma, n, Ts_s):
         w_sat = 0.621945 * pws / (101325.0 - pws)
         m_cond = w_b * eps * smax(w[i] - w_sat, 0, 1e-12)
         q_lat = m_cond * (H_FG0_J_KG + CP_V_J_KGK * t_evap[i])
-        p_elec.append(lambda dacp, i=i, q_lat=q_lat: pm.P_total_W(dacp, q_lat, t_evap[i], q["T_amb_C"],
-                                                                  q["speed_preview_kmh"][i], w_bl[i]))
-        edf_cbrt.append(lambda dacp, i=i, q_lat=q_lat: pm.P_EDF_W(dacp, q_lat, q["T_amb_C"], q["speed_preview_kmh"][i],
-                                                                 w_bl[i]) ** (1.0 / 3.0))
+        v_i = q["speed_preview_kmh"][i]
+        dacp.append(d_i)
+        p_elec.append(pm.P_total_W(d_i, q_lat, t_evap[i], q["T_amb_C"], v_i, w_bl[i]))
+        edf_cbrt.append(pm.P_EDF_W(d_i, q_lat, q["T_amb_C"], v_i, w_bl[i]) ** (1.0 / 3.0))
         if i == n:
             break
-        dacp_i = model.dacp(gamma, t_evap[i], w_bl[i], q["T_cab_C"] + econ * (t_cab[i] - q["T_cab_C"]),
-                            q["c_p_J_kgK"])
-        tc, ti = cab.step(t_cab[i], t_int[i], dacp_i, q["T_amb_C"], 0.0, 0.0)
+        tc, ti = cab.step(t_cab[i], t_int[i], d_i, q["T_amb_C"], 0.0, 0.0)
         t_cab.append(tc + q["q_cab_K"])
         t_int.append(ti + q["q_int_K"])
         w.append(w[i] + Ts_s * (q["m_src_kgps"] - m_cond) / mo[2])
     comfort = [q["SET_C"] + q["s_Tcab"] * (t_cab[i] - t_cab[0]) + q["s_Tint"] * (t_int[i] - t_int[0])
                + 1000.0 * q["s_w_K_gkg"] * (w[i] - w[0]) for i in range(n + 1)]
-    return t_cab, t_int, w, p_elec, comfort, edf_cbrt
+    return t_cab, dacp, p_elec, comfort, edf_cbrt
 
 
 def _calibration(problem, calib):

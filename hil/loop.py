@@ -220,6 +220,7 @@ def run_hil(cycle, controllers=PAPER_CONTROLLERS, config=None, progress=None):
     -------
     dict
         ``runs`` (name -> :func:`run_controller` result), ``p_targ_3s_W``,
+        ``comfort_ref_C`` (the benchmark's SET at the control period, when pcs-eco runs; else None),
         ``cycle``, ``config``, ``controllers``.
     """
     config = config or HilConfig()
@@ -229,7 +230,7 @@ def run_hil(cycle, controllers=PAPER_CONTROLLERS, config=None, progress=None):
             raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
     bench = run_controller("benchmark", cycle, config, progress=progress)
     p_targ = benchmark_target(bench["ts"]["DACP_W"], DEFAULT_PARAMS.dt_s, config.problem.Ts_s)
-    ref = benchmark_comfort(bench, config)
+    ref = benchmark_comfort(bench, config) if set(controllers) & set(CEILING_CONTROLLERS) else None
     runs = {"benchmark": bench}
     for name in controllers:
         if name != "benchmark":

@@ -42,11 +42,14 @@ def _dump(path, data):
 
 
 def _savefig(fig, path, dpi=120):
-    """``fig.savefig`` through :func:`pcs.outdir.atomic_file` (no half-written figure)."""
+    """``fig.savefig`` through :func:`pcs.outdir.atomic_file` (no half-written figure), then close it."""
+    import matplotlib.pyplot as plt
+
     from pcs.outdir import atomic_file
 
     with atomic_file(path) as tmp:
         fig.savefig(tmp, dpi=dpi)
+    plt.close(fig)
 
 
 def cmd_plant_run(args):
@@ -202,7 +205,6 @@ def _identify_power(args):
     fig.suptitle("Power model vs plant on the validation runs")
     fig.tight_layout()
     _savefig(fig, out / "fig_power_validation.png")
-    plt.close(fig)
     print(f"wrote {out}")
     return 0
 
@@ -232,7 +234,6 @@ def _identify_cabin(args):
                  f"{r['validation']['freerun_rmse_T_cab_K']:.2f} K")
     fig.tight_layout()
     _savefig(fig, out / "fig_cabin_validation.png")
-    plt.close(fig)
     print(f"wrote {out}")
     return 0
 

@@ -27,7 +27,7 @@ extern "C" {
 #define PCS_NSTATUS 9 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
-#define PCS_WORKSPACE_BYTES 39296 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_WORKSPACE_BYTES 39104 /* bytes of pcs_workspace (the caller's storage) */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
