@@ -89,7 +89,7 @@ def _faults_markdown(campaign, cycle_name):
     return "\n".join(rows) + "\n"
 
 
-def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, equal_comfort=None):
+def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, equal_comfort=None, force=False):
     """Run the HIL loop and write every output into ``out_dir`` (atomically).
 
     Parameters
@@ -101,6 +101,9 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
         Also find each PCS controller's E_all at the benchmark's comfort
         (:func:`pcs.hil.equal_comfort.equal_comfort`): ``summary["equal_comfort"]``,
         and the report's first table.
+    force : bool
+        Write into a folder of the user's, replacing only the files written
+        (:func:`pcs.outdir.atomic_dir`).
 
     Returns
     -------
@@ -112,7 +115,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
     from pcs.hil.report import summarize, write_figures, write_report, write_timeseries, findings
     from pcs.outdir import atomic_dir, check_target
 
-    check_target(out_dir)  # before the runs: a folder it may not write is refused now, not after them
+    check_target(out_dir, force)  # before the runs: a folder it may not write is refused now, not after them
     check_backend(config.backend)
     load_preset(config.gamma_preset)  # fail early on a bad preset
     t0 = time.perf_counter()
@@ -139,7 +142,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
         campaign = run_faults(cycle, faults, config, name, result["p_targ_3s_W"],
                               reference=result["runs"].get(name), progress=progress)
         summary["faults"] = {"controller": name, "outcomes": campaign["outcomes"]}
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, force) as tmp:
         tmp = Path(tmp)
         with open(tmp / "summary.json", "w", encoding="utf-8") as fh:
             json.dump(summary, fh, indent=2, default=str)
@@ -208,7 +211,7 @@ def cmd_simulate(args):
     out = Path(args.out or f"out/simulate-{cycle.name}")
     progress = None if args.quiet else _Progress()
     summary = simulate(cycle, controllers, config, out, progress=progress, faults=faults,
-                       equal_comfort=args.equal_comfort)
+                       equal_comfort=args.equal_comfort, force=args.force)
     keys = ("E_tot_kJ", "E_tot_vs_benchmark_pct", "E_all_kJ", "E_all_vs_benchmark_pct", "E_DACE_vs_benchmark_pct",
             "T_cab_final_C", "constraint_violations")
     eq = summary.get("equal_comfort")
@@ -240,6 +243,8 @@ def register(sub):
     """Add ``simulate`` to the ``pcs`` parser's subparsers."""
     from pcs.argtypes import integer, number
     from pcs.plant.cycles import DURATION_MAX_S
+    from pcs.outdir import add_force_argument
+
 
     p = sub.add_parser("simulate", help="HIL validation (paper Sec. IV-B): PCS vs benchmark on the plant, Table I, Fig. 8-11")
     p.add_argument("--cycle", default="sc03", help="bundled cycle (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
@@ -248,6 +253,7 @@ def register(sub):
                         "benchmark always runs: it gives the target and pcs-eco's SET reference)")
     p.add_argument("--backend", default="sqp", help="controller backend: sqp (default), sqp-float, ipopt, casadi")
     p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
+    add_force_argument(p)
     p.add_argument("--preset", default="plant", help="gamma preset of the controller model (default: plant)")
     p.add_argument("--duration", type=number(0.0, DURATION_MAX_S, lo_open=True), default=None,
                    help="simulated time, s (default: the cycle's)")
@@ -282,6 +288,7 @@ def register(sub):
     q.add_argument("--t-amb", type=number(-30.0, 55.0), default=35.0, help="ambient temperature, degC (default 35)")
     q.add_argument("--rh-amb", type=number(0.0, 100.0), default=40.0, help="ambient relative humidity, %% (default 40)")
     q.add_argument("--out", default="out/eco-levers", help="output folder (default out/eco-levers)")
+    add_force_argument(q)
     q.set_defaults(func=cmd_eco_levers)
 
 
@@ -289,12 +296,12 @@ def cmd_eco_levers(args):
     from pcs.hil.eco import LEVERS, lever_study, lever_markdown, plot_levers
     from pcs.outdir import atomic_dir, check_target
 
-    check_target(args.out)
+    check_target(args.out, args.force)
 
     cycles = [c.strip() for c in args.cycles.split(",") if c.strip()]
     say = lambda text: print(f"pcs eco-levers: {text}", file=sys.stderr)  # noqa: E731
     res = lever_study(cycles, {"T_amb_C": args.t_amb, "RH_amb": args.rh_amb / 100.0}, progress=say)
-    with atomic_dir(args.out) as tmp:
+    with atomic_dir(args.out, args.force) as tmp:
         (tmp / "levers.json").write_text(json.dumps(res, indent=2) + "\n")
         (tmp / "levers.md").write_text(lever_markdown(res) + "\n")
         plot_levers(res, tmp / "levers.png")

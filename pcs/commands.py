@@ -8,7 +8,7 @@ from pathlib import Path
 from pcs.argtypes import integer
 from pcs.bindings.controller import BACKENDS
 from pcs.design.problem import MpcProblem
-from pcs.outdir import atomic_dir, check_target
+from pcs.outdir import add_force_argument, atomic_dir, check_target
 
 __all__ = ["register"]
 
@@ -51,7 +51,7 @@ def cmd_simple_loop(args):
     from pcs.bindings import Controller
     from pcs.eval.simple_loop import LOG_KEYS, plot_simple_loop, run_simple_loop, tracking_report
 
-    check_target(args.out)
+    check_target(args.out, args.force)
 
     problem = _problem(args)
     with Controller(args.backend, problem) as ctl:
@@ -59,7 +59,7 @@ def cmd_simple_loop(args):
         report = tracking_report(run, ctl.calib)
     report.update({"backend": args.backend, "gamma_preset": args.preset,
                    "scenario": "T_cab 30 C, T_amb 35 C, COP 2, beta 1, targets 2000/1400/2300/1700 W"})
-    with atomic_dir(args.out) as tmp:
+    with atomic_dir(args.out, args.force) as tmp:
         plot_simple_loop(run, ctl.calib, tmp / "fig7_simple_loop.png")
         (tmp / "summary.json").write_text(json.dumps(report, indent=2) + "\n")
         keys = ("t_s",) + LOG_KEYS
@@ -81,7 +81,7 @@ def cmd_bench(args):
     from pcs.bindings.controller import library_path
     from pcs.eval.bench import dumps, format_table, record_reference, run_bench, run_c_timing, run_instructions
 
-    check_target(args.out)
+    check_target(args.out, args.force)
 
     backends = args.backends.split(",") if args.backends else None
     problem = _problem(args)
@@ -108,7 +108,7 @@ def cmd_bench(args):
         if args.instructions:
             result["eco"]["instructions"] = run_instructions(sqp, n_steps=n, problem=problem, rows=eco_rows)
     print(format_table(result))
-    with atomic_dir(args.out) as tmp:
+    with atomic_dir(args.out, args.force) as tmp:
         (tmp / "bench.json").write_text(dumps(result))
     print(f"wrote {Path(args.out) / 'bench.json'}")
     return 0
@@ -136,6 +136,7 @@ def register(sub):
     p = sub.add_parser("simple-loop", help="closed loop on the simplified model (paper Sec. IV-A, Fig. 7)")
     common(p)
     p.add_argument("--out", default="out/simple-loop", help="output folder (default out/simple-loop)")
+    add_force_argument(p)
     p.set_defaults(func=cmd_simple_loop)
 
     p = sub.add_parser("bench", help="time every backend over one closed loop; writes bench.json")
@@ -149,4 +150,5 @@ def register(sub):
     p.add_argument("--eco", action="store_true",
                    help="also time (and with --instructions count) pcs-eco's steps, replayed from its SC03 HIL run")
     p.add_argument("--out", default="out/bench", help="output folder (default out/bench)")
+    add_force_argument(p)
     p.set_defaults(func=cmd_bench)

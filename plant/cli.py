@@ -30,7 +30,7 @@ def _plt():
 def _out(args, default):
     from pcs.outdir import claim_dir
 
-    return claim_dir(args.out or default)
+    return claim_dir(args.out or default, args.force)
 
 
 def _dump(path, data):
@@ -324,15 +324,19 @@ def cmd_cop_study(args):
 
 def register(sub):
     """Add the plant's subcommands to the ``pcs`` parser's subparsers."""
+    from pcs.outdir import add_force_argument
+
     p = sub.add_parser("plant-run", help="benchmark ATC on a drive cycle (summary.json, timeseries.csv, figure)")
     p.add_argument("--cycle", default="sc03", help="bundled name (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
     p.add_argument("--out", default=None, help="output folder (default out/plant-run-CYCLE)")
+    add_force_argument(p)
     p.add_argument("--t-set", type=number(15.0, 35.0), default=23.0, help="cabin set point, degC")
     p.add_argument("--every", type=integer(1, 100000), default=1, help="write every n-th 0.1 s sample to the CSV")
     p.set_defaults(func=cmd_plant_run)
 
     p = sub.add_parser("speed-sensitivity", help="paper Fig. 3-4: energy at constant speeds 0..90 km/h")
     p.add_argument("--out", default=None, help="output folder (default out/speed-sensitivity)")
+    add_force_argument(p)
     p.set_defaults(func=cmd_speed_sensitivity)
 
     p = sub.add_parser("identify", help="paper Sec. III-B: identify gamma of eq. (1), (3) on the plant "
@@ -347,6 +351,7 @@ def register(sub):
                         "design/presets/cabin.json)")
     p.add_argument("--out", default=None, help="output folder (default out/identify, out/identify-moisture, "
                                                "out/identify-power, out/identify-cabin)")
+    add_force_argument(p)
     p.add_argument("--write-preset", action="store_true",
                    help="write design/presets/plant.json (with --moisture: moisture.json, --power: power.json, "
                         "--cabin: cabin.json)")
@@ -356,4 +361,5 @@ def register(sub):
     p = sub.add_parser("cop-study", help="paper Fig. 6: eq. (4) compressor-power estimate vs the plant")
     p.add_argument("--cycle", default="sc03", help="drive cycle name or CSV")
     p.add_argument("--out", default=None, help="output folder (default out/cop-study)")
+    add_force_argument(p)
     p.set_defaults(func=cmd_cop_study)

@@ -1,6 +1,7 @@
 """Reliability contract of the controller (issue 6): fallback chain, fault hook,
 freeze protection at init, recovery, malformed files and options, atomic outputs."""
 
+import json
 import math
 
 import numpy as np
@@ -300,6 +301,39 @@ def test_no_command_replaces_or_writes_into_a_folder_it_did_not_write(tmp_path, 
     with pytest.raises(InputFileError, match="not a folder"):
         with atomic_dir(afile):
             pass
+
+
+def test_force_replaces_only_the_files_the_command_writes(tmp_path, capsys, built_lib):
+    """Issue 14, item 1: ``--force`` writes into a folder of the user's, replaces only the files the command
+    writes (an older summary.json of the user's is replaced, main.c stays), never marks the folder as a pcs
+    output (a later run without --force is refused again), and still refuses a file as --out."""
+    from pcs.cli import main
+    from pcs.outdir import MARKER, atomic_dir
+
+    mine = tmp_path / "x"
+    (mine / "sub").mkdir(parents=True)
+    (mine / "main.c").write_text("src")
+    (mine / "sub" / "notes.txt").write_text("keep")
+    (mine / "summary.json").write_text("the user's old file")
+    argv = ["simulate", "--duration", "30", "--controllers", "benchmark,pcs-const", "--quiet", "--out", str(mine)]
+    assert main(argv) == 2 and "--force" in capsys.readouterr().err
+    assert main(argv + ["--force"]) == 0
+    assert (mine / "main.c").read_text() == "src" and (mine / "sub" / "notes.txt").read_text() == "keep"
+    assert json.loads((mine / "summary.json").read_text())["controllers"]["pcs-const"]
+    assert (mine / "timeseries.csv").is_file() and (mine / "report.md").is_file()
+    assert not (mine / MARKER).exists()
+    assert not [p for p in tmp_path.iterdir() if p.name != "x"]          # no partial folder left beside it
+    assert main(argv) == 2                                             # still the user's folder
+    with atomic_dir(mine, force=True) as tmp:                          # plant studies and the writer itself
+        (tmp / "main.c").write_text("replaced")
+    assert (mine / "main.c").read_text() == "replaced" and (mine / "sub" / "notes.txt").read_text() == "keep"
+    assert main(["identify", "--power", "--out", str(mine), "--force"]) == 0
+    assert (mine / "sub" / "notes.txt").read_text() == "keep" and not (mine / MARKER).exists()
+    afile = tmp_path / "a.txt"
+    afile.write_text("x")
+    assert main(["simulate", "--duration", "30", "--controllers", "pcs-const", "--quiet", "--out", str(afile),
+                 "--force"]) == 2
+    assert "not a folder" in capsys.readouterr().err and afile.read_text() == "x"
 
 
 def test_simulate_failing_midway_writes_nothing(tmp_path, monkeypatch, built_lib):
