@@ -157,11 +157,25 @@ def comfort_series(ts, conditions, model=DEFAULT_COMFORT, every=10):
     from pcs.paths import setup_caches
 
     setup_caches()
+    n = len(range(0, len(ts["t_s"]), every))
+    blocks = [_comfort_block(ts, conditions, model, slice(a * every, min(a + _BLOCK, n) * every, every))
+              for a in range(0, n, _BLOCK)]
+    if not blocks:
+        blocks = [_comfort_block(ts, conditions, model, slice(0, 0))]
+    return {key: np.concatenate([b[key] for b in blocks]) for key in blocks[0]}
+
+
+#: Samples of one pythermalcomfort call: its models' working arrays grow with the call, so a long run is
+#: evaluated a block at a time (the results are the same; memory does not grow with the run).
+_BLOCK = 4096
+
+
+def _comfort_block(ts, conditions, model, sl):
+    """:func:`comfort_series` on the plant steps ``sl``."""
     from pythermalcomfort.models import pmv_ppd_iso, set_tmp
     from pythermalcomfort.clothing import clo_dynamic_iso
     from pythermalcomfort.environment import v_relative
 
-    sl = slice(0, None, every)
     tdb = np.asarray(ts["T_cab_C"][sl], dtype=float)
     rh = np.clip(np.asarray(ts["RH_cab"][sl], dtype=float) * 100.0, 0.5, 100.0)
     v_air = np.full(tdb.shape, model.v_air_ms)

@@ -250,12 +250,20 @@ def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
     return cols
 
 
+#: Rows of ``timeseries.csv`` formatted at a time.
+_CSV_ROWS = 4096
+
+
 def write_timeseries(result, path):
     """Write ``timeseries.csv`` (one row per plant step, units in the header)."""
     cols = timeseries_columns(result)
-    data = np.column_stack([np.asarray(a, dtype=float) for _, a in cols])
     header = ",".join(h for h, _ in cols)
-    np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.7g")
+    arrays = [np.asarray(a, dtype=float) for _, a in cols]
+    n = len(arrays[0]) if arrays else 0
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(header + "\n")
+        for i in range(0, n, _CSV_ROWS):   # a block of rows at a time: memory does not grow with the run
+            np.savetxt(fh, np.column_stack([a[i:i + _CSV_ROWS] for a in arrays]), delimiter=",", fmt="%.7g")
 
 
 def _plt():
@@ -278,11 +286,18 @@ def _save(plt, fig, title, path):
     plt.close(fig)
 
 
+#: Most points per plant-rate line in a figure; longer runs are thinned by a whole stride (SC03's 6000
+#: plant steps are drawn whole), so a 10-hour run's figures cost what a 1-hour run's do.
+_PLOT_POINTS = 12000
+
+
 def write_figures(result, out_dir, calib):
     """Fig. 8-11 like the paper's, as PNG files in ``out_dir``; returns their names."""
     plt = _plt()
-    runs = result["runs"]
+    full = result["runs"]
     names = result["controllers"]
+    k = max(1, -(-len(full["benchmark"]["ts"]["t_s"]) // _PLOT_POINTS))
+    runs = {n: dict(r, ts={key: a[::k] for key, a in r["ts"].items()}) for n, r in full.items()}  # views
     bt = runs["benchmark"]["ts"]
     t = bt["t_s"]
     files = {}
@@ -360,10 +375,11 @@ def write_figures(result, out_dir, calib):
         ax[1].plot(t, ts["P_blower_W"], color=col, lw=0.8, ls="--", label=f"P_blower {_LABELS[name]}")
         ax[2].plot(t, ts["T_cab_C"], color=col, lw=0.9, label=f"T_cab {_LABELS[name]}")
         ax[2].plot(t, ts["T_discharge_C"], color=col, lw=0.6, ls="--")
-        ax[3].plot(t, np.cumsum(ts["P_comp_W"] + ts["P_EDF_W"]) * dt / 1e3, color=col, lw=1.0,
+        fts = full[name]["ts"]  # the energies sum every plant step, then are thinned
+        ax[3].plot(t, (np.cumsum(fts["P_comp_W"] + fts["P_EDF_W"]) * dt / 1e3)[::k], color=col, lw=1.0,
                    label=f"E_tot {_LABELS[name]}")
-        ax[3].plot(t, np.cumsum(ts["P_comp_W"] + ts["P_EDF_W"] + ts["P_blower_W"]) * dt / 1e3, color=col,
-                   lw=0.8, ls="--")
+        ax[3].plot(t, (np.cumsum(fts["P_comp_W"] + fts["P_EDF_W"] + fts["P_blower_W"]) * dt / 1e3)[::k],
+                   color=col, lw=0.8, ls="--")
     ax[0].set_ylabel("P_comp [kW]")
     ax[0].legend(fontsize=7)
     ax[1].set_ylabel("[W]")

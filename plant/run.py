@@ -128,7 +128,9 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
     span = stride * preview_horizon
     speeds_list = speeds.tolist()
     C = Conditions(0.0, cond["T_amb_C"], cond["RH_amb"], cond["solar_Wm2"], 0.0)
-    meas_list = []
+    # one preallocated row per plant step (8 bytes per field): no Python object is kept per step, so a
+    # 10-hour cycle's series take 360 000 x 17 doubles, not 360 000 Measurement objects
+    arr = np.empty((len(MEASUREMENT_FIELDS), n))  # one contiguous row per field: the series are views of it
     cmd_targ = np.empty(n)
     cmd_w = np.empty(n)
     q_aux = np.zeros(n)
@@ -149,11 +151,10 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
             C.Q_cabin_aux_W = q
             q_aux[i] = q
         m = step(cmd, C)
-        meas_list.append(m)
+        arr[:, i] = _GETTER(m)
         cmd_targ[i] = cmd.T_evap_targ_C
         cmd_w[i] = cmd.W_bl_cmd_kgps
-    arr = np.array([_GETTER(x) for x in meas_list], dtype=float)
-    ts = {name: arr[:, j] for j, name in enumerate(MEASUREMENT_FIELDS)}
+    ts = {name: arr[j] for j, name in enumerate(MEASUREMENT_FIELDS)}
     ts["T_evap_targ_cmd_C"] = cmd_targ
     ts["W_bl_cmd_kgps"] = cmd_w
     ts["Q_aux_W"] = q_aux

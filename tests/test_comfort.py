@@ -121,3 +121,21 @@ def test_equal_comfort_search_on_a_short_cycle(built_lib):
     with pytest.raises(ValueError, match="unknown metric 'ppd'"):
         equal_comfort(r, summary, "ppd")
     assert math.isfinite(eq["controllers"]["pcs-const"]["E_all_equal_comfort_vs_benchmark_pct"])
+
+
+def test_comfort_series_in_blocks_equals_one_call(monkeypatch):
+    """Issue 14, item 5: a long run's comfort is evaluated a block at a time (bounded memory); the blocks give
+    the values of one call, including a block boundary that falls between decimated samples."""
+    import pcs.hil.comfort as C
+
+    n = 2345
+    rng = np.random.default_rng(3)
+    ts = _ts(n)
+    ts["T_cab_C"] = 22.0 + 8.0 * rng.random(n)
+    ts["RH_cab"] = 0.2 + 0.5 * rng.random(n)
+    whole = comfort_series(ts, {"solar_Wm2": 400.0})
+    monkeypatch.setattr(C, "_BLOCK", 7)
+    blocks = comfort_series(ts, {"solar_Wm2": 400.0})
+    assert whole["t_s"].size == -(-n // 10) and set(whole) == set(blocks)
+    for key in whole:
+        np.testing.assert_allclose(blocks[key], whole[key], rtol=0, atol=1e-12, err_msg=key)

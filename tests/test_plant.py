@@ -128,3 +128,23 @@ def test_freeze_protection_and_limits():
         assert m.T_evap_C > DEFAULT_PARAMS.T_freeze_off_C - 0.5
         assert m.T_evap_targ_C == DEFAULT_PARAMS.T_targ_min_C
     assert max(ns) <= DEFAULT_PARAMS.N_max_rpm + 1e-9
+
+
+def test_run_cycle_memory_per_plant_step_is_its_series_only():
+    """Issue 14, item 5: run_cycle keeps no Python object per plant step (a preallocated row of doubles
+    each), so a run's memory grows by its series' bytes: measured with tracemalloc (numpy reports its
+    buffers to it), the growth from 600 to 3000 plant steps stays under 1.5x the series' own bytes."""
+    import tracemalloc
+    from pcs.plant.run import MEASUREMENT_FIELDS
+
+    def peak(duration_s):
+        tracemalloc.start()
+        run_cycle(Const(3.0, 0.12), constant_cycle(0.0, 400.0), duration_s=duration_s)
+        p = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        return p
+
+    peak(10.0)  # warm the plant's lazy state (CoolProp tables) outside the measurement
+    per_step = (peak(300.0) - peak(60.0)) / 2400
+    series_bytes = 8 * (len(MEASUREMENT_FIELDS) + 3)
+    assert per_step < 1.5 * series_bytes, f"{per_step:.0f} B per plant step, the series take {series_bytes}"
