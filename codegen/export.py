@@ -41,7 +41,7 @@ from pcs.codegen import fields_c
 from pcs.codegen import writers as w
 from pcs.design import fields as F
 from pcs.design.nlp import INF, VARIANT_FUNCS, build_nlp, nlp_bounds
-from pcs.design.status import FALLBACKS, SAFE_RULE, STATUSES
+from pcs.design.status import FALLBACKS, SAFE_RULE, SENSOR_CHANNELS, SENSOR_CHECKS, STATUSES, sensor_bit
 from pcs.errors import BuildError
 from pcs.paths import c_generated_dir
 
@@ -97,7 +97,9 @@ def workspace_bytes(problem, sizes):
              + 2 * ng + 2 * m1                             # SQP rows
              + m1 + (n + 1) + (2 * n + m1) + 1 + n + 3     # QP: row_len, active, is_active, counters, warm
              + sizes["iw"])
-    members = 26 + 10 + 21 + 6
+    eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
+    fours += 1 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, flags, n_frozen, n_heal, n_flagged
+    members = 26 + 10 + 21 + 6 + 10
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 
@@ -166,7 +168,13 @@ def _config_header(problem, sizes):
         "pcs_fallback", [(f"PCS_FALLBACK_{name}", code, msg) for code, name, msg in FALLBACKS],
         "Which command pcs_step returned (pcs_output.fallback): the fallback chain, in order (design/status.py).",
     )
-    cdef = "\n\n".join(["\n".join(defines), status, fallback, fields_c.calibration_index_enum(),
+    sensor = w.c_enum(
+        "pcs_sensor_fault", [(f"PCS_SENSOR_{c}_{k}", sensor_bit(c, k), f"{name}: {why}")
+                             for c, name in SENSOR_CHANNELS for k, why in SENSOR_CHECKS],
+        "Bits of pcs_output.sensor_fault: which plausibility check holds which channel implausible "
+        "(design/status.py; calibration plaus_*).",
+    )
+    cdef = "\n\n".join(["\n".join(defines), status, fallback, sensor, fields_c.calibration_index_enum(),
                         *fields_c.records()])
     tail = "\n".join([
         w.c_define("PCS_DIGEST", json.dumps(problem.digest()), "SHA-256 of the problem description"),

@@ -4,7 +4,7 @@ Every call of ``step`` returns one of these and a command that is finite and
 inside every actuator and rate bound, whatever the status.
 """
 
-__all__ = ["STATUSES", "STATUS_BY_NAME", "status_message", "FALLBACK_STATUSES", "FALLBACKS",
+__all__ = ["SENSOR_CHANNELS", "SENSOR_CHECKS", "sensor_bit", "sensor_fault_names", "STATUSES", "STATUS_BY_NAME", "status_message", "FALLBACK_STATUSES", "FALLBACKS",
            "FALLBACK_BY_NAME", "SAFE_RULE"]
 
 #: (code, C name suffix, message).  C names are ``PCS_STATUS_<suffix>``.
@@ -18,6 +18,8 @@ STATUSES = (
     (6, "NOT_INITIALISED", "workspace not initialised (call pcs_init first); safe hold command"),
     (7, "BAD_CALIBRATION", "calibration inconsistent (bound order, non-positive c_p/alpha, T_targ_min <= 0 degC, non-finite)"),
     (8, "NULL_ARGUMENT", "a required pointer argument is NULL"),
+    (9, "IMPLAUSIBLE_MEASUREMENT", "a measurement failed its plausibility check (jump, frozen, or far from the "
+                                   "model's prediction; see out->sensor_fault); safe rule on substitute values"),
 )
 
 STATUS_BY_NAME = {name: code for code, name, _ in STATUSES}
@@ -45,6 +47,30 @@ FALLBACK_BY_NAME = {name: code for code, name, _ in FALLBACKS}
 #: highest flow, lowest and highest flow kg/s, evaporator target degC.
 SAFE_RULE = {"T_set_C": 23.0, "err_lo_K": 5.0, "err_hi_K": 17.0, "W_lo_kgps": 0.07, "W_hi_kgps": 0.15,
              "T_evap_targ_C": 3.0}
+
+
+#: Channels of the sensor plausibility monitor (``pcs_output.sensor_fault``): (C name suffix, measurement field).
+SENSOR_CHANNELS = (("T_EVAP", "T_evap_C"), ("T_CAB", "T_cab_C"), ("W_BL", "W_bl_kgps"))
+#: Its checks: (C name suffix, meaning).
+SENSOR_CHECKS = (
+    ("JUMP", "the reading moved more in one control step than the channel can (plaus_jump_*)"),
+    ("MODEL", "the reading is farther than plaus_tol_* from the controller's one-step prediction (T_cab: economic "
+              "mode only)"),
+    ("FROZEN", "the reading stayed within plaus_frozen_* for plaus_frozen_steps steps while the model expected "
+               "it to move by at least plaus_motion_* each step"),
+)
+
+
+def sensor_bit(channel, check):
+    """Bit of ``pcs_output.sensor_fault`` (``PCS_SENSOR_<CHANNEL>_<CHECK>``) for a channel and a check suffix."""
+    ci = [c for c, _ in SENSOR_CHANNELS].index(channel)
+    ki = [k for k, _ in SENSOR_CHECKS].index(check)
+    return 1 << (len(SENSOR_CHECKS) * ci + ki)
+
+
+def sensor_fault_names(mask):
+    """The ``CHANNEL_CHECK`` names of the bits set in a ``sensor_fault`` value (list of str)."""
+    return [f"{c}_{k}" for c, _ in SENSOR_CHANNELS for k, _ in SENSOR_CHECKS if int(mask) & sensor_bit(c, k)]
 
 
 def status_message(code):

@@ -25,7 +25,7 @@ import numpy as np
 
 from pcs.design import fields as F
 from pcs.design.moisture import load_moisture
-from pcs.design.status import STATUS_BY_NAME
+from pcs.design.status import SENSOR_CHECKS, STATUS_BY_NAME, sensor_bit
 from pcs.hil.comfort import glass_temperature_C
 from pcs.hil.estimator import CoilBias, CopEstimator, DacpBias, MoistureSource
 from pcs.hil.faults import FaultInjector
@@ -38,6 +38,8 @@ from pcs.plant.plant import PlantCommand
 __all__ = ["MpcAdapter", "BenchmarkAdapter"]
 
 #: What the plant's sensors give directly (COP: the estimator's; the economic mode's fields: :mod:`pcs.hil.eco`).
+#: The bits of ``sensor_fault`` that hold the W_bl reading implausible.
+_W_BL_BITS = sum(sensor_bit("W_BL", k) for k, _ in SENSOR_CHECKS)
 _SENSED = tuple(f.name for f in F.of_role(F.MEASUREMENT) if f.name != "COP" and f.neutral is None)
 
 
@@ -132,7 +134,12 @@ class MpcAdapter:
         # predictions are written only for valid inputs (0 otherwise): no coil-model error from those steps
         self.coil_bias.predicted(pred[1] if pred is not None else None,
                                  valid=status not in (STATUS_BY_NAME["BAD_MEASUREMENT"], STATUS_BY_NAME["BAD_PREVIEW"]))
-        w_cmd = m.W_bl_kgps + res.dW_bl_kgps
+        # the blower set-point: the flow the controller used plus its move (its substitute for the reading
+        # when the plausibility monitor holds the W_bl sensor implausible; else the reading itself)
+        w_used = m.W_bl_kgps
+        if getattr(res, "sensor_fault", 0) & _W_BL_BITS and res.W_bl_pred_kgps[0] > 0.0:
+            w_used = float(res.W_bl_pred_kgps[0])
+        w_cmd = w_used + res.dW_bl_kgps
         self.cmd = PlantCommand(res.T_evap_targ_C, w_cmd)
         self.log.record(t_s, meas=meas, preview=preview, result=res, W_bl_cmd_kgps=w_cmd, T_dew_cab_C=T_dew,
                         speed_kmh=speeds[0], speed_preview_kmh=speeds, DACP_bias_W=bias,

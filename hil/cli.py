@@ -76,16 +76,24 @@ def _faults_markdown(campaign, cycle_name):
             f"Controller `{campaign['controller']}` on `{cycle_name}`; each fault in its own closed loop, "
             "compared with the fault-free run.  Coil: minimum plant evaporator wall; bounds: commands outside "
             "the target, rate or flow bounds; recovery: control steps after the fault's end until a fresh "
-            "solution; comfort: cabin air vs the fault-free run.", "",
+            "solution; comfort: cabin air vs the fault-free run; detected: the controller's plausibility monitor "
+            "(`sensor_fault`) flagged the sensor, after how many seconds, and in how many steps in all "
+            "(n/a: not a sensor fault).", "",
             "| fault | coil min degC | froze | bound viol. | fallbacks plan/rule/hold | recovered (steps) "
-            "| dE_tot % | T_cab RMS dev K | T_cab max dev K |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "| dE_tot % | T_cab RMS dev K | T_cab max dev K | detected (s; steps) |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     for o in campaign["outcomes"]:
         fb = o["fallback_steps"]
+        if o.get("detected") is None:
+            det = "n/a"
+        elif o["detected"]:
+            det = f"yes ({o['detect_s']:.0f} s; {o['flagged_steps']})"
+        else:
+            det = f"NO ({o['flagged_steps']})"
         rows.append(f"| `{o['fault']}` | {o['coil_min_C']:.2f} | {'YES' if o['coil_froze'] else 'no'} | "
                     f"{o['bound_violations']} | {fb['plan']}/{fb['safe_rule']}/{fb['hold']} | "
                     f"{ {True: 'yes', False: 'NO', None: 'n/a'}[o['recovered']] } ({o['recovery_steps']}) | {o['dE_tot_pct']:+.2f} | "
-                    f"{o['T_cab_rms_dev_K']:.3f} | {o['T_cab_max_dev_K']:.3f} |")
+                    f"{o['T_cab_rms_dev_K']:.3f} | {o['T_cab_max_dev_K']:.3f} | {det} |")
     return "\n".join(rows) + "\n"
 
 

@@ -24,6 +24,11 @@ KIND               effect while active
 ``spikes``         every 3rd control step a spike of VALUE K (default 25) on
                    T_evap and of VALUE K on T_cab, alternately
 ``tcab-bias``      T_cab reading + VALUE K (default 3)
+``tevap-bias``     T_evap reading + VALUE K (default 6)
+``tcab-stuck``     T_cab reading frozen at its value at T0
+``wbl-stuck``      W_bl reading frozen at its value at T0
+``wbl-bias``       W_bl reading + VALUE kg/s (default 0.03)
+``wbl-spikes``     every 3rd control step a spike of VALUE kg/s (default 0.1) on W_bl
 ``solver-fail``    the optimiser is forced to fail for VALUE consecutive
                    control steps (default 10; DURATION ignored)
 ``preview-lost``   no preview reaches the controller (empty P_targ / beta /
@@ -41,17 +46,25 @@ from pcs.design import fields as F
 from pcs.design.status import FALLBACK_BY_NAME
 from pcs.errors import PcsError
 
-__all__ = ["Fault", "FaultInjector", "parse_faults", "fault_outcome", "FAULT_KINDS", "STANDARD_CAMPAIGN", "check_faults"]
+__all__ = ["Fault", "FaultInjector", "parse_faults", "fault_outcome", "FAULT_KINDS", "SENSOR_FAULT_KINDS",
+           "STANDARD_CAMPAIGN", "check_faults"]
 
 #: Fault kinds and the default VALUE of each (None: no value).
 FAULT_KINDS = {
     "tevap-stuck": None, "tevap-nan": None, "tcab-nan": None, "spikes": 25.0,
     "tcab-bias": 3.0, "solver-fail": 10.0, "preview-lost": None,
+    "tevap-bias": 6.0, "tcab-stuck": None, "wbl-stuck": None, "wbl-bias": 0.03, "wbl-spikes": 0.1,
 }
+
+#: The faults of a sensor's reading that stays in its range: the plausibility monitor's cases
+#: (``sensor_fault``; scored by detection time and false alarms).
+SENSOR_FAULT_KINDS = ("tevap-stuck", "spikes", "tcab-bias", "tevap-bias", "tcab-stuck", "wbl-stuck", "wbl-bias",
+                      "wbl-spikes")
 
 #: ``--faults all``: the issue's campaign, every fault starting at 120 s.
 STANDARD_CAMPAIGN = ("tevap-stuck@120+60,tevap-nan@120+30,tcab-nan@120+30,spikes@120+60=25,"
-                     "tcab-bias@120+180=3,solver-fail@120=10,preview-lost@120+60")
+                     "tcab-bias@120+180=3,solver-fail@120=10,preview-lost@120+60,tevap-bias@120+180=6,"
+                     "tcab-stuck@120+180,wbl-stuck@120+60,wbl-bias@120+180=0.03,wbl-spikes@120+60=0.1")
 
 _ITEM = re.compile(r"^(?P<kind>[a-z-]+)@(?P<t0>[^+=]+)(\+(?P<dur>[^=]+))?(=(?P<val>.+))?$")
 
@@ -154,7 +167,7 @@ def parse_faults(spec):
         if mt["val"] is not None and default is None:
             raise PcsError(f"--faults: item {item!r}: kind {kind!r} takes no VALUE")
         val = _num(mt["val"], "VALUE", item) if mt["val"] is not None else default
-        if kind in ("spikes", "solver-fail") and val <= 0:
+        if kind in ("spikes", "wbl-spikes", "solver-fail") and val <= 0:
             raise PcsError(f"--faults: item {item!r}: VALUE must be > 0, got {val:g}")
         if kind == "solver-fail" and (val != int(val) or val > 10000):
             raise PcsError(f"--faults: item {item!r}: VALUE (control steps) must be a whole number in 1..10000, "
@@ -188,13 +201,20 @@ class FaultInjector:
         f = self.fault
         if f is None or f.kind in ("solver-fail", "preview-lost"):
             return m
-        if f.kind == "tevap-stuck" and self.stuck is None and t_s >= f.t0_s:
-            self.stuck = m.T_evap_C
+        stuck = {"tevap-stuck": "T_evap_C", "tcab-stuck": "T_cab_C", "wbl-stuck": "W_bl_kgps"}.get(f.kind)
+        if stuck is not None and self.stuck is None and t_s >= f.t0_s:
+            self.stuck = getattr(m, stuck)
         if not f.active(t_s, self.Ts_s):
             return m
         self.n_active_steps += 1
-        if f.kind == "tevap-stuck":
-            return replace(m, T_evap_C=self.stuck)
+        if stuck is not None:
+            return replace(m, **{stuck: self.stuck})
+        if f.kind == "tevap-bias":
+            return replace(m, T_evap_C=m.T_evap_C + f.value)
+        if f.kind == "wbl-bias":
+            return replace(m, W_bl_kgps=m.W_bl_kgps + f.value)
+        if f.kind == "wbl-spikes":
+            return replace(m, W_bl_kgps=m.W_bl_kgps + f.value) if k % 3 == 0 else m
         if f.kind == "tevap-nan":
             return replace(m, T_evap_C=math.nan)
         if f.kind == "tcab-nan":
@@ -251,7 +271,12 @@ def fault_outcome(run, ref, fault, calib, Ts_s):
         run ends before the fault does);
         ``E_tot_kJ``, ``dE_tot_pct`` (vs fault-free), ``T_cab_rms_dev_K``,
         ``T_cab_max_dev_K`` (cabin air vs the fault-free run, the comfort
-        cost), ``T_cab_final_delta_K``.
+        cost), ``T_cab_final_delta_K``; for the faults of
+        :data:`SENSOR_FAULT_KINDS`: ``detected`` (the plausibility monitor
+        flagged a channel while the fault acted),
+        ``detect_s`` (its first flag after T0, s after T0; None if never),
+        ``flagged_steps`` (steps with ``sensor_fault`` set) and
+        ``false_alarm_steps`` (flags before T0); None for the other kinds.
     """
     c, ts, tr = run["ctrl"], run["ts"], ref["ts"]
     tol = 1e-9
@@ -278,6 +303,14 @@ def fault_outcome(run, ref, fault, calib, Ts_s):
     dev = ts["T_cab_C"][:n] - tr["T_cab_C"][:n]
     e, e0 = run["totals"]["E_tot_kJ"], ref["totals"]["E_tot_kJ"]
     count = {name.lower(): int(np.sum(fb == FALLBACK_BY_NAME[name])) for name in ("PLAN", "SAFE_RULE", "HOLD")}
+    detect = {"detected": None, "detect_s": None, "flagged_steps": None, "false_alarm_steps": None}
+    if fault.kind in SENSOR_FAULT_KINDS and "sensor_fault" in c:
+        sf = np.asarray(c["sensor_fault"]).astype(int) != 0
+        hits = np.flatnonzero(sf & (t >= fault.t0_s))
+        in_fault = sf & (t >= fault.t0_s) & (t < end)  # a flag only when the reading returns is no detection
+        detect = {"detected": bool(np.any(in_fault)),
+                  "detect_s": float(t[hits[0]] - fault.t0_s) if hits.size else None,
+                  "flagged_steps": int(np.sum(sf)), "false_alarm_steps": int(np.sum(sf & (t < fault.t0_s)))}
     return {
         "fault": fault.label, "kind": fault.kind,
         "coil_min_C": float(np.min(ts["T_evap_C"])), "coil_froze": bool(np.min(ts["T_evap_C"]) < 0.0),
@@ -288,4 +321,5 @@ def fault_outcome(run, ref, fault, calib, Ts_s):
         "E_tot_kJ": e, "E_tot_ref_kJ": e0, "dE_tot_pct": 100.0 * (e - e0) / e0,
         "T_cab_rms_dev_K": float(np.sqrt(np.mean(dev ** 2))), "T_cab_max_dev_K": float(np.max(np.abs(dev))),
         "T_cab_final_delta_K": float(dev[-1]),
+        **detect,
     }

@@ -55,7 +55,9 @@ _WARM_CONTROLLERS = ("pcs-warm", "pcs-warm-speed")
 #: Measured on SC03 (sqp, perfect preview): with 2 degC pcs-const saves 3.7 % E_tot and
 #: pcs-speed loses 2.5 %, because the solution drifts to colder coils that the cost of
 #: eq. (4) cannot tell apart from warm ones (see the report); with 3 degC: -4.5 % / -0.9 %.
-HIL_CALIB = {"T_targ_min_C": 3.0}
+#: The sensor plausibility monitor is on (``plaus_on``; docs/reliability.md): as on an ECU, and with
+#: the default thresholds it raises no flag on any fault-free cycle and climate measured.
+HIL_CALIB = {"T_targ_min_C": 3.0, "plaus_on": 1.0}
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ import pytest
 
 from pcs.cli import main
 from pcs.errors import PcsError
-from pcs.hil.faults import FAULT_KINDS, STANDARD_CAMPAIGN, parse_faults
+from pcs.hil.faults import FAULT_KINDS, SENSOR_FAULT_KINDS, STANDARD_CAMPAIGN, parse_faults
 from pcs.hil.loop import HilConfig, run_faults
 from pcs.plant.cycles import load_cycle
 
@@ -24,7 +24,7 @@ def campaign(built_lib):
 
 def test_standard_campaign_covers_every_fault_kind():
     assert {f.kind for f in parse_faults("all")} == set(FAULT_KINDS)
-    assert len(parse_faults(STANDARD_CAMPAIGN)) == 7
+    assert len(parse_faults(STANDARD_CAMPAIGN)) == 12
 
 
 @pytest.mark.parametrize("kind", sorted(FAULT_KINDS))
@@ -47,8 +47,33 @@ def test_fallback_chain_in_the_loop(campaign):
     for kind in ("tevap-nan", "tcab-nan"):
         fb = campaign[kind]["fallback_steps"]
         assert fb["plan"] + fb["safe_rule"] == 10 and fb["hold"] == 0
-    # a stuck or biased sensor is a valid reading: the optimiser keeps solving
+    # a T_evap sensor stuck while the loop is at rest is not detected (nothing predicts a move) and costs
+    # nothing: the optimiser keeps solving; the detected sensor faults hand over to the safe rule
     assert campaign["tevap-stuck"]["fallback_steps"] == {"plan": 0, "safe_rule": 0, "hold": 0}
+    for kind in ("spikes", "tcab-bias", "tevap-bias", "wbl-stuck", "wbl-bias", "wbl-spikes"):
+        fb = campaign[kind]["fallback_steps"]
+        assert fb["plan"] == 0 and fb["safe_rule"] == campaign[kind]["flagged_steps"] > 0, kind
+
+
+#: Sensor faults the plausibility monitor cannot see on SC03 (docs/reliability.md "Sensor plausibility"):
+#: a T_evap reading frozen while the loop is at rest (the model expects no move), and a frozen T_cab in the
+#: paper's mode (the cabin is not predicted there).
+UNSEEN = ("tevap-stuck", "tcab-stuck")
+
+
+@pytest.mark.parametrize("kind", SENSOR_FAULT_KINDS)
+def test_sensor_faults_detected_without_false_alarms(campaign, kind):
+    o = campaign[kind]
+    assert o["false_alarm_steps"] == 0
+    if kind in UNSEEN:
+        assert o["detected"] is False and o["T_cab_max_dev_K"] < 0.2
+    else:
+        assert o["detected"] is True and o["detect_s"] <= 45.0, (o["detect_s"], o["flagged_steps"])
+
+
+def test_no_flag_on_fault_free_runs(campaign, built_lib):
+    r = run_faults(load_cycle("sc03"), parse_faults("solver-fail@120=1"), HilConfig(backend="sqp", duration_s=DURATION))
+    assert not r["reference"]["ctrl"]["sensor_fault"].any()
 
 
 @pytest.mark.parametrize("spec,match", [

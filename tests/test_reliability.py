@@ -522,3 +522,129 @@ def test_a_file_written_into_a_claimed_folder_is_never_half_written(tmp_path):
     with atomic_file(f) as tmp:
         tmp.write_text("new,complete\n")
     assert f.read_text() == "new,complete\n" and len(list(tmp_path.iterdir())) == 1
+
+
+# -- sensor plausibility (issue 14, item 7; pcs_common.c monitor_check) ----------------------------------
+
+def _bit(channel, check):
+    from pcs.design.status import sensor_bit
+
+    return sensor_bit(channel, check)
+
+
+@pytest.fixture(scope="module", params=ALL)
+def plaus(request, built_lib, problem):
+    with Controller(request.param, problem, calib={"plaus_on": 1}) as c:
+        yield c
+
+
+def _settle(c, meas, n=4):
+    """Steps fed the controller's own one-step predictions (a consistent plant): no flag may rise."""
+    c.reset()
+    m = dict(meas)
+    for _ in range(n):
+        r = c.step(m, PREVIEW)
+        assert r.sensor_fault == 0 and r.status <= STATUS_BY_NAME["ACCEPTABLE"], (r.status, r.sensor_fault)
+        m = dict(m, T_evap_C=float(r.T_evap_pred_C[1]), W_bl_kgps=float(r.W_bl_pred_kgps[1]))
+    return m, r
+
+
+def test_plausibility_is_off_by_default(ctl):
+    assert ctl.calib["plaus_on"] == 0
+    ctl.reset()
+    ctl.step(MEAS, PREVIEW)
+    r = ctl.step(dict(MEAS, T_cab_C=MEAS["T_cab_C"] + 10.0), PREVIEW)
+    assert r.status <= STATUS_BY_NAME["ACCEPTABLE"] and r.sensor_fault == 0
+
+
+def test_a_jump_flags_the_channel_and_the_safe_rule_runs_on_the_substitute(plaus):
+    m, _ = _settle(plaus, MEAS)
+    jumped = dict(m, T_cab_C=m["T_cab_C"] + 5.0)  # 5 K in 3 s: no cabin does that
+    seen = []
+    for k in range(6):
+        r = plaus.step(jumped, PREVIEW)
+        assert in_bounds(r, plaus.calib, jumped["W_bl_kgps"])
+        seen.append((r.status, r.fallback, r.sensor_fault))
+        if k == 0:
+            # the safe rule on the held substitute (30 degC: the benchmark law's goal 0.0833 kg/s), not on 35
+            x = (m["T_cab_C"] - SAFE_RULE["T_set_C"] - SAFE_RULE["err_lo_K"]) / (SAFE_RULE["err_hi_K"] - SAFE_RULE["err_lo_K"])
+            goal = SAFE_RULE["W_lo_kgps"] + (SAFE_RULE["W_hi_kgps"] - SAFE_RULE["W_lo_kgps"]) * x
+            assert r.dW_bl_kgps == pytest.approx(max(-0.05, min(0.05, goal - m["W_bl_kgps"])), abs=1e-6)
+            assert r.T_evap_targ_C == pytest.approx(SAFE_RULE["T_evap_targ_C"])
+            assert "plausibility" in r.message
+        jumped = dict(jumped, T_evap_C=float(r.T_evap_pred_C[1]), W_bl_kgps=float(r.W_bl_pred_kgps[1]))
+    bad = (STATUS_BY_NAME["IMPLAUSIBLE_MEASUREMENT"], FALLBACK_BY_NAME["SAFE_RULE"], _bit("T_CAB", "JUMP"))
+    # flagged at once, healed after plaus_heal_steps (3) steps without a jump: the new level is accepted
+    assert seen[:3] == [bad] * 3
+    assert [s[2] for s in seen[3:]] == [0, 0, 0] and all(s[0] <= 1 for s in seen[3:])
+
+
+def test_a_reading_far_from_the_prediction_is_flagged_until_it_agrees_again(plaus):
+    m, r = _settle(plaus, MEAS)
+    w_true = float(r.W_bl_pred_kgps[1])
+    out = []
+    for k in range(8):
+        bias = 0.03 if k < 4 else 0.0  # the blower sensor reads 0.03 kg/s high for four steps
+        r = plaus.step(dict(m, W_bl_kgps=w_true + bias), PREVIEW)
+        out.append(r.sensor_fault)
+        assert in_bounds(r, plaus.calib, w_true)
+        if r.sensor_fault:
+            # the substitute is the last flow plus the commanded move, not the reading
+            assert r.W_bl_pred_kgps[0] == pytest.approx(w_true, abs=1e-6)
+        w_true = w_true + r.dW_bl_kgps
+        m = dict(m, T_evap_C=float(r.T_evap_pred_C[1]))
+    assert out[:4] == [_bit("W_BL", "MODEL")] * 4
+    # healed on the third step in a row near the substitute (plaus_heal_steps = 3)
+    assert out[4:6] == [_bit("W_BL", "MODEL")] * 2 and out[6:] == [0, 0]
+
+
+def test_a_frozen_reading_is_flagged_when_the_model_expects_a_move(plaus):
+    hot = dict(MEAS, T_evap_C=20.0, W_bl_kgps=0.1)
+    plaus.reset()
+    r = plaus.step(hot, PREVIEW)  # a warm coil and a 2 kW target: a pull-down is planned
+    assert r.T_evap_pred_C[1] < 20.0 - plaus.calib["plaus_motion_T_evap_K"]
+    flags = []
+    m = dict(hot, W_bl_kgps=float(r.W_bl_pred_kgps[1]))
+    for k in range(8):
+        r = plaus.step(m, PREVIEW)  # T_evap stays at 20.0 exactly
+        flags.append(r.sensor_fault)
+        assert in_bounds(r, plaus.calib, m["W_bl_kgps"])
+        m = dict(m, W_bl_kgps=float(r.W_bl_pred_kgps[1]))
+    n = int(plaus.calib["plaus_frozen_steps"])
+    assert flags[:n - 1] == [0] * (n - 1) and flags[n - 1] & _bit("T_EVAP", "FROZEN")
+    # it moves again (each step close to the prediction): healed after plaus_heal_steps
+    seen = []
+    te = float(r.T_evap_pred_C[1])
+    for k in range(4):
+        r = plaus.step(dict(m, T_evap_C=te), PREVIEW)
+        seen.append(r.sensor_fault & _bit("T_EVAP", "FROZEN"))
+        te, m = float(r.T_evap_pred_C[1]), dict(m, W_bl_kgps=float(r.W_bl_pred_kgps[1]))
+    assert seen[-1] == 0
+
+
+def test_a_bad_measurement_restarts_the_monitor(plaus):
+    m, _ = _settle(plaus, MEAS)
+    assert plaus.step(dict(m, T_cab_C=math.nan), PREVIEW).status == STATUS_BY_NAME["BAD_MEASUREMENT"]
+    r = plaus.step(dict(m, T_cab_C=m["T_cab_C"] + 5.0), PREVIEW)  # the first valid reading is the new baseline
+    assert r.sensor_fault == 0 and r.status <= STATUS_BY_NAME["ACCEPTABLE"]
+
+
+def test_heal_max_accepts_a_reading_again(built_lib, problem):
+    with Controller("sqp", problem, calib={"plaus_on": 1, "plaus_heal_max_steps": 4}) as c:
+        m, r = _settle(c, MEAS)
+        w_true = float(r.W_bl_pred_kgps[1])
+        flags = []
+        for _ in range(6):  # a lasting 0.03 kg/s bias: flagged, then accepted after 4 steps
+            r = c.step(dict(m, W_bl_kgps=w_true + 0.03), PREVIEW)
+            flags.append(r.sensor_fault)
+            w_true += r.dW_bl_kgps
+            m = dict(m, T_evap_C=float(r.T_evap_pred_C[1]))
+        assert flags[:4] == [_bit("W_BL", "MODEL")] * 4 and flags[4] == 0
+
+
+@pytest.mark.parametrize("over", [{"plaus_on": 2}, {"plaus_on": 0.5}, {"plaus_frozen_steps": 0},
+                                  {"plaus_jump_T_cab_K": 0.0}, {"plaus_heal_steps": 1.5},
+                                  {"plaus_frozen_W_bl_kgps": -1e-3}])
+def test_bad_plausibility_calibration_is_rejected(built_lib, problem, over):
+    with pytest.raises(ValueError, match=f"calibration field '{next(iter(over))}'"):
+        Controller("sqp", problem, calib=over)

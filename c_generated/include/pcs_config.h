@@ -23,11 +23,11 @@ extern "C" {
 #define PCS_NMOIST 3 /* moisture balance coefficients (economic mode) */
 #define PCS_NPOWA 6 /* inverse-COP map coefficients (economic mode) */
 #define PCS_NPOWD 4 /* front-end fan map coefficients (economic mode) */
-#define PCS_NCALIB 23 /* calibration fields */
-#define PCS_NSTATUS 9 /* status codes */
+#define PCS_NCALIB 39 /* calibration fields */
+#define PCS_NSTATUS 10 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
-#define PCS_WORKSPACE_BYTES 39104 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_WORKSPACE_BYTES 39488 /* bytes of pcs_workspace (the caller's storage) */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -41,7 +41,8 @@ enum pcs_status {
     PCS_STATUS_BAD_PREVIEW = 5, /* a preview value is not finite or outside its range; fallback (see out->fallback) */
     PCS_STATUS_NOT_INITIALISED = 6, /* workspace not initialised (call pcs_init first); safe hold command */
     PCS_STATUS_BAD_CALIBRATION = 7, /* calibration inconsistent (bound order, non-positive c_p/alpha, T_targ_min <= 0 degC, non-finite) */
-    PCS_STATUS_NULL_ARGUMENT = 8 /* a required pointer argument is NULL */
+    PCS_STATUS_NULL_ARGUMENT = 8, /* a required pointer argument is NULL */
+    PCS_STATUS_IMPLAUSIBLE_MEASUREMENT = 9 /* a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values */
 };
 
 /*
@@ -52,6 +53,21 @@ enum pcs_fallback {
     PCS_FALLBACK_PLAN = 1, /* the previous plan shifted one stage and clipped */
     PCS_FALLBACK_SAFE_RULE = 2, /* safe rule: benchmark blower law on the cabin error (else hold the flow), evaporator target at the benchmark's 3 degC, clipped to the calibration */
     PCS_FALLBACK_HOLD = 3 /* hold: dW_bl = 0 (rate- and range-safe), evaporator target at its upper bound */
+};
+
+/*
+ * Bits of pcs_output.sensor_fault: which plausibility check holds which channel implausible (design/status.py; calibration plaus_*).
+ */
+enum pcs_sensor_fault {
+    PCS_SENSOR_T_EVAP_JUMP = 1, /* T_evap_C: the reading moved more in one control step than the channel can (plaus_jump_*) */
+    PCS_SENSOR_T_EVAP_MODEL = 2, /* T_evap_C: the reading is farther than plaus_tol_* from the controller's one-step prediction (T_cab: economic mode only) */
+    PCS_SENSOR_T_EVAP_FROZEN = 4, /* T_evap_C: the reading stayed within plaus_frozen_* for plaus_frozen_steps steps while the model expected it to move by at least plaus_motion_* each step */
+    PCS_SENSOR_T_CAB_JUMP = 8, /* T_cab_C: the reading moved more in one control step than the channel can (plaus_jump_*) */
+    PCS_SENSOR_T_CAB_MODEL = 16, /* T_cab_C: the reading is farther than plaus_tol_* from the controller's one-step prediction (T_cab: economic mode only) */
+    PCS_SENSOR_T_CAB_FROZEN = 32, /* T_cab_C: the reading stayed within plaus_frozen_* for plaus_frozen_steps steps while the model expected it to move by at least plaus_motion_* each step */
+    PCS_SENSOR_W_BL_JUMP = 64, /* W_bl_kgps: the reading moved more in one control step than the channel can (plaus_jump_*) */
+    PCS_SENSOR_W_BL_MODEL = 128, /* W_bl_kgps: the reading is farther than plaus_tol_* from the controller's one-step prediction (T_cab: economic mode only) */
+    PCS_SENSOR_W_BL_FROZEN = 256 /* W_bl_kgps: the reading stayed within plaus_frozen_* for plaus_frozen_steps steps while the model expected it to move by at least plaus_motion_* each step */
 };
 
 /*
@@ -80,7 +96,23 @@ enum pcs_calibration_field {
     PCS_CALIB_POWER_D = 19, /* power_d */
     PCS_CALIB_P_EDF_MIN_CBRT = 20, /* P_EDF_min_cbrt */
     PCS_CALIB_K_BL_W_KGPS3 = 21, /* k_bl_W_kgps3 */
-    PCS_CALIB_RHO_SET_W_K2 = 22 /* rho_SET_W_K2 */
+    PCS_CALIB_RHO_SET_W_K2 = 22, /* rho_SET_W_K2 */
+    PCS_CALIB_PLAUS_ON = 23, /* plaus_on */
+    PCS_CALIB_PLAUS_JUMP_T_EVAP_K = 24, /* plaus_jump_T_evap_K */
+    PCS_CALIB_PLAUS_JUMP_T_CAB_K = 25, /* plaus_jump_T_cab_K */
+    PCS_CALIB_PLAUS_JUMP_W_BL_KGPS = 26, /* plaus_jump_W_bl_kgps */
+    PCS_CALIB_PLAUS_TOL_T_EVAP_K = 27, /* plaus_tol_T_evap_K */
+    PCS_CALIB_PLAUS_TOL_T_CAB_K = 28, /* plaus_tol_T_cab_K */
+    PCS_CALIB_PLAUS_TOL_W_BL_KGPS = 29, /* plaus_tol_W_bl_kgps */
+    PCS_CALIB_PLAUS_FROZEN_T_EVAP_K = 30, /* plaus_frozen_T_evap_K */
+    PCS_CALIB_PLAUS_FROZEN_T_CAB_K = 31, /* plaus_frozen_T_cab_K */
+    PCS_CALIB_PLAUS_FROZEN_W_BL_KGPS = 32, /* plaus_frozen_W_bl_kgps */
+    PCS_CALIB_PLAUS_MOTION_T_EVAP_K = 33, /* plaus_motion_T_evap_K */
+    PCS_CALIB_PLAUS_MOTION_T_CAB_K = 34, /* plaus_motion_T_cab_K */
+    PCS_CALIB_PLAUS_MOTION_W_BL_KGPS = 35, /* plaus_motion_W_bl_kgps */
+    PCS_CALIB_PLAUS_FROZEN_STEPS = 36, /* plaus_frozen_steps */
+    PCS_CALIB_PLAUS_HEAL_STEPS = 37, /* plaus_heal_steps */
+    PCS_CALIB_PLAUS_HEAL_MAX_STEPS = 38 /* plaus_heal_max_steps */
 };
 
 /*
@@ -110,6 +142,22 @@ typedef struct pcs_calibration {
     double P_EDF_min_cbrt; /* cube root of the front-end fan's least power [W^(1/3)] */
     double k_bl_W_kgps3; /* blower power law P_bl = k_bl W_bl^3 [W/(kg/s)^3] */
     double rho_SET_W_K2; /* comfort ceiling: W of cost per K^2 that a predicted SET sits above SET_max_C, per stage (0: none) [W/K^2] */
+    double plaus_on; /* 1: check T_evap, T_cab and W_bl for jumps, frozen readings and model disagreement each step (status IMPLAUSIBLE_MEASUREMENT, safe rule on substitute values); 0: off */
+    double plaus_jump_T_evap_K; /* largest plausible change of the T_evap reading in one control step [K] */
+    double plaus_jump_T_cab_K; /* largest plausible change of the T_cab reading in one control step [K] */
+    double plaus_jump_W_bl_kgps; /* largest plausible change of the W_bl reading in one control step [kg/s] */
+    double plaus_tol_T_evap_K; /* largest plausible distance of T_evap from its one-step prediction [K] */
+    double plaus_tol_T_cab_K; /* largest plausible distance of T_cab from its one-step prediction (economic mode) [K] */
+    double plaus_tol_W_bl_kgps; /* largest plausible distance of W_bl from the previous flow plus the commanded move [kg/s] */
+    double plaus_frozen_T_evap_K; /* a T_evap reading changing by at most this in a step counts as frozen [K] */
+    double plaus_frozen_T_cab_K; /* a T_cab reading changing by at most this in a step counts as frozen [K] */
+    double plaus_frozen_W_bl_kgps; /* a W_bl reading changing by at most this in a step counts as frozen [kg/s] */
+    double plaus_motion_T_evap_K; /* predicted T_evap move per step that a frozen reading contradicts [K] */
+    double plaus_motion_T_cab_K; /* predicted T_cab move per step that a frozen reading contradicts [K] */
+    double plaus_motion_W_bl_kgps; /* commanded W_bl move per step that a frozen reading contradicts [kg/s] */
+    double plaus_frozen_steps; /* control steps a frozen reading must last to be implausible */
+    double plaus_heal_steps; /* control steps in a row without the flag's cause (no jump; near the substitute; moving) to heal */
+    double plaus_heal_max_steps; /* control steps after which a flagged reading is accepted again as the new baseline */
 } pcs_calibration;
 
 /*
@@ -151,6 +199,7 @@ typedef struct pcs_output {
     double T_evap_targ_C; /* command: evaporator temperature target [degC] */
     int status; /* PCS_STATUS_* */
     int fallback; /* PCS_FALLBACK_*: which command of the fallback chain was returned */
+    int sensor_fault; /* PCS_SENSOR_* bits: the plausibility checks that hold a channel implausible (0: none) */
     int iterations; /* optimiser iterations this step (SQP: iterations run, <= K) */
     int qp_iterations; /* QP active-set changes this step (sqp backend) */
     double cost_W; /* objective at the solution (with move penalties and kappa_T) [W] */
@@ -165,7 +214,7 @@ typedef struct pcs_output {
 } pcs_output;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "6b715a7fb5091a9a2ecd064f84e01e742dc98147ebb7c03bf438f58c32d348ee" /* SHA-256 of the problem description */
+#define PCS_DIGEST "597556800ad462950ee03cd0a919a803a3551406a54bc846598b525e7848d340" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */

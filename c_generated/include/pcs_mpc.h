@@ -38,7 +38,9 @@
  *     and |dW_bl_kgps| <= dW_bl_max_kgps; when the measured W_bl_kgps is
  *     finite and inside its physical range, W_bl_kgps + dW_bl_kgps is moved
  *     into [W_bl_min_kgps, W_bl_max_kgps] as far as the rate bound allows
- *     (otherwise dW_bl_kgps = 0);
+ *     (otherwise dW_bl_kgps = 0) -- where the plausibility monitor holds the
+ *     W_bl reading implausible, its substitute W_bl_pred_kgps[0] stands for
+ *     it (the caller sets the blower to W_bl_pred_kgps[0] + dW_bl_kgps);
  *   - statuses OK and ACCEPTABLE carry a fresh optimiser solution
  *     (out->fallback = PCS_FALLBACK_NONE); every other status carries a
  *     fallback, and out->fallback says which, in the order of the chain:
@@ -54,6 +56,14 @@
  *                 dW_bl_kgps = 0, T_evap_targ_C = T_targ_max_C (the
  *                 workspace's calibration if it is initialised, else the
  *                 defaults);
+ *   - sensor plausibility (calibration plaus_on = 1; off by default): a
+ *     T_evap, T_cab or W_bl reading that jumps, stays frozen while the model
+ *     expects it to move, or lies far from the controller's one-step
+ *     prediction is replaced by that prediction (its substitute), the step
+ *     returns PCS_STATUS_IMPLAUSIBLE_MEASUREMENT with the SAFE_RULE on the
+ *     substitutes, and out->sensor_fault holds the PCS_SENSOR_* bits until
+ *     the reading heals (plaus_heal_steps) or is accepted again
+ *     (plaus_heal_max_steps); out->sensor_fault is 0 otherwise;
  *   - freeze protection: pcs_init rejects T_targ_min_C <= 0 degC, so the
  *     target sent to the compressor loop is always above the coil's
  *     freezing point;

@@ -31,7 +31,23 @@ const pcs_calibration pcs_calibration_default = {
     {-2.263564, 0.950906, 0.15603, -0.873063} /* power_d */,
     3.385826 /* P_EDF_min_cbrt */,
     74076.09 /* k_bl_W_kgps3 */,
-    0.0 /* rho_SET_W_K2 */
+    0.0 /* rho_SET_W_K2 */,
+    0.0 /* plaus_on */,
+    20.0 /* plaus_jump_T_evap_K */,
+    1.5 /* plaus_jump_T_cab_K */,
+    0.08 /* plaus_jump_W_bl_kgps */,
+    4.0 /* plaus_tol_T_evap_K */,
+    1.5 /* plaus_tol_T_cab_K */,
+    0.012 /* plaus_tol_W_bl_kgps */,
+    0.0001 /* plaus_frozen_T_evap_K */,
+    0.0001 /* plaus_frozen_T_cab_K */,
+    1e-05 /* plaus_frozen_W_bl_kgps */,
+    0.5 /* plaus_motion_T_evap_K */,
+    0.2 /* plaus_motion_T_cab_K */,
+    0.002 /* plaus_motion_W_bl_kgps */,
+    5.0 /* plaus_frozen_steps */,
+    3.0 /* plaus_heal_steps */,
+    100.0 /* plaus_heal_max_steps */
 };
 
 static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
@@ -57,7 +73,23 @@ static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
     "power_d",
     "P_EDF_min_cbrt",
     "k_bl_W_kgps3",
-    "rho_SET_W_K2"
+    "rho_SET_W_K2",
+    "plaus_on",
+    "plaus_jump_T_evap_K",
+    "plaus_jump_T_cab_K",
+    "plaus_jump_W_bl_kgps",
+    "plaus_tol_T_evap_K",
+    "plaus_tol_T_cab_K",
+    "plaus_tol_W_bl_kgps",
+    "plaus_frozen_T_evap_K",
+    "plaus_frozen_T_cab_K",
+    "plaus_frozen_W_bl_kgps",
+    "plaus_motion_T_evap_K",
+    "plaus_motion_T_cab_K",
+    "plaus_motion_W_bl_kgps",
+    "plaus_frozen_steps",
+    "plaus_heal_steps",
+    "plaus_heal_max_steps"
 };
 
 static int finite_abs(double x, double limit)
@@ -161,6 +193,54 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!finite_abs(c->rho_SET_W_K2, 1000000000.0)) {
         return PCS_CALIB_RHO_SET_W_K2;
     }
+    if (!finite_abs(c->plaus_on, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_ON;
+    }
+    if (!finite_abs(c->plaus_jump_T_evap_K, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_JUMP_T_EVAP_K;
+    }
+    if (!finite_abs(c->plaus_jump_T_cab_K, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_JUMP_T_CAB_K;
+    }
+    if (!finite_abs(c->plaus_jump_W_bl_kgps, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_JUMP_W_BL_KGPS;
+    }
+    if (!finite_abs(c->plaus_tol_T_evap_K, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_TOL_T_EVAP_K;
+    }
+    if (!finite_abs(c->plaus_tol_T_cab_K, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_TOL_T_CAB_K;
+    }
+    if (!finite_abs(c->plaus_tol_W_bl_kgps, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_TOL_W_BL_KGPS;
+    }
+    if (!finite_abs(c->plaus_frozen_T_evap_K, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_FROZEN_T_EVAP_K;
+    }
+    if (!finite_abs(c->plaus_frozen_T_cab_K, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_FROZEN_T_CAB_K;
+    }
+    if (!finite_abs(c->plaus_frozen_W_bl_kgps, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_FROZEN_W_BL_KGPS;
+    }
+    if (!finite_abs(c->plaus_motion_T_evap_K, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_MOTION_T_EVAP_K;
+    }
+    if (!finite_abs(c->plaus_motion_T_cab_K, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_MOTION_T_CAB_K;
+    }
+    if (!finite_abs(c->plaus_motion_W_bl_kgps, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_MOTION_W_BL_KGPS;
+    }
+    if (!finite_abs(c->plaus_frozen_steps, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_FROZEN_STEPS;
+    }
+    if (!finite_abs(c->plaus_heal_steps, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_HEAL_STEPS;
+    }
+    if (!finite_abs(c->plaus_heal_max_steps, 1000000000.0)) {
+        return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
+    }
     /* the rules of design/fields.py, in table order */
     if (!(c->c_p_J_kgK > 0.0)) {
         return PCS_CALIB_C_P_J_KGK;
@@ -233,6 +313,78 @@ int pcs_check_calibration(const pcs_calibration *c)
     }
     if (!(c->rho_SET_W_K2 >= 0.0)) {
         return PCS_CALIB_RHO_SET_W_K2;
+    }
+    if (!(c->plaus_on >= 0.0)) {
+        return PCS_CALIB_PLAUS_ON;
+    }
+    if (!(c->plaus_on <= 1.0)) {
+        return PCS_CALIB_PLAUS_ON;
+    }
+    if (!(c->plaus_on == floor(c->plaus_on))) {
+        return PCS_CALIB_PLAUS_ON;
+    }
+    if (!(c->plaus_jump_T_evap_K > 0.0)) {
+        return PCS_CALIB_PLAUS_JUMP_T_EVAP_K;
+    }
+    if (!(c->plaus_jump_T_cab_K > 0.0)) {
+        return PCS_CALIB_PLAUS_JUMP_T_CAB_K;
+    }
+    if (!(c->plaus_jump_W_bl_kgps > 0.0)) {
+        return PCS_CALIB_PLAUS_JUMP_W_BL_KGPS;
+    }
+    if (!(c->plaus_tol_T_evap_K > 0.0)) {
+        return PCS_CALIB_PLAUS_TOL_T_EVAP_K;
+    }
+    if (!(c->plaus_tol_T_cab_K > 0.0)) {
+        return PCS_CALIB_PLAUS_TOL_T_CAB_K;
+    }
+    if (!(c->plaus_tol_W_bl_kgps > 0.0)) {
+        return PCS_CALIB_PLAUS_TOL_W_BL_KGPS;
+    }
+    if (!(c->plaus_frozen_T_evap_K >= 0.0)) {
+        return PCS_CALIB_PLAUS_FROZEN_T_EVAP_K;
+    }
+    if (!(c->plaus_frozen_T_cab_K >= 0.0)) {
+        return PCS_CALIB_PLAUS_FROZEN_T_CAB_K;
+    }
+    if (!(c->plaus_frozen_W_bl_kgps >= 0.0)) {
+        return PCS_CALIB_PLAUS_FROZEN_W_BL_KGPS;
+    }
+    if (!(c->plaus_motion_T_evap_K > 0.0)) {
+        return PCS_CALIB_PLAUS_MOTION_T_EVAP_K;
+    }
+    if (!(c->plaus_motion_T_cab_K > 0.0)) {
+        return PCS_CALIB_PLAUS_MOTION_T_CAB_K;
+    }
+    if (!(c->plaus_motion_W_bl_kgps > 0.0)) {
+        return PCS_CALIB_PLAUS_MOTION_W_BL_KGPS;
+    }
+    if (!(c->plaus_frozen_steps >= 1.0)) {
+        return PCS_CALIB_PLAUS_FROZEN_STEPS;
+    }
+    if (!(c->plaus_frozen_steps <= 1000.0)) {
+        return PCS_CALIB_PLAUS_FROZEN_STEPS;
+    }
+    if (!(c->plaus_frozen_steps == floor(c->plaus_frozen_steps))) {
+        return PCS_CALIB_PLAUS_FROZEN_STEPS;
+    }
+    if (!(c->plaus_heal_steps >= 1.0)) {
+        return PCS_CALIB_PLAUS_HEAL_STEPS;
+    }
+    if (!(c->plaus_heal_steps <= 1000.0)) {
+        return PCS_CALIB_PLAUS_HEAL_STEPS;
+    }
+    if (!(c->plaus_heal_steps == floor(c->plaus_heal_steps))) {
+        return PCS_CALIB_PLAUS_HEAL_STEPS;
+    }
+    if (!(c->plaus_heal_max_steps >= 1.0)) {
+        return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
+    }
+    if (!(c->plaus_heal_max_steps <= 100000.0)) {
+        return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
+    }
+    if (!(c->plaus_heal_max_steps == floor(c->plaus_heal_max_steps))) {
+        return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
     }
     return -1;
 }

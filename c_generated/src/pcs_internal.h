@@ -11,6 +11,19 @@
 #include "pcs_real.h"
 #include "pcs_sqp.h"
 
+/* The sensor plausibility monitor (pcs_common.c), one slot per channel: T_evap, T_cab, W_bl. */
+#define PCS_NSENSOR 3
+typedef struct pcs_monitor {
+    int have;                   /* 1: the last step left readings and predictions to compare with */
+    int flags[PCS_NSENSOR];     /* PCS_SENSOR_* bits holding the channel implausible (0: plausible) */
+    int n_frozen[PCS_NSENSOR];  /* steps in a row frozen while a move was predicted */
+    int n_heal[PCS_NSENSOR];    /* steps in a row a flagged channel looked plausible */
+    int n_flagged[PCS_NSENSOR]; /* steps the channel has been flagged */
+    double prev[PCS_NSENSOR];   /* the last step's reading, as measured */
+    double used[PCS_NSENSOR];   /* the last step's value as used (the reading, or its substitute) */
+    double pred[PCS_NSENSOR];   /* this step's value predicted at the last step from `used` and the command */
+} pcs_monitor;
+
 /* What lives in the caller's pcs_workspace (PCS_WS casts the storage). */
 typedef struct pcs_ws {
     unsigned int magic;                /* set by pcs_init */
@@ -22,6 +35,7 @@ typedef struct pcs_ws {
     pcs_calibration calib;             /* accepted calibration */
     pcs_stats stats;                   /* counters */
     double T_targ_prev_C;              /* last commanded T_evap_targ_C (state field of design/fields.py) */
+    pcs_monitor mon;                   /* sensor plausibility */
     pcs_real plan[PCS_NV];             /* last commanded plan */
     pcs_real p[PCS_NPARAM];            /* NLP parameters (calibration part packed at pcs_init) */
     pcs_real lbv[PCS_NV];              /* variable bounds (pcs_nlp_bounds at pcs_init) */

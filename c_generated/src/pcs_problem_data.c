@@ -89,7 +89,8 @@ const char *const pcs_status_messages[PCS_NSTATUS] = {
     "a preview value is not finite or outside its range; fallback (see out->fallback)",
     "workspace not initialised (call pcs_init first); safe hold command",
     "calibration inconsistent (bound order, non-positive c_p/alpha, T_targ_min <= 0 degC, non-finite)",
-    "a required pointer argument is NULL"
+    "a required pointer argument is NULL",
+    "a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values"
 };
 
 const double pcs_ipopt_tol = 1e-08;

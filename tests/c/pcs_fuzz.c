@@ -100,6 +100,14 @@ static void random_calibration(pcs_calibration *c)
         c->dW_bl_max_kgps = uniform(0.001, 0.1);
         c->T_evap_min_C = uniform(-2.0, 3.0);
         c->sqp_iter = (double)(1 + (int)(rng_next() % 6ULL));
+        if (chance(50)) { /* the sensor plausibility monitor on, thresholds jittered */
+            c->plaus_on = 1.0;
+            c->plaus_jump_T_cab_K = uniform(0.1, 3.0);
+            c->plaus_tol_T_evap_K = uniform(0.1, 6.0);
+            c->plaus_tol_W_bl_kgps = uniform(0.001, 0.05);
+            c->plaus_frozen_steps = (double)(1 + (int)(rng_next() % 6ULL));
+            c->plaus_heal_steps = (double)(1 + (int)(rng_next() % 4ULL));
+        }
         if (chance(50)) { /* the economic mode (pcs-eco's calibration) */
             c->economic = 1.0;
             c->alpha_W_kW2 = 10.0;
@@ -120,7 +128,9 @@ static int check_output(const pcs_calibration *c, const pcs_measurement *m, int 
 {
     const double tol = 1e-9;
     int i, bad = 0;
-    int w_trusted = isfinite(m->W_bl_kgps) && m->W_bl_kgps >= 0.0 && m->W_bl_kgps <= 0.5;
+    const int w_flagged = (o->sensor_fault & (PCS_SENSOR_W_BL_JUMP | PCS_SENSOR_W_BL_MODEL | PCS_SENSOR_W_BL_FROZEN)) != 0;
+    const double w_meas = w_flagged ? o->W_bl_pred_kgps[0] : m->W_bl_kgps; /* the monitor's substitute */
+    int w_trusted = isfinite(w_meas) && w_meas >= 0.0 && w_meas <= 0.5;
     if (status < 0 || status >= PCS_NSTATUS || o->status != status) bad |= 1;
     if (o->fallback < PCS_FALLBACK_NONE || o->fallback > PCS_FALLBACK_HOLD) bad |= 2;
     if ((status <= PCS_STATUS_ACCEPTABLE) != (o->fallback == PCS_FALLBACK_NONE)) bad |= 2;
@@ -128,11 +138,13 @@ static int check_output(const pcs_calibration *c, const pcs_measurement *m, int 
     if (fabs(o->dW_bl_kgps) > c->dW_bl_max_kgps + tol) bad |= 8;
     if (o->T_evap_targ_C < c->T_targ_min_C - tol || o->T_evap_targ_C > c->T_targ_max_C + tol) bad |= 16;
     if (o->T_evap_targ_C <= 0.0) bad |= 16; /* freeze protection */
+    if (o->sensor_fault != 0 && (status != PCS_STATUS_IMPLAUSIBLE_MEASUREMENT || o->fallback != PCS_FALLBACK_SAFE_RULE ||
+                                  c->plaus_on < 0.5)) bad |= 256;
     if (w_trusted) {
-        double w = m->W_bl_kgps + o->dW_bl_kgps;
-        int reachable = m->W_bl_kgps >= c->W_bl_min_kgps - c->dW_bl_max_kgps && m->W_bl_kgps <= c->W_bl_max_kgps + c->dW_bl_max_kgps;
+        double w = w_meas + o->dW_bl_kgps;
+        int reachable = w_meas >= c->W_bl_min_kgps - c->dW_bl_max_kgps && w_meas <= c->W_bl_max_kgps + c->dW_bl_max_kgps;
         if (reachable && (w < c->W_bl_min_kgps - tol || w > c->W_bl_max_kgps + tol)) bad |= 32;
-        if (!reachable && !((m->W_bl_kgps < c->W_bl_min_kgps && o->dW_bl_kgps > 0.0) || (m->W_bl_kgps > c->W_bl_max_kgps && o->dW_bl_kgps < 0.0)))
+        if (!reachable && !((w_meas < c->W_bl_min_kgps && o->dW_bl_kgps > 0.0) || (w_meas > c->W_bl_max_kgps && o->dW_bl_kgps < 0.0)))
             bad |= 32;
     } else if (o->dW_bl_kgps != 0.0) {
         bad |= 32;

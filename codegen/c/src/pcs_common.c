@@ -155,12 +155,15 @@ static void safe_rule_plan(const pcs_ws *w, const pcs_measurement *m, pcs_real *
     }
 }
 
+static void monitor_restart(pcs_monitor *mon);
+
 static void reset_plan(pcs_ws *w)
 {
     w->have_plan = 0;
     w->fallback_run = 0;
     w->T_targ_prev_C = 0.5 * (w->calib.T_targ_min_C + w->calib.T_targ_max_C);
     memset(w->plan, 0, sizeof(w->plan));
+    monitor_restart(&w->mon);
     w->qp_iter = 0;
     pcs_backend_forget(w); /* cold start: forget the backend's warm-start memory too */
 }
@@ -368,6 +371,121 @@ static void hold_output(const pcs_workspace *ws, const pcs_measurement *m, int s
     out->fallback = PCS_FALLBACK_HOLD;
 }
 
+/*
+ * Sensor plausibility (calibration plaus_*; docs/reliability.md "Sensor
+ * plausibility").  Each step, for T_evap, T_cab and W_bl, a reading that
+ * passed its range check is compared with the last reading and with the
+ * value the controller predicted for it at the last step (T_evap from the
+ * model along the returned plan; W_bl as the last flow plus the commanded
+ * move; T_cab from the cabin model in the economic mode, held otherwise):
+ *   JUMP   |x - x_prev| > plaus_jump_*
+ *   MODEL  |x - x_pred| > plaus_tol_*     (T_cab: economic mode only; held,
+ *                                         it would repeat the jump check)
+ *   FROZEN |x - x_prev| <= plaus_frozen_* while |x_pred - x_used| >=
+ *          plaus_motion_*, plaus_frozen_steps steps in a row
+ * A flagged channel is replaced by its substitute (its prediction) and the
+ * safe rule takes over.  Each flag heals after plaus_heal_steps steps in a
+ * row without its cause (JUMP: no jump; MODEL: within plaus_tol_* of the
+ * substitute; FROZEN: the reading moves), and every flag after
+ * plaus_heal_max_steps steps, when the reading is accepted again as the new
+ * baseline.  A range failure (BAD_MEASUREMENT) or a bad preview restarts the
+ * monitor on the next valid reading.
+ */
+static void monitor_restart(pcs_monitor *mon)
+{
+    memset(mon, 0, sizeof(*mon));
+}
+
+/* Checks the readings of m, writes the values to use into *mu; returns the PCS_SENSOR_* bits now set. */
+static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *mu)
+{
+    const pcs_calibration *c = &w->calib;
+    pcs_monitor *mon = &w->mon;
+    const double x[PCS_NSENSOR] = {m->T_evap_C, m->T_cab_C, m->W_bl_kgps};
+    const double jump[PCS_NSENSOR] = {c->plaus_jump_T_evap_K, c->plaus_jump_T_cab_K, c->plaus_jump_W_bl_kgps};
+    const double tol[PCS_NSENSOR] = {c->plaus_tol_T_evap_K, c->plaus_tol_T_cab_K, c->plaus_tol_W_bl_kgps};
+    const double frz[PCS_NSENSOR] = {c->plaus_frozen_T_evap_K, c->plaus_frozen_T_cab_K, c->plaus_frozen_W_bl_kgps};
+    const double mov[PCS_NSENSOR] = {c->plaus_motion_T_evap_K, c->plaus_motion_T_cab_K, c->plaus_motion_W_bl_kgps};
+    const int bit[PCS_NSENSOR][3] = {
+        {PCS_SENSOR_T_EVAP_JUMP, PCS_SENSOR_T_EVAP_MODEL, PCS_SENSOR_T_EVAP_FROZEN},
+        {PCS_SENSOR_T_CAB_JUMP, PCS_SENSOR_T_CAB_MODEL, PCS_SENSOR_T_CAB_FROZEN},
+        {PCS_SENSOR_W_BL_JUMP, PCS_SENSOR_W_BL_MODEL, PCS_SENSOR_W_BL_FROZEN}};
+    double u[PCS_NSENSOR];
+    int mask = 0;
+    int ch;
+    *mu = *m;
+    if (c->plaus_on < 0.5 || !mon->have) {
+        monitor_restart(mon); /* off, or the first reading after init, reset or a bad step: the baseline */
+        for (ch = 0; ch < PCS_NSENSOR; ++ch) {
+            mon->prev[ch] = x[ch];
+            mon->used[ch] = x[ch];
+        }
+        return 0;
+    }
+    for (ch = 0; ch < PCS_NSENSOR; ++ch) {
+        const double moved = fabs(x[ch] - mon->prev[ch]);
+        const double off = fabs(x[ch] - mon->pred[ch]);
+        const int model_on = ch != 1 || c->economic >= 0.5; /* T_cab is predicted in the economic mode only */
+        const int is_jump = moved > jump[ch];
+        const int is_off = model_on && off > tol[ch];
+        u[ch] = x[ch];
+        if (mon->flags[ch] == 0) {
+            int f = 0;
+            mon->n_frozen[ch] = (moved <= frz[ch] && fabs(mon->pred[ch] - mon->used[ch]) >= mov[ch])
+                                    ? mon->n_frozen[ch] + 1 : 0;
+            if (is_jump) {
+                f |= bit[ch][0];
+            }
+            if (is_off) {
+                f |= bit[ch][1];
+            }
+            if ((double)mon->n_frozen[ch] >= c->plaus_frozen_steps) {
+                f |= bit[ch][2];
+            }
+            if (f != 0) {
+                mon->flags[ch] = f;
+                mon->n_heal[ch] = 0;
+                mon->n_flagged[ch] = 0;
+            }
+        } else {
+            const int f = mon->flags[ch];
+            const int ok = (!(f & bit[ch][0]) || !is_jump) && (!(f & bit[ch][1]) || !is_off) &&
+                           (!(f & bit[ch][2]) || moved > frz[ch]);
+            mon->n_flagged[ch]++;
+            mon->n_heal[ch] = ok ? mon->n_heal[ch] + 1 : 0;
+            if ((double)mon->n_heal[ch] >= c->plaus_heal_steps ||
+                (double)mon->n_flagged[ch] >= c->plaus_heal_max_steps) {
+                mon->flags[ch] = 0; /* healed, or accepted again as the new baseline */
+                mon->n_frozen[ch] = 0;
+            }
+        }
+        if (mon->flags[ch] != 0) {
+            u[ch] = mon->pred[ch]; /* the substitute */
+            mask |= mon->flags[ch];
+        }
+        mon->prev[ch] = x[ch];
+        mon->used[ch] = u[ch];
+    }
+    mu->T_evap_C = u[0];
+    mu->T_cab_C = u[1];
+    mu->W_bl_kgps = u[2];
+    return mask;
+}
+
+/* After the output is written: the predictions the next step's readings are checked against. */
+static void monitor_remember(pcs_ws *w, int valid, const pcs_output *out)
+{
+    pcs_monitor *mon = &w->mon;
+    if (w->calib.plaus_on < 0.5 || !valid) {
+        monitor_restart(mon);
+        return;
+    }
+    mon->pred[0] = out->T_evap_pred_C[1];
+    mon->pred[1] = out->T_cab_pred_C[1];
+    mon->pred[2] = mon->used[2] + out->dW_bl_kgps;
+    mon->have = isfinite(mon->pred[0]) && isfinite(mon->pred[1]) && isfinite(mon->pred[2]);
+}
+
 int pcs_inject_solver_failure(pcs_workspace *ws, int n_steps)
 {
 #ifdef PCS_NO_FAULT_INJECTION
@@ -392,6 +510,8 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     int status;
     int fallback = PCS_FALLBACK_NONE;
     int valid;
+    int implausible = 0;
+    pcs_measurement mu; /* the measurement as used: implausible readings replaced by their substitutes */
     if (out == NULL) {
         return PCS_STATUS_NULL_ARGUMENT;
     }
@@ -407,17 +527,26 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     w->stats.n_steps++;
     w->qp_iter = 0;
     shifted_plan(w, v);
+    mu = *meas;
     if (!pcs_measurement_ok(meas)) {
         status = PCS_STATUS_BAD_MEASUREMENT;
         valid = 0;
         pcs_backend_forget(w); /* the plan moves on without a solve */
-    } else if (!pcs_preview_ok(preview, &w->calib)) {
-        status = PCS_STATUS_BAD_PREVIEW;
-        valid = 0;
+    } else if ((implausible = monitor_check(w, meas, &mu)) != 0 || !pcs_preview_ok(preview, &w->calib)) {
+        if (implausible && pcs_preview_ok(preview, &w->calib)) {
+            status = PCS_STATUS_IMPLAUSIBLE_MEASUREMENT; /* the safe rule on the substitutes; no solve */
+            valid = 1;
+            pcs_pack_step(w->p, &mu, preview, w->T_targ_prev_C);
+        } else {
+            status = PCS_STATUS_BAD_PREVIEW; /* wins over the monitor, which restarts (valid = 0) */
+            valid = 0;
+            implausible = 0;
+            mu = *meas;
+        }
         pcs_backend_forget(w);
     } else {
         valid = 1;
-        pcs_pack_step(w->p, meas, preview, w->T_targ_prev_C);
+        pcs_pack_step(w->p, &mu, preview, w->T_targ_prev_C);
 #ifndef PCS_NO_FAULT_INJECTION
         if (w->inject_fail > 0) {
             w->inject_fail--;
@@ -440,12 +569,12 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
         if (w->fallback_run < PCS_NP) {
             w->fallback_run++;
         }
-        if (w->have_plan && w->fallback_run < PCS_NP) {
+        if (w->have_plan && w->fallback_run < PCS_NP && status != PCS_STATUS_IMPLAUSIBLE_MEASUREMENT) {
             fallback = PCS_FALLBACK_PLAN;
             shifted_plan(w, v);
         } else {
             fallback = PCS_FALLBACK_SAFE_RULE;
-            safe_rule_plan(w, meas, v);
+            safe_rule_plan(w, &mu, v);
         }
     } else {
         w->fallback_run = 0;
@@ -458,7 +587,12 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     if (iterations > w->stats.max_iterations) {
         w->stats.max_iterations = iterations;
     }
-    write_output(w, meas, valid, v, status, fallback, iterations, cost, out);
+    write_output(w, &mu, valid, v, status, fallback, iterations, cost, out);
+    out->sensor_fault = implausible;
+    if ((implausible & (PCS_SENSOR_W_BL_JUMP | PCS_SENSOR_W_BL_MODEL | PCS_SENSOR_W_BL_FROZEN)) != 0) {
+        out->W_bl_pred_kgps[0] = mu.W_bl_kgps; /* exactly the substitute the command was clipped against */
+    }
+    monitor_remember(w, valid, out);
     return status;
 }
 
