@@ -97,6 +97,11 @@ def cmd_bench(args):
                 for name, b in result["c_timing"]["backends"].items()}
     if args.instructions:
         result["instructions"] = run_instructions(sqp, n_steps=args.steps, problem=problem, rows=rows)
+    if args.cold and sqp:
+        from pcs.eval.bench import run_cold
+
+        print(f"pcs bench: {args.cold} cold in-range steps per sqp library ...", file=sys.stderr)
+        result["cold"] = run_cold(sqp, args.cold, problem=problem, instructions=args.instructions)
     if args.eco and sqp:
         from pcs.eval.replay import record_eco
 
@@ -147,6 +152,9 @@ def register(sub):
     p.add_argument("--no-peer", action="store_true", help="skip the CasADi sqpmethod+qrqp peer baseline")
     p.add_argument("--instructions", action="store_true",
                    help="also count instructions per step of the sqp backends under valgrind's callgrind")
+    p.add_argument("--cold", type=integer(1, 100000), default=None, metavar="N",
+                   help="also replay N cold steps on inputs drawn over every field's range (fallback rates of the sqp "
+                        "libraries, and with --instructions the worst case per step)")
     p.add_argument("--eco", action="store_true",
                    help="also time (and with --instructions count) pcs-eco's steps, replayed from its SC03 HIL run")
     p.add_argument("--out", default="out/bench", help="output folder (default out/bench)")

@@ -38,3 +38,27 @@ def test_bench_report_has_every_field(built_lib, tmp_path):
 def test_run_bench_counts_steps(built_lib):
     r = run_bench(["ipopt"], n_steps=8)
     assert r["backends"]["ipopt"]["n_steps"] == 8 and r["backends"]["ipopt"]["statuses"] == {"0": 8}
+
+
+def test_bench_cold_reports_fallbacks_agreement_and_instructions(built_lib, tmp_path):
+    """``pcs bench --cold N``: per SQP library the status counts of N cold and N sequenced in-range steps,
+    their agreement, and (with --instructions) callgrind's worst case with its QP changes."""
+    import shutil
+
+    from pcs.cli import main
+
+    argv = ["bench", "--backends", "sqp,sqp-float", "--no-peer", "--steps", "5", "--cold", "40", "--out", str(tmp_path)]
+    if shutil.which("valgrind"):
+        argv.insert(-2, "--instructions")
+    assert main(argv) == 0
+    cold = json.loads((tmp_path / "bench.json").read_text())["cold"]
+    assert cold["n_cases"] == 40 and set(cold["backends"]) == {"sqp", "sqp-float"}
+    for b in cold["backends"].values():
+        for key in ("cold", "sequence"):
+            assert sum(b[key]["status_count"].values()) == 40
+            assert b[key]["solver_failed"] == 0
+        if "instructions" in b:
+            i = b["instructions"]
+            assert i["median"] <= i["p99"] <= i["max"] == i["worst"][0]["instructions"]
+            assert i["worst"][0]["qp_changes"] <= i["qp_changes_max"] <= 4 * 100  # K x PCS_QP_MAX_ITER
+    assert 0 < cold["agreement"]["both_solved"] <= 40

@@ -161,3 +161,30 @@ def test_numeric_strings_are_bad_inputs(sqp):
     assert sqp.step(dict(MEAS, T_cab_C="30"), PREVIEW).status == STATUS_BY_NAME["BAD_MEASUREMENT"]
     res = sqp.step(MEAS, dict(PREVIEW, beta=["1"] * 11))
     assert res.status == STATUS_BY_NAME["BAD_PREVIEW"] and "not a sequence of numbers" in res.message
+
+
+def test_sqp_float_does_not_fail_where_double_solves_on_random_in_range_cold_steps(built_lib, problem):
+    """Issue 14, item 6: on cold steps drawn over every input's whole range, the float library used to
+    report SOLVER_FAILED on ~20 % (its QP took true steps along a new constraint, |J2' n|^2 of 1e-7..1e-6,
+    for dependent ones).  Now it fails on none, and falls back (the QP change cap, MAX_ITER) no more often
+    than the double library; where both solve they agree within dW 1e-4 x range and DACP 1 W."""
+    from pcs.design.status import STATUS_BY_NAME
+    from pcs.eval.agreement import random_in_range_cases
+
+    cases = random_in_range_cases(problem, 300, seed=21)
+    out = {}
+    for backend in ("sqp", "sqp-float"):
+        with Controller(backend, problem) as c:
+            rows = []
+            for meas, preview in cases:
+                c.reset()
+                rows.append(c.step(meas, preview))
+            out[backend] = rows
+    st = {b: np.array([r.status for r in rows]) for b, rows in out.items()}
+    assert np.sum(st["sqp-float"] == STATUS_BY_NAME["SOLVER_FAILED"]) == 0
+    fb = {b: float(np.mean(s > STATUS_BY_NAME["ACCEPTABLE"])) for b, s in st.items()}
+    assert fb["sqp-float"] <= fb["sqp"] + 0.01 and fb["sqp-float"] <= 0.03, fb
+    both = (st["sqp"] <= 1) & (st["sqp-float"] <= 1)
+    dw = np.abs([a.dW_bl_kgps - b.dW_bl_kgps for a, b in zip(out["sqp"], out["sqp-float"])])[both]
+    dacp = np.abs([a.DACP_pred_W[1] - b.DACP_pred_W[1] for a, b in zip(out["sqp"], out["sqp-float"])])[both]
+    assert np.mean((dw <= 1e-4 * 2 * problem.calibration()["dW_bl_max_kgps"]) & (dacp <= 1.0)) >= 0.99

@@ -19,12 +19,13 @@ is not compared: the optimum is flat along it.
 
 import numpy as np
 
+from pcs.design import fields as F
 from pcs.design import model
 from pcs.design.reference import ReferenceSolver
 from pcs.eval.simple_loop import Scenario
 from pcs.plant.simple import SimplifiedPlant
 
-__all__ = ["random_feasible_cases", "compare_cases", "compare_closed_loop", "summarise", "TOLERANCES"]
+__all__ = ["random_in_range_cases", "random_feasible_cases", "compare_cases", "compare_closed_loop", "summarise", "TOLERANCES"]
 
 #: Acceptance of the SQP backend (issue: cost 1e-4 relative, DACP 1 W,
 #: first dW_bl 1e-3 of its range, in >= 99 % of steps).
@@ -56,6 +57,30 @@ def random_feasible_cases(problem, n, seed=0):
             "beta": rng.uniform(0.9, 1.1, N + 1).tolist(),
             "T_evap_max_C": [tbar] * (N + 1),
         }
+        cases.append((meas, preview))
+    return cases
+
+
+def random_in_range_cases(problem, n, seed=0):
+    """Return ``n`` (measurement, preview) pairs drawn uniformly over each field's whole physical range.
+
+    Unlike :func:`random_feasible_cases` nothing makes them feasible or typical: the measurements
+    (the paper's five) anywhere in their ranges; each preview either one value for the horizon or one
+    per stage, ``T_evap_max_C`` kept at or above ``T_evap_min_C`` (the only preview rule), so that
+    every case passes the input checks and reaches the optimiser.
+    """
+    rng = np.random.default_rng(seed)
+    c = problem.calibration()
+    N = problem.N
+
+    def stages(lo, hi):
+        return (rng.uniform(lo, hi, N + 1) if rng.random() < 0.5 else np.full(N + 1, rng.uniform(lo, hi))).tolist()
+
+    cases = []
+    for _ in range(n):
+        meas = {f.name: float(rng.uniform(*f.range)) for f in F.of_role(F.MEASUREMENT) if f.neutral is None}
+        preview = {"P_targ_W": stages(*F.field("P_targ_W").range), "beta": stages(*F.field("beta").range),
+                   "T_evap_max_C": stages(c["T_evap_min_C"], F.field("T_evap_max_C").range[1])}
         cases.append((meas, preview))
     return cases
 

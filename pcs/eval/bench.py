@@ -13,6 +13,7 @@ depend on machine load.
 """
 
 import json
+import subprocess
 import platform
 
 import numpy as np
@@ -179,6 +180,79 @@ def run_c_timing(backends=("sqp", "sqp-float"), n_steps=240, problem=None, repea
     return out
 
 
+def run_cold(backends=("sqp", "sqp-float"), n_cases=1000, seed=7, problem=None, instructions=False):
+    """Cold steps on inputs drawn over every field's whole range (the worst case per step, issue 14 item 6).
+
+    Each case (:func:`pcs.eval.agreement.random_in_range_cases`) is replayed in C on a freshly
+    initialised workspace (``#calib`` before each line of the replay file), so every step is a cold
+    start. Also replays them as one warm-started sequence.
+
+    Returns
+    -------
+    dict
+        Per backend: ``status_count`` (per status code), ``fallback_frac`` and ``solver_failed``, for
+        ``cold`` and for ``sequence``; with ``instructions``, the callgrind instructions of the cold
+        steps (``median``, ``p99``, ``max``), their QP changes (``qp_changes_max``) and the steps at the
+        worst. Also ``agreement``: where both ``sqp`` and ``sqp-float`` solve, the fraction within 1e-4
+        of the dW_bl range and 1 W of DACP, and the worst DACP difference.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from pcs.design.problem import MpcProblem
+    from pcs.design.status import STATUSES
+    from pcs.eval.agreement import random_in_range_cases
+    from pcs.eval.replay import _replay_exe, callgrind_per_step
+    from pcs.design import fields as F
+
+    problem = problem or MpcProblem()
+    cal = problem.calibration()
+    N = problem.N
+    cases = random_in_range_cases(problem, n_cases, seed)
+
+    def line(meas, preview):
+        vals = [meas.get(f.name, f.neutral) for f in F.of_role(F.MEASUREMENT)]
+        for f in F.of_role(F.PREVIEW):
+            vals += list(preview[f.name]) if f.name in preview else [f.neutral] * (N + 1)
+        return " ".join(repr(float(v)) for v in vals)
+
+    calib = "#calib " + " ".join(repr(float(g)) for g in cal["gamma"])
+    out = {"n_cases": n_cases, "seed": seed, "scenario": "inputs uniform over every field's range",
+           "backends": {}}
+    runs = {}
+    with tempfile.TemporaryDirectory(prefix="pcs-cold-") as tmp:
+        cold, seq = Path(tmp) / "cold.txt", Path(tmp) / "seq.txt"
+        cold.write_text("".join(f"{calib}\n{line(m, p)}\n" for m, p in cases))
+        seq.write_text(calib + "\n" + "".join(line(m, p) + "\n" for m, p in cases))
+        for name in backends:
+            b = {}
+            for key, path in (("cold", cold), ("sequence", seq)):
+                proc = subprocess.run([str(_replay_exe(name)), str(path)], capture_output=True, text=True)
+                rows = np.array([[float(x) for x in ln.split()[:7]] for ln in proc.stdout.splitlines()])
+                st = rows[:, 1].astype(int)
+                b[key] = {"status_count": {n: int(np.sum(st == c)) for c, n, _ in STATUSES},
+                          "fallback_frac": float(np.mean(st > 1)), "solver_failed": int(np.sum(st == 3))}
+                if key == "cold":
+                    runs[name] = rows
+            if instructions:
+                counts = callgrind_per_step(name, cold)
+                worst = np.argsort(counts)[-3:][::-1]
+                b["instructions"] = {"median": int(np.median(counts)), "p99": int(np.percentile(counts, 99)),
+                                     "max": int(counts.max()), "qp_changes_max": int(runs[name][:, 3].max()),
+                                     "worst": [{"case": int(i), "instructions": int(counts[i]),
+                                                "iterations": int(runs[name][i, 2]),
+                                                "qp_changes": int(runs[name][i, 3])} for i in worst]}
+            out["backends"][name] = b
+    if "sqp" in runs and "sqp-float" in runs:
+        d, f = runs["sqp"], runs["sqp-float"]
+        both = (d[:, 1] <= 1) & (f[:, 1] <= 1)
+        dw, dacp = np.abs(d[both, 4] - f[both, 4]), np.abs(d[both, 6] - f[both, 6])
+        within = (dw <= 1e-4 * 2 * cal["dW_bl_max_kgps"]) & (dacp <= 1.0)
+        out["agreement"] = {"both_solved": int(both.sum()), "frac_within": float(np.mean(within)) if both.any() else 0.0,
+                            "max_dDACP_W": float(dacp.max()) if both.any() else 0.0}
+    return out
+
+
 def format_table(result):
     """A small text table of a :func:`run_bench` result."""
     lines = [f"{'backend':16s} {'median us':>10s} {'p99 us':>10s} {'max us':>10s} {'steps':>6s} {'max/Ts':>9s}"]
@@ -196,6 +270,20 @@ def format_table(result):
         lines.append(f"{name}: instructions/step median {b['median']}, max {b['max']} "
                      f"(300 MHz MCU: {b['mcu_us_median']:.0f} / {b['mcu_us_max']:.0f} us); "
                      f"text {fp.get('text', 0)} B, data {fp.get('data', 0)} B, bss {fp.get('bss', 0)} B")
+    cold = result.get("cold", {})
+    for name, b in cold.get("backends", {}).items():
+        for key in ("cold", "sequence"):
+            c = b[key]
+            lines.append(f"{name} {cold['n_cases']} in-range {key} steps: fallback {100 * c['fallback_frac']:.1f} % "
+                         f"(SOLVER_FAILED {c['solver_failed']}, MAX_ITER {c['status_count']['MAX_ITER']})")
+        if "instructions" in b:
+            i = b["instructions"]
+            lines.append(f"{name} cold in-range: instructions/step median {i['median']}, p99 {i['p99']}, max {i['max']} "
+                         f"(QP changes max {i['qp_changes_max']})")
+    if "agreement" in cold:
+        a = cold["agreement"]
+        lines.append(f"sqp-float vs sqp where both solve ({a['both_solved']}): {100 * a['frac_within']:.1f} % within "
+                     f"dW 1e-4 x range and DACP 1 W, worst dDACP {a['max_dDACP_W']:.2f} W")
     eco = result.get("eco", {})
     for name, b in eco.get("c_timing", {}).get("backends", {}).items():
         lines.append(f"pcs-eco {name} (timed in C, {b['n_steps']} HIL steps): median {b['median_us']:.1f} us, "

@@ -24,7 +24,11 @@
 #define MTOT (2 * PCS_QP_N + PCS_QP_M1)
 
 #ifdef PCS_FLOAT
-#define QP_EPS 1e-6f
+/* QP_EPS bounds |J2' n_p|^2, the step's curvature along a new constraint.  Single precision rounds it with
+   an absolute error of about 1e-11 (21-term dot products of unit rows); 1e-6 rejected true steps of 1e-7 to
+   1e-6 as "dependent", declaring 17 % of random in-range cold steps infeasible although the slack keeps
+   every QP feasible (docs/reliability.md, "sqp-float on random in-range steps"). */
+#define QP_EPS 1e-9f
 #define QP_FEAS_TOL 1e-5f
 #define QP_SQRT sqrtf
 #define QP_FABS fabsf
