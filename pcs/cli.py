@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "pcs.commands",
     "pcs.plant.cli",
     "pcs.hil.cli",
+    "pcs.hil.sweep",
 )
 
 
