@@ -19,7 +19,7 @@ from pcs.plant.params import DEFAULT_PARAMS
 from pcs.plant.run import e_all_kJ
 
 __all__ = ["PAPER_TABLE_I", "summarize", "write_timeseries", "write_figures", "write_report",
-           "constraint_check", "SUMMARY_KEYS", "findings", "ANALYSIS"]
+           "constraint_check", "SUMMARY_KEYS", "findings"]
 
 #: Paper Table I (kJ), ACSim over SC03.
 PAPER_TABLE_I = {
@@ -643,68 +643,7 @@ def findings(summary, result, t_split_s=120.0):
         if e[0] > e[1] > e[2]:
             lines.append("* **Ordering.** The paper's ordering holds on this plant.")
         else:
-            lines.append("* **Ordering.** The paper's ordering does not hold on this plant; see the analysis below.")
-    if result["cycle"].name == "sc03" and result["config"].backend in ("sqp", "ipopt"):
-        lines += ["", ANALYSIS]
+            lines.append("* **Ordering.** The paper's ordering does not hold in this run (an analysis of why, "
+                         "measured on SC03, is in the project's docs/measurements.md).")
     return "\n".join(lines)
 
-
-#: Findings measured on SC03 while tuning (sqp backend, perfect preview unless stated).  Every number was
-#: measured with this package (``run_hil`` / ``run_controller`` with the stated ``HilConfig`` overrides);
-#: the report includes this text for SC03 runs.
-ANALYSIS = """### Analysis (measured on SC03 while tuning; sqp backend)
-
-**Where pcs-const's saving comes from.** The PCS tracks the benchmark's DACP (after the pull-down within
-~10 W on average), so the cabin sees nearly the same cooling; it saves by running the coil warmer than the
-benchmark's fixed 3 °C, with slightly *more* air at the end of the cycle (the opposite of the paper's
-observation), which raises the suction pressure and lowers the compressor's lift.  The PCS cost (eq. 4 with COP held over the horizon) cannot itself tell a warm coil with
-more air from a cold coil with less air: both give the same predicted DACP and so the same predicted
-P_comp = DACP/COP.  Which one the optimiser picks is set by the small move penalty and by history (the
-pull-down drives the target to its minimum and it drifts up from there).  That is why the lower bound of
-T_evap,targ matters: with the paper's 2 °C, pcs-const saved 3.66 % E_tot (ΔE_DACE −0.91 %) and pcs-speed
-*lost* 2.53 %; with the bound at the benchmark's 3 °C (this run's setting, `HIL_CALIB`), −4.50 % and −0.90 %.
-
-**Why pcs-speed does not beat pcs-const here.** Measured, in three parts:
-
-1. *The coil drifts colder.* With a speed-dependent β the target swings by ±a within the horizon; the
-   optimiser meets the rising half by lowering T_evap,targ and the falling half largely by lowering the air
-   flow, so the mean target falls (3.27 °C vs 4.22 °C for pcs-const, a = 0.10), and this plant's
-   compressor energy rises with a colder coil by more than the speed gain.
-2. *Load shifting alone does not pay on this plant.* With the coil target pinned (T_targ bounds 4.00–4.01 °C,
-   only the blower can shift load), ΔE_tot vs the benchmark was: pcs-const −3.63 % (ΔE_DACE −0.80 %);
-   pcs-speed a = 0.05 −3.16 % (−0.57 %), a = 0.10 −2.43 % (−0.22 %), a = 0.20 −0.96 % (+0.63 %).  Each
-   extra 1 % of DACE delivered at speed cost about 2 % of E_tot.  Our reading, not isolated further: the
-   compressor's power rises faster than linearly with its load (higher lift at higher capacity), so the
-   swings cost more than the better condenser cooling at speed returns (this plant: −14.4 % E_tot from
-   0 to 90 km/h at equal DACP, `pcs speed-sensitivity`).
-3. *Preview.* A shorter speed preview helped rather than hurt: horizon 0 (β from the current speed only)
-   gave −2.74 % E_tot (ΔE_DACE −0.65 %) against −0.90 % with the full 30 s preview; 10 km/h noise with a
-   2-step horizon gave −0.77 % (−0.76 %).  With the perfect preview the plan anticipates the swings and
-   moves the coil earlier and further.
-
-Settings that look better (β mid speed 40–45 km/h: −2.2 % … −4.1 % E_tot) get there by cooling less
-(ΔE_DACE −1.8 % … −3.1 %, cabin 0.4–0.6 K warmer at the end), which is not the paper's load shifting.
-The benchmark was not re-tuned.
-
-**E_tot vs E_all.** The paper's E_tot leaves out the HVAC blower.  Here the PCS used slightly *less* blower
-energy than the benchmark (the benchmark runs 0.15 kg/s through the pull-down; the PCS ramps the air in
-0.05 kg/s steps), so E_all saves about as much as E_tot; both are in Table I.  Blower power law:
-P_bl = 250 W·(W_bl / 0.15 kg/s)³, the fan affinity law (power ∝ flow³ on a fixed system curve) scaled to
-250 W at full flow from production HVAC blower data (~20 A at 13 V), `plant/params.py` `P_bl_max_W`.
-
-**Offset-free tracking.** Eq. (3), identified with the cabin at 28–32 °C, over-predicts DACP by ~100 W
-during the 45 °C pull-down; without correction (and the paper's 2 °C target bound) pcs-const delivered 2.4 % less DACE than the
-benchmark.  The
-adapter filters the model error of DACP at the measured state (gain 0.5 per step, `--bias-gain`) and shifts
-the target by it; the MPC problem itself is unchanged.
-
-**Constraints.** Every bound of the MPC is checked on the commands and on the plant's wall temperature at
-every control instant.  The benchmark's single count is its blower jump from the soak's 0.03 kg/s to
-0.15 kg/s at t = 0, beyond the MPC's ±0.05 kg/s rate (a bound the benchmark does not have).
-
-**Differences from the paper that are not the controller's.** The plant's benchmark row is 12.5 % above the
-paper's E_tot (`docs/plant.md`); γ comes from this plant (`pcs identify`), not ACSim; T̄_evap is this
-project's choice (the humidity requirement: cabin RH ≤ 60 % and dew point ≥ 3 K below the windscreen by the
-identified moisture balance, within 3–12 °C, coming down from the wall in the pull-down); the paper does
-not give its own.
-"""

@@ -481,13 +481,16 @@ def _heatmaps(study, rows, out):
             continue
         fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels) + 1.0, 0.6 * len(study.cycles) + 2.2),
                                  squeeze=False)
-        for ax, (c, b) in zip(axes[0], panels):
-            cyc, clim, g = _grid(study, rows, metric, c, b)
-            if metric.endswith("_vs_benchmark_pct"):  # centred: blue saves energy, red costs more
-                lim = float(np.nanmax(np.abs(g))) if np.isfinite(g).any() else 1.0
-                im = ax.imshow(g, cmap="RdBu_r", vmin=-lim or -1.0, vmax=lim or 1.0, aspect="auto")
-            else:
-                im = ax.imshow(g, cmap="viridis", aspect="auto")
+        grids = [_grid(study, rows, metric, c, b) for c, b in panels]
+        vals = np.concatenate([g.ravel() for _, _, g in grids])
+        vals = vals[np.isfinite(vals)]
+        lo, hi = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 1.0)
+        lim = max(abs(lo), abs(hi)) or 1.0
+        for ax, (c, b), (cyc, clim, g) in zip(axes[0], panels, grids):
+            if metric.endswith("_vs_benchmark_pct"):  # one centred scale: blue saves energy, red costs more
+                im = ax.imshow(g, cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto")
+            else:  # one scale for every panel
+                im = ax.imshow(g, cmap="viridis", vmin=lo, vmax=hi if hi > lo else lo + 1.0, aspect="auto")
             ax.set_xticks(range(len(clim)), clim, rotation=30, ha="right", fontsize=8)
             ax.set_yticks(range(len(cyc)), cyc, fontsize=8)
             ax.set_title(f"{c} ({b})", fontsize=9)
@@ -522,8 +525,10 @@ def _markdown(study, rows, failed, figs):
         lines += [f"## {metric}", "", "| cycle | climate | backend | " + " | ".join(names) + " |",
                   "|---|---|---|" + "---|" * len(names)]
         keyed = {(r["cycle"], r["climate"], r["backend"], r["controller"]): r.get(metric) for r in rows}
+        order = [_cycle_name(study, c) for c in study.cycles]
         runs = sorted({(r["cycle"], r["climate"], r["backend"]) for r in rows},
-                      key=lambda k: (study.backends.index(k[2]), k[0], [c.name for c in study.climates].index(k[1])))
+                      key=lambda k: (study.backends.index(k[2]), order.index(k[0]),
+                                     [c.name for c in study.climates].index(k[1])))
         for cyc, clim, b in runs:
             vals = [keyed.get((cyc, clim, b, n)) for n in names]
             lines.append(f"| {cyc} | {clim} | {b} | " + " | ".join(

@@ -23,12 +23,22 @@ COMMAND_MODULES = (
 )
 
 
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("pcs")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        return "unknown (not installed)"
+
+
 def build_parser():
     """Return the top-level argument parser with every subcommand registered."""
     parser = argparse.ArgumentParser(
         prog="pcs",
         description="Precision Cooling Strategy: code-generated NMPC for automotive A/C.",
     )
+    parser.add_argument("--version", action="version", version=f"pcs {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMAND_MODULES:

@@ -123,9 +123,9 @@ def register(sub):
     """Add the controller-side subcommands."""
     preset = os.environ.get("PCS_GAMMA_PRESET", "paper")
 
-    def common(p, backend="ipopt"):
+    def common(p, backend="sqp"):
         p.add_argument("--backend", default=backend, choices=BACKENDS,
-                       help=f"optimiser (default {backend})")
+                       help=f"optimiser: {', '.join(BACKENDS)} (default {backend}, the ECU route, as every command)")
         p.add_argument("--preset", default=preset,
                        help="gamma preset for the calibration (default: $PCS_GAMMA_PRESET or 'paper')")
 

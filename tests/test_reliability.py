@@ -648,3 +648,16 @@ def test_heal_max_accepts_a_reading_again(built_lib, problem):
 def test_bad_plausibility_calibration_is_rejected(built_lib, problem, over):
     with pytest.raises(ValueError, match=f"calibration field '{next(iter(over))}'"):
         Controller("sqp", problem, calib=over)
+
+
+def test_version_and_one_default_backend(capsys):
+    """Issue 13, item 4: ``pcs --version``; every command's default backend is sqp (the ECU route)."""
+    from pcs.cli import build_parser, main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.startswith("pcs ")
+    parser = build_parser()
+    for argv in (["mpc-solve", "--cases", "x"], ["simple-loop"], ["simulate"], ["bench"]):
+        args = parser.parse_args(argv)
+        assert getattr(args, "backend", "sqp") == "sqp", argv
