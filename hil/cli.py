@@ -171,6 +171,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
 
 def cmd_simulate(args):
     """``pcs simulate``: HIL run of the benchmark and the PCS controllers on a cycle."""
+    t_start = time.perf_counter()
     from pcs.hil.beta import BetaMap
     from pcs.hil.loop import HilConfig
     from pcs.hil.preview import PreviewDegradation
@@ -241,7 +242,8 @@ def cmd_simulate(args):
         print(f"fault {o['fault']:22s} coil_min={o['coil_min_C']:.2f}C froze={o['coil_froze']} "
               f"bound_violations={o['bound_violations']} recovered={o['recovered']} "
               f"dE_tot={o['dE_tot_pct']:+.2f}% T_cab_rms_dev={o['T_cab_rms_dev_K']:.3f}K")
-    print(f"closed loop {summary['wall_time_closed_loop_s']:.1f} s wall; report in {out}/report.md")
+    print(f"closed loop {summary['wall_time_closed_loop_s']:.1f} s, whole command {time.perf_counter() - t_start:.1f} s "
+          f"wall; report in {out}/report.md")
     bad = [o for o in summary.get("faults", {}).get("outcomes", [])
            if o["coil_froze"] or o["bound_violations"] or o["recovered"] is False]
     return 1 if bad else None

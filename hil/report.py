@@ -142,6 +142,10 @@ def summarize(result, calib):
         s["T_cab_max_above_benchmark_C"] = float(np.max(ts["T_cab_C"] - bench["T_cab_C"]))
         s["dacp_rmse_W"] = _dacp_rmse(runs[name], result["p_targ_3s_W"], dt, Ts_s)
         cc, over = constraint_check(runs[name], calib)
+        if name == "benchmark":  # the MPC's rate bound is not the benchmark's: its excursions are not violations
+            s["benchmark_rate_excursions"] = cc["dW_bl_rate"]
+            cc["dW_bl_rate"] = "not applicable (the benchmark has no rate limit)"
+            cc["total"] = int(sum(v for k, v in cc.items() if k != "total" and isinstance(v, int)))
         s["constraint_violations"] = cc["total"]
         s["T_evap_max_overshoot_K"] = over
         s["constraint_violations_by_kind"] = cc
@@ -359,6 +363,11 @@ def write_figures(result, out_dir, calib):
         ax2 = ax[1].twinx()
         ax2.plot(t, bt["speed_kmh"], color="0.6", lw=0.8)
         ax2.set_ylabel("speed [km/h]", color="0.4")
+    else:  # only pcs-speed uses the map: say so rather than leave the panel blank
+        ax[1].text(0.5, 0.5, "β(0|k) along the run: pcs-speed was not run\n(pcs-const and the others use β = 1)",
+                   ha="center", va="center", fontsize=9, transform=ax[1].transAxes)
+        ax[1].set_xticks([])
+        ax[1].set_yticks([])
     ax[1].set_xlabel("time [s]")
     ax[1].set_ylabel("β(0|k) [-]")
     _save(plt, fig, "Fig. 9 — speed-dependent β", out_dir / "fig9_beta.png")
@@ -371,23 +380,19 @@ def write_figures(result, out_dir, calib):
         ts = runs[name]["ts"]
         col = _COLORS[name]
         ax[0].plot(t, ts["P_comp_W"] / 1e3, color=col, lw=0.8, label=_LABELS[name])
-        ax[1].plot(t, ts["P_EDF_W"], color=col, lw=0.8, label=f"P_EDF {_LABELS[name]}")
-        ax[1].plot(t, ts["P_blower_W"], color=col, lw=0.8, ls="--", label=f"P_blower {_LABELS[name]}")
-        ax[2].plot(t, ts["T_cab_C"], color=col, lw=0.9, label=f"T_cab {_LABELS[name]}")
+        ax[1].plot(t, ts["P_EDF_W"], color=col, lw=0.8)
+        ax[1].plot(t, ts["P_blower_W"], color=col, lw=0.8, ls="--")
+        ax[2].plot(t, ts["T_cab_C"], color=col, lw=0.9)
         ax[2].plot(t, ts["T_discharge_C"], color=col, lw=0.6, ls="--")
         fts = full[name]["ts"]  # the energies sum every plant step, then are thinned
-        ax[3].plot(t, (np.cumsum(fts["P_comp_W"] + fts["P_EDF_W"]) * dt / 1e3)[::k], color=col, lw=1.0,
-                   label=f"E_tot {_LABELS[name]}")
+        ax[3].plot(t, (np.cumsum(fts["P_comp_W"] + fts["P_EDF_W"]) * dt / 1e3)[::k], color=col, lw=1.0)
         ax[3].plot(t, (np.cumsum(fts["P_comp_W"] + fts["P_EDF_W"] + fts["P_blower_W"]) * dt / 1e3)[::k],
                    color=col, lw=0.8, ls="--")
     ax[0].set_ylabel("P_comp [kW]")
-    ax[0].legend(fontsize=7)
-    ax[1].set_ylabel("[W]")
-    ax[1].legend(fontsize=6, ncol=2)
+    ax[0].legend(fontsize=7, title="colour: controller (all panels)", title_fontsize=7)
+    ax[1].set_ylabel("P_EDF (—), P_blower (--) [W]")
     ax[2].set_ylabel("T_cab (—), T_discharge (--) [°C]")
-    ax[2].legend(fontsize=7)
     ax[3].set_ylabel("E_tot (—), E_all (--) [kJ]")
-    ax[3].legend(fontsize=7)
     ax[3].set_xlabel("time [s]")
     _save(plt, fig, "Fig. 10 — A/C energy and temperatures", out_dir / "fig10_energy.png")
     files["fig10"] = "fig10_energy.png"

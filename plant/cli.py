@@ -93,6 +93,7 @@ def cmd_plant_run(args):
     ax[2].legend(loc="upper right")
     ax[3].plot(t, ts["W_bl_kgps"], label="W_bl [kg/s]")
     ax[3].plot(t, ts["p_high_MPa_g"] / 10, label="p_high/10 [MPa g]")
+    ax[3].set_ylabel("W_bl [kg/s], p_high/10 [MPa g]")
     ax[3].legend(loc="upper right")
     ax[3].set_xlabel("time [s]")
     fig.suptitle(f"Benchmark ATC on {cycle.name}: E_DACE {summ['E_DACE_kJ']:.0f} kJ, "
@@ -131,8 +132,8 @@ def cmd_speed_sensitivity(args):
     idx = np.arange(1, len(r["speeds_kmh"]) + 1)
     ax.bar(idx, r["E_comp_kJ"], label="E_comp")
     ax.bar(idx, r["E_EDF_kJ"], bottom=r["E_comp_kJ"], label="E_EDF")
-    ax.set_xticks(idx)
-    ax.set_xlabel("case (speed 0, 10, ..., 90 km/h)")
+    ax.set_xticks(idx, [f"{v:.0f}" for v in r["speeds_kmh"]])
+    ax.set_xlabel("vehicle speed [km/h]")
     ax.set_ylabel("energy [kJ]")
     ax.set_title(f"E_tot falls {r['E_tot_drop_pct']:.1f} % from 0 to 90 km/h (paper 13.6 %)")
     ax.legend()

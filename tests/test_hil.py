@@ -319,3 +319,60 @@ def test_warm_coil_extension_saves_energy_and_keeps_cooling(built_lib):
     assert abs(e["pcs-warm"]["E_DACE_kJ"] / e["benchmark"]["E_DACE_kJ"] - 1) < 0.03
     te = r["runs"]["pcs-warm"]["ts"]["T_evap_C"]
     assert te[-1000:].mean() > r["runs"]["pcs-const"]["ts"]["T_evap_C"][-1000:].mean()  # the coil is warmer
+
+
+def _axes_report(fig):
+    """(y label, has content) of every visible axes of a figure."""
+    out = []
+    for ax in fig.axes:
+        if not ax.get_visible():
+            continue
+        content = bool(ax.lines or ax.images or ax.collections or ax.patches or ax.texts)
+        out.append((ax.get_ylabel(), content))
+    return out
+
+
+def test_every_hil_figure_has_labels_and_content(built_lib, tmp_path, monkeypatch):
+    """Issue 13, item 6: each figure of a short run, read from the matplotlib objects before it is closed:
+    every panel has a y label and something drawn (Fig. 9's right panel says why it is empty without
+    pcs-speed); Fig. 10's power panel names both lines and keeps one legend of controllers."""
+    import pcs.hil.report as report
+
+    cfg = HilConfig(backend=BACKEND, duration_s=60.0)
+    r = run_hil(load_cycle("sc03"), ["pcs-const"], cfg)
+    figs = {}
+    real = report._save
+
+    def keep(plt, fig, title, path):
+        figs[path.name] = _axes_report(fig)
+        if path.name == "fig10_energy.png":
+            figs["fig10_legends"] = [ax.get_legend() is not None for ax in fig.axes]
+        real(plt, fig, title, path)
+
+    monkeypatch.setattr(report, "_save", keep)
+    report.write_figures(r, tmp_path, cfg.calibration())
+    assert {"fig8_control.png", "fig9_beta.png", "fig10_energy.png", "fig12_comfort.png"} <= set(figs)
+    for name, axes in figs.items():
+        if name == "fig10_legends":
+            continue
+        for ylabel, content in axes:
+            assert content, (name, ylabel)
+            assert ylabel.strip() and ylabel.strip() != "[W]", (name, ylabel)
+    assert figs["fig10_energy.png"][1][0] == "P_EDF (—), P_blower (--) [W]"
+    assert figs["fig10_legends"] == [True, False, False, False]
+
+
+def test_plant_run_figure_has_every_label(tmp_path, monkeypatch):
+    import pcs.plant.cli as pc
+    from pcs.cli import main
+
+    seen = {}
+    real = pc._savefig
+
+    def keep(fig, path, dpi=120):
+        seen[path.name] = _axes_report(fig)
+        real(fig, path, dpi)
+
+    monkeypatch.setattr(pc, "_savefig", keep)
+    assert main(["plant-run", "--cycle", "sc03", "--out", str(tmp_path / "pr")]) == 0
+    assert all(y.strip() and c for y, c in seen["plant_run.png"]), seen
