@@ -54,8 +54,8 @@ def _parse_controllers(text):
 class _Progress:
     """Terminal progress: one line per controller, updated in place on a TTY."""
 
-    def __init__(self, stream=sys.stderr, every=20):
-        self.stream = stream
+    def __init__(self, stream=None, every=20):
+        self.stream = stream or sys.stderr  # looked up now, not at import (it may have been replaced)
         self.every = every
         self.t0 = time.perf_counter()
         self.tty = hasattr(stream, "isatty") and stream.isatty()
@@ -97,7 +97,8 @@ def _faults_markdown(campaign, cycle_name):
     return "\n".join(rows) + "\n"
 
 
-def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, equal_comfort=None, force=False):
+def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, equal_comfort=None, force=False,
+             extra_files=None):
     """Run the HIL loop and write every output into ``out_dir`` (atomically).
 
     Parameters
@@ -112,6 +113,8 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
     force : bool
         Write into a folder of the user's, replacing only the files written
         (:func:`pcs.outdir.atomic_dir`).
+    extra_files : dict, optional
+        ``{name: text}`` written into the folder with the rest (``settings.toml``).
 
     Returns
     -------
@@ -152,6 +155,8 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
         summary["faults"] = {"controller": name, "outcomes": campaign["outcomes"]}
     with atomic_dir(out_dir, force) as tmp:
         tmp = Path(tmp)
+        for name, text in (extra_files or {}).items():
+            (tmp / name).write_text(text, encoding="utf-8")
         with open(tmp / "summary.json", "w", encoding="utf-8") as fh:
             json.dump(summary, fh, indent=2, default=str)
             fh.write("\n")
@@ -219,8 +224,12 @@ def cmd_simulate(args):
     check_faults(faults, args.duration or cycle.duration_s)
     out = Path(args.out or f"out/simulate-{cycle.name}")
     progress = None if args.quiet else _Progress()
+    from pcs.cli import build_parser
+    from pcs.settings import settings_text
+
+    settings = settings_text(build_parser().pcs_subparsers["simulate"], args, "simulate")
     summary = simulate(cycle, controllers, config, out, progress=progress, faults=faults,
-                       equal_comfort=args.equal_comfort, force=args.force)
+                       equal_comfort=args.equal_comfort, force=args.force, extra_files={"settings.toml": settings})
     keys = ("E_tot_kJ", "E_tot_vs_benchmark_pct", "E_all_kJ", "E_all_vs_benchmark_pct", "E_DACE_vs_benchmark_pct",
             "T_cab_final_C", "constraint_violations")
     eq = summary.get("equal_comfort")
@@ -257,11 +266,20 @@ def register(sub):
 
 
     p = sub.add_parser("simulate", help="HIL validation (paper Sec. IV-B): PCS vs benchmark on the plant, Table I, Fig. 8-11")
-    p.add_argument("--cycle", default="sc03", help="bundled cycle (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
+    from pcs.bindings.controller import BACKENDS
+    from pcs.hil.faults import FAULT_KINDS
+    from pcs.hil.loop import CONTROLLERS
+    from pcs.plant.cycles import bundled_cycles
+
+    p.add_argument("--config", default=None, metavar="FILE",
+                   help="settings file (a run's settings.toml): its options first, the flags typed here override them")
+    p.add_argument("--cycle", default="sc03",
+                   help=f"bundled cycle ({', '.join(bundled_cycles())}) or a time_s,speed_kmh CSV")
     p.add_argument("--controllers", default="benchmark,pcs-const,pcs-speed",
-                   help="comma-separated: benchmark, pcs-const, pcs-speed, pcs-warm, pcs-warm-speed, pcs-eco (the "
+                   help=f"comma-separated: {', '.join(CONTROLLERS)} (the "
                         "benchmark always runs: it gives the target and pcs-eco's SET reference)")
-    p.add_argument("--backend", default="sqp", help="controller backend: sqp (default), sqp-float, ipopt, casadi")
+    p.add_argument("--backend", default="sqp", choices=BACKENDS,
+                   help=f"controller backend: {', '.join(BACKENDS)} (default sqp)")
     p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
     add_force_argument(p)
     p.add_argument("--preset", default="plant", help="gamma preset of the controller model (default: plant)")
@@ -278,8 +296,8 @@ def register(sub):
     p.add_argument("--bias-gain", type=number(0.0, 1.0), default=0.5,
                    help="DACP model-error filter gain, 0..1 (0 disables)")
     p.add_argument("--faults", default=None, metavar="SPEC",
-                   help="fault campaign: comma-separated KIND@T0[+DURATION][=VALUE] (kinds: tevap-stuck, tevap-nan, "
-                        "tcab-nan, spikes, tcab-bias, solver-fail, preview-lost) or 'all'; see pcs.hil.faults")
+                   help=f"fault campaign: comma-separated KIND@T0[+DURATION][=VALUE] (kinds: {', '.join(FAULT_KINDS)}) "
+                        "or 'all'; see pcs.hil.faults")
     p.add_argument("--equal-comfort", nargs="?", const="set", default=None, choices=("set", "pmv", "tcab"),
                    help="also report E_all at the benchmark's comfort: scale each PCS controller's cooling target "
                         "until its SET (default), PMV or cabin temperature over the last 300 s equals the "

@@ -49,13 +49,30 @@ def build_parser():
                 continue
             raise
         module.register(sub)
+    parser.pcs_subparsers = sub.choices  # name -> subparser (``--config`` reads a settings file against it)
     return parser
 
 
 def main(argv=None):
     """Run the command line; return the process exit code."""
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    if getattr(args, "config", None):
+        from pcs.settings import config_argv
+
+        try:
+            extra = config_argv(parser.pcs_subparsers[args.command], args.config)
+        except PcsError as exc:
+            print(f"pcs {args.command}: error: {exc}", file=sys.stderr)
+            return 2
+        try:
+            parser.parse_args([args.command] + extra)  # the file's values alone, to name the file on an error
+        except SystemExit:
+            print(f"pcs {args.command}: error: in the settings file {args.config} (see above)", file=sys.stderr)
+            raise
+        i = argv.index(args.command)
+        args = parser.parse_args(argv[:i + 1] + extra + argv[i + 1:])  # typed flags come last: they win
     try:
         rc = args.func(args)
     except PcsError as exc:

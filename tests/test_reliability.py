@@ -235,7 +235,7 @@ def test_missing_cases_file_is_named(tmp_path, capsys):
     (["simulate", "--preview-noise", "-1"], "argument --preview-noise: -1 is not a finite number in [0, 100]"),
     (["simulate", "--preview-horizon", "-2"], "argument --preview-horizon: -2 is outside 0..100"),
     (["simulate", "--controllers", "pid"], "--controllers: unknown controller 'pid'"),
-    (["simulate", "--backend", "nope"], "unknown backend 'nope'"),
+    (["simulate", "--backend", "nope"], "argument --backend: invalid choice: 'nope'"),
     (["simulate", "--cycle", "/nonexistent.csv"], "/nonexistent.csv: drive cycle file not found"),
 ])
 def test_bad_options_are_named(tmp_path, capsys, argv, match):
@@ -661,3 +661,40 @@ def test_version_and_one_default_backend(capsys):
     for argv in (["mpc-solve", "--cases", "x"], ["simple-loop"], ["simulate"], ["bench"]):
         args = parser.parse_args(argv)
         assert getattr(args, "backend", "sqp") == "sqp", argv
+
+
+def test_a_run_writes_its_settings_and_config_repeats_it(tmp_path, capsys, built_lib):
+    """Issue 13, item 2: ``settings.toml`` holds every option of the run but where it went; ``--config`` of it
+    repeats the run exactly; flags typed after override the file; a bad file names itself and the key."""
+    import tomllib
+
+    from pcs.cli import main
+
+    a = tmp_path / "a"
+    assert main(["simulate", "--duration", "30", "--controllers", "benchmark,pcs-const", "--t-amb", "40",
+                 "--seed", "3", "--quiet", "--out", str(a)]) == 0
+    st = tomllib.loads((a / "settings.toml").read_text())
+    assert st["duration"] == 30.0 and st["t-amb"] == 40.0 and st["controllers"] == "benchmark,pcs-const"
+    assert not {"out", "force", "quiet", "config"} & set(st)
+    b = tmp_path / "b"
+    assert main(["simulate", "--config", str(a / "settings.toml"), "--out", str(b)]) == 0
+    ea = json.loads((a / "summary.json").read_text())["controllers"]
+    eb = json.loads((b / "summary.json").read_text())["controllers"]
+    assert {n: x["E_all_kJ"] for n, x in ea.items()} == {n: x["E_all_kJ"] for n, x in eb.items()}
+    assert (b / "settings.toml").read_text() == (a / "settings.toml").read_text()
+    c = tmp_path / "c"
+    assert main(["simulate", "--config", str(a / "settings.toml"), "--t-amb", "35", "--out", str(c)]) == 0
+    assert tomllib.loads((c / "settings.toml").read_text())["t-amb"] == 35.0
+    assert json.loads((c / "summary.json").read_text())["controllers"]["benchmark"]["E_all_kJ"] != \
+        ea["benchmark"]["E_all_kJ"]
+    capsys.readouterr()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("duration = 30\nwarp = 9\n")
+    assert main(["simulate", "--config", str(bad), "--out", str(tmp_path / "d")]) == 2
+    assert "bad.toml: key 'warp': not a setting of this command" in capsys.readouterr().err
+    bad.write_text("duration = -5\n")
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--config", str(bad), "--out", str(tmp_path / "d")])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "argument --duration" in err and "in the settings file" in err
+    assert not (tmp_path / "d").exists()
