@@ -28,11 +28,13 @@ fi
 # 2. The virtual environment and the project (pinned in pyproject.toml).
 #    pip's download cache stays in the project's ignored .cache/, not in $HOME.
 export PIP_CACHE_DIR="$PWD/.cache/pip"
+echo "run.sh: the Python environment .venv/ and the project's pinned packages (about 2 min the first time) ..."
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --disable-pip-version-check -e '.[test]' 2>&1 | grep -v '^WARNING: Location' || true
 .venv/bin/python -c "import pcs, casadi, cffi, CoolProp" || { echo "run.sh: install failed" >&2; exit 1; }
 
 # 3. Generate c_generated/ (deterministic: a no-op on a clean checkout) and build it.
+echo "run.sh: generating c_generated/ (CasADi) and building it with CMake (about 1 min the first time) ..."
 .venv/bin/pcs codegen
 .venv/bin/pcs build
 
@@ -42,6 +44,7 @@ export PIP_CACHE_DIR="$PWD/.cache/pip"
 #    (benchmark, pcs-const, pcs-speed as the paper; pcs-warm, pcs-warm-speed beyond
 #    it: the warm-coil incentive kappa_T_W_K; sqp backend), paper Sec. IV-B, with the
 #    headline yardstick: E_all at the benchmark's comfort (SET over the last 300 s).
+echo "run.sh: the main job: HIL on SC03, six controllers, energy at equal SET ..."
 .venv/bin/pcs simulate --cycle sc03 --controllers benchmark,pcs-const,pcs-speed,pcs-warm,pcs-warm-speed,pcs-eco \
   --equal-comfort set --out out/simulate-sc03
 echo "run.sh: report in out/simulate-sc03/ (report.md, summary.json, timeseries.csv, fig8-fig12 PNGs)"

@@ -23,6 +23,10 @@ COMMAND_MODULES = (
 )
 
 
+#: Commands that report their own progress (per control step, per run): no bars inside them.
+_OWN_PROGRESS = frozenset({"simulate", "sweep", "mpc-solve", "eco-levers"})
+
+
 def _version():
     from importlib.metadata import PackageNotFoundError, version
 
@@ -73,8 +77,12 @@ def main(argv=None):
             raise
         i = argv.index(args.command)
         args = parser.parse_args(argv[:i + 1] + extra + argv[i + 1:])  # typed flags come last: they win
+    from pcs.progress import reporting
+
+    own = args.command in _OWN_PROGRESS
     try:
-        rc = args.func(args)
+        with reporting(args.command, quiet=own or getattr(args, "quiet", False)):
+            rc = args.func(args)
     except PcsError as exc:
         print(f"pcs {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -89,7 +89,21 @@ class Refrigerant:
         CP = setup_coolprop()
         self.CP = CP
         self.p = params
-        self.AS = CP.AbstractState(backend, params.fluid)
+        if backend.startswith("BICUBIC") or backend.startswith("TTSE"):
+            tables = cache_dir() / "coolprop" / f"HelmholtzEOSBackend({params.fluid}[1.0000000000])"
+            if not (tables / "single_phase_logph.bin.z").exists():
+                import os
+                import sys
+                import time
+
+                print(f"pcs: building CoolProp's property tables for {params.fluid} (once; cached in "
+                      f"{os.path.relpath(tables.parent)}) ...", file=sys.stderr, flush=True)
+                t0 = time.perf_counter()
+                self.AS = CP.AbstractState(backend, params.fluid)
+                print(f"pcs: CoolProp tables for {params.fluid} built in {time.perf_counter() - t0:.1f} s",
+                      file=sys.stderr, flush=True)
+        if not hasattr(self, "AS"):
+            self.AS = CP.AbstractState(backend, params.fluid)
         self._QT = CP.QT_INPUTS
         self._PS = CP.PSmass_INPUTS
         self.T_e = 278.0

@@ -139,7 +139,12 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
     cmd = PlantCommand(3.0, params.W_bl_min_kgps if plant is None else plant.p.W_bl_min_kgps)
     m = None
     step = plant.step
+    from pcs.progress import bar
+
+    progress = bar(f"{cycle.name}, {T:.0f} s of plant time", n, unit="plant step")
     for i in range(n):
+        if i % 1000 == 0 and i:
+            progress.update(1000)
         C.speed_kmh = speeds_list[i]
         if m is None:
             m = _initial_measurement(plant, C)
@@ -154,6 +159,8 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
         arr[:, i] = _GETTER(m)
         cmd_targ[i] = cmd.T_evap_targ_C
         cmd_w[i] = cmd.W_bl_cmd_kgps
+    progress.update(n - (n - 1) // 1000 * 1000 if n else 0)
+    progress.close()
     ts = {name: arr[j] for j, name in enumerate(MEASUREMENT_FIELDS)}
     ts["T_evap_targ_cmd_C"] = cmd_targ
     ts["W_bl_cmd_kgps"] = cmd_w

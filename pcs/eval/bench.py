@@ -84,7 +84,7 @@ def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True):
         times, statuses = [], []
         for _ in range(repeats):
             with make() as ctl:
-                run = run_simple_loop(ctl, ctl.calib["gamma"], scenario, n_steps=n_steps)
+                run = run_simple_loop(ctl, ctl.calib["gamma"], scenario, n_steps=n_steps, label=f"{name}, closed loop")
             times.append(run["solve_time_s"] * 1e6)
             statuses.append(run["status"])
         out["backends"][name] = _stats(np.concatenate(times), np.concatenate(statuses), problem.Ts_s)
@@ -135,8 +135,12 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
     with tempfile.TemporaryDirectory(prefix="pcs-replay-") as tmp:
         path = Path(tmp) / "replay.txt"
         write_replay(rows, path)
+        from pcs.progress import bar
+
+        progress = bar("instructions under callgrind", len(backends), unit="library")
         for name in backends:
             counts = callgrind_per_step(name, path, iterations)
+            progress.update(1)
             out["backends"][name] = {
                 "sqp_iter": iterations,
                 "median": int(np.median(counts)), "p99": int(np.percentile(counts, 99)), "max": int(counts.max()),

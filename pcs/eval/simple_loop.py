@@ -73,7 +73,7 @@ class Scenario:
         }
 
 
-def run_simple_loop(controller, gamma, scenario=None, n_steps=None):
+def run_simple_loop(controller, gamma, scenario=None, n_steps=None, label=None):
     """Run a controller (any backend) on the simplified plant.
 
     Parameters
@@ -96,7 +96,11 @@ def run_simple_loop(controller, gamma, scenario=None, n_steps=None):
     N = controller.N
     plant = SimplifiedPlant(gamma)
     rows = {k: [] for k in LOG_KEYS}
+    from pcs.progress import bar
+
+    progress = bar(label or "simplified-model closed loop", n_steps, unit="control step")
     for k in range(n_steps):
+        progress.update(1)
         meas = plant.measure()
         preview = scenario.preview(k, N)
         res = controller.step(meas, preview)
@@ -107,6 +111,7 @@ def run_simple_loop(controller, gamma, scenario=None, n_steps=None):
                          ("solve_time_s", res.solve_time_s), ("cost_W", res.cost_W)):
             rows[key].append(val)
         plant.step(res)
+    progress.close()
     out = {k: np.asarray(v) for k, v in rows.items()}
     out["t_s"] = np.arange(n_steps) * controller.problem.Ts_s
     out["segment_steps"] = scenario.segment_steps
