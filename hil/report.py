@@ -208,7 +208,8 @@ def _zoh(ctrl_values, n, stride):
 
 
 #: The control log's signals in ``timeseries.csv`` (log name, preview stage or None), as
-#: ``<controller>:ctrl.<name>[stage]``: what the controller was fed and returned, by the field table's names.
+#: ``<controller>.ctrl.<name>`` or ``<controller>.ctrl.<name>.stage<i>``: what the controller was fed and
+#: returned, by the field table's names (unit suffixes included), held between control steps.
 _CTRL_COLUMNS = (("COP", None), ("beta", 0), ("P_targ_W", 0), ("P_targ_bench_W", None), ("DACP_bias_W", None),
                  ("T_evap_max_C", 0), ("T_dew_cab_C", None), ("DACP_pred_W", 1), ("status", None),
                  ("fallback", None), ("iterations", None), ("solve_time_s", None),
@@ -216,41 +217,43 @@ _CTRL_COLUMNS = (("COP", None), ("beta", 0), ("P_targ_W", 0), ("P_targ_bench_W",
                  ("moisture_source_kgps", None), ("T_glass_C", None))
 
 
-#: Comfort series in ``timeseries.csv`` (key, (unit, name suffix)), as ``<controller>:comfort.<name> [unit]``.
+#: Comfort series in ``timeseries.csv`` (key, (unit, name suffix)), as ``<controller>.comfort.<key>``.
 _COMFORT_COLUMNS = (("PMV", ("-", "")), ("PPD_pct", ("%", "_pct")), ("SET_C", ("degC", "_C")),
                     ("T_r_C", ("degC", "_C")), ("T_dew_cab_C", ("degC", "_C")), ("T_glass_C", ("degC", "_C")),
                     ("fog_margin_K", ("K", "_K")))
 
 
 def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
-    """Columns of ``timeseries.csv``: list of (header, array), one row per plant step."""
+    """Columns of ``timeseries.csv``: list of (header, array), one row per plant step.
+
+    One convention for every CSV the project writes: a column is named ``name_unit`` by the field
+    table's names (``T_cab_C``, ``P_comp_W``, ``W_bl_kgps``; ``RH_cab`` and ``PMV`` are fractions or
+    indices without a unit), prefixed ``<controller>.`` for a controller's signals, ``.comfort.`` for
+    its comfort indices and ``.ctrl.`` for its control log (held between control steps).
+    """
     runs = result["runs"]
     bench = runs["benchmark"]["ts"]
     n = len(bench["t_s"])
     stride = int(round(result["config"].problem.Ts_s / dt_s))
-    cols = [("t [s]", bench["t_s"]), ("speed [km/h]", bench["speed_kmh"]),
-            ("P_DACP_targ [W]", _zoh(result["p_targ_3s_W"], n, stride))]
+    cols = [("t_s", bench["t_s"]), ("speed_kmh", bench["speed_kmh"]),
+            ("P_DACP_targ_W", _zoh(result["p_targ_3s_W"], n, stride))]
     for name in result["controllers"]:
         ts = runs[name]["ts"]
         for key, arr in ts.items():
             if key in ("t_s", "speed_kmh", "Q_aux_W"):
                 continue
-            base, unit = _unit(key)
-            cols.append((f"{name}:{base} [{unit}]", arr))
-        cols.append((f"{name}:P_all [W]", ts["P_comp_W"] + ts["P_EDF_W"] + ts["P_blower_W"]))
+            cols.append((f"{name}.{key}", arr))
+        cols.append((f"{name}.P_all_W", ts["P_comp_W"] + ts["P_EDF_W"] + ts["P_blower_W"]))
         cs = comfort_of(result)[name]
         every = int(round((cs["t_s"][1] - cs["t_s"][0]) / dt_s)) if cs["t_s"].size > 1 else 1
-        for key, unit in _COMFORT_COLUMNS:
-            base = key[: -len(unit[1])] if unit[1] and key.endswith(unit[1]) else key
-            cols.append((f"{name}:comfort.{base} [{unit[0]}]", _zoh(cs[key], n, every)))
+        for key, _unit_text in _COMFORT_COLUMNS:
+            cols.append((f"{name}.comfort.{key}", _zoh(cs[key], n, every)))
         c = runs[name]["ctrl"]
-        Ts_s = result["config"].problem.Ts_s
         for key, stage in _CTRL_COLUMNS:
             if key in c and len(c[key]):
-                base, unit = _unit(key)
-                label = base if stage is None else f"{base}[{stage}]"
+                label = key if stage is None else f"{key}.stage{stage}"
                 vals = c[key] if stage is None else c[key][:, stage]
-                cols.append((f"{name}:ctrl.{label} ({Ts_s:g} s ZOH) [{unit}]", _zoh(vals, n, stride)))
+                cols.append((f"{name}.ctrl.{label}", _zoh(vals, n, stride)))
     return cols
 
 
@@ -259,7 +262,7 @@ _CSV_ROWS = 4096
 
 
 def write_timeseries(result, path):
-    """Write ``timeseries.csv`` (one row per plant step, units in the header)."""
+    """Write ``timeseries.csv`` (one row per plant step; the units are the names' suffixes)."""
     cols = timeseries_columns(result)
     header = ",".join(h for h, _ in cols)
     arrays = [np.asarray(a, dtype=float) for _, a in cols]

@@ -75,14 +75,14 @@ def test_summary_keys_and_consistency(sim):
 def test_energies_are_integrals_of_the_powers(sim):
     out, summary = sim
     ts = _csv(out / "timeseries.csv")
-    dt = np.diff(ts["t [s]"])
+    dt = np.diff(ts["t_s"])
     assert np.allclose(dt, 0.1, atol=1e-6)
-    assert len(ts["t [s]"]) == 900  # one row per plant step
+    assert len(ts["t_s"]) == 900  # one row per plant step
     for name, s in summary["controllers"].items():
-        for key, col in (("E_DACE_kJ", "DACP [W]"), ("E_comp_kJ", "P_comp [W]"), ("E_EDF_kJ", "P_EDF [W]"),
-                         ("E_blower_kJ", "P_blower [W]"), ("E_all_kJ", "P_all [W]")):
+        for key, col in (("E_DACE_kJ", "DACP_W"), ("E_comp_kJ", "P_comp_W"), ("E_EDF_kJ", "P_EDF_W"),
+                         ("E_blower_kJ", "P_blower_W"), ("E_all_kJ", "P_all_W")):
             # trapezoid of the written (7-digit) powers against the summary: within 0.1 %
-            e = np.trapezoid(ts[f"{name}:{col}"], ts["t [s]"]) / 1e3 + 0.05 * ts[f"{name}:{col}"][[0, -1]].sum() / 1e3
+            e = np.trapezoid(ts[f"{name}.{col}"], ts["t_s"]) / 1e3 + 0.05 * ts[f"{name}.{col}"][[0, -1]].sum() / 1e3
             assert e == pytest.approx(s[key], rel=1e-3), (name, key)
 
 
@@ -97,16 +97,16 @@ def test_every_constraint_held(sim):
 def test_closed_loop_tracks_the_benchmark_dacp(sim):
     out, summary = sim
     ts = _csv(out / "timeseries.csv")
-    t = ts["t [s]"]
+    t = ts["t_s"]
     late = t >= 45.0  # after the first part of the pull-down
-    err = ts["pcs-const:DACP [W]"][late] - ts["P_DACP_targ [W]"][late]
-    assert abs(np.mean(err)) < 0.05 * np.mean(ts["P_DACP_targ [W]"][late])
+    err = ts["pcs-const.DACP_W"][late] - ts["P_DACP_targ_W"][late]
+    assert abs(np.mean(err)) < 0.05 * np.mean(ts["P_DACP_targ_W"][late])
     # the blower command respects the bounds and the rate at every control step
-    w = ts["pcs-const:W_bl_cmd [kg/s]"][::30]
+    w = ts["pcs-const.W_bl_cmd_kgps"][::30]
     assert w.min() >= 0.05 - 1e-9 and w.max() <= 0.15 + 1e-9
     # pcs-speed scales its target with β from the speed preview: β follows speed
-    beta = ts["pcs-speed:ctrl.beta[0] (3 s ZOH) [-]"][::30]
-    v = ts["speed [km/h]"][::30]
+    beta = ts["pcs-speed.ctrl.beta.stage0"][::30]
+    v = ts["speed_kmh"][::30]
     assert np.all(np.diff(beta[np.argsort(v)]) >= -1e-12)
 
 
