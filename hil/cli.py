@@ -98,7 +98,7 @@ def _faults_markdown(campaign, cycle_name):
 
 
 def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, equal_comfort=None, force=False,
-             extra_files=None):
+             extra_files=None, fmt="csv"):
     """Run the HIL loop and write every output into ``out_dir`` (atomically).
 
     Parameters
@@ -115,6 +115,8 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
         (:func:`pcs.outdir.atomic_dir`).
     extra_files : dict, optional
         ``{name: text}`` written into the folder with the rest (``settings.toml``).
+    fmt : {"csv", "mdf", "parquet"}
+        Format of the time series (:func:`pcs.hil.report.write_timeseries`).
 
     Returns
     -------
@@ -123,7 +125,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
     """
     from pcs.design.presets import load_preset
     from pcs.hil.loop import run_hil
-    from pcs.hil.report import summarize, write_figures, write_report, write_timeseries, findings
+    from pcs.hil.report import TIMESERIES_FILES, summarize, write_figures, write_report, write_timeseries, findings
     from pcs.outdir import atomic_dir, check_target
 
     check_target(out_dir, force)  # before the runs: a folder it may not write is refused now, not after them
@@ -160,7 +162,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
         with open(tmp / "summary.json", "w", encoding="utf-8") as fh:
             json.dump(summary, fh, indent=2, default=str)
             fh.write("\n")
-        write_timeseries(result, tmp / "timeseries.csv")
+        write_timeseries(result, tmp / TIMESERIES_FILES[fmt], fmt)
         figs = write_figures(result, tmp, calib)
         write_report(summary, figs, tmp / "report.md", notes=findings(summary, result))
         if campaign is not None:
@@ -229,7 +231,8 @@ def cmd_simulate(args):
 
     settings = settings_text(build_parser().pcs_subparsers["simulate"], args, "simulate")
     summary = simulate(cycle, controllers, config, out, progress=progress, faults=faults,
-                       equal_comfort=args.equal_comfort, force=args.force, extra_files={"settings.toml": settings})
+                       equal_comfort=args.equal_comfort, force=args.force, extra_files={"settings.toml": settings},
+                       fmt=args.format)
     keys = ("E_tot_kJ", "E_tot_vs_benchmark_pct", "E_all_kJ", "E_all_vs_benchmark_pct", "E_DACE_vs_benchmark_pct",
             "T_cab_final_C", "constraint_violations")
     eq = summary.get("equal_comfort")
@@ -307,6 +310,9 @@ def register(sub):
     p.add_argument("--solar", type=number(0.0, 1400.0), default=None, help="solar irradiance, W/m2 (default 850)")
     p.add_argument("--occupants", type=integer(1, 5), default=None, help="occupants in the cabin, 1..5 (default 1, SC03's driver)")
     p.add_argument("--rh-max", type=number(10.0, 100.0), default=None, help="cabin humidity limit of the coil bound, %% (default 60)")
+    p.add_argument("--format", default="csv", choices=("csv", "mdf", "parquet"),
+                   help="format of the time series: csv (timeseries.csv, default), mdf (MDF4, timeseries.mf4, for "
+                        "measurement tools) or parquet (timeseries.parquet)")
     p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
     p.set_defaults(func=cmd_simulate)
 

@@ -18,7 +18,7 @@ from pcs.hil.comfort import COMFORT_KEYS, DEFAULT_COMFORT as COMFORT, comfort_se
 from pcs.plant.params import DEFAULT_PARAMS
 from pcs.plant.run import e_all_kJ
 
-__all__ = ["PAPER_TABLE_I", "summarize", "write_timeseries", "write_figures", "write_report",
+__all__ = ["PAPER_TABLE_I", "TIMESERIES_FILES", "summarize", "write_timeseries", "write_figures", "write_report",
            "constraint_check", "SUMMARY_KEYS", "findings"]
 
 #: Paper Table I (kJ), ACSim over SC03.
@@ -261,11 +261,51 @@ def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
 _CSV_ROWS = 4096
 
 
-def write_timeseries(result, path):
-    """Write ``timeseries.csv`` (one row per plant step; the units are the names' suffixes)."""
+#: ``--format`` of the HIL time series: file name of each.
+TIMESERIES_FILES = {"csv": "timeseries.csv", "mdf": "timeseries.mf4", "parquet": "timeseries.parquet"}
+
+
+def _unit_of(name):
+    """The unit a column's name ends in (``T_cab_C`` -> degC), for MDF's channel units."""
+    base = name.rsplit(".", 1)[-1]
+    for suffix, unit in (("_MPa_g", "MPa(g)"), ("_kgps", "kg/s"), ("_kmh", "km/h"), ("_rpm", "rpm"), ("_pct", "%"),
+                         ("_kgkg", "kg/kg"), ("_C", "degC"), ("_W", "W"), ("_K", "K"), ("_s", "s")):
+        if base.endswith(suffix):
+            return unit
+    return ""
+
+
+def write_timeseries(result, path, fmt="csv"):
+    """Write the time series (one row per plant step; the units are the names' suffixes).
+
+    Parameters
+    ----------
+    fmt : {"csv", "mdf", "parquet"}
+        CSV; MDF4 (asammdf: one channel group, master ``t_s``, each channel with its unit), the format
+        measurement tools in the field read; or Parquet (pyarrow), one float64 column each.
+    """
     cols = timeseries_columns(result)
-    header = ",".join(h for h, _ in cols)
     arrays = [np.asarray(a, dtype=float) for _, a in cols]
+    names = [h for h, _ in cols]
+    if fmt == "mdf":
+        from asammdf import MDF, Signal
+
+        t = arrays[0]
+        mdf = MDF(version="4.10")
+        mdf.append([Signal(a, t, name=h, unit=_unit_of(h)) for h, a in zip(names[1:], arrays[1:])],
+                   comment="pcs simulate: HIL time series")
+        mdf.save(path, overwrite=True)
+        mdf.close()
+        return
+    if fmt == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pq.write_table(pa.table(dict(zip(names, arrays))), path)
+        return
+    if fmt != "csv":
+        raise ValueError(f"write_timeseries: unknown format {fmt!r}; choose from {', '.join(TIMESERIES_FILES)}")
+    header = ",".join(names)
     n = len(arrays[0]) if arrays else 0
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(header + "\n")

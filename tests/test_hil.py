@@ -376,3 +376,26 @@ def test_plant_run_figure_has_every_label(tmp_path, monkeypatch):
     monkeypatch.setattr(pc, "_savefig", keep)
     assert main(["plant-run", "--cycle", "sc03", "--out", str(tmp_path / "pr")]) == 0
     assert all(y.strip() and c for y, c in seen["plant_run.png"]), seen
+
+
+def test_timeseries_as_csv_mdf4_and_parquet_agree(built_lib, tmp_path):
+    """Issue 13, item 5: the same columns in each format; MDF4 read back with asammdf (master t_s, units
+    from the names), Parquet with pyarrow, both against the CSV (7 digits)."""
+    import pyarrow.parquet as pq
+    from asammdf import MDF
+
+    from pcs.hil.report import TIMESERIES_FILES, write_timeseries
+
+    r = run_hil(load_cycle("sc03"), ["pcs-const"], HilConfig(backend=BACKEND, duration_s=30.0))
+    for fmt, name in TIMESERIES_FILES.items():
+        write_timeseries(r, tmp_path / name, fmt)
+    csv = _csv(tmp_path / "timeseries.csv")
+    table = pq.read_table(tmp_path / "timeseries.parquet")
+    assert table.column_names == list(csv)
+    with MDF(tmp_path / "timeseries.mf4") as mdf:
+        for col in ("pcs-const.T_cab_C", "benchmark.P_comp_W", "pcs-const.ctrl.COP", "pcs-const.comfort.SET_C"):
+            sig = mdf.get(col)
+            np.testing.assert_allclose(sig.timestamps, csv["t_s"], rtol=1e-6, atol=1e-9)
+            np.testing.assert_allclose(sig.samples, csv[col], rtol=1e-6, atol=1e-9)
+            np.testing.assert_allclose(table.column(col).to_numpy(), csv[col], rtol=1e-6, atol=1e-9)
+        assert mdf.get("pcs-const.T_cab_C").unit == "degC" and mdf.get("benchmark.P_comp_W").unit == "W"
