@@ -98,8 +98,8 @@ def workspace_bytes(problem, sizes):
              + m1 + (n + 1) + (2 * n + m1) + 1 + n + 3     # QP: row_len, active, is_active, counters, warm
              + sizes["iw"])
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
-    fours += 1 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, flags, n_frozen, n_heal, n_flagged
-    members = 26 + 10 + 21 + 6 + 10
+    fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged
+    members = 26 + 10 + 21 + 6 + 11
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 

@@ -131,9 +131,11 @@ class MpcAdapter:
         res = self.ctrl.step(meas, self.faults.preview(preview, t_s))
         pred = getattr(res, "T_evap_pred_C", None)
         status = getattr(res, "status", STATUS_BY_NAME["OK"])
-        # predictions are written only for valid inputs (0 otherwise): no coil-model error from those steps
+        # predictions are written only for valid inputs (0 otherwise), and a reading the controller holds
+        # implausible is not one to learn the coil model's error from
         self.coil_bias.predicted(pred[1] if pred is not None else None,
-                                 valid=status not in (STATUS_BY_NAME["BAD_MEASUREMENT"], STATUS_BY_NAME["BAD_PREVIEW"]))
+                                 valid=status not in (STATUS_BY_NAME["BAD_MEASUREMENT"], STATUS_BY_NAME["BAD_PREVIEW"],
+                                                      STATUS_BY_NAME["IMPLAUSIBLE_MEASUREMENT"]))
         # the blower set-point: the flow the controller used plus its move (its substitute for the reading
         # when the plausibility monitor holds the W_bl sensor implausible; else the reading itself)
         w_used = m.W_bl_kgps

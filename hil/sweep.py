@@ -252,12 +252,12 @@ def runs_of(study, study_path=None):
     return out
 
 
-def run_cell(run, cell_dir):
+def run_cell(run, cell_dir, cycle=None):
     """Run one cycle x climate x backend (``pcs simulate``) into ``cell_dir``; returns its summary.
 
     Executed on a Dask worker: everything it needs is in ``run`` (plain data) and the project's
     installed code. ``cell_dir`` gets ``cell.json`` (the run's specification) last, so a folder
-    with it holds a complete run.
+    with it holds a complete run. ``cycle`` (default ``run["cycle"]``) is where the worker reads the cycle.
     """
     from dataclasses import replace
 
@@ -276,7 +276,7 @@ def run_cell(run, cell_dir):
                                    "solar_Wm2": clim["solar_Wm2"]},
                        params=replace(DEFAULT_PARAMS, n_occupants=clim["occupants"]))
     cell_dir = Path(cell_dir)
-    summary = simulate(load_cycle(run["cycle"]), run["controllers"], config, cell_dir,
+    summary = simulate(load_cycle(cycle or run["cycle"]), run["controllers"], config, cell_dir,
                        equal_comfort=run["equal_comfort"])
     from pcs.outdir import atomic_file
 
@@ -344,14 +344,14 @@ def run_sweep(study, out_dir, scheduler=None, resume=False, force=False, progres
     """
     from pcs.outdir import atomic_dir, claim_dir
 
-    out = claim_dir(out_dir, force)
-    cells = out / "cells"
-    cells.mkdir(exist_ok=True)
     runs = runs_of(study)
-    summaries, failed, todo = {}, {}, []
     ids = [r["id"] for r in runs]
     if len(set(ids)) != len(ids):
         raise InputFileError(study.source, None, "two cycles have the same name (their runs would share a folder)")
+    out = claim_dir(out_dir, force)
+    cells = out / "cells"
+    cells.mkdir(exist_ok=True)
+    summaries, failed, todo = {}, {}, []
     for run in runs:
         s = _done(run, cells / run["id"]) if resume else None
         if s is not None:
@@ -369,8 +369,10 @@ def run_sweep(study, out_dir, scheduler=None, resume=False, force=False, progres
 
         futures = {}
         for run in todo:
-            fut = client.submit(_run_atomic, run, str(cells / run["id"]), key=f"pcs-sweep-{run['id']}-{os.getpid()}",
-                                pure=False)
+            # the worker gets absolute paths (a remote worker's working directory is its own); the run's
+            # record (cell.json) keeps the relative ones
+            fut = client.submit(_run_atomic, run, str((cells / run["id"]).resolve()), _absolute_cycle(run["cycle"]),
+                                key=f"pcs-sweep-{run['id']}-{os.getpid()}", pure=False)
             futures[fut] = run
         for fut in as_completed(futures):
             run = futures[fut]
@@ -404,11 +406,16 @@ def run_sweep(study, out_dir, scheduler=None, resume=False, force=False, progres
     return {"rows": rows, "failed": failed, "ran": len(todo), "resumed": len(runs) - len(todo)}
 
 
-def _run_atomic(run, cell_dir):
-    """The worker's task: :func:`run_cell` into ``cell_dir`` (replaced whole, atomically)."""
-    from pcs.hil.cli import simulate  # noqa: F401  (import errors surface as the run's error)
+def _absolute_cycle(cycle):
+    """A bundled name as it is; a file as an absolute path (for a worker in another directory)."""
+    p = Path(cycle)
+    return str(p.resolve()) if (cycle.endswith(".csv") or p.exists()) else cycle
 
-    return run_cell(run, cell_dir)
+
+def _run_atomic(run, cell_dir, cycle):
+    """The worker's task: :func:`run_cell` into ``cell_dir`` (replaced whole, atomically), the cycle read
+    from ``cycle`` (absolute)."""
+    return run_cell(run, cell_dir, cycle=cycle)
 
 
 def _columns(rows):

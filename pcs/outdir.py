@@ -158,7 +158,24 @@ def atomic_dir(target, force=False):
 
 def _merge_into(src, dst):
     """Move every file under ``src`` to the same relative place under ``dst`` (``os.replace``: each file is
-    swapped whole); folders are created as needed, nothing else under ``dst`` is touched."""
+    swapped whole); folders are created as needed, nothing else under ``dst`` is touched.
+
+    Checked before anything moves: no place on the way is a symbolic link (it could lead out of ``dst``)
+    or a file where a folder is needed, and no target is a folder or a link.
+    """
+    for root, _dirs, files in os.walk(src):
+        rel = Path(root).relative_to(src)
+        here = dst
+        for part in rel.parts:
+            here = here / part
+            if here.is_symlink() or (here.exists() and not here.is_dir()):
+                raise InputFileError(here, None, "--force: a link or a file stands where this command writes a "
+                                                 "folder; nothing was changed")
+        for name in files:
+            target = dst / rel / name
+            if target.is_symlink() or target.is_dir():
+                raise InputFileError(target, None, "--force: a link or a folder stands where this command writes a "
+                                                   "file; nothing was changed")
     for root, _dirs, files in os.walk(src):
         rel = Path(root).relative_to(src)
         (dst / rel).mkdir(parents=True, exist_ok=True)

@@ -86,5 +86,6 @@ def config_argv(parser, path):
             if v:
                 argv.append(flag)
             continue
-        argv += [flag, _toml_value(v) if isinstance(v, bool) else (repr(v) if isinstance(v, float) else str(v))]
+        # --flag=value: a negative number is a value, not an option
+        argv.append(f"{flag}={repr(v) if isinstance(v, float) else str(v)}")
     return argv

@@ -698,3 +698,46 @@ def test_a_run_writes_its_settings_and_config_repeats_it(tmp_path, capsys, built
     err = capsys.readouterr().err
     assert exc.value.code == 2 and "argument --duration" in err and "in the settings file" in err
     assert not (tmp_path / "d").exists()
+
+
+def test_a_bad_preview_keeps_the_sensor_flags(plaus):
+    """A preview dropout does not let a reading the monitor holds implausible through: the flag and the
+    substitute stay over the BAD_PREVIEW step, and the next valid step is still IMPLAUSIBLE."""
+    m, _ = _settle(plaus, MEAS)
+    jumped = dict(m, T_cab_C=m["T_cab_C"] + 5.0)
+    r = plaus.step(jumped, PREVIEW)
+    assert r.sensor_fault == _bit("T_CAB", "JUMP")
+    # a consistent plant: the coil where it was predicted, the blower where it was sent
+    jumped = dict(jumped, T_evap_C=float(r.T_evap_pred_C[1]), W_bl_kgps=float(r.W_bl_pred_kgps[0] + r.dW_bl_kgps))
+    r = plaus.step(jumped, {"P_targ_W": [], "beta": [], "T_evap_max_C": []})
+    assert r.status == STATUS_BY_NAME["BAD_PREVIEW"] and r.sensor_fault == _bit("T_CAB", "JUMP")
+    jumped = dict(jumped, W_bl_kgps=jumped["W_bl_kgps"] + r.dW_bl_kgps)
+    r = plaus.step(dict(jumped, T_cab_C=jumped["T_cab_C"] + 5.0), PREVIEW)  # a second jump: flagged still
+    assert r.status == STATUS_BY_NAME["IMPLAUSIBLE_MEASUREMENT"] and r.sensor_fault == _bit("T_CAB", "JUMP")
+
+
+def test_force_refuses_a_link_where_it_writes(tmp_path):
+    from pcs.errors import InputFileError
+    from pcs.outdir import atomic_dir
+
+    mine, elsewhere = tmp_path / "mine", tmp_path / "elsewhere"
+    mine.mkdir()
+    elsewhere.mkdir()
+    (mine / "keep.txt").write_text("x")
+    (mine / "figs").symlink_to(elsewhere, target_is_directory=True)
+    with pytest.raises(InputFileError, match="a link or a file stands where this command writes a folder"):
+        with atomic_dir(mine, force=True) as tmp:
+            (tmp / "figs").mkdir()
+            (tmp / "figs" / "a.png").write_text("png")
+            (tmp / "summary.json").write_text("{}")
+    assert sorted(p.name for p in mine.iterdir()) == ["figs", "keep.txt"] and list(elsewhere.iterdir()) == []
+
+
+def test_settings_with_a_negative_number_repeat(tmp_path, built_lib):
+    from pcs.cli import main
+
+    a = tmp_path / "a"
+    assert main(["simulate", "--duration", "30", "--controllers", "pcs-const", "--t-amb", "-0.5",
+                 "--quiet", "--out", str(a)]) == 0
+    assert main(["simulate", "--config", str(a / "settings.toml"), "--quiet", "--out", str(tmp_path / "b")]) == 0
+    assert (tmp_path / "b" / "settings.toml").read_text() == (a / "settings.toml").read_text()

@@ -63,7 +63,8 @@
  *     returns PCS_STATUS_IMPLAUSIBLE_MEASUREMENT with the SAFE_RULE on the
  *     substitutes, and out->sensor_fault holds the PCS_SENSOR_* bits until
  *     the reading heals (plaus_heal_steps) or is accepted again
- *     (plaus_heal_max_steps); out->sensor_fault is 0 otherwise;
+ *     (plaus_heal_max_steps); a bad preview (BAD_PREVIEW) keeps the flags
+ *     and the substitutes; out->sensor_fault is 0 otherwise;
  *   - freeze protection: pcs_init rejects T_targ_min_C <= 0 degC, so the
  *     target sent to the compressor loop is always above the coil's
  *     freezing point;

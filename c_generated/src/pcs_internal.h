@@ -14,7 +14,8 @@
 /* The sensor plausibility monitor (pcs_common.c), one slot per channel: T_evap, T_cab, W_bl. */
 #define PCS_NSENSOR 3
 typedef struct pcs_monitor {
-    int have;                   /* 1: the last step left readings and predictions to compare with */
+    int have;                   /* 1: the last step left readings to compare with */
+    int pred_ok;                /* 1: pred[] of T_evap and T_cab are model predictions (0: held, none made) */
     int flags[PCS_NSENSOR];     /* PCS_SENSOR_* bits holding the channel implausible (0: plausible) */
     int n_frozen[PCS_NSENSOR];  /* steps in a row frozen while a move was predicted */
     int n_heal[PCS_NSENSOR];    /* steps in a row a flagged channel looked plausible */

@@ -138,8 +138,9 @@ static int check_output(const pcs_calibration *c, const pcs_measurement *m, int 
     if (fabs(o->dW_bl_kgps) > c->dW_bl_max_kgps + tol) bad |= 8;
     if (o->T_evap_targ_C < c->T_targ_min_C - tol || o->T_evap_targ_C > c->T_targ_max_C + tol) bad |= 16;
     if (o->T_evap_targ_C <= 0.0) bad |= 16; /* freeze protection */
-    if (o->sensor_fault != 0 && (status != PCS_STATUS_IMPLAUSIBLE_MEASUREMENT || o->fallback != PCS_FALLBACK_SAFE_RULE ||
-                                  c->plaus_on < 0.5)) bad |= 256;
+    if (o->sensor_fault != 0 && (c->plaus_on < 0.5 || !((status == PCS_STATUS_IMPLAUSIBLE_MEASUREMENT &&
+                                                        o->fallback == PCS_FALLBACK_SAFE_RULE) ||
+                                                       status == PCS_STATUS_BAD_PREVIEW))) bad |= 256;
     if (w_trusted) {
         double w = w_meas + o->dW_bl_kgps;
         int reachable = w_meas >= c->W_bl_min_kgps - c->dW_bl_max_kgps && w_meas <= c->W_bl_max_kgps + c->dW_bl_max_kgps;

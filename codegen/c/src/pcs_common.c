@@ -298,12 +298,14 @@ static double safe_dw(const pcs_calibration *c, double w_meas, int trusted, doub
     return clampd(dw, lo, hi);
 }
 
-static void write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, const pcs_real *v, int status,
+/* Writes *out; returns 1 when the predictions of stages 0 and 1 were written (the monitor's next reference). */
+static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, const pcs_real *v, int status,
                          int fallback, int iterations, pcs_real cost, pcs_output *out)
 {
     const pcs_calibration *c = &w->calib;
     const int trusted = w_trusted(m);
     int i;
+    int predicted = 0;
     pcs_real paper_cost = 0;
     for (i = 0; i < PCS_NP; ++i) {
         out->dW_plan_kgps[i] =
@@ -338,6 +340,7 @@ static void write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, 
                     out->DACP_pred_W[i] = pd[i];
                     out->T_cab_pred_C[i] = tc[i];
                     out->P_elec_pred_W[i] = pe[i];
+                    predicted += i <= 1;
                 }
             }
         }
@@ -350,6 +353,7 @@ static void write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, 
     }
     w->have_plan = 1;
     w->T_targ_prev_C = out->T_evap_targ_C;
+    return predicted == 2;
 }
 
 /* The hold command: the workspace's calibration when it is initialised,
@@ -384,12 +388,14 @@ static void hold_output(const pcs_workspace *ws, const pcs_measurement *m, int s
  *   FROZEN |x - x_prev| <= plaus_frozen_* while |x_pred - x_used| >=
  *          plaus_motion_*, plaus_frozen_steps steps in a row
  * A flagged channel is replaced by its substitute (its prediction) and the
- * safe rule takes over.  Each flag heals after plaus_heal_steps steps in a
- * row without its cause (JUMP: no jump; MODEL: within plaus_tol_* of the
- * substitute; FROZEN: the reading moves), and every flag after
- * plaus_heal_max_steps steps, when the reading is accepted again as the new
- * baseline.  A range failure (BAD_MEASUREMENT) or a bad preview restarts the
- * monitor on the next valid reading.
+ * safe rule takes over.  While a channel is flagged, every cause found is
+ * added; it heals after plaus_heal_steps steps in a row without any cause
+ * (no jump, within plaus_tol_* of the substitute, and a frozen reading
+ * moving), or after plaus_heal_max_steps steps, when the reading is accepted
+ * again as the new baseline.  A step without predictions (a bad preview, or
+ * a model evaluation that failed) keeps the flags, and the next reading is
+ * compared with the values used, held; only a range failure
+ * (BAD_MEASUREMENT) restarts the monitor on the next valid reading.
  */
 static void monitor_restart(pcs_monitor *mon)
 {
@@ -425,13 +431,16 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
     for (ch = 0; ch < PCS_NSENSOR; ++ch) {
         const double moved = fabs(x[ch] - mon->prev[ch]);
         const double off = fabs(x[ch] - mon->pred[ch]);
-        const int model_on = ch != 1 || c->economic >= 0.5; /* T_cab is predicted in the economic mode only */
+        /* W_bl's reference is the command (always there); T_evap's and T_cab's a model prediction, when
+           the last step made one (T_cab: in the economic mode only) */
+        const int pred_ok = ch == 2 || mon->pred_ok;
+        const int model_on = pred_ok && (ch != 1 || c->economic >= 0.5);
         const int is_jump = moved > jump[ch];
         const int is_off = model_on && off > tol[ch];
         u[ch] = x[ch];
-        if (mon->flags[ch] == 0) {
-            int f = 0;
-            mon->n_frozen[ch] = (moved <= frz[ch] && fabs(mon->pred[ch] - mon->used[ch]) >= mov[ch])
+        {
+            int f = 0; /* the causes present now */
+            mon->n_frozen[ch] = (pred_ok && moved <= frz[ch] && fabs(mon->pred[ch] - mon->used[ch]) >= mov[ch])
                                     ? mon->n_frozen[ch] + 1 : 0;
             if (is_jump) {
                 f |= bit[ch][0];
@@ -442,21 +451,24 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
             if ((double)mon->n_frozen[ch] >= c->plaus_frozen_steps) {
                 f |= bit[ch][2];
             }
-            if (f != 0) {
-                mon->flags[ch] = f;
-                mon->n_heal[ch] = 0;
-                mon->n_flagged[ch] = 0;
-            }
-        } else {
-            const int f = mon->flags[ch];
-            const int ok = (!(f & bit[ch][0]) || !is_jump) && (!(f & bit[ch][1]) || !is_off) &&
-                           (!(f & bit[ch][2]) || moved > frz[ch]);
-            mon->n_flagged[ch]++;
-            mon->n_heal[ch] = ok ? mon->n_heal[ch] + 1 : 0;
-            if ((double)mon->n_heal[ch] >= c->plaus_heal_steps ||
-                (double)mon->n_flagged[ch] >= c->plaus_heal_max_steps) {
-                mon->flags[ch] = 0; /* healed, or accepted again as the new baseline */
-                mon->n_frozen[ch] = 0;
+            if (mon->flags[ch] == 0) {
+                if (f != 0) {
+                    mon->flags[ch] = f;
+                    mon->n_heal[ch] = 0;
+                    mon->n_flagged[ch] = 0;
+                }
+            } else {
+                /* flagged: new causes add up; a step counts towards healing only without any cause (and,
+                   for a frozen reading, with the reading moving) */
+                const int ok = f == 0 && (!(mon->flags[ch] & bit[ch][2]) || moved > frz[ch]);
+                mon->flags[ch] |= f;
+                mon->n_flagged[ch]++;
+                mon->n_heal[ch] = ok ? mon->n_heal[ch] + 1 : 0;
+                if ((double)mon->n_heal[ch] >= c->plaus_heal_steps ||
+                    (double)mon->n_flagged[ch] >= c->plaus_heal_max_steps) {
+                    mon->flags[ch] = 0; /* healed, or accepted again as the new baseline */
+                    mon->n_frozen[ch] = 0;
+                }
             }
         }
         if (mon->flags[ch] != 0) {
@@ -472,18 +484,33 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
     return mask;
 }
 
-/* After the output is written: the predictions the next step's readings are checked against. */
-static void monitor_remember(pcs_ws *w, int valid, const pcs_output *out)
+/* After the output is written: the predictions the next step's readings are checked against.  Without
+   model predictions (a bad preview, a failed evaluation) the flags are kept, T_evap and T_cab are held
+   and only their jump check runs on the next step; a bad measurement (meas_ok = 0) restarts the monitor. */
+static void monitor_remember(pcs_ws *w, int meas_ok, int predicted, const pcs_output *out)
 {
     pcs_monitor *mon = &w->mon;
-    if (w->calib.plaus_on < 0.5 || !valid) {
+    int ch;
+    if (w->calib.plaus_on < 0.5 || !meas_ok) {
         monitor_restart(mon);
         return;
     }
-    mon->pred[0] = out->T_evap_pred_C[1];
-    mon->pred[1] = out->T_cab_pred_C[1];
-    mon->pred[2] = mon->used[2] + out->dW_bl_kgps;
-    mon->have = isfinite(mon->pred[0]) && isfinite(mon->pred[1]) && isfinite(mon->pred[2]);
+    mon->pred[2] = mon->used[2] + out->dW_bl_kgps; /* the command is known whatever the status */
+    if (!predicted) {
+        mon->pred[0] = mon->used[0]; /* no model prediction: substitutes held, the model and frozen checks */
+        mon->pred[1] = mon->used[1]; /* of T_evap and T_cab skip the next step */
+        mon->pred_ok = 0;
+    } else {
+        mon->pred[0] = out->T_evap_pred_C[1];
+        mon->pred[1] = out->T_cab_pred_C[1];
+        mon->pred_ok = 1;
+    }
+    for (ch = 0; ch < PCS_NSENSOR; ++ch) {
+        if (!isfinite(mon->pred[ch])) {
+            mon->pred[ch] = mon->used[ch];
+        }
+    }
+    mon->have = 1;
 }
 
 int pcs_inject_solver_failure(pcs_workspace *ws, int n_steps)
@@ -511,6 +538,7 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     int fallback = PCS_FALLBACK_NONE;
     int valid;
     int implausible = 0;
+    int predicted;
     pcs_measurement mu; /* the measurement as used: implausible readings replaced by their substitutes */
     if (out == NULL) {
         return PCS_STATUS_NULL_ARGUMENT;
@@ -538,10 +566,8 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
             valid = 1;
             pcs_pack_step(w->p, &mu, preview, w->T_targ_prev_C);
         } else {
-            status = PCS_STATUS_BAD_PREVIEW; /* wins over the monitor, which restarts (valid = 0) */
+            status = PCS_STATUS_BAD_PREVIEW; /* wins over the monitor, whose flags and substitutes stay */
             valid = 0;
-            implausible = 0;
-            mu = *meas;
         }
         pcs_backend_forget(w);
     } else {
@@ -587,12 +613,12 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     if (iterations > w->stats.max_iterations) {
         w->stats.max_iterations = iterations;
     }
-    write_output(w, &mu, valid, v, status, fallback, iterations, cost, out);
+    predicted = write_output(w, &mu, valid, v, status, fallback, iterations, cost, out);
     out->sensor_fault = implausible;
     if ((implausible & (PCS_SENSOR_W_BL_JUMP | PCS_SENSOR_W_BL_MODEL | PCS_SENSOR_W_BL_FROZEN)) != 0) {
         out->W_bl_pred_kgps[0] = mu.W_bl_kgps; /* exactly the substitute the command was clipped against */
     }
-    monitor_remember(w, valid, out);
+    monitor_remember(w, status != PCS_STATUS_BAD_MEASUREMENT, valid && predicted, out);
     return status;
 }
 
