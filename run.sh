@@ -47,4 +47,4 @@ echo "run.sh: generating c_generated/ (CasADi) and building it with CMake (about
 echo "run.sh: the main job: HIL on SC03, six controllers, energy at equal SET ..."
 .venv/bin/pcs simulate --cycle sc03 --controllers benchmark,pcs-const,pcs-speed,pcs-warm,pcs-warm-speed,pcs-eco \
   --equal-comfort set --out out/simulate-sc03
-echo "run.sh: report in out/simulate-sc03/ (report.md, summary.json, timeseries.csv, fig8-fig12 PNGs)"
+echo "run.sh: report in out/simulate-sc03/ (report.md, summary.json, settings.toml, timeseries.csv, fig8-fig12 PNGs)"

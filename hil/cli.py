@@ -216,6 +216,7 @@ def cmd_simulate(args):
     if args.rh_max is not None and not 10.0 <= args.rh_max <= 100.0:
         raise PcsError(f"--rh-max: must be 10..100 %, got {args.rh_max:g}")
     params = DEFAULT_PARAMS if args.occupants is None else replace(DEFAULT_PARAMS, n_occupants=args.occupants)
+    params = replace(params, fluid=args.refrigerant)
     humidity = HumidityPolicy() if args.rh_max is None else HumidityPolicy(RH_max=args.rh_max / 100.0)
     config = HilConfig(backend=args.backend, gamma_preset=args.preset, beta_map=beta, degradation=deg,
                        duration_s=args.duration, bias_gain=args.bias_gain, conditions=cond, params=params,
@@ -309,6 +310,10 @@ def register(sub):
     p.add_argument("--rh-amb", type=number(0.0, 100.0), default=None, help="ambient relative humidity, %% (default 40)")
     p.add_argument("--solar", type=number(0.0, 1400.0), default=None, help="solar irradiance, W/m2 (default 850)")
     p.add_argument("--occupants", type=integer(1, 5), default=None, help="occupants in the cabin, 1..5 (default 1, SC03's driver)")
+    from pcs.plant.params import REFRIGERANTS
+
+    p.add_argument("--refrigerant", default=REFRIGERANTS[0], choices=REFRIGERANTS,
+                   help=f"refrigerant of the plant: {', '.join(REFRIGERANTS)} (default {REFRIGERANTS[0]})")
     p.add_argument("--rh-max", type=number(10.0, 100.0), default=None, help="cabin humidity limit of the coil bound, %% (default 60)")
     p.add_argument("--format", default="csv", choices=("csv", "mdf", "parquet"),
                    help="format of the time series: csv (timeseries.csv, default), mdf (MDF4, timeseries.mf4, for "

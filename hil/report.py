@@ -183,6 +183,7 @@ def summarize(result, calib):
             "backend": cfg.backend, "gamma_preset": cfg.gamma_preset, "beta_map": cfg.beta_map.describe(),
             "T_evap_max_policy": cfg.humidity.describe(),
             "speed_preview": cfg.degradation.describe(), "conditions": cfg.conditions,
+            "refrigerant": cfg.params.fluid, "occupants": cfg.params.n_occupants,
             "dacp_bias_gain": cfg.bias_gain, "calib_overrides": cfg.calib,
             "comfort_model": COMFORT.to_dict(),
         },

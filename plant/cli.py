@@ -58,12 +58,16 @@ def cmd_plant_run(args):
     from pcs.plant.cycles import load_cycle
     from pcs.plant.run import run_cycle
 
+    from dataclasses import replace
+
+    from pcs.plant.params import DEFAULT_PARAMS
+
     cycle = load_cycle(args.cycle)
     out = _out(args, f"out/plant-run-{cycle.name}")
-    r = run_cycle(BenchmarkController(T_set_C=args.t_set), cycle)
+    r = run_cycle(BenchmarkController(T_set_C=args.t_set), cycle, params=replace(DEFAULT_PARAMS, fluid=args.refrigerant))
     ts = r["ts"]
     summ = dict(r["totals"])
-    summ.update({"cycle": cycle.name, "cycle_source": cycle.source, "T_set_C": args.t_set,
+    summ.update({"cycle": cycle.name, "cycle_source": cycle.source, "T_set_C": args.t_set, "refrigerant": args.refrigerant,
                  "T_cab_end_C": float(ts["T_cab_C"][-1]), "p_high_max_MPa_g": float(ts["p_high_MPa_g"].max()),
                  "paper_benchmark_kJ": {"E_DACE": 1378.4, "E_comp": 689.4, "E_EDF": 103.2}})
     keys = list(ts)
@@ -331,6 +335,10 @@ def register(sub):
     p.add_argument("--cycle", default="sc03", help="bundled name (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
     p.add_argument("--out", default=None, help="output folder (default out/plant-run-CYCLE)")
     add_force_argument(p)
+    from pcs.plant.params import REFRIGERANTS
+
+    p.add_argument("--refrigerant", default=REFRIGERANTS[0], choices=REFRIGERANTS,
+                   help=f"refrigerant of the plant: {', '.join(REFRIGERANTS)} (default {REFRIGERANTS[0]})")
     p.add_argument("--t-set", type=number(15.0, 35.0), default=23.0, help="cabin set point, degC")
     p.add_argument("--every", type=integer(1, 100000), default=1, help="write every n-th 0.1 s sample to the CSV")
     p.set_defaults(func=cmd_plant_run)

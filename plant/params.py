@@ -15,12 +15,16 @@ Units are SI except where the field name says otherwise (``_C`` degC,
 
 from dataclasses import dataclass, field, fields, replace
 
-__all__ = ["PlantParams", "SC03_CONDITIONS", "SC03_SOAK", "SoakState", "DEFAULT_PARAMS", "describe"]
+__all__ = ["REFRIGERANTS", "PlantParams", "SC03_CONDITIONS", "SC03_SOAK", "SoakState", "DEFAULT_PARAMS", "describe"]
 
 
 def _p(value, source):
     """A dataclass field with a default and its source in the metadata."""
     return field(default=value, metadata={"source": source})
+
+
+#: Refrigerants the plant model runs with (CoolProp names; ``--refrigerant``).
+REFRIGERANTS = ("R134a", "R1234yf")
 
 
 @dataclass(frozen=True)

@@ -741,3 +741,18 @@ def test_settings_with_a_negative_number_repeat(tmp_path, built_lib):
                  "--quiet", "--out", str(a)]) == 0
     assert main(["simulate", "--config", str(a / "settings.toml"), "--quiet", "--out", str(tmp_path / "b")]) == 0
     assert (tmp_path / "b" / "settings.toml").read_text() == (a / "settings.toml").read_text()
+
+
+def test_refrigerant_is_selectable_from_the_command_line(tmp_path, capsys, built_lib):
+    """Issue 13, item 4: ``--refrigerant`` from the registry (``pcs.plant.params.REFRIGERANTS``), recorded in the
+    summary and the settings; an unknown one is an argparse error naming the flag."""
+    from pcs.cli import main
+
+    out = tmp_path / "yf"
+    assert main(["simulate", "--duration", "30", "--controllers", "pcs-const", "--refrigerant", "R1234yf", "--quiet",
+                 "--out", str(out)]) == 0
+    assert json.loads((out / "summary.json").read_text())["settings"]["refrigerant"] == "R1234yf"
+    assert 'refrigerant = "R1234yf"' in (out / "settings.toml").read_text()
+    with pytest.raises(SystemExit):
+        main(["plant-run", "--refrigerant", "R12", "--out", str(tmp_path / "x")])
+    assert "argument --refrigerant: invalid choice: 'R12'" in capsys.readouterr().err
