@@ -46,7 +46,7 @@ def _energy(ts, key, dt):
     return float(np.sum(ts[key]) * dt / 1e3)
 
 
-def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K=0.0):
+def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K=0.0, rate_limited=True):
     """Count constraint violations of one run at the control instants.
 
     Checked at every control step k (the control log of :class:`pcs.hil.log.ControlLog`):
@@ -57,6 +57,10 @@ def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K
       PCS controllers also T_evap(k) <= T̄_evap(1|k−1) + ``tol_state_K``
       (the humidity requirement's bound of one step earlier, before the
       tightening by the coil-model error that the controller saw).
+
+    ``rate_limited=False`` (the benchmark, which has no rate bound): the rate
+    is reported as not applicable, its excursions counted apart
+    (``dW_bl_rate_excursions``) and left out of ``total``.
 
     Returns
     -------
@@ -82,7 +86,11 @@ def constraint_check(run, calib, dt_s=DEFAULT_PARAMS.dt_s, tol=1e-6, tol_state_K
         out["T_evap_max"] = int(np.sum(te[1:] > c["T_evap_bound_1_C"][:-1] + tol_state_K))
         if te.size > 1:
             over = float(max(np.max(te[1:] - c["T_evap_bound_1_C"][:-1]), 0.0))
-    out["total"] = int(sum(out.values()))
+    if not rate_limited:
+        out["dW_bl_rate_excursions"] = out.pop("dW_bl_rate")
+    out["total"] = int(sum(v for k, v in out.items() if k != "dW_bl_rate_excursions"))
+    if not rate_limited:
+        out["dW_bl_rate"] = "not applicable (the benchmark has no rate limit)"
     return out, over
 
 
@@ -141,11 +149,9 @@ def summarize(result, calib):
         s["T_cab_final_above_benchmark_C"] = float(ts["T_cab_C"][-1] - bench["T_cab_C"][-1])
         s["T_cab_max_above_benchmark_C"] = float(np.max(ts["T_cab_C"] - bench["T_cab_C"]))
         s["dacp_rmse_W"] = _dacp_rmse(runs[name], result["p_targ_3s_W"], dt, Ts_s)
-        cc, over = constraint_check(runs[name], calib)
-        if name == "benchmark":  # the MPC's rate bound is not the benchmark's: its excursions are not violations
-            s["benchmark_rate_excursions"] = cc["dW_bl_rate"]
-            cc["dW_bl_rate"] = "not applicable (the benchmark has no rate limit)"
-            cc["total"] = int(sum(v for k, v in cc.items() if k != "total" and isinstance(v, int)))
+        cc, over = constraint_check(runs[name], calib, rate_limited=name != "benchmark")
+        if name == "benchmark":
+            s["benchmark_rate_excursions"] = cc["dW_bl_rate_excursions"]
         s["constraint_violations"] = cc["total"]
         s["T_evap_max_overshoot_K"] = over
         s["constraint_violations_by_kind"] = cc
@@ -192,14 +198,6 @@ def summarize(result, calib):
     }
 
 
-def _unit(name):
-    for suffix, unit in (("_MPa_g", "MPa(g)"), ("_kgps", "kg/s"), ("_kmh", "km/h"), ("_rpm", "rpm"),
-                         ("_C", "degC"), ("_W", "W"), ("_K", "K"), ("_s", "s")):
-        if name.endswith(suffix):
-            return name[: -len(suffix)], unit
-    return name, "-"
-
-
 def _zoh(ctrl_values, n, stride):
     """Control-step values held over the plant steps."""
     v = np.repeat(np.asarray(ctrl_values, dtype=float), stride)
@@ -218,10 +216,8 @@ _CTRL_COLUMNS = (("COP", None), ("beta", 0), ("P_targ_W", 0), ("P_targ_bench_W",
                  ("moisture_source_kgps", None), ("T_glass_C", None))
 
 
-#: Comfort series in ``timeseries.csv`` (key, (unit, name suffix)), as ``<controller>.comfort.<key>``.
-_COMFORT_COLUMNS = (("PMV", ("-", "")), ("PPD_pct", ("%", "_pct")), ("SET_C", ("degC", "_C")),
-                    ("T_r_C", ("degC", "_C")), ("T_dew_cab_C", ("degC", "_C")), ("T_glass_C", ("degC", "_C")),
-                    ("fog_margin_K", ("K", "_K")))
+#: Comfort series in ``timeseries.csv``, as ``<controller>.comfort.<key>``.
+_COMFORT_COLUMNS = ("PMV", "PPD_pct", "SET_C", "T_r_C", "T_dew_cab_C", "T_glass_C", "fog_margin_K")
 
 
 def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
@@ -247,7 +243,7 @@ def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
         cols.append((f"{name}.P_all_W", ts["P_comp_W"] + ts["P_EDF_W"] + ts["P_blower_W"]))
         cs = comfort_of(result)[name]
         every = int(round((cs["t_s"][1] - cs["t_s"][0]) / dt_s)) if cs["t_s"].size > 1 else 1
-        for key, _unit_text in _COMFORT_COLUMNS:
+        for key in _COMFORT_COLUMNS:
             cols.append((f"{name}.comfort.{key}", _zoh(cs[key], n, every)))
         c = runs[name]["ctrl"]
         for key, stage in _CTRL_COLUMNS:

@@ -371,7 +371,7 @@ def run_sweep(study, out_dir, scheduler=None, resume=False, force=False, progres
         for run in todo:
             # the worker gets absolute paths (a remote worker's working directory is its own); the run's
             # record (cell.json) keeps the relative ones
-            fut = client.submit(_run_atomic, run, str((cells / run["id"]).resolve()), _absolute_cycle(run["cycle"]),
+            fut = client.submit(run_cell, run, str((cells / run["id"]).resolve()), cycle=_absolute_cycle(run["cycle"]),
                                 key=f"pcs-sweep-{run['id']}-{os.getpid()}", pure=False)
             futures[fut] = run
         for fut in as_completed(futures):
@@ -411,11 +411,6 @@ def _absolute_cycle(cycle):
     p = Path(cycle)
     return str(p.resolve()) if (cycle.endswith(".csv") or p.exists()) else cycle
 
-
-def _run_atomic(run, cell_dir, cycle):
-    """The worker's task: :func:`run_cell` into ``cell_dir`` (replaced whole, atomically), the cycle read
-    from ``cycle`` (absolute)."""
-    return run_cell(run, cell_dir, cycle=cycle)
 
 
 def _columns(rows):

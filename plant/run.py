@@ -143,7 +143,7 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
 
     progress = bar(f"{cycle.name}, {T:.0f} s of plant time", n, unit="plant step")
     for i in range(n):
-        if i % 1000 == 0 and i:
+        if i % 1000 == 999:
             progress.update(1000)
         C.speed_kmh = speeds_list[i]
         if m is None:
@@ -159,7 +159,7 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
         arr[:, i] = _GETTER(m)
         cmd_targ[i] = cmd.T_evap_targ_C
         cmd_w[i] = cmd.W_bl_cmd_kgps
-    progress.update(n - (n - 1) // 1000 * 1000 if n else 0)
+    progress.update(n % 1000)
     progress.close()
     ts = {name: arr[j] for j, name in enumerate(MEASUREMENT_FIELDS)}
     ts["T_evap_targ_cmd_C"] = cmd_targ

@@ -206,28 +206,22 @@ def run_cold(backends=("sqp", "sqp-float"), n_cases=1000, seed=7, problem=None, 
     from pcs.design.problem import MpcProblem
     from pcs.design.status import STATUSES
     from pcs.eval.agreement import random_in_range_cases
-    from pcs.eval.replay import _replay_exe, callgrind_per_step
-    from pcs.design import fields as F
+    from pcs.eval.replay import _replay_exe, callgrind_per_step, replay_inputs, write_replay
 
     problem = problem or MpcProblem()
     cal = problem.calibration()
     N = problem.N
     cases = random_in_range_cases(problem, n_cases, seed)
 
-    def line(meas, preview):
-        vals = [meas.get(f.name, f.neutral) for f in F.of_role(F.MEASUREMENT)]
-        for f in F.of_role(F.PREVIEW):
-            vals += list(preview[f.name]) if f.name in preview else [f.neutral] * (N + 1)
-        return " ".join(repr(float(v)) for v in vals)
-
-    calib = "#calib " + " ".join(repr(float(g)) for g in cal["gamma"])
+    calib = ("#calib", tuple(cal["gamma"]))
+    steps = [(replay_inputs(m, p, N), ()) for m, p in cases]
     out = {"n_cases": n_cases, "seed": seed, "scenario": "inputs uniform over every field's range",
            "backends": {}}
     runs = {}
     with tempfile.TemporaryDirectory(prefix="pcs-cold-") as tmp:
         cold, seq = Path(tmp) / "cold.txt", Path(tmp) / "seq.txt"
-        cold.write_text("".join(f"{calib}\n{line(m, p)}\n" for m, p in cases))
-        seq.write_text(calib + "\n" + "".join(line(m, p) + "\n" for m, p in cases))
+        write_replay([row for step in steps for row in (calib, step)], cold, with_expected=False)  # cold: re-init
+        write_replay([calib] + steps, seq, with_expected=False)
         for name in backends:
             b = {}
             for key, path in (("cold", cold), ("sequence", seq)):

@@ -23,10 +23,20 @@ from pcs.errors import BuildError
 from pcs.paths import build_dir
 from pcs.eval.simple_loop import Scenario, run_simple_loop
 
-__all__ = ["record_loop", "record_eco", "calibration_values", "write_replay", "callgrind_per_step", "replay_times_ns", "static_footprint", "MCU_HZ"]
+__all__ = ["replay_inputs", "record_loop", "record_eco", "calibration_values", "write_replay", "callgrind_per_step", "replay_times_ns", "static_footprint", "MCU_HZ"]
 
 #: Clock of the single-issue MCU core used for the time estimate, Hz.
 MCU_HZ = 300e6
+
+
+def replay_inputs(meas, preview, N):
+    """One step's inputs in the order ``pcs_replay.c`` reads them: the measurement (a mapping or an object
+    with the fields as attributes), then each preview's stages; fields not given (the economic mode's) take
+    their neutral values."""
+    get = meas.get if hasattr(meas, "get") else (lambda name, default: getattr(meas, name, default))
+    m = [get(name, F.neutral_value(name, N)) for name in F.names(F.MEASUREMENT)]
+    pv = [x for name in F.names(F.PREVIEW) for x in (preview[name] if name in preview else F.neutral_value(name, N))]
+    return m + pv
 
 
 class _Recorder:
@@ -40,11 +50,8 @@ class _Recorder:
 
     def step(self, meas, preview):
         res = self.inner.step(meas, preview)
-        # the order pcs_replay.c reads; the economic mode's inputs left out: their neutral values
-        m = [getattr(meas, name, F.neutral_value(name, self.N)) for name in F.names(F.MEASUREMENT)]
-        pv = [x for name in F.names(F.PREVIEW) for x in (preview[name] if name in preview
-                                                         else F.neutral_value(name, self.N))]
-        self.rows.append((m + pv, (res.dW_bl_kgps, res.T_evap_targ_C, float(res.DACP_pred_W[1]))))
+        self.rows.append((replay_inputs(meas, preview, self.N),
+                          (res.dW_bl_kgps, res.T_evap_targ_C, float(res.DACP_pred_W[1]))))
         return res
 
 
