@@ -6,9 +6,12 @@ import sys
 from pcs.codegen.export import check, generate
 from pcs.design.problem import MpcProblem
 from pcs.errors import BuildError
+from pcs.log import get, shown
 from pcs.paths import build_dir, project_root
 
 __all__ = ["register", "cmake_build", "default_problem"]
+
+log = get("codegen")
 
 
 def default_problem():
@@ -30,7 +33,7 @@ def cmd_codegen(args):
         print("c_generated/ is up to date")
         return 0
     out = generate(problem)
-    print(f"wrote {out}")
+    print(f"wrote {shown(out)}")
     return 0
 
 
@@ -51,8 +54,9 @@ def cmake_build(build=None, options=(), jobs=2, quiet=False):
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise BuildError(f"{' '.join(cmd)} failed:\n{proc.stdout[-4000:]}{proc.stderr[-4000:]}")
-        if not quiet:
-            print(proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else "")
+        log.debug("%s\n%s%s", " ".join(cmd), proc.stdout, proc.stderr)
+        if not quiet and proc.stdout.strip():
+            log.info("%s", proc.stdout.strip().splitlines()[-1])
     return build
 
 

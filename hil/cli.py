@@ -8,7 +8,6 @@ the fault-free run: coil minimum, bounds, recovery, energy and comfort), whose
 table is appended to ``report.md``.
 """
 
-import dataclasses
 import json
 import sys
 import time
@@ -140,7 +139,9 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
     if equal_comfort:
         from pcs.hil.equal_comfort import equal_comfort as find_equal_comfort
 
-        say = (lambda text: print(f"pcs simulate: {text}", file=sys.stderr)) if progress is not None else None
+        from pcs.log import get
+
+        say = get("hil.simulate").info
         eq = find_equal_comfort(result, summary, equal_comfort, progress=say)
         summary["equal_comfort"] = eq
         for name, x in eq["controllers"].items():
@@ -180,6 +181,7 @@ def cmd_simulate(args):
     """``pcs simulate``: HIL run of the benchmark and the PCS controllers on a cycle."""
     t_start = time.perf_counter()
     from pcs.hil.beta import BetaMap
+    from pcs.log import shown
     from pcs.hil.loop import HilConfig
     from pcs.hil.preview import PreviewDegradation
     from pcs.plant.cycles import load_cycle
@@ -256,7 +258,7 @@ def cmd_simulate(args):
               f"bound_violations={o['bound_violations']} recovered={o['recovered']} "
               f"dE_tot={o['dE_tot_pct']:+.2f}% T_cab_rms_dev={o['T_cab_rms_dev_K']:.3f}K")
     print(f"closed loop {summary['wall_time_closed_loop_s']:.1f} s, whole command {time.perf_counter() - t_start:.1f} s "
-          f"wall; report in {out}/report.md")
+          f"wall; report in {shown(out / 'report.md')}")
     bad = [o for o in summary.get("faults", {}).get("outcomes", [])
            if o["coil_froze"] or o["bound_violations"] or o["recovered"] is False]
     return 1 if bad else None
@@ -286,7 +288,10 @@ def register(sub):
                    help=f"controller backend: {', '.join(BACKENDS)} (default sqp)")
     p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
     add_force_argument(p)
-    p.add_argument("--preset", default="plant", help="gamma preset of the controller model (default: plant)")
+    from pcs.design.presets import preset_names
+
+    p.add_argument("--preset", default="plant",
+                   help=f"gamma preset of the controller model: {', '.join(preset_names())} (default: plant)")
     p.add_argument("--duration", type=number(0.0, DURATION_MAX_S, lo_open=True), default=None,
                    help="simulated time, s (default: the cycle's)")
     p.add_argument("--preview-noise", type=number(0.0, 100.0), default=0.0,
@@ -318,12 +323,14 @@ def register(sub):
     p.add_argument("--format", default="csv", choices=("csv", "mdf", "parquet"),
                    help="format of the time series: csv (timeseries.csv, default), mdf (MDF4, timeseries.mf4, for "
                         "measurement tools) or parquet (timeseries.parquet)")
-    p.add_argument("--quiet", action="store_true", help="no progress on the terminal")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress on the terminal, only warnings and errors (logging WARNING)")
     p.set_defaults(func=cmd_simulate)
 
     q = sub.add_parser("eco-levers", help="where pcs-eco's saving comes from: each lever switched off, E_all at "
                                           "equal SET, per cycle (levers.json, levers.md, levers.png)")
-    q.add_argument("--cycles", default="sc03,udds,hwfet", help="comma-separated bundled cycles (default all three)")
+    q.add_argument("--cycles", default="sc03,udds,hwfet",
+                   help=f"comma-separated, of the bundled cycles {', '.join(bundled_cycles())} (default sc03,udds,hwfet)")
     q.add_argument("--t-amb", type=number(-30.0, 55.0), default=35.0, help="ambient temperature, degC (default 35)")
     q.add_argument("--rh-amb", type=number(0.0, 100.0), default=40.0, help="ambient relative humidity, %% (default 40)")
     q.add_argument("--out", default="out/eco-levers", help="output folder (default out/eco-levers)")
@@ -338,12 +345,17 @@ def cmd_eco_levers(args):
     check_target(args.out, args.force)
 
     cycles = [c.strip() for c in args.cycles.split(",") if c.strip()]
-    say = lambda text: print(f"pcs eco-levers: {text}", file=sys.stderr)  # noqa: E731
+    from pcs.log import get
+
+    say = get("hil.eco").info
     res = lever_study(cycles, {"T_amb_C": args.t_amb, "RH_amb": args.rh_amb / 100.0}, progress=say)
     with atomic_dir(args.out, args.force) as tmp:
         (tmp / "levers.json").write_text(json.dumps(res, indent=2) + "\n")
         (tmp / "levers.md").write_text(lever_markdown(res) + "\n")
         plot_levers(res, tmp / "levers.png")
     print(lever_markdown(res))
-    print(f"wrote {Path(args.out) / 'levers.json'}, levers.md, levers.png ({len(LEVERS)} variants x {len(cycles)} cycles)")
+    from pcs.log import shown
+
+    print(f"wrote {shown(Path(args.out) / 'levers.json')}, levers.md, levers.png "
+          f"({len(LEVERS)} variants x {len(cycles)} cycles)")
     return 0

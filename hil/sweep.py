@@ -342,7 +342,7 @@ def run_sweep(study, out_dir, scheduler=None, resume=False, force=False, progres
     dict
         ``rows`` (one per cell), ``failed`` (run id -> error), ``ran``, ``resumed``.
     """
-    from pcs.outdir import atomic_dir, claim_dir
+    from pcs.outdir import claim_dir
 
     runs = runs_of(study)
     ids = [r["id"] for r in runs]
@@ -549,18 +549,22 @@ def _markdown(study, rows, failed, figs):
 
 def cmd_sweep(args):
     """``pcs sweep STUDY.toml --out DIR``."""
+    from pcs.log import get, shown
+
+    log = get("hil.sweep")
     study = load_study(args.study)
     n = len(study.cycles) * len(study.climates) * len(study.backends)
     where = args.scheduler or f"a local Dask cluster ({os.cpu_count()} workers)"
-    print(f"pcs sweep: {n} runs ({len(study.cycles)} cycles x {len(study.climates)} climates x "
-          f"{len(study.backends)} backends, controllers {', '.join(study.controllers)}) on {where}", file=sys.stderr)
+    log.info("%d runs (%d cycles x %d climates x %d backends, controllers %s) on %s", n, len(study.cycles),
+             len(study.climates), len(study.backends), ", ".join(study.controllers), where)
     res = run_sweep(study, args.out, scheduler=args.scheduler, resume=args.resume, force=args.force,
                     progress=not args.quiet)
     out = Path(args.out)
-    print(f"pcs sweep: {res['ran']} runs done, {res['resumed']} resumed, {len(res['failed'])} failed; "
-          f"{len(res['rows'])} rows in {out / 'results.csv'} and {out / 'results.parquet'}; summary {out / 'summary.md'}")
     for run_id, err in sorted(res["failed"].items()):
-        print(f"pcs sweep: run {run_id} failed: {err[:300]}", file=sys.stderr)
+        log.error("run %s failed: %s", run_id, err[:300])
+    print(f"pcs sweep: {res['ran']} runs done, {res['resumed']} resumed, {len(res['failed'])} failed; "
+          f"{len(res['rows'])} rows in {shown(out / 'results.csv')} and {shown(out / 'results.parquet')}; "
+          f"summary {shown(out / 'summary.md')}")
     return 1 if res["failed"] else 0
 
 
@@ -577,5 +581,6 @@ def register(sub):
                    help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster, one worker "
                         "per core)")
     p.add_argument("--resume", action="store_true", help="skip runs already finished in --out with the same settings")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress lines, only warnings and errors (logging WARNING)")
     p.set_defaults(func=cmd_sweep)

@@ -36,6 +36,17 @@ def _version():
         return "unknown (not installed)"
 
 
+def _add_verbosity(p):
+    """``-v/--verbose`` and ``-q/--quiet`` on a subcommand (kept where the command declared its own)."""
+    have = {opt for a in p._actions for opt in a.option_strings}
+    if "--verbose" not in have:
+        p.add_argument("-v", "--verbose", action="store_true",
+                       help="more detail on stderr: effective arguments, tool output, timings (logging DEBUG)")
+    if "--quiet" not in have:
+        p.add_argument("-q", "--quiet", action="store_true",
+                       help="only warnings and errors on stderr, no progress bars (logging WARNING)")
+
+
 def build_parser():
     """Return the top-level argument parser with every subcommand registered."""
     parser = argparse.ArgumentParser(
@@ -53,6 +64,8 @@ def build_parser():
                 continue
             raise
         module.register(sub)
+    for p in sub.choices.values():
+        _add_verbosity(p)
     parser.pcs_subparsers = sub.choices  # name -> subparser (``--config`` reads a settings file against it)
     return parser
 
@@ -77,11 +90,16 @@ def main(argv=None):
             raise
         i = argv.index(args.command)
         args = parser.parse_args(argv[:i + 1] + extra + argv[i + 1:])  # typed flags come last: they win
+    from pcs import log
     from pcs.progress import reporting
 
+    quiet = bool(getattr(args, "quiet", False))
     own = args.command in _OWN_PROGRESS
     try:
-        with reporting(args.command, quiet=own or getattr(args, "quiet", False)):
+        with log.command(args.command, verbose=bool(getattr(args, "verbose", False)), quiet=quiet), \
+                reporting(args.command, quiet=own or quiet):
+            log.get("cli").debug("arguments: %s", " ".join(
+                f"{k}={v}" for k, v in sorted(vars(args).items()) if k != "func"))
             rc = args.func(args)
     except PcsError as exc:
         print(f"pcs {args.command}: error: {exc}", file=sys.stderr)

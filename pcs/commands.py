@@ -2,15 +2,17 @@
 
 import json
 import os
-import sys
 from pathlib import Path
 
 from pcs.argtypes import integer
 from pcs.bindings.controller import BACKENDS
 from pcs.design.problem import MpcProblem
+from pcs.log import get, shown
 from pcs.outdir import add_force_argument, atomic_dir, check_target
 
 __all__ = ["register"]
+
+log = get("commands")
 
 
 def _problem(args):
@@ -31,7 +33,8 @@ def cmd_build(args):
     out = cmake_build(options=args.cmake_option or ())
     # the cffi extension of the casadi backend, when the callback backend was built (PCS_BUILD_CALLBACK)
     cb = f"callback module {build_module().name}" if callback_library_path().exists() else "no callback backend"
-    print(f"built into {out} (libraries in {out / 'c_generated'}, test programs in {out / 'tests' / 'c'}, {cb})")
+    print(f"built into {shown(out)} (libraries in {shown(out / 'c_generated')}, test programs in "
+          f"{shown(out / 'tests' / 'c')}, {cb})")
     return 0
 
 
@@ -43,7 +46,7 @@ def cmd_mpc_solve(args):
         n_err += "error" in row
         print(json.dumps(row), flush=True)
     if n_err:
-        print(f"pcs mpc-solve: {n_err} malformed line(s)", file=sys.stderr)
+        log.warning("%d malformed line(s)", n_err)
     return 1 if n_err else 0
 
 
@@ -73,7 +76,8 @@ def cmd_simple_loop(args):
           f"max tracking error after 5 steps {100 * report['max_rel_err_after_settle']:.3f} %, "
           f"constraint violations {report['constraint_violations']}, "
           f"solve time median {report['solve_us_median']:.0f} us / max {report['solve_us_max']:.0f} us")
-    print(f"wrote {out / 'fig7_simple_loop.png'}, {out / 'summary.json'}, {out / 'timeseries.csv'}")
+    print(f"wrote {shown(out / 'fig7_simple_loop.png')}, {shown(out / 'summary.json')}, "
+          f"{shown(out / 'timeseries.csv')}")
     return 0 if report["constraint_violations"] == 0 else 1
 
 
@@ -100,12 +104,12 @@ def cmd_bench(args):
     if args.cold and sqp:
         from pcs.eval.bench import run_cold
 
-        print(f"pcs bench: {args.cold} cold in-range steps per sqp library ...", file=sys.stderr)
+        log.info("%d cold in-range steps per sqp library ...", args.cold)
         result["cold"] = run_cold(sqp, args.cold, problem=problem, instructions=args.instructions)
     if args.eco and sqp:
         from pcs.eval.replay import record_eco
 
-        print("pcs bench: recording pcs-eco's closed loop on SC03 (HIL) ...", file=sys.stderr)
+        log.info("recording pcs-eco's closed loop on SC03 (HIL) ...")
         eco_rows = record_eco("sc03")
         n = len(eco_rows) - 1
         result["eco"] = {"scenario": "pcs-eco on SC03, 35 degC / 40 %, the HIL's inputs replayed",
@@ -115,19 +119,22 @@ def cmd_bench(args):
     print(format_table(result))
     with atomic_dir(args.out, args.force) as tmp:
         (tmp / "bench.json").write_text(dumps(result))
-    print(f"wrote {Path(args.out) / 'bench.json'}")
+    print(f"wrote {shown(Path(args.out) / 'bench.json')}")
     return 0
 
 
 def register(sub):
     """Add the controller-side subcommands."""
+    from pcs.design.presets import preset_names
+
     preset = os.environ.get("PCS_GAMMA_PRESET", "paper")
 
     def common(p, backend="sqp"):
         p.add_argument("--backend", default=backend, choices=BACKENDS,
                        help=f"optimiser: {', '.join(BACKENDS)} (default {backend}, the ECU route, as every command)")
         p.add_argument("--preset", default=preset,
-                       help="gamma preset for the calibration (default: $PCS_GAMMA_PRESET or 'paper')")
+                       help=f"gamma preset for the calibration: {', '.join(preset_names())} "
+                            "(default: $PCS_GAMMA_PRESET or 'paper')")
 
     p = sub.add_parser("build", help="build c_generated/, the callback backend and tests/c with CMake into build/")
     p.add_argument("--cmake-option", action="append", metavar="-DNAME=VALUE", help="extra CMake option")
@@ -145,10 +152,11 @@ def register(sub):
     p.set_defaults(func=cmd_simple_loop)
 
     p = sub.add_parser("bench", help="time every backend over one closed loop; writes bench.json")
-    p.add_argument("--backends", help="comma-separated backends (default: all available)")
+    p.add_argument("--backends", help=f"comma-separated, of {', '.join(BACKENDS)} (default: all built here)")
     p.add_argument("--steps", type=integer(1, 100000), default=240, help="control steps per loop (default 240)")
     p.add_argument("--repeats", type=integer(1, 100), default=1, help="loops per backend (default 1)")
-    p.add_argument("--preset", default=preset, help="gamma preset")
+    p.add_argument("--preset", default=preset, help=f"gamma preset: {', '.join(preset_names())} "
+                                                    "(default: $PCS_GAMMA_PRESET or 'paper')")
     p.add_argument("--no-peer", action="store_true", help="skip the CasADi sqpmethod+qrqp peer baseline")
     p.add_argument("--instructions", action="store_true",
                    help="also count instructions per step of the sqp backends under valgrind's callgrind")

@@ -22,7 +22,6 @@ once, in :mod:`pcs.design.moisture` (Magnus form, Alduchov & Eskridge 1996),
 shared with the controller side; enthalpy helpers are here.
 """
 
-import math
 
 from pcs.design.moisture import P_ATM, p_ws, rh_from_w, t_dew, w_from_rh
 

@@ -6,12 +6,12 @@ JSON, CSV and figures into ``--out DIR``.
 
 import csv
 import json
-from pathlib import Path
 
 import numpy as np
 
 from pcs.argtypes import integer, number
 from pcs.errors import PcsError
+from pcs.log import shown
 from pcs.paths import project_root, setup_caches
 
 __all__ = ["register", "cmd_plant_run", "cmd_speed_sensitivity", "cmd_identify", "cmd_cop_study"]
@@ -105,7 +105,7 @@ def cmd_plant_run(args):
     fig.tight_layout()
     _savefig(fig, out / "plant_run.png")
     print(json.dumps({k: summ[k] for k in ("E_DACE_kJ", "E_comp_kJ", "E_EDF_kJ", "E_tot_kJ")}))
-    print(f"wrote {out}")
+    print(f"wrote {shown(out)}")
 
 
 def cmd_speed_sensitivity(args):
@@ -144,7 +144,7 @@ def cmd_speed_sensitivity(args):
     fig.tight_layout()
     _savefig(fig, out / "fig4_energy.png")
     print(json.dumps({k: data[k] for k in ("E_tot_kJ", "E_tot_drop_pct", "DACP_max_dev_pct")}))
-    print(f"wrote {out}")
+    print(f"wrote {shown(out)}")
 
 
 def _identify_moisture(args):
@@ -167,10 +167,11 @@ def _identify_moisture(args):
 def _identify_model(args, name, identify, write, preset):
     """Shared part of ``pcs identify --power`` / ``--cabin``: run (progress per run), write
     ``out/identify-NAME/NAME.json`` and, with ``--write-preset``, the preset; returns (out, result)."""
-    import sys
+    from pcs.log import get
 
     out = _out(args, f"out/identify-{name}")
-    say = lambda i, n, label: print(f"pcs identify --{name}: run {i}/{n} ({label})", file=sys.stderr, flush=True)
+    log = get("plant.identify")
+    say = lambda i, n, label: log.info("--%s: run %d/%d (%s)", name, i, n, label)  # noqa: E731
     r = identify(progress=say)
     data = {"model": r["model"].to_dict(), "validation": r["validation"], "ident_fit": r["ident_fit"],
             "settings": r["settings"]}
@@ -188,12 +189,10 @@ def _identify_power(args):
     from pcs.plant.identify import identify_power, power_predictions, write_power_preset
 
     out, r = _identify_model(args, "power", identify_power, write_power_preset, POWER_PRESET)
-    import sys
-
+    from pcs.log import get
     from pcs.plant.identify import power_steady_points, steady_compressor_rms
 
-    print("pcs identify --power: steady-state check of the compressor map's structure (192 points) ...",
-          file=sys.stderr, flush=True)
+    get("plant.identify").info("--power: steady-state check of the compressor map's structure (192 points) ...")
     steady = steady_compressor_rms(power_steady_points(), r["model"].k_bl)
     _dump(out / "steady.json", steady)
     print(json.dumps({"steady_compressor_rms_W": steady}))
@@ -210,7 +209,7 @@ def _identify_power(args):
     fig.suptitle("Power model vs plant on the validation runs")
     fig.tight_layout()
     _savefig(fig, out / "fig_power_validation.png")
-    print(f"wrote {out}")
+    print(f"wrote {shown(out)}")
     return 0
 
 
@@ -239,7 +238,7 @@ def _identify_cabin(args):
                  f"{r['validation']['freerun_rmse_T_cab_K']:.2f} K")
     fig.tight_layout()
     _savefig(fig, out / "fig_cabin_validation.png")
-    print(f"wrote {out}")
+    print(f"wrote {shown(out)}")
     return 0
 
 
@@ -273,7 +272,7 @@ def cmd_identify(args):
         p = project_root() / "design" / "presets" / "plant.json"
         p.parent.mkdir(parents=True, exist_ok=True)
         write_preset(r, p)
-        print(f"wrote preset {p}")
+        print(f"wrote preset {shown(p)}")
     v = r["valid_series"]
     s = r["s_valid"]
     plt = _plt()
@@ -297,7 +296,7 @@ def cmd_identify(args):
     fig.tight_layout()
     _savefig(fig, out / "fig5_validation.png")
     print(json.dumps({k: data[k] for k in ("gamma", "r2_dTevap", "r2_Tdischarge", "frac_at_limits")}))
-    print(f"wrote {out}")
+    print(f"wrote {shown(out)}")
 
 
 def cmd_cop_study(args):
@@ -324,15 +323,17 @@ def cmd_cop_study(args):
     fig.tight_layout()
     _savefig(fig, out / "fig6_pcomp_estimate.png")
     print(json.dumps(data))
-    print(f"wrote {out}")
+    print(f"wrote {shown(out)}")
 
 
 def register(sub):
     """Add the plant's subcommands to the ``pcs`` parser's subparsers."""
     from pcs.outdir import add_force_argument
+    from pcs.plant.cycles import bundled_cycles
 
     p = sub.add_parser("plant-run", help="benchmark ATC on a drive cycle (summary.json, timeseries.csv, figure)")
-    p.add_argument("--cycle", default="sc03", help="bundled name (sc03, udds, hwfet) or a time_s,speed_kmh CSV")
+    p.add_argument("--cycle", default="sc03",
+                   help=f"bundled cycle ({', '.join(bundled_cycles())}) or a time_s,speed_kmh CSV")
     p.add_argument("--out", default=None, help="output folder (default out/plant-run-CYCLE)")
     add_force_argument(p)
     from pcs.plant.params import REFRIGERANTS
@@ -368,7 +369,8 @@ def register(sub):
     p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("cop-study", help="paper Fig. 6: eq. (4) compressor-power estimate vs the plant")
-    p.add_argument("--cycle", default="sc03", help="drive cycle name or CSV")
+    p.add_argument("--cycle", default="sc03",
+                   help=f"bundled cycle ({', '.join(bundled_cycles())}) or a time_s,speed_kmh CSV")
     p.add_argument("--out", default=None, help="output folder (default out/cop-study)")
     add_force_argument(p)
     p.set_defaults(func=cmd_cop_study)

@@ -92,16 +92,16 @@ class Refrigerant:
         if backend.startswith("BICUBIC") or backend.startswith("TTSE"):
             tables = cache_dir() / "coolprop" / f"HelmholtzEOSBackend({params.fluid}[1.0000000000])"
             if not (tables / "single_phase_logph.bin.z").exists():
-                import os
-                import sys
                 import time
 
-                print(f"pcs: building CoolProp's property tables for {params.fluid} (once; cached in "
-                      f"{os.path.relpath(tables.parent)}) ...", file=sys.stderr, flush=True)
+                from pcs.log import get, shown
+
+                log = get("plant.refrigerant")
+                log.info("building CoolProp's property tables for %s (once; cached in %s) ...", params.fluid,
+                         shown(tables.parent))
                 t0 = time.perf_counter()
                 self.AS = CP.AbstractState(backend, params.fluid)
-                print(f"pcs: CoolProp tables for {params.fluid} built in {time.perf_counter() - t0:.1f} s",
-                      file=sys.stderr, flush=True)
+                log.info("CoolProp tables for %s built in %.1f s", params.fluid, time.perf_counter() - t0)
         if not hasattr(self, "AS"):
             self.AS = CP.AbstractState(backend, params.fluid)
         self._QT = CP.QT_INPUTS
