@@ -5,20 +5,37 @@
 # src/ (the step shell, the backends, private headers, generated code), examples/.
 #
 # Libraries (one per backend, all behind pcs_mpc.h):
-#   libpcs_sqp.so        fixed-iteration SQP + dense QP, double   (ECU route)
-#   libpcs_sqp_float.so  the same in single precision (-DPCS_FLOAT) when PCS_FLOAT=ON
-#   libpcs_ipopt.so      Ipopt (Debian's coinor-libipopt-dev)    when PCS_BUILD_IPOPT=ON
+#   libpcs_sqp.so/.a        fixed-iteration SQP + dense QP, double   (ECU route)
+#   libpcs_sqp_float.so/.a  the same in single precision (-DPCS_FLOAT) when PCS_FLOAT=ON
+#   libpcs_ipopt.so         Ipopt (Debian's coinor-libipopt-dev)    when PCS_BUILD_IPOPT=ON
 # Each with the small example <lib>_main (a 40-step closed loop; ctest <lib>_smoke).
+# The SQP backends come as shared and static libraries (CMake targets <lib> and <lib>_static).
+#
+# Install (cmake --install BUILD --prefix PREFIX):
+#   include/pcs/pcs_mpc.h, pcs_config.h       the public API
+#   lib/libpcs_sqp.{so,a}, ...                the libraries
+#   lib/cmake/pcs/pcsConfig.cmake, ...        find_package(pcs): targets pcs::pcs_sqp,
+#                                             pcs::pcs_sqp_static, pcs::pcs_sqp_float[_static],
+#                                             pcs::pcs_ipopt
+#   lib/pkgconfig/pcs_sqp.pc, ...             pkg-config (relocatable: paths from ${pcfiledir})
+#   share/pcs/examples/main_pcs.c             the example
 # The test programs (fuzz, memcheck, no-allocation proof, replay) live in the
 # project's tests/c/ and build from the top-level CMakeLists.txt.
 # -DPCS_SANITIZE=ON builds everything with AddressSanitizer +
 # UndefinedBehaviorSanitizer (no recovery), into its own build folder.
 cmake_minimum_required(VERSION 3.18)
-project(pcs_controller C)
+# The package version is the API version of pcs_mpc.h (PCS_API_VERSION_MAJOR/MINOR/PATCH).
+file(STRINGS "${CMAKE_CURRENT_LIST_DIR}/include/pcs_mpc.h" _pcs_ver REGEX "^#define PCS_API_VERSION_(MAJOR|MINOR|PATCH) ")
+foreach(_part MAJOR MINOR PATCH)
+  string(REGEX REPLACE ".*PCS_API_VERSION_${_part} ([0-9]+).*" "\\1" PCS_VERSION_${_part} "${_pcs_ver}")
+endforeach()
+project(pcs_controller VERSION ${PCS_VERSION_MAJOR}.${PCS_VERSION_MINOR}.${PCS_VERSION_PATCH} LANGUAGES C)
+include(GNUInstallDirs)
 
 option(PCS_BUILD_IPOPT "Build the Ipopt backend (needs coinor-libipopt-dev)" ON)
 option(PCS_FLOAT "Also build the single-precision SQP backend (libpcs_sqp_float)" ON)
 option(PCS_SANITIZE "Build with -fsanitize=address,undefined (fuzz / CI sanitizer run)" OFF)
+option(PCS_TEST_HOOKS "Compile the test-only fault-injection hook (pcs_inject_solver_failure)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -41,11 +58,13 @@ endif()
 
 enable_testing()
 
-# pcs_add_backend(NAME SOURCES... [FLOAT] [NO_EXAMPLE]) - one shared library behind pcs_mpc.h:
-# the step shell, the generated code and the backend's SOURCES (paths relative to c_generated/
-# or absolute); with its example program and smoke test unless NO_EXAMPLE.
+# pcs_add_backend(NAME SOURCES... [FLOAT] [NO_EXAMPLE] [STATIC] [INSTALL]) - one shared library
+# behind pcs_mpc.h: the step shell, the generated code and the backend's SOURCES (paths relative
+# to c_generated/ or absolute); with its example program and smoke test unless NO_EXAMPLE; also a
+# static library NAME_static (file libNAME.a) with STATIC; installed and exported with INSTALL.
+set(PCS_INSTALL_TARGETS "" CACHE INTERNAL "")
 function(pcs_add_backend name)
-  cmake_parse_arguments(ARG "FLOAT;NO_EXAMPLE" "" "SOURCES" ${ARGN})
+  cmake_parse_arguments(ARG "FLOAT;NO_EXAMPLE;STATIC;INSTALL" "" "SOURCES" ${ARGN})
   set(dir "${PCS_CONTROLLER_DIR}")
   set(generated "${dir}/src/pcs_nlp_funcs.c" "${dir}/src/pcs_fields.c" "${dir}/src/pcs_problem_data.c")
   set(sources "")
@@ -56,21 +75,55 @@ function(pcs_add_backend name)
       list(APPEND sources "${dir}/${s}")
     endif()
   endforeach()
-  add_library(${name} SHARED ${sources} "${dir}/src/pcs_common.c" ${generated})
-  target_include_directories(${name} PUBLIC "${dir}/include" PRIVATE "${dir}/src")
+  # compiled once, linked into the shared and (STATIC) the static library
+  add_library(${name}_objects OBJECT ${sources} "${dir}/src/pcs_common.c" ${generated})
+  target_include_directories(${name}_objects PUBLIC "$<BUILD_INTERFACE:${dir}/include>" PRIVATE "${dir}/src")
+  set_target_properties(${name}_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
   # CasADi's generated code has unused parameters; everything else is clean.  Its functions are
   # long: with debug info GCC would print a note that it drops variable tracking (-g builds).
   set(gen_opts "-Wno-unused-parameter")
   if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
     list(APPEND gen_opts "-fno-var-tracking-assignments")
   endif()
-  set_source_files_properties("${dir}/src/pcs_nlp_funcs.c" TARGET_DIRECTORY ${name}
+  set_source_files_properties("${dir}/src/pcs_nlp_funcs.c" TARGET_DIRECTORY ${name}_objects
                               PROPERTIES COMPILE_OPTIONS "${gen_opts}")
-  target_compile_options(${name} PRIVATE ${PCS_WARNINGS})
+  target_compile_options(${name}_objects PRIVATE ${PCS_WARNINGS})
   if(ARG_FLOAT)
-    target_compile_definitions(${name} PRIVATE PCS_FLOAT casadi_real=float)
+    target_compile_definitions(${name}_objects PRIVATE PCS_FLOAT casadi_real=float)
   endif()
-  target_link_libraries(${name} PRIVATE m)
+  if(PCS_TEST_HOOKS)
+    target_compile_definitions(${name}_objects PRIVATE PCS_TEST_HOOKS)
+  endif()
+  set(kinds SHARED)
+  if(ARG_STATIC)
+    list(APPEND kinds STATIC)
+  endif()
+  foreach(kind IN LISTS kinds)
+    set(t ${name})
+    if(kind STREQUAL "STATIC")
+      set(t ${name}_static)
+    endif()
+    add_library(${t} ${kind} $<TARGET_OBJECTS:${name}_objects>)
+    set_target_properties(${t} PROPERTIES OUTPUT_NAME ${name})
+    target_include_directories(${t} PUBLIC "$<BUILD_INTERFACE:${dir}/include>"
+                                           "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/pcs>")
+    target_link_libraries(${t} PRIVATE m)
+    if(ARG_INSTALL)
+      set(PCS_INSTALL_TARGETS ${PCS_INSTALL_TARGETS} ${t} CACHE INTERNAL "")
+    endif()
+  endforeach()
+  if(ARG_INSTALL)
+    # pkg-config, relocatable (no absolute path): the prefix is found from the .pc file's folder
+    string(REGEX REPLACE "[^/]+" ".." up "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
+    file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/pkgconfig/${name}.pc"
+         "prefix=\${pcfiledir}/${up}\nlibdir=\${prefix}/${CMAKE_INSTALL_LIBDIR}\n"
+         "includedir=\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}/pcs\n\n"
+         "Name: ${name}\nDescription: pcs controller (Precision Cooling Strategy NMPC), backend ${name}\n"
+         "Version: ${PROJECT_VERSION}\nCflags: -I\${includedir}\nLibs: -L\${libdir} -l${name}\n"
+         "Libs.private: -lm\n")
+    install(FILES "${CMAKE_CURRENT_BINARY_DIR}/pkgconfig/${name}.pc"
+            DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
+  endif()
   if(NOT ARG_NO_EXAMPLE)
     add_executable(${name}_main "${dir}/examples/main_pcs.c")
     target_compile_options(${name}_main PRIVATE ${PCS_WARNINGS})
@@ -79,20 +132,47 @@ function(pcs_add_backend name)
   endif()
 endfunction()
 
-pcs_add_backend(pcs_sqp SOURCES src/pcs_sqp.c src/pcs_qp.c)
+pcs_add_backend(pcs_sqp SOURCES src/pcs_sqp.c src/pcs_qp.c STATIC INSTALL)
 if(PCS_FLOAT)
-  pcs_add_backend(pcs_sqp_float SOURCES src/pcs_sqp.c src/pcs_qp.c FLOAT)
+  pcs_add_backend(pcs_sqp_float SOURCES src/pcs_sqp.c src/pcs_qp.c FLOAT STATIC INSTALL)
 endif()
 
 if(PCS_BUILD_IPOPT)
-  find_package(PkgConfig REQUIRED)
-  pkg_check_modules(IPOPT REQUIRED ipopt)
+  set(_pcs_no_ipopt "the Ipopt backend needs Ipopt's development files (Debian: apt-get install "
+      "coinor-libipopt-dev pkg-config); install them, or configure with -DPCS_BUILD_IPOPT=OFF to build "
+      "the SQP backends only")
+  find_package(PkgConfig)
+  if(NOT PKG_CONFIG_FOUND)
+    message(FATAL_ERROR "pkg-config not found: ${_pcs_no_ipopt}")
+  endif()
+  pkg_check_modules(IPOPT ipopt)
+  if(NOT IPOPT_FOUND)
+    message(FATAL_ERROR "pkg-config module 'ipopt' (ipopt.pc) not found: ${_pcs_no_ipopt}")
+  endif()
   # Link libipopt alone: its own dependencies (MUMPS, LAPACK) come with it,
   # and Debian's ipopt.pc lists -llapack/-lblas whose dev links may be absent.
-  find_library(PCS_IPOPT_LIBRARY NAMES ipopt HINTS ${IPOPT_LIBRARY_DIRS} REQUIRED)
-  pcs_add_backend(pcs_ipopt SOURCES src/pcs_ipopt.c)
-  target_include_directories(pcs_ipopt PRIVATE ${IPOPT_INCLUDE_DIRS})
-  target_compile_options(pcs_ipopt PRIVATE ${IPOPT_CFLAGS_OTHER})
+  find_library(PCS_IPOPT_LIBRARY NAMES ipopt HINTS ${IPOPT_LIBRARY_DIRS})
+  if(NOT PCS_IPOPT_LIBRARY)
+    message(FATAL_ERROR "libipopt not found (ipopt.pc names ${IPOPT_LIBRARY_DIRS}): ${_pcs_no_ipopt}")
+  endif()
+  pcs_add_backend(pcs_ipopt SOURCES src/pcs_ipopt.c INSTALL)
+  target_include_directories(pcs_ipopt_objects PRIVATE ${IPOPT_INCLUDE_DIRS})
+  target_compile_options(pcs_ipopt_objects PRIVATE ${IPOPT_CFLAGS_OTHER})
   find_package(Threads REQUIRED)
   target_link_libraries(pcs_ipopt PRIVATE ${PCS_IPOPT_LIBRARY} Threads::Threads)
 endif()
+
+# Install: the public headers, the libraries, find_package(pcs) and the example.
+install(FILES include/pcs_mpc.h include/pcs_config.h DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/pcs")
+install(TARGETS ${PCS_INSTALL_TARGETS} EXPORT pcsTargets
+        LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}" ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}")
+install(EXPORT pcsTargets NAMESPACE pcs:: DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/pcs")
+include(CMakePackageConfigHelpers)
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/pcsConfig.cmake"
+     "# find_package(pcs): the pcs controller's libraries as imported targets pcs::<backend>[_static]\n"
+     "include(\"\${CMAKE_CURRENT_LIST_DIR}/pcsTargets.cmake\")\n")
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/pcsConfigVersion.cmake"
+                                 VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/pcsConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/pcsConfigVersion.cmake"
+        DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/pcs")
+install(FILES examples/main_pcs.c DESTINATION "${CMAKE_INSTALL_DATADIR}/pcs/examples")

@@ -84,6 +84,12 @@
 
 #include "pcs_config.h"
 
+/* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
+   CMake's package version (find_package(pcs), pkg-config) is read from these lines. */
+#define PCS_API_VERSION_MAJOR 2
+#define PCS_API_VERSION_MINOR 0
+#define PCS_API_VERSION_PATCH 0
+
 #ifdef __cplusplus
 extern "C" {
 #endif
