@@ -5,6 +5,8 @@
 cmake_minimum_required(VERSION 3.18)
 project(pcs C)
 option(PCS_BUILD_CALLBACK "Build the callback backend for the Python reference (bindings/c)" ON)
+# The project's test build compiles the fault-injection hook in (c_generated/ alone does not).
+option(PCS_TEST_HOOKS "Compile the test-only fault-injection hook (pcs_inject_solver_failure)" ON)
 enable_testing()
 add_subdirectory(c_generated)
 if(PCS_BUILD_CALLBACK)

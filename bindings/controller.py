@@ -37,7 +37,7 @@ from pcs.errors import BackendError, BuildError, ProblemError
 from pcs.paths import build_dir, c_generated_dir
 
 __all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi", "cdef_text",
-           "header_digest"]
+           "header_digest", "fill_calibration", "config_tag", "init_workspace"]
 
 C_BACKENDS = ("ipopt", "sqp", "sqp-float")
 BACKENDS = C_BACKENDS + ("casadi",)
@@ -50,8 +50,8 @@ def _step_result_class():
     lines = ["One control step's result: the output fields of the field table", "(``pcs_output``), plus the "
              "wall time and the status message.", "", "Attributes", "----------"]
     for f in F.of_role(F.OUTPUT):
-        kind = "numpy.ndarray" if f.length != 1 else ("int" if f.ctype == "int" else "float")
-        default = None if f.length != 1 else (0 if f.ctype == "int" else 0.0)
+        kind = "numpy.ndarray" if f.length != 1 else ("int" if f.ctype == "int32_t" else "float")
+        default = None if f.length != 1 else (0 if f.ctype == "int32_t" else 0.0)
         rows.append((f.name, object, dc_field(default=default)))
         unit = f", {f.unit}" if f.unit != "-" else ""
         lines += [f"{f.name} : {kind}", f"    {f.doc}{unit}."]
@@ -127,6 +127,30 @@ def header_digest(include_dir=None):
     if m is None:
         raise BuildError(f"{inc / 'pcs_config.h'}: no PCS_DIGEST: run `pcs codegen`")
     return m.group(1)
+
+
+def fill_calibration(c_calib, calib):
+    """Write a calibration mapping into a cffi ``pcs_calibration`` (int32_t fields as integers)."""
+    for f in F.of_role(F.CALIBRATION):
+        if f.length != 1:
+            getattr(c_calib, f.name)[0:len(calib[f.name])] = [float(x) for x in calib[f.name]]
+        elif f.ctype == "int32_t":
+            setattr(c_calib, f.name, int(calib[f.name]))
+        else:
+            setattr(c_calib, f.name, float(calib[f.name]))
+
+
+def config_tag(lib, backend):
+    """``PCS_CONFIG_TAG`` as a C caller of ``backend``'s library computes it from the headers: API major
+    version, the generated header's tag, and the real size (4 for the ``-float`` backends, else 8)."""
+    real = 4 if backend.endswith("-float") else 8
+    return (lib.PCS_API_VERSION_MAJOR << 28) | (real << 24) | (lib.PCS_HEADER_TAG & 0xFFFFFF)
+
+
+def init_workspace(ffi, lib, ws, calib, backend):
+    """``pcs_init(ws, calib)`` as the header's macro does it (``pcs_init_checked`` with the caller's
+    configuration tag and workspace size); returns the status."""
+    return lib.pcs_init_checked(ws, calib, config_tag(lib, backend), ffi.sizeof("pcs_workspace"))
 
 
 def load_ffi(include_dir=None):
@@ -229,12 +253,12 @@ class Controller:
             raise BuildError(f"the {backend!r} library has a {lib.pcs_sizeof_real()}-byte internal real: run `pcs build`")
         self.ws = ffi.new("pcs_workspace *")
         self.c_calib = ffi.new("pcs_calibration *")
-        for f in F.of_role(F.CALIBRATION):
-            if f.length != 1:
-                getattr(self.c_calib, f.name)[0:len(self.calib[f.name])] = [float(x) for x in self.calib[f.name]]
-            else:
-                setattr(self.c_calib, f.name, float(self.calib[f.name]))
-        rc = lib.pcs_init(self.ws, self.c_calib)
+        fill_calibration(self.c_calib, self.calib)
+        rc = init_workspace(ffi, lib, self.ws, self.c_calib, backend)
+        if rc == STATUS_BY_NAME["BAD_CONFIG"]:
+            raise BuildError(f"pcs_init ({backend}): the library's build configuration (tag "
+                             f"{lib.pcs_config_tag():#010x}) is not c_generated/include's "
+                             f"({config_tag(lib, backend):#010x}): run `pcs build`")
         if rc != STATUS_BY_NAME["OK"]:
             bad = lib.pcs_check_calibration(self.c_calib)
             if rc == STATUS_BY_NAME["BAD_CALIBRATION"] and bad >= 0:
@@ -345,7 +369,8 @@ class Controller:
             Number of optimiser calls to fail.
         """
         if self.lib.pcs_inject_solver_failure(self.ws, int(n_steps)) != 0:
-            raise BuildError("pcs_inject_solver_failure: not available (built with -DPCS_NO_FAULT_INJECTION?)")
+            raise BuildError("pcs_inject_solver_failure: not available (the library was built without "
+                             "-DPCS_TEST_HOOKS: `pcs build` builds with it, c_generated/ alone does not)")
 
     def reset(self):
         """Forget the previous plan (next step cold-starts)."""

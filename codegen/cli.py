@@ -47,7 +47,9 @@ def cmake_build(build=None, options=(), jobs=2, quiet=False):
     """
     build = build or build_dir()
     cmds = [
-        ["cmake", "-S", str(project_root()), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release", *options],
+        # the project's test build: the fault-injection hook compiled in (c_generated/ alone leaves it out)
+        ["cmake", "-S", str(project_root()), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release", "-DPCS_TEST_HOOKS=ON",
+         *options],
         ["cmake", "--build", str(build), "-j", str(jobs)],
     ]
     for cmd in cmds:

@@ -45,7 +45,7 @@ from pcs.design.status import FALLBACKS, SAFE_RULE, SENSOR_CHANNELS, SENSOR_CHEC
 from pcs.errors import BuildError
 from pcs.paths import c_generated_dir
 
-__all__ = ["generate", "render", "check", "HANDWRITTEN_DIR", "RUNTIME_SOURCES", "workspace_bytes"]
+__all__ = ["generate", "render", "check", "HANDWRITTEN_DIR", "RUNTIME_SOURCES", "workspace_bytes", "header_tag"]
 
 HANDWRITTEN_DIR = Path(__file__).resolve().parent / "c"
 
@@ -87,19 +87,20 @@ def workspace_bytes(problem, sizes):
     n_cal = sum(F.length(f, problem.N) for f in F.of_role(F.CALIBRATION))
     eights = (
         n_cal + 1                                          # calibration, T_targ_prev_C
-        + 2 + len(STATUSES)                                # stats: longs
+        + 2 + len(STATUSES)                                # stats: counters (8 bytes each, a bound)
         + nv + npar + 2 * nv + 2 * ng + 2 * ng + 2 * nv    # plan, p, bounds, Ipopt results
         + 1 + nv + nv * nv + ng + ng * nv + nv             # SQP: f, grad, H, g, jac, D
         + 3 * n * n + 4 * n + m1 * n + m1 + 3 * n + n + 1  # QP: H, J, R, g/lb/ub/x, C, b, d/z/r, u
         + sizes["arg"] + sizes["res"] + sizes["w"] + 1     # CasADi work, backend handle
     )
-    fours = (6 + 3                                         # flags and counters, stats ints
+    eights += 1                                            # the workspace's own address (pcs_init)
+    fours = (6 + 3 + 1                                     # flags and counters, stats ints, config tag
              + 2 * ng + 2 * m1                             # SQP rows
              + m1 + (n + 1) + (2 * n + m1) + 1 + n + 3     # QP: row_len, active, is_active, counters, warm
              + sizes["iw"])
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
     fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged
-    members = 26 + 10 + 21 + 6 + 11
+    members = 26 + 10 + 21 + 6 + 11 + 2
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 
@@ -159,6 +160,9 @@ def _config_header(problem, sizes):
         w.c_define("PCS_SQP_MAX_ITER", F.SQP_MAX_ITER, "most SQP iterations a calibration may ask for"),
         w.c_define("PCS_WORKSPACE_BYTES", workspace_bytes(problem, sizes),
                    "bytes of pcs_workspace (the caller's storage)"),
+        w.c_define("PCS_HEADER_TAG", header_tag(problem, sizes),
+                   "24-bit tag of this generated header (problem, field table, statuses, workspace size): "
+                   "part of PCS_CONFIG_TAG"),
     ]
     status = w.c_enum(
         "pcs_status", [(f"PCS_STATUS_{name}", code, msg) for code, name, msg in STATUSES],
@@ -182,6 +186,8 @@ def _config_header(problem, sizes):
         w.c_define("PCS_TS_S", w.c_number(problem.Ts_s), "control period, s"),
         w.c_define("PCS_INF", w.c_number(INF), "infinite bound, as Ipopt's nlp_*_bound_inf"),
         *fields_c.range_macros(),
+        "",
+        *[fields_c.field_list_macro(struct, role) for struct, role, _, _ in fields_c.RECORDS],
     ])
     body = (
         w.c_comment(_generated("pcs_config.h", "the problem description, design/fields.py and design/status.py")
@@ -190,7 +196,16 @@ def _config_header(problem, sizes):
         + "\n\n/* PCS_CDEF_BEGIN (the bindings read from here to PCS_CDEF_END) */\n"
         + cdef + "\n/* PCS_CDEF_END */\n\n" + tail
     )
-    return w.guard("PCS_CONFIG_H", body)
+    return w.guard("PCS_CONFIG_H", body, includes=("stdint.h",))
+
+
+def header_tag(problem, sizes):
+    """``PCS_HEADER_TAG``: 24 bits of SHA-256 over what a caller's header fixes (the problem's digest,
+    the field table, the status codes, the workspace size), so a caller compiled against another
+    generation gets ``PCS_STATUS_BAD_CONFIG`` from ``pcs_init``."""
+    text = json.dumps([problem.digest(), F.table_digest(), [list(s) for s in STATUSES],
+                       workspace_bytes(problem, sizes)])
+    return int(hashlib.sha256(text.encode()).hexdigest()[:6], 16)
 
 
 def _problem_header(problem, nlp, sizes):

@@ -13,7 +13,7 @@ from pcs.codegen import writers as w
 from pcs.design import fields as F
 
 __all__ = ["c_name", "records", "calibration_index_enum", "range_macros", "param_offset_macros",
-           "fields_source", "RECORDS"]
+           "field_list_macro", "fields_source", "RECORDS"]
 
 #: C record per role: (struct name, role, variable name in the generated code, doc).
 RECORDS = (
@@ -59,6 +59,15 @@ def calibration_index_enum():
                     "Calibration fields, as returned by pcs_check_calibration (-1: accepted).")
 
 
+def field_list_macro(struct, role):
+    """``#define PCS_<RECORD>_FIELDS(X)``: an X-macro ``X(ctype, name, length)`` over a record's fields,
+    in struct order, for C code that walks a record field by field (a parser, a logger)."""
+    rows = [f"X({f.ctype}, {f.name}, {_dim(f) or 1})" for f in F.of_role(role)]
+    name = f"PCS_{struct[len('pcs_'):].upper()}_FIELDS(X)"
+    return (f"/* {struct}, field by field: X(ctype, name, length), in struct order */\n#define {name} \\\n    "
+            + " \\\n    ".join(rows))
+
+
 def range_macros():
     """``#define PCS_RANGE_<NAME>_LO/HI`` of every measurement and preview field."""
     lines = []
@@ -77,17 +86,21 @@ def param_offset_macros(problem):
             for name, (off, n) in problem.param_offsets.items()]
 
 
-def _rhs(rule, var):
+def _rhs(rule, var, f=None):
     if isinstance(rule.rhs, F.Ref):
         return f"{var}->{rule.rhs.name}"
     if isinstance(rule.rhs, F.RangeOf):
         return f"PCS_RANGE_{c_name(rule.rhs.name)}_{rule.rhs.end.upper()}"
+    if f is not None and f.ctype == "int32_t" and float(rule.rhs).is_integer():
+        return str(int(rule.rhs))
     return w.c_number(float(rule.rhs))
 
 
 def _default(f, value):
     if f.length != 1:
         return "{" + ", ".join(w.c_number(float(x)) for x in value) + "}"
+    if f.ctype == "int32_t":
+        return str(int(value))
     return w.c_number(float(value))
 
 
@@ -102,19 +115,22 @@ def _check_calibration():
             body += [f"    for (i = 0; i < {_dim(f)}; ++i) {{",
                      f"        if (!finite_abs(c->{f.name}[i], {lim})) {{", f"            return {idx};",
                      "        }", "    }"]
+        elif f.ctype == "int32_t":  # always finite: the magnitude limit only
+            ilim = int(min(f.abs_max, 2**31 - 1))
+            body += [f"    if (c->{f.name} > {ilim} || c->{f.name} < -{ilim}) {{", f"        return {idx};", "    }"]
         else:
             body += [f"    if (!finite_abs(c->{f.name}, {lim})) {{", f"        return {idx};", "    }"]
     body.append("    /* the rules of design/fields.py, in table order */")
     for f in cal:
         idx = f"PCS_CALIB_{c_name(f.name)}"
-        conds = [f"c->{f.name} {_OPS_C[r.op]} {_rhs(r, 'c')}" for r in f.rules]
-        if f.integer:
+        conds = [f"c->{f.name} {_OPS_C[r.op]} {_rhs(r, 'c', f)}" for r in f.rules]
+        if f.integer and f.ctype == "double":
             conds.append(f"c->{f.name} == floor(c->{f.name})")
         for cond, r in zip(conds, list(f.rules) + [None]):
             why = f" /* {r.why} */" if r is not None and r.why else ""
             body += [f"    if (!({cond})) {{{why}", f"        return {idx};", "    }"]
     body.append("    return -1;")
-    return "int pcs_check_calibration(const pcs_calibration *c)\n{\n" + "\n".join(_declare_i(body)) + "\n}"
+    return "int32_t pcs_check_calibration(const pcs_calibration *c)\n{\n" + "\n".join(_declare_i(body)) + "\n}"
 
 
 def _declare_i(body):
@@ -209,7 +225,7 @@ def fields_source(problem):
         f"static const char *const pcs_calibration_field_names[PCS_NCALIB] = {{\n    {names}\n}};",
         "static int finite_abs(double x, double limit)\n{\n    return isfinite(x) && fabs(x) <= limit;\n}",
         "static int in_range(double x, double lo, double hi)\n{\n    return isfinite(x) && x >= lo && x <= hi;\n}",
-        "const char *pcs_calibration_field_name(int field)\n{\n"
+        "const char *pcs_calibration_field_name(int32_t field)\n{\n"
         "    return field >= 0 && field < PCS_NCALIB ? pcs_calibration_field_names[field] : \"unknown field\";\n}",
         _check_calibration(),
         _measurement_ok(),

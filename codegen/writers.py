@@ -87,9 +87,10 @@ def c_comment(text):
     return f"/*\n{body}\n */"
 
 
-def guard(name, body):
-    """Wrap a header body in include guards and ``extern "C"``."""
+def guard(name, body, includes=()):
+    """Wrap a header body in include guards and ``extern "C"`` (``includes``: system headers, before it)."""
+    inc = "".join(f"#include <{h}>\n" for h in includes) + ("\n" if includes else "")
     return (
-        f"#ifndef {name}\n#define {name}\n\n#ifdef __cplusplus\nextern \"C\" {{\n#endif\n\n"
+        f"#ifndef {name}\n#define {name}\n\n{inc}#ifdef __cplusplus\nextern \"C\" {{\n#endif\n\n"
         f"{body}\n\n#ifdef __cplusplus\n}}\n#endif\n\n#endif /* {name} */\n"
     )

@@ -116,7 +116,9 @@ class Field:
         Unit text (``"degC"``, ``"kg/s"``, ``"-"``, ...).
     doc : str
         One line for the C comment, the docs and the A2L/FMU descriptions.
-    ctype : {"double", "int"}
+    ctype : {"double", "int32_t"}
+        ``int32_t`` for whole-number calibrations (``integer``) and the
+        output's codes and counters; the API has no ``int`` or ``long``.
     length : int or str
         1, or a key of :data:`SIZES`.
     default : float or tuple
@@ -155,6 +157,8 @@ class Field:
 
 
 def _cal(name, unit, default, doc, *rules, **kw):
+    if kw.get("integer"):
+        kw.setdefault("ctype", "int32_t")
     return Field(name, CALIBRATION, unit, doc, default=default, rules=tuple(rules), **kw)
 
 
@@ -301,12 +305,12 @@ FIELDS = (
     # -- what a step returns (pcs_output) --------------------------------------------------
     _out("dW_bl_kgps", "kg/s", "command: blower flow increment"),
     _out("T_evap_targ_C", "degC", "command: evaporator temperature target"),
-    _out("status", "-", "PCS_STATUS_*", ctype="int"),
-    _out("fallback", "-", "PCS_FALLBACK_*: which command of the fallback chain was returned", ctype="int"),
+    _out("status", "-", "PCS_STATUS_*", ctype="int32_t"),
+    _out("fallback", "-", "PCS_FALLBACK_*: which command of the fallback chain was returned", ctype="int32_t"),
     _out("sensor_fault", "-", "PCS_SENSOR_* bits: the plausibility checks that hold a channel implausible (0: none)",
-         ctype="int"),
-    _out("iterations", "-", "optimiser iterations this step (SQP: iterations run, <= K)", ctype="int"),
-    _out("qp_iterations", "-", "QP active-set changes this step (sqp backend)", ctype="int"),
+         ctype="int32_t"),
+    _out("iterations", "-", "optimiser iterations this step (SQP: iterations run, <= K)", ctype="int32_t"),
+    _out("qp_iterations", "-", "QP active-set changes this step (sqp backend)", ctype="int32_t"),
     _out("cost_W", "W", "objective at the solution (with move penalties and kappa_T)"),
     _out("paper_cost_W", "W", "the paper's objective along the returned plan"),
     _out("dW_plan_kgps", "kg/s", "planned dW_bl(0..N_p-1)", length="NP"),
@@ -329,9 +333,14 @@ def _self_check():
             raise ProblemError(f"design/fields.py: field {f.name!r}: unknown role {f.role!r}")
         if f.length != 1 and f.length not in SIZES:
             raise ProblemError(f"design/fields.py: field {f.name!r}: unknown length {f.length!r}")
-        if f.role in (CALIBRATION, MEASUREMENT, PREVIEW, STATE) and f.ctype != "double":
-            raise ProblemError(f"design/fields.py: field {f.name!r}: inputs are double (the C checks and the "
-                               f"bindings treat them so); got {f.ctype!r}")
+        if f.ctype not in ("double", "int32_t"):
+            raise ProblemError(f"design/fields.py: field {f.name!r}: ctype is double or int32_t, got {f.ctype!r}")
+        if f.role in (MEASUREMENT, PREVIEW, STATE) and f.ctype != "double":
+            raise ProblemError(f"design/fields.py: field {f.name!r}: measurements, previews and states are double "
+                               f"(the C range checks and the bindings treat them so); got {f.ctype!r}")
+        if f.role == CALIBRATION and (f.ctype == "int32_t") != f.integer:
+            raise ProblemError(f"design/fields.py: field {f.name!r}: a whole-number calibration (integer=True) "
+                               f"is int32_t, and only those")
         if f.role == CALIBRATION and f.rules and f.length != 1:
             raise ProblemError(f"design/fields.py: field {f.name!r}: rules apply to scalar calibration fields only")
         if f.role not in (CALIBRATION, PREVIEW) and f.rules:

@@ -20,6 +20,9 @@ STATUSES = (
     (8, "NULL_ARGUMENT", "a required pointer argument is NULL"),
     (9, "IMPLAUSIBLE_MEASUREMENT", "a measurement failed its plausibility check (jump, frozen, or far from the "
                                    "model's prediction; see out->sensor_fault); safe rule on substitute values"),
+    (10, "BAD_CONFIG", "the caller's header or the workspace belongs to another build of the controller (API "
+                       "version, problem, precision or workspace size; see pcs_config_tag): nothing written to "
+                       "the workspace, safe hold command"),
 )
 
 STATUS_BY_NAME = {name: code for code, name, _ in STATUSES}

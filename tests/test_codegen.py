@@ -61,6 +61,14 @@ def test_c_generated_builds_on_its_own(tmp_path):
     out = subprocess.run(["ctest", "--test-dir", str(build), "--output-on-failure"], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "100% tests passed" in out.stdout
+    # the test-only fault hook is not in the deliverable's build (PCS_TEST_HOOKS is OFF there)
+    from pcs.bindings.controller import init_workspace, load_ffi
+
+    ffi = load_ffi()
+    lib = ffi.dlopen(str(build / "libpcs_sqp.so"))
+    ws = ffi.new("pcs_workspace *")
+    assert init_workspace(ffi, lib, ws, ffi.NULL, "sqp") == 0
+    assert lib.pcs_inject_solver_failure(ws, 3) == -1
 
 
 def test_ipopt_driver_compiles_against_both_ipopt_c_apis():

@@ -117,7 +117,7 @@ def test_preview_of_wrong_length_is_a_clear_status(pair):
 
 def test_inconsistent_calibration_is_rejected(built_lib, problem):
     """The bindings name the field; the C's pcs_init applies the same rules."""
-    from pcs.bindings.controller import library_path, load_ffi
+    from pcs.bindings.controller import init_workspace, library_path, load_ffi
 
     with pytest.raises(ValueError, match="calibration field 'W_bl_min_kgps' = 0.2"):
         Controller("ipopt", problem, {"W_bl_min_kgps": 0.2})
@@ -133,14 +133,14 @@ def test_inconsistent_calibration_is_rejected(built_lib, problem):
     for field, value in (("W_bl_min_kgps", 0.2), ("c_p_J_kgK", 0.0), ("T_targ_min_C", 0.0), ("alpha_W_kW2", float("nan"))):
         lib.pcs_default_calibration(calib)
         setattr(calib, field, value)
-        assert lib.pcs_init(ws, calib) == STATUS_BY_NAME["BAD_CALIBRATION"], field
+        assert init_workspace(ffi, lib, ws, calib, "sqp") == STATUS_BY_NAME["BAD_CALIBRATION"], field
     lib.pcs_default_calibration(calib)
     calib.gamma[2] = 1e4  # |gamma| <= 1e3: the model cannot overflow
-    assert lib.pcs_init(ws, calib) == STATUS_BY_NAME["BAD_CALIBRATION"]
+    assert init_workspace(ffi, lib, ws, calib, "sqp") == STATUS_BY_NAME["BAD_CALIBRATION"]
     lib.pcs_default_calibration(calib)
-    assert lib.pcs_init(ws, calib) == 0
+    assert init_workspace(ffi, lib, ws, calib, "sqp") == 0
     lib.pcs_get_calibration(ws, calib)
-    assert lib.pcs_init(ws, calib) == 0  # re-init from its own calibration
+    assert init_workspace(ffi, lib, ws, calib, "sqp") == 0  # re-init from its own calibration
     for bad, field in ((("W_bl_min_kgps", 0.2), "W_bl_min_kgps"), (("alpha_W_kW2", float("nan")), "alpha_W_kW2")):
         lib.pcs_default_calibration(calib)
         setattr(calib, *bad)

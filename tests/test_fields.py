@@ -71,7 +71,7 @@ def _python_verdict(calib):
 
 def test_c_and_python_renderings_agree(built_lib):
     """500 random calibrations (one to three fields perturbed, boundary and special values)."""
-    from pcs.bindings.controller import library_path, load_ffi
+    from pcs.bindings.controller import fill_calibration, library_path, load_ffi
 
     ffi = load_ffi()
     lib = ffi.dlopen(str(library_path("sqp")))
@@ -79,19 +79,18 @@ def test_c_and_python_renderings_agree(built_lib):
     rng = np.random.default_rng(3)
     cal = F.of_role(F.CALIBRATION)
     specials = [0.0, -0.0, 1.0, -1.0, 0.5, 1e-9, 2.0, 10.0, 60.0, 1e3, 1e9, 2e9, math.nan, math.inf, -math.inf]
+    int_specials = [0, -1, 1, 2, 5, 20, 21, 1000, 1001, 100000, 100001, 2**31 - 1, -2**31]
     verdicts = set()
     for _ in range(500):
         calib = F.defaults()
         for f in rng.choice(cal, size=rng.integers(1, 4), replace=False):
-            pick = (lambda: float(rng.choice(specials)) if rng.random() < 0.5
-                    else float(f.default if f.length == 1 else f.default[0]) * float(rng.uniform(-2.0, 3.0)))
-            calib[f.name] = [pick() for _ in range(F.length(f, 10))] if f.length != 1 else pick()
-        lib.pcs_default_calibration(c_calib)
-        for f in cal:
-            if f.length != 1:
-                getattr(c_calib, f.name)[0:F.length(f, 10)] = calib[f.name]
+            if f.ctype == "int32_t":  # whole numbers only (the C field cannot hold others): the rules' edges
+                pick = lambda: int(rng.choice(int_specials))  # noqa: E731
             else:
-                setattr(c_calib, f.name, calib[f.name])
+                pick = (lambda: float(rng.choice(specials)) if rng.random() < 0.5
+                        else float(f.default if f.length == 1 else f.default[0]) * float(rng.uniform(-2.0, 3.0)))
+            calib[f.name] = [pick() for _ in range(F.length(f, 10))] if f.length != 1 else pick()
+        fill_calibration(c_calib, calib)
         idx = lib.pcs_check_calibration(c_calib)
         c_name = None if idx < 0 else ffi.string(lib.pcs_calibration_field_name(idx)).decode()
         py_name = _python_verdict(calib)

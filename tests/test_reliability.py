@@ -103,7 +103,7 @@ def test_inconsistent_calibration_is_rejected(built_lib, problem, backend, over)
 
 @pytest.mark.parametrize("backend", C_ONLY)
 def test_uninitialised_and_rejected_workspaces_hold(built_lib, backend):
-    from pcs.bindings.controller import library_path, load_ffi
+    from pcs.bindings.controller import init_workspace, library_path, load_ffi
 
     ffi = load_ffi()
     lib = ffi.dlopen(str(library_path(backend)))
@@ -116,7 +116,7 @@ def test_uninitialised_and_rejected_workspaces_hold(built_lib, backend):
     calib = ffi.new("pcs_calibration *")
     lib.pcs_default_calibration(calib)
     calib.T_targ_min_C = 0.0
-    assert lib.pcs_init(ws, calib) == STATUS_BY_NAME["BAD_CALIBRATION"]
+    assert init_workspace(ffi, lib, ws, calib, backend) == STATUS_BY_NAME["BAD_CALIBRATION"]
     assert lib.pcs_step(ws, m, pv, out) == STATUS_BY_NAME["NOT_INITIALISED"]
     assert lib.pcs_step(ffi.NULL, m, pv, out) == STATUS_BY_NAME["NULL_ARGUMENT"]
     assert out.fallback == FALLBACK_BY_NAME["HOLD"]
@@ -756,3 +756,114 @@ def test_refrigerant_is_selectable_from_the_command_line(tmp_path, capsys, built
     with pytest.raises(SystemExit):
         main(["plant-run", "--refrigerant", "R12", "--out", str(tmp_path / "x")])
     assert "argument --refrigerant: invalid choice: 'R12'" in capsys.readouterr().err
+
+
+# -- API hardening (issue 12, item 5): build configuration, workspaces of any contents, fixed-width types ----
+
+def _lib(backend):
+    from pcs.bindings.controller import library_path, load_ffi
+
+    ffi = load_ffi()
+    return ffi, ffi.dlopen(str(library_path(backend)))
+
+
+def _step_inputs(ffi, lib):
+    m, pv, out = ffi.new("pcs_measurement *"), ffi.new("pcs_preview *"), ffi.new("pcs_output *")
+    lib.pcs_neutral_inputs(m, pv)
+    for k, v in MEAS.items():
+        setattr(m, k, v)
+    for k, v in PREVIEW.items():
+        getattr(pv, k)[0:len(v)] = v
+    return m, pv, out
+
+
+@pytest.mark.parametrize("backend", ("sqp", "sqp-float"))
+def test_another_build_configuration_gets_bad_config_and_its_storage_is_untouched(built_lib, backend):
+    from pcs.bindings.controller import config_tag, init_workspace
+
+    ffi, lib = _lib(backend)
+    tag = config_tag(lib, backend)
+    assert lib.pcs_config_tag() == tag and tag >> 28 == lib.PCS_API_VERSION_MAJOR
+    ws = ffi.new("pcs_workspace *")
+    ffi.memmove(ws, b"\xab" * ffi.sizeof("pcs_workspace"), ffi.sizeof("pcs_workspace"))
+    before = bytes(ffi.buffer(ws))
+    other_real = config_tag(lib, "sqp" if backend == "sqp-float" else "sqp-float")  # a caller of the other precision
+    for bad_tag, size in ((other_real, ffi.sizeof("pcs_workspace")), (tag ^ 1, ffi.sizeof("pcs_workspace")),
+                          (tag ^ (1 << 28), ffi.sizeof("pcs_workspace")), (tag, ffi.sizeof("pcs_workspace") - 64)):
+        assert lib.pcs_init_checked(ws, ffi.NULL, bad_tag, size) == STATUS_BY_NAME["BAD_CONFIG"]
+        assert bytes(ffi.buffer(ws)) == before  # nothing written
+    assert init_workspace(ffi, lib, ws, ffi.NULL, backend) == STATUS_BY_NAME["OK"]
+
+
+def test_a_workspace_of_the_float_library_handed_to_the_double_one_gets_bad_config(built_lib):
+    from pcs.bindings.controller import init_workspace
+
+    ffi, lib_f = _lib("sqp-float")
+    _, lib_d = _lib("sqp")
+    ws = ffi.new("pcs_workspace *")
+    assert init_workspace(ffi, lib_f, ws, ffi.NULL, "sqp-float") == STATUS_BY_NAME["OK"]
+    m, pv, out = _step_inputs(ffi, lib_d)
+    assert lib_d.pcs_step(ws, m, pv, out) == STATUS_BY_NAME["BAD_CONFIG"]
+    assert out.status == STATUS_BY_NAME["BAD_CONFIG"] and out.fallback == FALLBACK_BY_NAME["HOLD"]
+    assert out.T_evap_targ_C == 10.0 and math.isfinite(out.dW_bl_kgps)
+    stats = ffi.new("pcs_stats *")
+    lib_d.pcs_get_stats(ws, stats)
+    assert stats.n_steps == 0
+    lib_d.pcs_free(ws)  # not its workspace: left alone
+    assert lib_f.pcs_step(ws, m, pv, out) <= STATUS_BY_NAME["ACCEPTABLE"]  # still the float library's
+    lib_f.pcs_free(ws)
+
+
+@pytest.mark.parametrize("backend", C_ONLY)
+def test_init_accepts_storage_of_any_contents_and_a_copy_is_not_initialised(built_lib, backend):
+    from pcs.bindings.controller import init_workspace
+
+    ffi, lib = _lib(backend)
+    n = ffi.sizeof("pcs_workspace")
+    rng = np.random.default_rng(5)
+    for fill in (b"\xff" * n, b"\xab" * n, rng.integers(0, 256, n, dtype=np.uint8).tobytes()):
+        ws = ffi.new("pcs_workspace *")
+        ffi.memmove(ws, fill, n)
+        m, pv, out = _step_inputs(ffi, lib)
+        assert lib.pcs_step(ws, m, pv, out) == STATUS_BY_NAME["NOT_INITIALISED"]  # garbage is never trusted
+        assert init_workspace(ffi, lib, ws, ffi.NULL, backend) == STATUS_BY_NAME["OK"]
+        assert lib.pcs_step(ws, m, pv, out) <= STATUS_BY_NAME["ACCEPTABLE"]
+        copy = ffi.new("pcs_workspace *")
+        ffi.memmove(copy, ws, n)
+        assert lib.pcs_step(copy, m, pv, out) == STATUS_BY_NAME["NOT_INITIALISED"]
+        lib.pcs_free(ws)
+
+
+def test_a_double_compiled_caller_on_the_float_library_gets_bad_config(built_lib, tmp_path):
+    """The issue's case in plain C: a caller compiled without -DPCS_FLOAT linked to libpcs_sqp_float."""
+    import subprocess
+
+    from pcs.bindings.controller import library_path
+    from pcs.paths import c_generated_dir
+
+    src = tmp_path / "caller.c"
+    src.write_text('#include <stdio.h>\n#include "pcs_mpc.h"\nint main(void)\n{\n    static pcs_workspace ws;\n'
+                   '    int32_t rc = pcs_init(&ws, NULL);\n    printf("%d %s\\n", (int)rc, pcs_status_message(rc));\n'
+                   '    return 0;\n}\n')
+    lib = library_path("sqp-float")
+    for defs, expect in (([], STATUS_BY_NAME["BAD_CONFIG"]), (["-DPCS_FLOAT"], STATUS_BY_NAME["OK"])):
+        exe = tmp_path / f"caller{len(defs)}"
+        subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", *defs, f"-I{c_generated_dir() / 'include'}",
+                        str(src), str(lib), f"-Wl,-rpath,{lib.parent}", "-o", str(exe)], check=True)
+        out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+        assert int(out[0]) == expect, out
+
+
+def test_the_api_has_fixed_width_integers_only():
+    """No int, long or short in the API's declarations (pcs_mpc.h, pcs_config.h): int32_t, uint32_t, ..."""
+    import re
+
+    from pcs.bindings.controller import cdef_text
+    from pcs.paths import c_generated_dir
+
+    inc = c_generated_dir() / "include"
+    text = cdef_text(inc / "pcs_config.h") + cdef_text(inc / "pcs_mpc.h")
+    decls = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+    assert not re.findall(r"\b(int|long|short|unsigned int|signed)\b(?!\d)", decls.replace("unsigned char", "")), \
+        re.findall(r".*\b(?:int|long|short)\b.*", decls)
+    assert "int32_t sqp_iter;" in decls and "uint32_t n_steps;" in decls and "#define PCS_API_VERSION_MAJOR" in text

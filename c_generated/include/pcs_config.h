@@ -1,6 +1,8 @@
 #ifndef PCS_CONFIG_H
 #define PCS_CONFIG_H
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -24,10 +26,11 @@ extern "C" {
 #define PCS_NPOWA 6 /* inverse-COP map coefficients (economic mode) */
 #define PCS_NPOWD 4 /* front-end fan map coefficients (economic mode) */
 #define PCS_NCALIB 39 /* calibration fields */
-#define PCS_NSTATUS 10 /* status codes */
+#define PCS_NSTATUS 11 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
-#define PCS_WORKSPACE_BYTES 39488 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_WORKSPACE_BYTES 39552 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_HEADER_TAG 9098590 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -42,7 +45,8 @@ enum pcs_status {
     PCS_STATUS_NOT_INITIALISED = 6, /* workspace not initialised (call pcs_init first); safe hold command */
     PCS_STATUS_BAD_CALIBRATION = 7, /* calibration inconsistent (bound order, non-positive c_p/alpha, T_targ_min <= 0 degC, non-finite) */
     PCS_STATUS_NULL_ARGUMENT = 8, /* a required pointer argument is NULL */
-    PCS_STATUS_IMPLAUSIBLE_MEASUREMENT = 9 /* a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values */
+    PCS_STATUS_IMPLAUSIBLE_MEASUREMENT = 9, /* a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values */
+    PCS_STATUS_BAD_CONFIG = 10 /* the caller's header or the workspace belongs to another build of the controller (API version, problem, precision or workspace size; see pcs_config_tag): nothing written to the workspace, safe hold command */
 };
 
 /*
@@ -130,11 +134,11 @@ typedef struct pcs_calibration {
     double dW_bl_max_kgps; /* rate bound |dW_bl| per control step [kg/s] */
     double T_targ_min_C; /* lower bound of the evaporator target [degC] */
     double T_targ_max_C; /* upper bound of the evaporator target [degC] */
-    double sqp_iter; /* SQP iterations per step K, a cap (sqp backend) */
+    int32_t sqp_iter; /* SQP iterations per step K, a cap (sqp backend) */
     double soft_penalty_W; /* exact penalty on state-constraint violation, W per unit (sqp backend) [W] */
     double soft_l2_W; /* quadratic slack penalty, W per unit^2 (sqp backend) [W] */
     double kappa_T_W_K; /* warm-coil incentive: W per K that a planned target sits below T_targ_max_C, per stage (0: the paper) [W/K] */
-    double economic; /* 1: economic cost (identified electric power) with the cabin predicted and the comfort ceiling; 0: the paper's cost */
+    int32_t economic; /* 1: economic cost (identified electric power) with the cabin predicted and the comfort ceiling; 0: the paper's cost */
     double cabin[PCS_NCABIN]; /* cabin model per control step: c_amb, c_int (air node), c_hvac (K per kW of DACP), i_cab (interior mass) (design/cabin.py) [-, -, K/kW, -] */
     double moisture[PCS_NMOIST]; /* moisture balance: k_eps, a_eps of the coil effectiveness, M_kg the cabin's store (design/moisture.py) [(kg/s)^-a, -, kg] */
     double power_a[PCS_NPOWA]; /* inverse-COP map a0..a5 of the compressor (design/power.py; speed in 100 km/h, load in kW) [-, 1/K, 1/K, -, -, 1/kW] */
@@ -142,7 +146,7 @@ typedef struct pcs_calibration {
     double P_EDF_min_cbrt; /* cube root of the front-end fan's least power [W^(1/3)] */
     double k_bl_W_kgps3; /* blower power law P_bl = k_bl W_bl^3 [W/(kg/s)^3] */
     double rho_SET_W_K2; /* comfort ceiling: W of cost per K^2 that a predicted SET sits above SET_max_C, per stage (0: none) [W/K^2] */
-    double plaus_on; /* 1: check T_evap, T_cab and W_bl for jumps, frozen readings and model disagreement each step (status IMPLAUSIBLE_MEASUREMENT, safe rule on substitute values); 0: off */
+    int32_t plaus_on; /* 1: check T_evap, T_cab and W_bl for jumps, frozen readings and model disagreement each step (status IMPLAUSIBLE_MEASUREMENT, safe rule on substitute values); 0: off */
     double plaus_jump_T_evap_K; /* largest plausible change of the T_evap reading in one control step [K] */
     double plaus_jump_T_cab_K; /* largest plausible change of the T_cab reading in one control step [K] */
     double plaus_jump_W_bl_kgps; /* largest plausible change of the W_bl reading in one control step [kg/s] */
@@ -155,9 +159,9 @@ typedef struct pcs_calibration {
     double plaus_motion_T_evap_K; /* predicted T_evap move per step that a frozen reading contradicts [K] */
     double plaus_motion_T_cab_K; /* predicted T_cab move per step that a frozen reading contradicts [K] */
     double plaus_motion_W_bl_kgps; /* commanded W_bl move per step that a frozen reading contradicts [kg/s] */
-    double plaus_frozen_steps; /* control steps a frozen reading must last to be implausible */
-    double plaus_heal_steps; /* control steps in a row without the flag's cause (no jump; near the substitute; moving) to heal */
-    double plaus_heal_max_steps; /* control steps after which a flagged reading is accepted again as the new baseline */
+    int32_t plaus_frozen_steps; /* control steps a frozen reading must last to be implausible */
+    int32_t plaus_heal_steps; /* control steps in a row without the flag's cause (no jump; near the substitute; moving) to heal */
+    int32_t plaus_heal_max_steps; /* control steps after which a flagged reading is accepted again as the new baseline */
 } pcs_calibration;
 
 /*
@@ -197,11 +201,11 @@ typedef struct pcs_preview {
 typedef struct pcs_output {
     double dW_bl_kgps; /* command: blower flow increment [kg/s] */
     double T_evap_targ_C; /* command: evaporator temperature target [degC] */
-    int status; /* PCS_STATUS_* */
-    int fallback; /* PCS_FALLBACK_*: which command of the fallback chain was returned */
-    int sensor_fault; /* PCS_SENSOR_* bits: the plausibility checks that hold a channel implausible (0: none) */
-    int iterations; /* optimiser iterations this step (SQP: iterations run, <= K) */
-    int qp_iterations; /* QP active-set changes this step (sqp backend) */
+    int32_t status; /* PCS_STATUS_* */
+    int32_t fallback; /* PCS_FALLBACK_*: which command of the fallback chain was returned */
+    int32_t sensor_fault; /* PCS_SENSOR_* bits: the plausibility checks that hold a channel implausible (0: none) */
+    int32_t iterations; /* optimiser iterations this step (SQP: iterations run, <= K) */
+    int32_t qp_iterations; /* QP active-set changes this step (sqp backend) */
     double cost_W; /* objective at the solution (with move penalties and kappa_T) [W] */
     double paper_cost_W; /* the paper's objective along the returned plan [W] */
     double dW_plan_kgps[PCS_NP]; /* planned dW_bl(0..N_p-1) [kg/s] */
@@ -214,7 +218,7 @@ typedef struct pcs_output {
 } pcs_output;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "597556800ad462950ee03cd0a919a803a3551406a54bc846598b525e7848d340" /* SHA-256 of the problem description */
+#define PCS_DIGEST "61f190ad7357d02e4caad7b04090093325e9944bed25c43c0e8506293ba152ef" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */
@@ -256,6 +260,89 @@ typedef struct pcs_output {
 #define PCS_RANGE_SPEED_PREVIEW_KMH_HI (250.0) /* speed_preview_kmh: physical range, km/h */
 #define PCS_RANGE_SET_MAX_C_LO (-100.0) /* SET_max_C: physical range, degC */
 #define PCS_RANGE_SET_MAX_C_HI (200.0) /* SET_max_C: physical range, degC */
+
+/* pcs_calibration, field by field: X(ctype, name, length), in struct order */
+#define PCS_CALIBRATION_FIELDS(X) \
+    X(double, gamma, PCS_NGAMMA) \
+    X(double, c_p_J_kgK, 1) \
+    X(double, alpha_W_kW2, 1) \
+    X(double, rho_dW_W, 1) \
+    X(double, rho_dT_W, 1) \
+    X(double, T_evap_min_C, 1) \
+    X(double, W_bl_min_kgps, 1) \
+    X(double, W_bl_max_kgps, 1) \
+    X(double, dW_bl_max_kgps, 1) \
+    X(double, T_targ_min_C, 1) \
+    X(double, T_targ_max_C, 1) \
+    X(int32_t, sqp_iter, 1) \
+    X(double, soft_penalty_W, 1) \
+    X(double, soft_l2_W, 1) \
+    X(double, kappa_T_W_K, 1) \
+    X(int32_t, economic, 1) \
+    X(double, cabin, PCS_NCABIN) \
+    X(double, moisture, PCS_NMOIST) \
+    X(double, power_a, PCS_NPOWA) \
+    X(double, power_d, PCS_NPOWD) \
+    X(double, P_EDF_min_cbrt, 1) \
+    X(double, k_bl_W_kgps3, 1) \
+    X(double, rho_SET_W_K2, 1) \
+    X(int32_t, plaus_on, 1) \
+    X(double, plaus_jump_T_evap_K, 1) \
+    X(double, plaus_jump_T_cab_K, 1) \
+    X(double, plaus_jump_W_bl_kgps, 1) \
+    X(double, plaus_tol_T_evap_K, 1) \
+    X(double, plaus_tol_T_cab_K, 1) \
+    X(double, plaus_tol_W_bl_kgps, 1) \
+    X(double, plaus_frozen_T_evap_K, 1) \
+    X(double, plaus_frozen_T_cab_K, 1) \
+    X(double, plaus_frozen_W_bl_kgps, 1) \
+    X(double, plaus_motion_T_evap_K, 1) \
+    X(double, plaus_motion_T_cab_K, 1) \
+    X(double, plaus_motion_W_bl_kgps, 1) \
+    X(int32_t, plaus_frozen_steps, 1) \
+    X(int32_t, plaus_heal_steps, 1) \
+    X(int32_t, plaus_heal_max_steps, 1)
+/* pcs_measurement, field by field: X(ctype, name, length), in struct order */
+#define PCS_MEASUREMENT_FIELDS(X) \
+    X(double, T_evap_C, 1) \
+    X(double, W_bl_kgps, 1) \
+    X(double, T_cab_C, 1) \
+    X(double, T_amb_C, 1) \
+    X(double, COP, 1) \
+    X(double, T_int_C, 1) \
+    X(double, q_cab_K, 1) \
+    X(double, q_int_K, 1) \
+    X(double, w_cab_kgkg, 1) \
+    X(double, m_src_kgps, 1) \
+    X(double, SET_C, 1) \
+    X(double, s_Tcab, 1) \
+    X(double, s_Tint, 1) \
+    X(double, s_w_K_gkg, 1)
+/* pcs_preview, field by field: X(ctype, name, length), in struct order */
+#define PCS_PREVIEW_FIELDS(X) \
+    X(double, P_targ_W, PCS_NPREV) \
+    X(double, beta, PCS_NPREV) \
+    X(double, T_evap_max_C, PCS_NPREV) \
+    X(double, speed_preview_kmh, PCS_NPREV) \
+    X(double, SET_max_C, PCS_NPREV)
+/* pcs_output, field by field: X(ctype, name, length), in struct order */
+#define PCS_OUTPUT_FIELDS(X) \
+    X(double, dW_bl_kgps, 1) \
+    X(double, T_evap_targ_C, 1) \
+    X(int32_t, status, 1) \
+    X(int32_t, fallback, 1) \
+    X(int32_t, sensor_fault, 1) \
+    X(int32_t, iterations, 1) \
+    X(int32_t, qp_iterations, 1) \
+    X(double, cost_W, 1) \
+    X(double, paper_cost_W, 1) \
+    X(double, dW_plan_kgps, PCS_NP) \
+    X(double, T_evap_targ_plan_C, PCS_NP) \
+    X(double, T_evap_pred_C, PCS_NPREV) \
+    X(double, W_bl_pred_kgps, PCS_NPREV) \
+    X(double, DACP_pred_W, PCS_NPREV) \
+    X(double, T_cab_pred_C, PCS_NPREV) \
+    X(double, P_elec_pred_W, PCS_NPREV)
 
 #ifdef __cplusplus
 }

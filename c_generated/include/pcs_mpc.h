@@ -14,11 +14,29 @@
  * _W watt, _J_kgK J/(kg K), _W_kW2 W per kW^2 of tracking error, _W_K W/K);
  * bare names are dimensionless.
  *
+ * Types: every integer of the API is fixed-width (<stdint.h>): codes,
+ * counters and whole-number calibrations (sqp_iter, economic, plaus_on,
+ * plaus_*_steps) are int32_t or uint32_t; physical quantities are double.
+ *
  * Memory: the caller owns the workspace (pcs_workspace, PCS_WORKSPACE_BYTES
  * of aligned, opaque storage: static, on the stack or in a pool), and
  * passes it to every call, so several controllers coexist.  No globals;
- * the sqp backend never allocates.  Zero-initialise it (static storage or
- * memset) before the first call; then pcs_init.
+ * the sqp backend never allocates.  pcs_init accepts storage with any
+ * contents (it need not be zeroed): it trusts an earlier initialisation
+ * (to release its Ipopt problem) only when the workspace carries the magic
+ * word, its own address and this build's configuration tag.  A workspace
+ * is tied to its address: a byte copy of it elsewhere is not initialised.
+ *
+ * Build configuration: pcs_init is a macro that passes the caller's
+ * PCS_CONFIG_TAG (API major version, the generated header's tag, the real
+ * size the caller expects: 4 with -DPCS_FLOAT, else 8) and
+ * sizeof(pcs_workspace) to pcs_init_checked.  A library built otherwise
+ * (another problem, a float library under a double caller, an older header)
+ * returns PCS_STATUS_BAD_CONFIG and writes nothing to the workspace; every
+ * later call checks the tag stored in the workspace, so a workspace of one
+ * build handed to another build's library also gets BAD_CONFIG (with the
+ * hold command), never memory corruption.  The float libraries' CMake
+ * targets and pkg-config files define PCS_FLOAT for their callers.
  *
  * Threads: one workspace is used by one thread at a time.  Different
  * workspaces may be used concurrently from different threads with every
@@ -73,22 +91,19 @@
  * The planned sequences and the predictions are written for every status
  * (predictions are 0 when the inputs were invalid).
  *
- * Fault injection (tests only, off by default): pcs_inject_solver_failure(ws,
- * n) makes the next n optimiser calls report SOLVER_FAILED without solving;
- * pcs_init clears it; compiled out (returns -1) with -DPCS_NO_FAULT_INJECTION.
+ * Fault injection (tests only): pcs_inject_solver_failure(ws, n) makes the
+ * next n optimiser calls report SOLVER_FAILED without solving; pcs_init
+ * clears it.  Compiled in only with -DPCS_TEST_HOOKS (CMake option
+ * PCS_TEST_HOOKS, OFF in c_generated/, ON in the project's test build);
+ * otherwise it returns -1 and changes nothing.
  */
 #ifndef PCS_MPC_H
 #define PCS_MPC_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "pcs_config.h"
-
-/* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
-   CMake's package version (find_package(pcs), pkg-config) is read from these lines. */
-#define PCS_API_VERSION_MAJOR 2
-#define PCS_API_VERSION_MINOR 0
-#define PCS_API_VERSION_PATCH 0
 
 #ifdef __cplusplus
 extern "C" {
@@ -96,14 +111,22 @@ extern "C" {
 
 /* PCS_CDEF_BEGIN (the bindings read from here to PCS_CDEF_END) */
 
-/* Counters since pcs_init. */
+/* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
+   CMake's package version (find_package(pcs), pkg-config) is read from these lines.
+   2.0.0: fixed-width integers, int32_t whole-number calibrations, pcs_init_checked and
+   PCS_STATUS_BAD_CONFIG, fault injection only with PCS_TEST_HOOKS (1.x: int/long/double). */
+#define PCS_API_VERSION_MAJOR 2
+#define PCS_API_VERSION_MINOR 0
+#define PCS_API_VERSION_PATCH 0
+
+/* Counters since pcs_init (uint32_t: 400 years of 3-s steps). */
 typedef struct pcs_stats {
-    long n_steps;                   /* pcs_step calls since pcs_init */
-    long n_fallback;                /* steps whose command is a fallback */
-    long status_count[PCS_NSTATUS]; /* steps per status */
-    int last_status;                /* status of the last step */
-    int last_iterations;            /* iterations of the last step */
-    int max_iterations;             /* most iterations in one step */
+    uint32_t n_steps;                   /* pcs_step calls since pcs_init */
+    uint32_t n_fallback;                /* steps whose command is a fallback */
+    uint32_t status_count[PCS_NSTATUS]; /* steps per status */
+    int32_t last_status;                /* status of the last step */
+    int32_t last_iterations;            /* iterations of the last step */
+    int32_t max_iterations;             /* most iterations in one step */
 } pcs_stats;
 
 /* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned
@@ -112,7 +135,7 @@ typedef struct pcs_stats {
 typedef union pcs_workspace {
     unsigned char bytes[PCS_WORKSPACE_BYTES];
     double align_double;
-    long long align_integer;
+    int64_t align_integer;
     void *align_pointer;
 } pcs_workspace;
 
@@ -124,38 +147,54 @@ void pcs_neutral_inputs(pcs_measurement *m, pcs_preview *pv);
 /* Check a calibration by the rules of design/fields.py (the ones pcs_init applies);
    NULL = the defaults.  Returns -1 if it is accepted, else the pcs_calibration_field
    (PCS_CALIB_*) of the first field it rejects. */
-int pcs_check_calibration(const pcs_calibration *calib);
+int32_t pcs_check_calibration(const pcs_calibration *calib);
 /* Name of a calibration field (PCS_CALIB_*), "unknown field" otherwise. */
-const char *pcs_calibration_field_name(int field);
-/* Initialise (or re-initialise) a workspace; NULL calib = defaults.  Returns PCS_STATUS_OK,
-   PCS_STATUS_BAD_CALIBRATION (workspace left uninitialised; pcs_check_calibration names the
-   field) or PCS_STATUS_SOLVER_FAILED. */
-int pcs_init(pcs_workspace *ws, const pcs_calibration *calib);
+const char *pcs_calibration_field_name(int32_t field);
+/* Initialise (or re-initialise) a workspace of any contents; NULL calib = defaults.  Call it
+   as pcs_init(ws, calib) (the macro below passes the caller's build configuration).  Returns
+   PCS_STATUS_OK, PCS_STATUS_BAD_CONFIG (config_tag or workspace_bytes is not this library's:
+   nothing written), PCS_STATUS_BAD_CALIBRATION (workspace left uninitialised;
+   pcs_check_calibration names the field) or PCS_STATUS_SOLVER_FAILED. */
+int32_t pcs_init_checked(pcs_workspace *ws, const pcs_calibration *calib, uint32_t config_tag,
+                         size_t workspace_bytes);
+/* The configuration tag this library was built with (what pcs_init_checked expects). */
+uint32_t pcs_config_tag(void);
 /* Copy the accepted calibration (the defaults for an uninitialised workspace). */
 void pcs_get_calibration(const pcs_workspace *ws, pcs_calibration *calib);
 /* Forget the previous plan (cold start next step); calibration kept. */
 void pcs_reset(pcs_workspace *ws);
 /* One control step: solve eq. (MPC-PCS) from the shifted previous plan. */
-int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out);
+int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out);
 /* Copy the counters (zeros for an uninitialised workspace). */
 void pcs_get_stats(const pcs_workspace *ws, pcs_stats *stats);
 /* Release what pcs_init acquired (the Ipopt problem); idempotent. */
 void pcs_free(pcs_workspace *ws);
 /* Message of a status code. */
-const char *pcs_status_message(int status);
+const char *pcs_status_message(int32_t status);
 /* Name of the optimiser this library was built with ("sqp", "ipopt", "callback"). */
 const char *pcs_backend_name(void);
 /* SHA-256 of the problem description this library was generated from (PCS_DIGEST). */
 const char *pcs_problem_digest(void);
 /* sizeof(pcs_workspace) and sizeof of the internal real (4: -DPCS_FLOAT, 8) in this build. */
 size_t pcs_sizeof_workspace(void);
-int pcs_sizeof_real(void);
+int32_t pcs_sizeof_real(void);
 /* Fault injection (tests only): the next n_steps optimiser calls report SOLVER_FAILED
-   without solving (n_steps <= 0 clears).  Returns 0, -1 without an initialised workspace or
-   when compiled with -DPCS_NO_FAULT_INJECTION. */
-int pcs_inject_solver_failure(pcs_workspace *ws, int n_steps);
+   without solving (n_steps <= 0 clears).  Returns 0; -1 without an initialised workspace or
+   when built without -DPCS_TEST_HOOKS. */
+int32_t pcs_inject_solver_failure(pcs_workspace *ws, int32_t n_steps);
 
 /* PCS_CDEF_END */
+
+/* The caller's build configuration: API major version, the generated header's tag
+   (PCS_HEADER_TAG, pcs_config.h), and the internal real size it expects. */
+#ifdef PCS_FLOAT
+#define PCS_CONFIG_REAL_BYTES 4u
+#else
+#define PCS_CONFIG_REAL_BYTES 8u
+#endif
+#define PCS_CONFIG_TAG (((uint32_t)PCS_API_VERSION_MAJOR << 28) | ((uint32_t)PCS_CONFIG_REAL_BYTES << 24) | \
+                        ((uint32_t)PCS_HEADER_TAG & 0xFFFFFFu))
+#define pcs_init(ws, calib) pcs_init_checked((ws), (calib), PCS_CONFIG_TAG, sizeof(pcs_workspace))
 
 #ifdef __cplusplus
 }

@@ -45,9 +45,25 @@ static pcs_real clampr(pcs_real x, pcs_real lo, pcs_real hi)
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
+/* 0: initialised by this library; PCS_STATUS_NOT_INITIALISED (NULL, never initialised, or a copy);
+   PCS_STATUS_BAD_CONFIG (initialised by a library of another build configuration). */
+static int ws_state(const pcs_workspace *ws)
+{
+    const pcs_ws *w = PCS_WS_CONST(ws);
+    if (ws == NULL || w->magic != PCS_MAGIC || w->self != (const void *)ws) {
+        return PCS_STATUS_NOT_INITIALISED;
+    }
+    return w->config_tag == PCS_CONFIG_TAG ? 0 : PCS_STATUS_BAD_CONFIG;
+}
+
 int pcs_is_initialised(const pcs_ws *w)
 {
-    return w != NULL && w->magic == PCS_MAGIC;
+    return ws_state((const pcs_workspace *)(const void *)w) == 0;
+}
+
+uint32_t pcs_config_tag(void)
+{
+    return PCS_CONFIG_TAG;
 }
 
 static int w_trusted(const pcs_measurement *m)
@@ -62,7 +78,7 @@ void pcs_default_calibration(pcs_calibration *calib)
     }
 }
 
-const char *pcs_status_message(int status)
+const char *pcs_status_message(int32_t status)
 {
     if (status < 0 || status >= PCS_NSTATUS) {
         return "unknown status";
@@ -171,23 +187,27 @@ static void reset_plan(pcs_ws *w)
 
 void pcs_reset(pcs_workspace *ws)
 {
-    if (ws == NULL || PCS_WS(ws)->magic != PCS_MAGIC) {
+    if (ws_state(ws) != 0) {
         return;
     }
     reset_plan(PCS_WS(ws));
 }
 
-int pcs_init(pcs_workspace *ws, const pcs_calibration *calib)
+int32_t pcs_init_checked(pcs_workspace *ws, const pcs_calibration *calib, uint32_t config_tag,
+                         size_t workspace_bytes)
 {
     pcs_ws *w;
     pcs_calibration given;
     if (ws == NULL) {
         return PCS_STATUS_NULL_ARGUMENT;
     }
+    if (config_tag != PCS_CONFIG_TAG || workspace_bytes != sizeof(pcs_workspace)) {
+        return PCS_STATUS_BAD_CONFIG; /* the caller's header is another build's: do not touch its storage */
+    }
     w = PCS_WS(ws);
     given = calib != NULL ? *calib : pcs_calibration_default; /* calib may point into ws */
-    if (w->magic == PCS_MAGIC) {
-        pcs_backend_free(w);
+    if (ws_state(ws) == 0) {
+        pcs_backend_free(w); /* only an initialisation of this library is trusted (any contents are accepted) */
     }
     memset(ws, 0, sizeof(*ws));
     if (pcs_nlp_funcs_casadi_real_size() != (int)sizeof(pcs_real) ||
@@ -207,6 +227,8 @@ int pcs_init(pcs_workspace *ws, const pcs_calibration *calib)
         return PCS_STATUS_SOLVER_FAILED;
     }
     w->magic = PCS_MAGIC;
+    w->config_tag = PCS_CONFIG_TAG;
+    w->self = (const void *)ws;
     reset_plan(w);
     return PCS_STATUS_OK;
 }
@@ -216,7 +238,7 @@ void pcs_get_calibration(const pcs_workspace *ws, pcs_calibration *calib)
     if (calib == NULL) {
         return;
     }
-    if (ws == NULL || PCS_WS_CONST(ws)->magic != PCS_MAGIC) {
+    if (ws_state(ws) != 0) {
         *calib = pcs_calibration_default;
         return;
     }
@@ -228,9 +250,10 @@ void pcs_free(pcs_workspace *ws)
     if (ws == NULL) {
         return;
     }
-    if (PCS_WS(ws)->magic == PCS_MAGIC) {
-        pcs_backend_free(PCS_WS(ws));
+    if (ws_state(ws) != 0) {
+        return; /* not this library's: nothing to release, and its storage is left alone */
     }
+    pcs_backend_free(PCS_WS(ws));
     PCS_WS(ws)->magic = 0;
 }
 
@@ -239,7 +262,7 @@ void pcs_get_stats(const pcs_workspace *ws, pcs_stats *stats)
     if (stats == NULL) {
         return;
     }
-    if (ws == NULL || PCS_WS_CONST(ws)->magic != PCS_MAGIC) {
+    if (ws_state(ws) != 0) {
         memset(stats, 0, sizeof(*stats));
         return;
     }
@@ -362,7 +385,7 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
 static void hold_output(const pcs_workspace *ws, const pcs_measurement *m, int status, pcs_output *out)
 {
     const pcs_calibration *c =
-        (ws != NULL && PCS_WS_CONST(ws)->magic == PCS_MAGIC) ? &PCS_WS_CONST(ws)->calib : &pcs_calibration_default;
+        ws_state(ws) == 0 ? &PCS_WS_CONST(ws)->calib : &pcs_calibration_default;
     const int trusted = w_trusted(m);
     int i;
     memset(out, 0, sizeof(*out));
@@ -421,7 +444,7 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
     int mask = 0;
     int ch;
     *mu = *m;
-    if (c->plaus_on < 0.5 || !mon->have) {
+    if (c->plaus_on == 0 || !mon->have) {
         monitor_restart(mon); /* off, or the first reading after init, reset or a bad step: the baseline */
         for (ch = 0; ch < PCS_NSENSOR; ++ch) {
             mon->prev[ch] = x[ch];
@@ -435,7 +458,7 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
         /* W_bl's reference is the command (always there); T_evap's and T_cab's a model prediction, when
            the last step made one (T_cab: in the economic mode only) */
         const int pred_ok = ch == 2 || mon->pred_ok;
-        const int model_on = pred_ok && (ch != 1 || c->economic >= 0.5);
+        const int model_on = pred_ok && (ch != 1 || c->economic != 0);
         const int is_jump = moved > jump[ch];
         const int is_off = model_on && off > tol[ch];
         u[ch] = x[ch];
@@ -449,7 +472,7 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
             if (is_off) {
                 f |= bit[ch][1];
             }
-            if ((double)mon->n_frozen[ch] >= c->plaus_frozen_steps) {
+            if (mon->n_frozen[ch] >= c->plaus_frozen_steps) {
                 f |= bit[ch][2];
             }
             if (mon->flags[ch] == 0) {
@@ -465,8 +488,8 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
                 mon->flags[ch] |= f;
                 mon->n_flagged[ch]++;
                 mon->n_heal[ch] = ok ? mon->n_heal[ch] + 1 : 0;
-                if ((double)mon->n_heal[ch] >= c->plaus_heal_steps ||
-                    (double)mon->n_flagged[ch] >= c->plaus_heal_max_steps) {
+                if (mon->n_heal[ch] >= c->plaus_heal_steps ||
+                    mon->n_flagged[ch] >= c->plaus_heal_max_steps) {
                     mon->flags[ch] = 0; /* healed, or accepted again as the new baseline */
                     mon->n_frozen[ch] = 0;
                 }
@@ -492,7 +515,7 @@ static void monitor_remember(pcs_ws *w, int meas_ok, int predicted, const pcs_ou
 {
     pcs_monitor *mon = &w->mon;
     int ch;
-    if (w->calib.plaus_on < 0.5 || !meas_ok) {
+    if (w->calib.plaus_on == 0 || !meas_ok) {
         monitor_restart(mon);
         return;
     }
@@ -514,22 +537,22 @@ static void monitor_remember(pcs_ws *w, int meas_ok, int predicted, const pcs_ou
     mon->have = 1;
 }
 
-int pcs_inject_solver_failure(pcs_workspace *ws, int n_steps)
+int32_t pcs_inject_solver_failure(pcs_workspace *ws, int32_t n_steps)
 {
-#ifdef PCS_NO_FAULT_INJECTION
+#ifdef PCS_TEST_HOOKS
+    if (ws_state(ws) != 0) {
+        return -1;
+    }
+    PCS_WS(ws)->inject_fail = n_steps > 0 ? (int)n_steps : 0;
+    return 0;
+#else
     (void)ws;
     (void)n_steps;
     return -1;
-#else
-    if (ws == NULL || PCS_WS(ws)->magic != PCS_MAGIC) {
-        return -1;
-    }
-    PCS_WS(ws)->inject_fail = n_steps > 0 ? n_steps : 0;
-    return 0;
 #endif
 }
 
-int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out)
+int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out)
 {
     pcs_ws *w;
     pcs_real v[PCS_NV];
@@ -549,9 +572,10 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
         return PCS_STATUS_NULL_ARGUMENT;
     }
     w = PCS_WS(ws);
-    if (w->magic != PCS_MAGIC) {
-        hold_output(ws, meas, PCS_STATUS_NOT_INITIALISED, out);
-        return PCS_STATUS_NOT_INITIALISED;
+    status = ws_state(ws);
+    if (status != 0) {
+        hold_output(ws, meas, status, out); /* NOT_INITIALISED or BAD_CONFIG */
+        return status;
     }
     w->stats.n_steps++;
     w->qp_iter = 0;
@@ -574,7 +598,7 @@ int pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *
     } else {
         valid = 1;
         pcs_pack_step(w->p, &mu, preview, w->T_targ_prev_C);
-#ifndef PCS_NO_FAULT_INJECTION
+#ifdef PCS_TEST_HOOKS
         if (w->inject_fail > 0) {
             w->inject_fail--;
             pcs_backend_forget(w);
@@ -628,7 +652,7 @@ size_t pcs_sizeof_workspace(void)
     return sizeof(pcs_workspace);
 }
 
-int pcs_sizeof_real(void)
+int32_t pcs_sizeof_real(void)
 {
     return (int)sizeof(pcs_real);
 }

@@ -20,11 +20,11 @@ const pcs_calibration pcs_calibration_default = {
     0.05 /* dW_bl_max_kgps */,
     2.0 /* T_targ_min_C */,
     10.0 /* T_targ_max_C */,
-    4.0 /* sqp_iter */,
+    4 /* sqp_iter */,
     1000000.0 /* soft_penalty_W */,
     100.0 /* soft_l2_W */,
     0.0 /* kappa_T_W_K */,
-    0.0 /* economic */,
+    0 /* economic */,
     {0.011372, 0.016254, 0.148203, 0.003666} /* cabin */,
     {0.925073, -0.402385, 4.511816} /* moisture */,
     {-0.129907, -0.012895, 0.011312, -0.002201, -0.037666, 0.082418} /* power_a */,
@@ -32,7 +32,7 @@ const pcs_calibration pcs_calibration_default = {
     3.385826 /* P_EDF_min_cbrt */,
     74076.09 /* k_bl_W_kgps3 */,
     0.0 /* rho_SET_W_K2 */,
-    0.0 /* plaus_on */,
+    0 /* plaus_on */,
     20.0 /* plaus_jump_T_evap_K */,
     1.5 /* plaus_jump_T_cab_K */,
     0.08 /* plaus_jump_W_bl_kgps */,
@@ -45,9 +45,9 @@ const pcs_calibration pcs_calibration_default = {
     0.5 /* plaus_motion_T_evap_K */,
     0.2 /* plaus_motion_T_cab_K */,
     0.002 /* plaus_motion_W_bl_kgps */,
-    5.0 /* plaus_frozen_steps */,
-    3.0 /* plaus_heal_steps */,
-    100.0 /* plaus_heal_max_steps */
+    5 /* plaus_frozen_steps */,
+    3 /* plaus_heal_steps */,
+    100 /* plaus_heal_max_steps */
 };
 
 static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
@@ -102,12 +102,12 @@ static int in_range(double x, double lo, double hi)
     return isfinite(x) && x >= lo && x <= hi;
 }
 
-const char *pcs_calibration_field_name(int field)
+const char *pcs_calibration_field_name(int32_t field)
 {
     return field >= 0 && field < PCS_NCALIB ? pcs_calibration_field_names[field] : "unknown field";
 }
 
-int pcs_check_calibration(const pcs_calibration *c)
+int32_t pcs_check_calibration(const pcs_calibration *c)
 {
     int i;
     if (c == NULL) {
@@ -149,7 +149,7 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!finite_abs(c->T_targ_max_C, 1000000000.0)) {
         return PCS_CALIB_T_TARG_MAX_C;
     }
-    if (!finite_abs(c->sqp_iter, 1000000000.0)) {
+    if (c->sqp_iter > 1000000000 || c->sqp_iter < -1000000000) {
         return PCS_CALIB_SQP_ITER;
     }
     if (!finite_abs(c->soft_penalty_W, 1000000000.0)) {
@@ -161,7 +161,7 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!finite_abs(c->kappa_T_W_K, 1000000000.0)) {
         return PCS_CALIB_KAPPA_T_W_K;
     }
-    if (!finite_abs(c->economic, 1000000000.0)) {
+    if (c->economic > 1000000000 || c->economic < -1000000000) {
         return PCS_CALIB_ECONOMIC;
     }
     for (i = 0; i < PCS_NCABIN; ++i) {
@@ -193,7 +193,7 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!finite_abs(c->rho_SET_W_K2, 1000000000.0)) {
         return PCS_CALIB_RHO_SET_W_K2;
     }
-    if (!finite_abs(c->plaus_on, 1000000000.0)) {
+    if (c->plaus_on > 1000000000 || c->plaus_on < -1000000000) {
         return PCS_CALIB_PLAUS_ON;
     }
     if (!finite_abs(c->plaus_jump_T_evap_K, 1000000000.0)) {
@@ -232,13 +232,13 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!finite_abs(c->plaus_motion_W_bl_kgps, 1000000000.0)) {
         return PCS_CALIB_PLAUS_MOTION_W_BL_KGPS;
     }
-    if (!finite_abs(c->plaus_frozen_steps, 1000000000.0)) {
+    if (c->plaus_frozen_steps > 1000000000 || c->plaus_frozen_steps < -1000000000) {
         return PCS_CALIB_PLAUS_FROZEN_STEPS;
     }
-    if (!finite_abs(c->plaus_heal_steps, 1000000000.0)) {
+    if (c->plaus_heal_steps > 1000000000 || c->plaus_heal_steps < -1000000000) {
         return PCS_CALIB_PLAUS_HEAL_STEPS;
     }
-    if (!finite_abs(c->plaus_heal_max_steps, 1000000000.0)) {
+    if (c->plaus_heal_max_steps > 1000000000 || c->plaus_heal_max_steps < -1000000000) {
         return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
     }
     /* the rules of design/fields.py, in table order */
@@ -278,13 +278,10 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!(c->T_targ_max_C <= PCS_RANGE_T_EVAP_C_HI)) {
         return PCS_CALIB_T_TARG_MAX_C;
     }
-    if (!(c->sqp_iter >= 1.0)) {
+    if (!(c->sqp_iter >= 1)) {
         return PCS_CALIB_SQP_ITER;
     }
-    if (!(c->sqp_iter <= 20.0)) {
-        return PCS_CALIB_SQP_ITER;
-    }
-    if (!(c->sqp_iter == floor(c->sqp_iter))) {
+    if (!(c->sqp_iter <= 20)) {
         return PCS_CALIB_SQP_ITER;
     }
     if (!(c->soft_penalty_W > 0.0)) {
@@ -296,13 +293,10 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!(c->kappa_T_W_K >= 0.0)) {
         return PCS_CALIB_KAPPA_T_W_K;
     }
-    if (!(c->economic >= 0.0)) {
+    if (!(c->economic >= 0)) {
         return PCS_CALIB_ECONOMIC;
     }
-    if (!(c->economic <= 1.0)) {
-        return PCS_CALIB_ECONOMIC;
-    }
-    if (!(c->economic == floor(c->economic))) {
+    if (!(c->economic <= 1)) {
         return PCS_CALIB_ECONOMIC;
     }
     if (!(c->P_EDF_min_cbrt >= 0.0)) {
@@ -314,13 +308,10 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!(c->rho_SET_W_K2 >= 0.0)) {
         return PCS_CALIB_RHO_SET_W_K2;
     }
-    if (!(c->plaus_on >= 0.0)) {
+    if (!(c->plaus_on >= 0)) {
         return PCS_CALIB_PLAUS_ON;
     }
-    if (!(c->plaus_on <= 1.0)) {
-        return PCS_CALIB_PLAUS_ON;
-    }
-    if (!(c->plaus_on == floor(c->plaus_on))) {
+    if (!(c->plaus_on <= 1)) {
         return PCS_CALIB_PLAUS_ON;
     }
     if (!(c->plaus_jump_T_evap_K > 0.0)) {
@@ -359,31 +350,22 @@ int pcs_check_calibration(const pcs_calibration *c)
     if (!(c->plaus_motion_W_bl_kgps > 0.0)) {
         return PCS_CALIB_PLAUS_MOTION_W_BL_KGPS;
     }
-    if (!(c->plaus_frozen_steps >= 1.0)) {
+    if (!(c->plaus_frozen_steps >= 1)) {
         return PCS_CALIB_PLAUS_FROZEN_STEPS;
     }
-    if (!(c->plaus_frozen_steps <= 1000.0)) {
+    if (!(c->plaus_frozen_steps <= 1000)) {
         return PCS_CALIB_PLAUS_FROZEN_STEPS;
     }
-    if (!(c->plaus_frozen_steps == floor(c->plaus_frozen_steps))) {
-        return PCS_CALIB_PLAUS_FROZEN_STEPS;
-    }
-    if (!(c->plaus_heal_steps >= 1.0)) {
+    if (!(c->plaus_heal_steps >= 1)) {
         return PCS_CALIB_PLAUS_HEAL_STEPS;
     }
-    if (!(c->plaus_heal_steps <= 1000.0)) {
+    if (!(c->plaus_heal_steps <= 1000)) {
         return PCS_CALIB_PLAUS_HEAL_STEPS;
     }
-    if (!(c->plaus_heal_steps == floor(c->plaus_heal_steps))) {
-        return PCS_CALIB_PLAUS_HEAL_STEPS;
-    }
-    if (!(c->plaus_heal_max_steps >= 1.0)) {
+    if (!(c->plaus_heal_max_steps >= 1)) {
         return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
     }
-    if (!(c->plaus_heal_max_steps <= 100000.0)) {
-        return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
-    }
-    if (!(c->plaus_heal_max_steps == floor(c->plaus_heal_max_steps))) {
+    if (!(c->plaus_heal_max_steps <= 100000)) {
         return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
     }
     return -1;

@@ -27,7 +27,10 @@ typedef struct pcs_monitor {
 
 /* What lives in the caller's pcs_workspace (PCS_WS casts the storage). */
 typedef struct pcs_ws {
-    unsigned int magic;                /* set by pcs_init */
+    /* first, at the same offsets in every build (double, float): what tells builds apart */
+    uint32_t magic;                    /* set by pcs_init */
+    uint32_t config_tag;               /* PCS_CONFIG_TAG of the library that initialised it */
+    const void *self;                  /* the workspace's own address (a stale copy is not initialised) */
     int have_plan;                     /* 1 once a plan exists */
     int fallback_run;                  /* steps in a row that fell back (PLAN until PCS_NP, then SAFE_RULE) */
     int inject_fail;                   /* fault injection: optimiser calls still to fail (0 = off) */
@@ -80,7 +83,7 @@ extern const double pcs_safe_rule[PCS_NSAFE_RULE];
 /* The generated per-step functions exist twice (design/nlp.py VARIANT_FUNCS): the paper's
    (calibration economic = 0) and the economic mode's, pcs_eco_<name>.  PCS_FN picks by the
    workspace's calibration. */
-#define PCS_FN(ws, name) ((ws)->calib.economic != 0.0 ? pcs_eco_##name : pcs_##name)
+#define PCS_FN(ws, name) ((ws)->calib.economic != 0 ? pcs_eco_##name : pcs_##name)
 
 /* Common helpers (pcs_common.c). */
 int pcs_is_initialised(const pcs_ws *w);

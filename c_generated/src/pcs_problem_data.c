@@ -90,7 +90,8 @@ const char *const pcs_status_messages[PCS_NSTATUS] = {
     "workspace not initialised (call pcs_init first); safe hold command",
     "calibration inconsistent (bound order, non-positive c_p/alpha, T_targ_min <= 0 degC, non-finite)",
     "a required pointer argument is NULL",
-    "a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values"
+    "a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values",
+    "the caller's header or the workspace belongs to another build of the controller (API version, problem, precision or workspace size; see pcs_config_tag): nothing written to the workspace, safe hold command"
 };
 
 const double pcs_ipopt_tol = 1e-08;

@@ -273,7 +273,7 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
                gradient only): the step is halved, at most PCS_SQP_LS_MAX times, until the
                merit decreases; the last trial is taken if none does. */
             pcs_real alpha = 1, vt[PCS_NV];
-            const int search = ws->calib.economic != 0.0;
+            const int search = ws->calib.economic != 0;
             const pcs_real phi0 = search ? merit(ws, ws->sqp.f, ws->sqp.g) : 0;
             int ls;
             for (ls = 0;; ++ls) {

@@ -107,6 +107,10 @@ function(pcs_add_backend name)
     target_include_directories(${t} PUBLIC "$<BUILD_INTERFACE:${dir}/include>"
                                            "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/pcs>")
     target_link_libraries(${t} PRIVATE m)
+    if(ARG_FLOAT)
+      # the caller's PCS_CONFIG_TAG must name the float build (pcs_init returns BAD_CONFIG otherwise)
+      target_compile_definitions(${t} INTERFACE PCS_FLOAT)
+    endif()
     if(ARG_INSTALL)
       set(PCS_INSTALL_TARGETS ${PCS_INSTALL_TARGETS} ${t} CACHE INTERNAL "")
     endif()
@@ -114,11 +118,15 @@ function(pcs_add_backend name)
   if(ARG_INSTALL)
     # pkg-config, relocatable (no absolute path): the prefix is found from the .pc file's folder
     string(REGEX REPLACE "[^/]+" ".." up "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
+    set(cflags "-I\${includedir}")
+    if(ARG_FLOAT)
+      set(cflags "${cflags} -DPCS_FLOAT")
+    endif()
     file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/pkgconfig/${name}.pc"
          "prefix=\${pcfiledir}/${up}\nlibdir=\${prefix}/${CMAKE_INSTALL_LIBDIR}\n"
          "includedir=\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}/pcs\n\n"
          "Name: ${name}\nDescription: pcs controller (Precision Cooling Strategy NMPC), backend ${name}\n"
-         "Version: ${PROJECT_VERSION}\nCflags: -I\${includedir}\nLibs: -L\${libdir} -l${name}\n"
+         "Version: ${PROJECT_VERSION}\nCflags: ${cflags}\nLibs: -L\${libdir} -l${name}\n"
          "Libs.private: -lm\n")
     install(FILES "${CMAKE_CURRENT_BINARY_DIR}/pkgconfig/${name}.pc"
             DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig")

@@ -83,10 +83,47 @@ static double value(double lo, double hi, int bad_percent)
     }
 }
 
+/* A whole-number calibration value: nominal small counts, else an adversarial one. */
+static int32_t int_value(void)
+{
+    switch ((int)(rng_next() % 8ULL)) {
+    case 0: return INT32_MIN;
+    case 1: return INT32_MAX;
+    case 2: return -1;
+    case 3: return 0;
+    case 4: return (int32_t)(rng_next() & 0x7FFFFFFFULL) - (int32_t)(rng_next() & 0x7FFFFFFFULL);
+    default: return (int32_t)(rng_next() % 30ULL);
+    }
+}
+
+/* Values in pcs_calibration, arrays counted element by element (the field list of pcs_config.h). */
+#define PCS_COUNT_FIELD(ctype, name, len) +(len)
+enum { N_CALIB_VALUES = 0 PCS_CALIBRATION_FIELDS(PCS_COUNT_FIELD) };
+#undef PCS_COUNT_FIELD
+
+/* Set the which-th calibration value to anything (by its own type). */
+static void corrupt_calibration_value(pcs_calibration *c, int which)
+{
+    int idx = 0, j;
+#define PCS_CORRUPT_FIELD(ctype, name, len)                                 \
+    for (j = 0; j < (len); ++j, ++idx) {                                    \
+        if (idx == which) {                                                 \
+            ctype *slot = (ctype *)(void *)&c->name + j;                    \
+            if (sizeof(ctype) == sizeof(double)) {                          \
+                *(double *)(void *)slot = value(-10.0, 10.0, 60);           \
+            } else {                                                        \
+                *(int32_t *)(void *)slot = int_value();                     \
+            }                                                               \
+        }                                                                   \
+    }
+    /* a scalar field is its own one-element array (len 1: index 0 only) */
+    /* cppcheck-suppress objectIndex */
+    PCS_CALIBRATION_FIELDS(PCS_CORRUPT_FIELD)
+#undef PCS_CORRUPT_FIELD
+}
+
 static void random_calibration(pcs_calibration *c)
 {
-    double *d = (double *)c;
-    size_t n = sizeof(*c) / sizeof(double);
     pcs_default_calibration(c);
     if (chance(50)) {
         return; /* defaults */
@@ -99,17 +136,17 @@ static void random_calibration(pcs_calibration *c)
         c->W_bl_max_kgps = uniform(0.08, 0.3);
         c->dW_bl_max_kgps = uniform(0.001, 0.1);
         c->T_evap_min_C = uniform(-2.0, 3.0);
-        c->sqp_iter = (double)(1 + (int)(rng_next() % 6ULL));
+        c->sqp_iter = (int32_t)(1 + (int)(rng_next() % 6ULL));
         if (chance(50)) { /* the sensor plausibility monitor on, thresholds jittered */
-            c->plaus_on = 1.0;
+            c->plaus_on = 1;
             c->plaus_jump_T_cab_K = uniform(0.1, 3.0);
             c->plaus_tol_T_evap_K = uniform(0.1, 6.0);
             c->plaus_tol_W_bl_kgps = uniform(0.001, 0.05);
-            c->plaus_frozen_steps = (double)(1 + (int)(rng_next() % 6ULL));
-            c->plaus_heal_steps = (double)(1 + (int)(rng_next() % 4ULL));
+            c->plaus_frozen_steps = (int32_t)(1 + (int)(rng_next() % 6ULL));
+            c->plaus_heal_steps = (int32_t)(1 + (int)(rng_next() % 4ULL));
         }
         if (chance(50)) { /* the economic mode (pcs-eco's calibration) */
-            c->economic = 1.0;
+            c->economic = 1;
             c->alpha_W_kW2 = 10.0;
             c->rho_SET_W_K2 = chance(70) ? 1e5 : uniform(0.0, 1e6);
             c->rho_dT_W = c->rho_dW_W = uniform(0.0, 1000.0);
@@ -118,8 +155,7 @@ static void random_calibration(pcs_calibration *c)
     }
     /* adversarial: one or more fields anything */
     do {
-        size_t i = (size_t)(rng_next() % (unsigned long long)n);
-        d[i] = value(-10.0, 10.0, 60);
+        corrupt_calibration_value(c, (int)(rng_next() % (unsigned long long)N_CALIB_VALUES));
     } while (chance(30));
 }
 

@@ -53,7 +53,7 @@ int main(int argc, char **argv)
 #endif
     pcs_default_calibration(&calib);
     if (eco) {
-        calib.economic = 1.0;
+        calib.economic = 1;
         calib.alpha_W_kW2 = 10.0;
         calib.rho_SET_W_K2 = 1e5;
         calib.rho_dT_W = calib.rho_dW_W = 300.0;

@@ -46,7 +46,7 @@ int main(int argc, char **argv)
     }
     pcs_default_calibration(&calib);
     if (argc > 2) {
-        calib.sqp_iter = atof(argv[2]);
+        calib.sqp_iter = (int32_t)atoi(argv[2]);
     }
     /* optional calibration line: "#calib gamma1..gamma7" */
     while (fgets(line, sizeof line, fh) != NULL) {
@@ -56,19 +56,24 @@ int main(int argc, char **argv)
         struct timespec t0, t1;
         char *p = line;
         if (strncmp(line, "#calfull ", 9) == 0) { /* the whole calibration, in struct order */
-            double *d = (double *)&calib;
-            const size_t nd = sizeof calib / sizeof(double);
-            size_t j;
             char *q = line + 9;
-            for (j = 0; j < nd; ++j) {
-                if (sscanf(q, "%lf%n", &d[j], &used) != 1) {
-                    fprintf(stderr, "%s: #calfull has fewer than %zu values\n", argv[0], nd);
-                    return 2;
-                }
-                q += used;
-            }
+            int j;
+            double x;
+#define PCS_PARSE_FIELD(ctype, name, len)                                                        \
+    for (j = 0; j < (len); ++j) {                                                                \
+        if (sscanf(q, "%lf%n", &x, &used) != 1) {                                                \
+            fprintf(stderr, "%s: #calfull ends before calibration field %s\n", argv[0], #name);  \
+            return 2;                                                                            \
+        }                                                                                        \
+        ((ctype *)(void *)&calib.name)[j] = (ctype)x;                                            \
+        q += used;                                                                               \
+    }
+            /* a scalar field is its own one-element array (len 1: index 0 only) */
+            /* cppcheck-suppress objectIndex */
+            PCS_CALIBRATION_FIELDS(PCS_PARSE_FIELD)
+#undef PCS_PARSE_FIELD
             if (argc > 2) {
-                calib.sqp_iter = atof(argv[2]);
+                calib.sqp_iter = (int32_t)atoi(argv[2]);
             }
             need_init = 1;
             continue;

@@ -20,7 +20,8 @@ int main(void)
     pcs_measurement meas;
     pcs_preview preview;
     pcs_output out;
-    int k, i, rc, failures = 0;
+    int k, i, failures = 0;
+    int32_t rc;
 
     pcs_default_calibration(&calib);
     rc = pcs_init(&ws, &calib);
@@ -45,13 +46,13 @@ int main(void)
             fabs(out.dW_bl_kgps) > calib.dW_bl_max_kgps + 1e-12 || out.T_evap_targ_C < calib.T_targ_min_C ||
             out.T_evap_targ_C > calib.T_targ_max_C || meas.W_bl_kgps + out.dW_bl_kgps < calib.W_bl_min_kgps - 1e-9 ||
             meas.W_bl_kgps + out.dW_bl_kgps > calib.W_bl_max_kgps + 1e-9) {
-            printf("step %d: status %d (%s) dW_bl %g T_evap_targ %g\n", k, rc, pcs_status_message(rc),
+            printf("step %d: status %d (%s) dW_bl %g T_evap_targ %g\n", k, (int)rc, pcs_status_message(rc),
                    out.dW_bl_kgps, out.T_evap_targ_C);
             failures++;
         }
         if (k % 10 == 0 || k == 39) {
             printf("step %2d  status %d  iter %2d  DACP %7.1f W  target %6.1f W  T_evap %5.2f C  W_bl %.4f kg/s\n",
-                   k, rc, out.iterations, out.DACP_pred_W[0], preview.P_targ_W[0], meas.T_evap_C, meas.W_bl_kgps);
+                   k, (int)rc, (int)out.iterations, out.DACP_pred_W[0], preview.P_targ_W[0], meas.T_evap_C, meas.W_bl_kgps);
         }
         meas.T_evap_C = out.T_evap_pred_C[1];
         meas.W_bl_kgps = out.W_bl_pred_kgps[1];
