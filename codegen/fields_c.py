@@ -22,6 +22,7 @@ RECORDS = (
     ("pcs_measurement", F.MEASUREMENT, "m", "What the controller measures at each control step."),
     ("pcs_preview", F.PREVIEW, "pv", "Previews over the horizon, stages 0..N_p."),
     ("pcs_output", F.OUTPUT, "out", "Result of one control step."),
+    ("pcs_stats", F.STATS, "s", "Counters since pcs_init (pcs_get_stats)."),
 )
 
 _OPS_C = {">": ">", ">=": ">=", "<": "<", "<=": "<="}

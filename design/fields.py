@@ -13,7 +13,7 @@ Everything else is rendered from this table:
 * the Python :func:`check_calibration`, :func:`pack_params` and
   :func:`param_layout` below, and the bindings' cffi records and
   :class:`~pcs.bindings.controller.StepResult`;
-* the FMU and A2L descriptions, when they come.
+* the A2L description (:mod:`pcs.codegen.a2l`, ``c_generated/pcs.a2l``) and the FMU's.
 
 A new calibration field is two edits: its row here and the place that uses it
 (a term in :mod:`pcs.design.nlp`, or a line of hand-written C).
@@ -37,10 +37,11 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from pcs.design.presets import PAPER_GAMMA
+from pcs.design.status import STATUSES
 from pcs.errors import ProblemError
 
 __all__ = [
-    "Field", "Rule", "Ref", "RangeOf", "CALIBRATION", "MEASUREMENT", "STATE", "PREVIEW", "OUTPUT", "ROLES",
+    "Field", "Rule", "Ref", "RangeOf", "CALIBRATION", "MEASUREMENT", "STATE", "PREVIEW", "OUTPUT", "STATS", "ROLES",
     "FIELDS", "SIZES", "SQP_MAX_ITER", "CALIB_ABS_MAX", "GAMMA_MAX", "of_role", "field", "names", "length",
     "defaults", "ranges", "param_layout", "param_offsets", "n_param", "check_calibration", "pack_params",
     "neutral_value", "table_digest",
@@ -51,13 +52,14 @@ MEASUREMENT = "measurement"  #: what the controller measures each step (pcs_meas
 STATE = "state"              #: kept by the workspace between steps (no record; enters p)
 PREVIEW = "preview"          #: known over the horizon, stages 0..N_p (pcs_preview)
 OUTPUT = "output"            #: what a step returns (pcs_output)
-ROLES = (CALIBRATION, MEASUREMENT, STATE, PREVIEW, OUTPUT)
+STATS = "stats"              #: counters since pcs_init (pcs_stats, pcs_get_stats)
+ROLES = (CALIBRATION, MEASUREMENT, STATE, PREVIEW, OUTPUT, STATS)
 
 #: Symbolic lengths: C macro and its value for a horizon N.
 SIZES = {"NGAMMA": ("PCS_NGAMMA", lambda N: 7), "NP": ("PCS_NP", lambda N: N),
          "NPREV": ("PCS_NPREV", lambda N: N + 1), "NCABIN": ("PCS_NCABIN", lambda N: 4),
          "NMOIST": ("PCS_NMOIST", lambda N: 3), "NPOWA": ("PCS_NPOWA", lambda N: 6),
-         "NPOWD": ("PCS_NPOWD", lambda N: 4)}
+         "NPOWD": ("PCS_NPOWD", lambda N: 4), "NSTATUS": ("PCS_NSTATUS", lambda N: len(STATUSES))}
 
 #: Most SQP iterations a calibration may ask for (PCS_SQP_MAX_ITER).
 SQP_MAX_ITER = 20
@@ -116,9 +118,10 @@ class Field:
         Unit text (``"degC"``, ``"kg/s"``, ``"-"``, ...).
     doc : str
         One line for the C comment, the docs and the A2L/FMU descriptions.
-    ctype : {"double", "int32_t"}
+    ctype : {"double", "int32_t", "uint32_t"}
         ``int32_t`` for whole-number calibrations (``integer``) and the
-        output's codes and counters; the API has no ``int`` or ``long``.
+        output's codes and counters, ``uint32_t`` for the step counters of
+        ``pcs_stats``; the API has no ``int`` or ``long``.
     length : int or str
         1, or a key of :data:`SIZES`.
     default : float or tuple
@@ -172,6 +175,10 @@ def _prev(name, unit, lo, hi, doc, *rules, **kw):
 
 def _out(name, unit, doc, ctype="double", length=1):
     return Field(name, OUTPUT, unit, doc, ctype=ctype, length=length, param=False)
+
+
+def _stat(name, doc, ctype, length=1):
+    return Field(name, STATS, "-", doc, ctype=ctype, length=length, param=False)
 
 
 #: The table.  Order is the C struct order and, for ``param`` fields, the
@@ -320,6 +327,13 @@ FIELDS = (
     _out("DACP_pred_W", "W", "predicted DACP(0..N_p)", length="NPREV"),
     _out("T_cab_pred_C", "degC", "predicted cabin air T_cab(0..N_p) (economic mode; else held)", length="NPREV"),
     _out("P_elec_pred_W", "W", "predicted electric power (power model) at stages 0..N_p", length="NPREV"),
+    # -- counters since pcs_init (pcs_stats; uint32_t: 400 years of 3-s steps) ------------------------------
+    _stat("n_steps", "pcs_step calls since pcs_init", "uint32_t"),
+    _stat("n_fallback", "steps whose command is a fallback", "uint32_t"),
+    _stat("status_count", "steps per status (index: PCS_STATUS_*)", "uint32_t", length="NSTATUS"),
+    _stat("last_status", "status of the last step", "int32_t"),
+    _stat("last_iterations", "iterations of the last step", "int32_t"),
+    _stat("max_iterations", "most iterations in one step", "int32_t"),
 )
 
 _BY_NAME = {f.name: f for f in FIELDS}
@@ -333,8 +347,9 @@ def _self_check():
             raise ProblemError(f"design/fields.py: field {f.name!r}: unknown role {f.role!r}")
         if f.length != 1 and f.length not in SIZES:
             raise ProblemError(f"design/fields.py: field {f.name!r}: unknown length {f.length!r}")
-        if f.ctype not in ("double", "int32_t"):
-            raise ProblemError(f"design/fields.py: field {f.name!r}: ctype is double or int32_t, got {f.ctype!r}")
+        if f.ctype not in ("double", "int32_t", "uint32_t") or (f.ctype == "uint32_t" and f.role != STATS):
+            raise ProblemError(f"design/fields.py: field {f.name!r}: ctype is double or int32_t (uint32_t: the "
+                               f"counters of pcs_stats), got {f.ctype!r}")
         if f.role in (MEASUREMENT, PREVIEW, STATE) and f.ctype != "double":
             raise ProblemError(f"design/fields.py: field {f.name!r}: measurements, previews and states are double "
                                f"(the C range checks and the bindings treat them so); got {f.ctype!r}")

@@ -44,7 +44,8 @@ def test_install_tree(prefix):
     files = {p.relative_to(prefix).as_posix() for p in prefix.rglob("*") if p.is_file()}
     for f in ("include/pcs/pcs_mpc.h", "include/pcs/pcs_config.h", "lib/libpcs_sqp.so", "lib/libpcs_sqp.a",
               "lib/libpcs_sqp_float.a", "lib/cmake/pcs/pcsConfig.cmake", "lib/cmake/pcs/pcsConfigVersion.cmake",
-              "lib/cmake/pcs/pcsTargets.cmake", "lib/pkgconfig/pcs_sqp.pc", "share/pcs/examples/main_pcs.c"):
+              "lib/cmake/pcs/pcsTargets.cmake", "lib/pkgconfig/pcs_sqp.pc", "share/pcs/examples/main_pcs.c",
+              "share/pcs/pcs.a2l"):
         assert f in files, f
     assert not any("callback" in f or "fuzz" in f for f in files)  # desktop backend and tests stay out
     for f in ("lib/pkgconfig/pcs_sqp.pc", "lib/cmake/pcs/pcsConfig.cmake"):

@@ -30,7 +30,7 @@ extern "C" {
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
 #define PCS_WORKSPACE_BYTES 39552 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 9098590 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_HEADER_TAG 82861 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -216,9 +216,21 @@ typedef struct pcs_output {
     double T_cab_pred_C[PCS_NPREV]; /* predicted cabin air T_cab(0..N_p) (economic mode; else held) [degC] */
     double P_elec_pred_W[PCS_NPREV]; /* predicted electric power (power model) at stages 0..N_p [W] */
 } pcs_output;
+
+/*
+ * Counters since pcs_init (pcs_get_stats).
+ */
+typedef struct pcs_stats {
+    uint32_t n_steps; /* pcs_step calls since pcs_init */
+    uint32_t n_fallback; /* steps whose command is a fallback */
+    uint32_t status_count[PCS_NSTATUS]; /* steps per status (index: PCS_STATUS_*) */
+    int32_t last_status; /* status of the last step */
+    int32_t last_iterations; /* iterations of the last step */
+    int32_t max_iterations; /* most iterations in one step */
+} pcs_stats;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "61f190ad7357d02e4caad7b04090093325e9944bed25c43c0e8506293ba152ef" /* SHA-256 of the problem description */
+#define PCS_DIGEST "5a9e674f3443f05d16ed4649be9ebcb49f931e7552b5e765a74a41142089cfa4" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */
@@ -343,6 +355,14 @@ typedef struct pcs_output {
     X(double, DACP_pred_W, PCS_NPREV) \
     X(double, T_cab_pred_C, PCS_NPREV) \
     X(double, P_elec_pred_W, PCS_NPREV)
+/* pcs_stats, field by field: X(ctype, name, length), in struct order */
+#define PCS_STATS_FIELDS(X) \
+    X(uint32_t, n_steps, 1) \
+    X(uint32_t, n_fallback, 1) \
+    X(uint32_t, status_count, PCS_NSTATUS) \
+    X(int32_t, last_status, 1) \
+    X(int32_t, last_iterations, 1) \
+    X(int32_t, max_iterations, 1)
 
 #ifdef __cplusplus
 }

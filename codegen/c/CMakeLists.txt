@@ -18,6 +18,7 @@
 #                                             pcs::pcs_ipopt
 #   lib/pkgconfig/pcs_sqp.pc, ...             pkg-config (relocatable: paths from ${pcfiledir})
 #   share/pcs/examples/main_pcs.c             the example
+#   share/pcs/pcs.a2l                         the A2L of the calibration, output and counters
 # The test programs (fuzz, memcheck, no-allocation proof, replay) live in the
 # project's tests/c/ and build from the top-level CMakeLists.txt.
 # -DPCS_SANITIZE=ON builds everything with AddressSanitizer +
@@ -183,3 +184,4 @@ write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/pcsConfigVersion.c
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/pcsConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/pcsConfigVersion.cmake"
         DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/pcs")
 install(FILES examples/main_pcs.c DESTINATION "${CMAKE_INSTALL_DATADIR}/pcs/examples")
+install(FILES pcs.a2l DESTINATION "${CMAKE_INSTALL_DATADIR}/pcs")

@@ -7,7 +7,7 @@
  * the problem description: the sizes (PCS_NP, PCS_NPREV, ...), the status
  * and fallback codes, the records pcs_calibration, pcs_measurement,
  * pcs_preview and pcs_output (one field per row of design/fields.py, with
- * units), the input ranges and the problem digest.
+ * units), pcs_stats, the input ranges and the problem digest.
  *
  * Units: the unit is the suffix of a field's name (_C degC, _kgps kg/s,
  * _W watt, _J_kgK J/(kg K), _W_kW2 W per kW^2 of tracking error, _W_K W/K);
@@ -117,16 +117,6 @@ extern "C" {
 #define PCS_API_VERSION_MAJOR 2
 #define PCS_API_VERSION_MINOR 0
 #define PCS_API_VERSION_PATCH 0
-
-/* Counters since pcs_init (uint32_t: 400 years of 3-s steps). */
-typedef struct pcs_stats {
-    uint32_t n_steps;                   /* pcs_step calls since pcs_init */
-    uint32_t n_fallback;                /* steps whose command is a fallback */
-    uint32_t status_count[PCS_NSTATUS]; /* steps per status */
-    int32_t last_status;                /* status of the last step */
-    int32_t last_iterations;            /* iterations of the last step */
-    int32_t max_iterations;             /* most iterations in one step */
-} pcs_stats;
 
 /* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned
    for any member of the controller's internal state.  Declare it (static,
