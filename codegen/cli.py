@@ -67,3 +67,23 @@ def register(sub):
     p = sub.add_parser("codegen", help="regenerate c_generated/ from the problem description")
     p.add_argument("--check", action="store_true", help="only check that c_generated/ is up to date")
     p.set_defaults(func=cmd_codegen)
+
+    from pcs.codegen.fmu import FMU_BACKENDS
+
+    p = sub.add_parser("export-fmu", help="the controller as an FMI 2.0 co-simulation FMU (linux64), from the "
+                                          "binary `pcs build` made")
+    p.add_argument("out", metavar="OUT.fmu", help="the FMU file to write (refused if it exists, unless --force)")
+    p.add_argument("--backend", default="sqp", choices=tuple(FMU_BACKENDS),
+                   help=f"optimiser inside the FMU: {', '.join(FMU_BACKENDS)} (default sqp)")
+    p.add_argument("--force", action="store_true", help="replace OUT.fmu if it exists")
+    p.set_defaults(func=cmd_export_fmu)
+
+
+def cmd_export_fmu(args):
+    """``pcs export-fmu OUT.fmu``: zip modelDescription.xml with the built binary."""
+    from pcs.codegen.fmu import export_fmu, variables
+
+    out = export_fmu(args.out, args.backend, force=args.force)
+    n = len(variables(default_problem()))
+    print(f"wrote {shown(out)} (FMI 2.0 co-simulation, backend {args.backend}, {n} variables, linux64)")
+    return 0

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from pcs.codegen import a2l, fields_c
+from pcs.codegen import a2l, fields_c, fmu
 from pcs.codegen import writers as w
 from pcs.design import fields as F
 from pcs.design.nlp import INF, VARIANT_FUNCS, build_nlp, nlp_bounds
@@ -59,6 +59,7 @@ RUNTIME_SOURCES = (
     "src/pcs_internal.h", "src/pcs_real.h", "src/pcs_qp.h", "src/pcs_sqp.h", "src/pcs_ipopt_compat.h",
     "src/pcs_common.c", "src/pcs_sqp.c", "src/pcs_qp.c", "src/pcs_ipopt.c",
     "examples/main_pcs.c",
+    "fmu/pcs_fmi2.h", "fmu/pcs_fmu.c",
     "CMakeLists.txt",
 )
 
@@ -311,6 +312,9 @@ def render(problem, outdir):
     (src / "pcs_problem_data.c").write_text(_problem_data(problem, nlp))
     (src / "pcs_fields.c").write_text(fields_c.fields_source(problem))
     (outdir / "pcs.a2l").write_text(a2l.a2l_text(problem, api_version()))
+    (outdir / "fmu").mkdir(exist_ok=True)
+    (outdir / "fmu" / "pcs_fmu_vars.h").write_text(
+        fmu.vars_header(problem, _generated("fmu/pcs_fmu_vars.h", "design/fields.py (pcs.codegen.fmu)")))
     banner = _generated("{}", f"design/nlp.py by CasADi {ca.__version__}'s code generator")
     for name in ("pcs_nlp_funcs.c", "pcs_nlp_funcs.h"):  # CasADi's own banner follows
         path = src / name

@@ -100,6 +100,9 @@ class HilConfig:
     eco_calib : dict
         ``pcs-eco``: calibration overrides on top of :func:`pcs.hil.eco.eco_calibration`
         (e.g. switching a lever off for the "where the saving comes from" breakdown).
+    fmu : path or None
+        Run the PCS controllers as this exported FMU (``pcs export-fmu``) through FMPy
+        (:class:`pcs.bindings.fmu.FmuController`) instead of the ``backend`` library.
     """
 
     backend: str = "sqp"
@@ -117,6 +120,7 @@ class HilConfig:
     target_scale: float = 1.0
     comfort_offset_K: float = 0.0
     eco_calib: dict = field(default_factory=dict)
+    fmu: str = None
 
     def calibration(self, warm=False, eco=False):
         """The controller's calibration: the problem's, γ of ``gamma_preset``, the overrides.
@@ -143,6 +147,10 @@ def make_controller(config, warm=False, eco=False):
     """The PCS controller of ``config`` (:meth:`HilConfig.calibration`)."""
     from pcs.bindings.controller import Controller
 
+    if config.fmu is not None:
+        from pcs.bindings.fmu import FmuController
+
+        return FmuController(config.fmu, config.problem, config.calibration(warm, eco))
     return Controller(config.backend, config.problem, config.calibration(warm, eco))
 
 

@@ -19,6 +19,9 @@
 #   lib/pkgconfig/pcs_sqp.pc, ...             pkg-config (relocatable: paths from ${pcfiledir})
 #   share/pcs/examples/main_pcs.c             the example
 #   share/pcs/pcs.a2l                         the A2L of the calibration, output and counters
+#
+# FMU binaries (PCS_BUILD_FMU, ON): fmu/sqp/pcs_fmu.so and fmu/sqp-float/pcs_fmu.so in the build
+# tree, zipped with modelDescription.xml by `pcs export-fmu OUT.fmu --backend sqp|sqp-float`.
 # The test programs (fuzz, memcheck, no-allocation proof, replay) live in the
 # project's tests/c/ and build from the top-level CMakeLists.txt.
 # -DPCS_SANITIZE=ON builds everything with AddressSanitizer +
@@ -36,6 +39,7 @@ option(PCS_BUILD_IPOPT "Build the Ipopt backend (needs coinor-libipopt-dev)" ON)
 option(PCS_FLOAT "Also build the single-precision SQP backend (libpcs_sqp_float)" ON)
 option(PCS_SANITIZE "Build with -fsanitize=address,undefined (fuzz / CI sanitizer run)" OFF)
 option(PCS_TEST_HOOKS "Compile the test-only fault-injection hook (pcs_inject_solver_failure)" OFF)
+option(PCS_BUILD_FMU "Build the FMI 2.0 co-simulation binaries of the SQP backends (pcs export-fmu)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -143,6 +147,38 @@ endfunction()
 pcs_add_backend(pcs_sqp SOURCES src/pcs_sqp.c src/pcs_qp.c STATIC INSTALL)
 if(PCS_FLOAT)
   pcs_add_backend(pcs_sqp_float SOURCES src/pcs_sqp.c src/pcs_qp.c FLOAT STATIC INSTALL)
+endif()
+
+# pcs_add_fmu(BACKEND_LIB SUBDIR [FLOAT]) - the FMU binary of a backend: fmu/pcs_fmu.c over the backend's
+# objects, a module named pcs_fmu.so (the FMU's modelIdentifier) in fmu/SUBDIR/ of the build tree,
+# exporting the fmi2* functions only (a linker version script), so that it coexists with the pcs
+# libraries in one process.
+function(pcs_add_fmu lib subdir)
+  cmake_parse_arguments(ARG "FLOAT" "" "" ${ARGN})
+  set(dir "${PCS_CONTROLLER_DIR}")
+  set(t ${lib}_fmu)
+  string(REPLACE "pcs_" "pcs_fmu_" t "${lib}")
+  string(REPLACE "pcs_fmu_sqp" "pcs_fmu" t "${t}")
+  add_library(${t} MODULE "${dir}/fmu/pcs_fmu.c" $<TARGET_OBJECTS:${lib}_objects>)
+  target_include_directories(${t} PRIVATE "${dir}/include" "${dir}/fmu")
+  target_compile_options(${t} PRIVATE ${PCS_WARNINGS})
+  if(ARG_FLOAT)
+    target_compile_definitions(${t} PRIVATE PCS_FLOAT)
+  endif()
+  file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/fmu/pcs_fmu.map" "{\n  global: fmi2*;\n  local: *;\n};\n")
+  if(CMAKE_C_COMPILER_ID STREQUAL "GNU" OR CMAKE_C_COMPILER_ID MATCHES "Clang")
+    target_link_options(${t} PRIVATE "-Wl,--version-script=${CMAKE_CURRENT_BINARY_DIR}/fmu/pcs_fmu.map")
+  endif()
+  target_link_libraries(${t} PRIVATE m)
+  set_target_properties(${t} PROPERTIES PREFIX "" OUTPUT_NAME pcs_fmu
+                        LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/fmu/${subdir}")
+endfunction()
+
+if(PCS_BUILD_FMU)
+  pcs_add_fmu(pcs_sqp sqp)
+  if(PCS_FLOAT)
+    pcs_add_fmu(pcs_sqp_float sqp-float FLOAT)
+  endif()
 endif()
 
 if(PCS_BUILD_IPOPT)
