@@ -7,7 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 # 1. Debian packages (only the missing ones; apt-get needs root or sudo).
-pkgs=(coinor-libipopt-dev cmake pkg-config gcc make valgrind binutils cppcheck python3-venv)
+pkgs=(coinor-libipopt-dev cmake pkg-config gcc make valgrind binutils cppcheck python3-venv
+      gcc-arm-none-eabi libnewlib-arm-none-eabi)  # the last two: the Cortex-M4F cross-build (.ci/cross)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")

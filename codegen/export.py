@@ -60,6 +60,7 @@ RUNTIME_SOURCES = (
     "src/pcs_common.c", "src/pcs_sqp.c", "src/pcs_qp.c", "src/pcs_ipopt.c",
     "examples/main_pcs.c",
     "fmu/pcs_fmi2.h", "fmu/pcs_fmu.c",
+    "cmake/arm-cortex-m4f.cmake",
     "CMakeLists.txt",
 )
 
@@ -281,7 +282,7 @@ def _copy_runtime(outdir):
             raise BuildError(f"codegen/c/{rel}: missing (listed in pcs.codegen.export.RUNTIME_SOURCES)")
         dst = outdir / rel
         dst.parent.mkdir(parents=True, exist_ok=True)
-        comment = "#" if rel.endswith("CMakeLists.txt") else "/*"
+        comment = "#" if rel.endswith(("CMakeLists.txt", ".cmake")) else "/*"
         dst.write_text(_banner(rel, comment) + src.read_text())
 
 

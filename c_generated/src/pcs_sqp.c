@@ -21,6 +21,7 @@
  * and rate bounds stay hard.
  */
 #include <math.h>
+#include <stdbool.h>
 #include <string.h>
 
 #include "pcs_internal.h"
@@ -78,7 +79,7 @@ static int eval_sqp(pcs_ws *ws, const pcs_real *v)
    penalty soft_penalty_W and the quadratic soft_l2_W of the slack).  f and g at v. */
 static pcs_real merit(const pcs_ws *ws, pcs_real f, const pcs_real *g)
 {
-    pcs_real worst = 0;
+    pcs_real worst = (pcs_real)0;
     int i;
     for (i = 0; i < PCS_NG; ++i) {
         pcs_real lo = (ws->lbg[i] - g[i]) / (pcs_real)pcs_g_scale[i];
@@ -112,7 +113,7 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
     const pcs_real *D = ws->sqp.D;
     const int n = PCS_QP_N, s_ix = PCS_NV;
     int i, j, row = 0;
-    pcs_real hmax = 0;
+    pcs_real hmax = (pcs_real)0;
     for (j = 0; j < PCS_NV; ++j) {
         const pcs_real *hj = ws->sqp.H + j * PCS_NV;
         pcs_real *qj = qp->H + j * n;
@@ -132,7 +133,7 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
     {
         const double rho = ws->calib.rho_dW_W < ws->calib.rho_dT_W ? ws->calib.rho_dW_W : ws->calib.rho_dT_W;
         const pcs_real need = PCS_SQP_LEVENBERG * hmax + PCS_SQP_LEVENBERG - (pcs_real)(2.0 * rho);
-        if (need > 0) {
+        if (need > (pcs_real)0) {
             for (j = 0; j < PCS_NV; ++j) {
                 qp->H[j * n + j] += need;
             }
@@ -204,6 +205,8 @@ static void shift_warm_set(pcs_ws *ws)
                 q = p;
             } else if (var >= PCS_NU) {
                 q = off + var - PCS_NU;
+            } else {
+                /* stage 0's bound: it leaves the horizon (q stays -1) */
             }
         } else if (p >= 2 * n && p < 2 * n + PCS_QP_M1) {
             const int g = ws->sqp.row_g[p - 2 * n];
@@ -211,9 +214,12 @@ static void shift_warm_set(pcs_ws *ws)
                 const int r = ws->sqp.row_of[2 * (g - 1) + ws->sqp.row_side[p - 2 * n]];
                 q = r >= 0 ? 2 * n + r : -1;
             }
+        } else {
+            /* not a row of this QP (q stays -1) */
         }
         if (q >= 0) {
-            qp->warm[m++] = q;
+            qp->warm[m] = q;
+            m++;
         }
     }
     qp->n_warm = m;
@@ -222,13 +228,15 @@ static void shift_warm_set(pcs_ws *ws)
 int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
 {
     const int K = (int)ws->calib.sqp_iter;
-    int it, j, converged = 0;
-    pcs_real f = 0, step;
+    int it, j;
+    bool converged = false;
+    pcs_real f = (pcs_real)0;
+    pcs_real step;
     for (j = 0; j < PCS_NV; ++j) {
         ws->sqp.D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max_kgps : ws->calib.T_targ_max_C - ws->calib.T_targ_min_C);
     }
     *iterations = 0;
-    if (ws->have_plan) {
+    if (ws->have_plan != 0) {
         shift_warm_set(ws);
     } else {
         ws->sqp.qp.n_warm = 0; /* cold start: no previous active set */
@@ -262,7 +270,7 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
             ws->sqp.qp.warm[j] = ws->sqp.qp.active[j];
         }
         ws->sqp.qp.n_warm = ws->sqp.qp.n_active;
-        step = 0;
+        step = (pcs_real)0;
         for (j = 0; j < PCS_NV; ++j) {
             pcs_real a = ws->sqp.qp.x[j] < 0 ? -ws->sqp.qp.x[j] : ws->sqp.qp.x[j];
             step = a > step ? a : step;
@@ -272,23 +280,26 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
                mode's cost is not (the compressor's bilinear term enters the QP by its
                gradient only): the step is halved, at most PCS_SQP_LS_MAX times, until the
                merit decreases; the last trial is taken if none does. */
-            pcs_real alpha = 1, vt[PCS_NV];
-            const int search = ws->calib.economic != 0;
-            const pcs_real phi0 = search ? merit(ws, ws->sqp.f, ws->sqp.g) : 0;
+            pcs_real alpha = (pcs_real)1;
+            pcs_real vt[PCS_NV];
+            const bool search = ws->calib.economic != 0;
+            const pcs_real phi0 = search ? merit(ws, ws->sqp.f, ws->sqp.g) : (pcs_real)0;
             int ls;
-            for (ls = 0;; ++ls) {
-                pcs_real ft = 0, gt[PCS_NG];
+            bool done = false;
+            for (ls = 0; (ls <= PCS_SQP_LS_MAX) && !done; ++ls) { /* done at ls == PCS_SQP_LS_MAX at the latest */
+                pcs_real ft = (pcs_real)0;
+                pcs_real gt[PCS_NG];
                 for (j = 0; j < PCS_NV; ++j) {
                     pcs_real x = v[j] + alpha * ws->sqp.D[j] * ws->sqp.qp.x[j];
                     vt[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
                 }
-                if (!search || ls >= PCS_SQP_LS_MAX) {
-                    break;
+                if (!search || (ls >= PCS_SQP_LS_MAX)) {
+                    done = true; /* full step (paper's mode), or the last trial */
+                } else if ((eval_fg(ws, vt, &ft, gt) == 0) && isfinite(ft) && (merit(ws, ft, gt) <= phi0)) {
+                    done = true; /* the merit decreased */
+                } else {
+                    alpha *= (pcs_real)0.5;
                 }
-                if (eval_fg(ws, vt, &ft, gt) == 0 && isfinite(ft) && merit(ws, ft, gt) <= phi0) {
-                    break;
-                }
-                alpha *= (pcs_real)0.5;
             }
             for (j = 0; j < PCS_NV; ++j) {
                 v[j] = vt[j];

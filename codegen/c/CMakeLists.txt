@@ -1,5 +1,8 @@
 # c_generated/CMakeLists.txt - builds the controller on its own, no Python needed:
 #   cmake -S c_generated -B build/ecu && cmake --build build/ecu && ctest --test-dir build/ecu
+# Cortex-M4F (bare metal; .ci/cross):
+#   cmake -S c_generated -B build/m4f -DCMAKE_TOOLCHAIN_FILE=cmake/arm-cortex-m4f.cmake -DPCS_BUILD_IPOPT=OFF \
+#         -DPCS_BUILD_FMU=OFF -DPCS_BUILD_SHARED=OFF && cmake --build build/m4f --target pcs_sqp_float_static
 # Relative paths only.  Layout: include/ (the public API: pcs_mpc.h, pcs_config.h),
 # src/ (the step shell, the backends, private headers, generated code), examples/.
 #
@@ -40,6 +43,7 @@ option(PCS_FLOAT "Also build the single-precision SQP backend (libpcs_sqp_float)
 option(PCS_SANITIZE "Build with -fsanitize=address,undefined (fuzz / CI sanitizer run)" OFF)
 option(PCS_TEST_HOOKS "Compile the test-only fault-injection hook (pcs_inject_solver_failure)" OFF)
 option(PCS_BUILD_FMU "Build the FMI 2.0 co-simulation binaries of the SQP backends (pcs export-fmu)" ON)
+option(PCS_BUILD_SHARED "Build the shared libraries and the examples (OFF for a bare-metal cross-build)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -98,7 +102,10 @@ function(pcs_add_backend name)
   if(PCS_TEST_HOOKS)
     target_compile_definitions(${name}_objects PRIVATE PCS_TEST_HOOKS)
   endif()
-  set(kinds SHARED)
+  set(kinds "")
+  if(PCS_BUILD_SHARED)
+    list(APPEND kinds SHARED)
+  endif()
   if(ARG_STATIC)
     list(APPEND kinds STATIC)
   endif()
@@ -136,7 +143,7 @@ function(pcs_add_backend name)
     install(FILES "${CMAKE_CURRENT_BINARY_DIR}/pkgconfig/${name}.pc"
             DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
   endif()
-  if(NOT ARG_NO_EXAMPLE)
+  if(NOT ARG_NO_EXAMPLE AND PCS_BUILD_SHARED)
     add_executable(${name}_main "${dir}/examples/main_pcs.c")
     target_compile_options(${name}_main PRIVATE ${PCS_WARNINGS})
     target_link_libraries(${name}_main PRIVATE ${name} m)

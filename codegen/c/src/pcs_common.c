@@ -17,6 +17,7 @@
  * at 3 degC, clipped) -> HOLD (only without a usable workspace).
  */
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <string.h>
 
@@ -52,7 +53,7 @@ static int ws_state(const pcs_workspace *ws)
     if (ws == NULL || w->magic != PCS_MAGIC || w->self != (const void *)ws) {
         return PCS_STATUS_NOT_INITIALISED;
     }
-    return w->config_tag == PCS_CONFIG_TAG ? 0 : PCS_STATUS_BAD_CONFIG;
+    return (w->config_tag == PCS_CONFIG_TAG) ? 0 : (int)PCS_STATUS_BAD_CONFIG;
 }
 
 int pcs_is_initialised(const pcs_ws *w)
@@ -178,7 +179,7 @@ static void reset_plan(pcs_ws *w)
     w->have_plan = 0;
     w->fallback_run = 0;
     w->T_targ_prev_C = 0.5 * (w->calib.T_targ_min_C + w->calib.T_targ_max_C);
-    memset(w->plan, 0, sizeof(w->plan));
+    (void)memset(w->plan, 0, sizeof(w->plan));
     monitor_restart(&w->mon);
     w->qp_iter = 0;
     pcs_backend_forget(w); /* cold start: forget the backend's warm-start memory too */
@@ -208,7 +209,7 @@ int32_t pcs_init_checked(pcs_workspace *ws, const pcs_calibration *calib, uint32
     if (ws_state(ws) == 0) {
         pcs_backend_free(w); /* only an initialisation of this library is trusted (any contents are accepted) */
     }
-    memset(ws, 0, sizeof(*ws));
+    (void)memset(ws, 0, sizeof(*ws));
     if (pcs_nlp_funcs_casadi_real_size() != (int)sizeof(pcs_real) ||
         pcs_nlp_funcs_casadi_int_size() != (int)sizeof(int)) {
         /* pcs_nlp_funcs.c was compiled with another precision than this file
@@ -262,7 +263,7 @@ void pcs_get_stats(const pcs_workspace *ws, pcs_stats *stats)
         return;
     }
     if (ws_state(ws) != 0) {
-        memset(stats, 0, sizeof(*stats));
+        (void)memset(stats, 0, sizeof(*stats));
         return;
     }
     *stats = PCS_WS_CONST(ws)->stats;
@@ -303,10 +304,8 @@ static double safe_dw(const pcs_calibration *c, double w_meas, int trusted, doub
 {
     double lo = -c->dW_bl_max_kgps;
     double hi = c->dW_bl_max_kgps;
-    if (!isfinite(dw)) {
-        dw = 0.0;
-    }
-    if (!trusted) {
+    const double move = isfinite(dw) ? dw : 0.0;
+    if (trusted == 0) {
         return 0.0;
     }
     if (c->W_bl_min_kgps - w_meas > lo) {
@@ -318,7 +317,7 @@ static double safe_dw(const pcs_calibration *c, double w_meas, int trusted, doub
     if (lo > hi) { /* measured flow outside its bounds by more than one move */
         return w_meas < c->W_bl_min_kgps ? c->dW_bl_max_kgps : -c->dW_bl_max_kgps;
     }
-    return clampd(dw, lo, hi);
+    return clampd(move, lo, hi);
 }
 
 /* Writes *out; returns 1 when the predictions of stages 0 and 1 were written (the monitor's next reference). */
@@ -329,7 +328,7 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
     const int trusted = w_trusted(m);
     int i;
     int predicted = 0;
-    pcs_real paper_cost = 0;
+    pcs_real paper_cost = (pcs_real)0;
     for (i = 0; i < PCS_NP; ++i) {
         out->dW_plan_kgps[i] =
             clampd(isfinite(v[2 * i]) ? v[2 * i] : 0.0, -c->dW_bl_max_kgps, c->dW_bl_max_kgps);
@@ -344,12 +343,12 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
     out->iterations = iterations;
     out->qp_iterations = w->qp_iter;
     out->cost_W = isfinite(cost) ? cost : 0.0;
-    memset(out->T_evap_pred_C, 0, sizeof(out->T_evap_pred_C));
-    memset(out->W_bl_pred_kgps, 0, sizeof(out->W_bl_pred_kgps));
-    memset(out->DACP_pred_W, 0, sizeof(out->DACP_pred_W));
-    memset(out->T_cab_pred_C, 0, sizeof(out->T_cab_pred_C));
-    memset(out->P_elec_pred_W, 0, sizeof(out->P_elec_pred_W));
-    if (valid_inputs) {
+    (void)memset(out->T_evap_pred_C, 0, sizeof(out->T_evap_pred_C));
+    (void)memset(out->W_bl_pred_kgps, 0, sizeof(out->W_bl_pred_kgps));
+    (void)memset(out->DACP_pred_W, 0, sizeof(out->DACP_pred_W));
+    (void)memset(out->T_cab_pred_C, 0, sizeof(out->T_cab_pred_C));
+    (void)memset(out->P_elec_pred_W, 0, sizeof(out->P_elec_pred_W));
+    if (valid_inputs != 0) {
         pcs_real tmp_v[PCS_NV], te[PCS_NPREV], wb[PCS_NPREV], pd[PCS_NPREV], tc[PCS_NPREV], pe[PCS_NPREV];
         for (i = 0; i < PCS_NP; ++i) {
             tmp_v[2 * i] = (pcs_real)out->dW_plan_kgps[i];
@@ -363,7 +362,9 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
                     out->DACP_pred_W[i] = pd[i];
                     out->T_cab_pred_C[i] = tc[i];
                     out->P_elec_pred_W[i] = pe[i];
-                    predicted += i <= 1;
+                    if (i <= 1) {
+                        predicted++;
+                    }
                 }
             }
         }
@@ -387,7 +388,7 @@ static void hold_output(const pcs_workspace *ws, const pcs_measurement *m, int s
         ws_state(ws) == 0 ? &PCS_WS_CONST(ws)->calib : &pcs_calibration_default;
     const int trusted = w_trusted(m);
     int i;
-    memset(out, 0, sizeof(*out));
+    (void)memset(out, 0, sizeof(*out));
     out->dW_bl_kgps = safe_dw(c, trusted ? m->W_bl_kgps : 0.0, trusted, 0.0);
     out->T_evap_targ_C = c->T_targ_max_C;
     for (i = 0; i < PCS_NP; ++i) {
@@ -422,7 +423,7 @@ static void hold_output(const pcs_workspace *ws, const pcs_measurement *m, int s
  */
 static void monitor_restart(pcs_monitor *mon)
 {
-    memset(mon, 0, sizeof(*mon));
+    (void)memset(mon, 0, sizeof(*mon));
 }
 
 /* Checks the readings of m, writes the values to use into *mu; returns the PCS_SENSOR_* bits now set. */
@@ -456,10 +457,10 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
         const double off = fabs(x[ch] - mon->pred[ch]);
         /* W_bl's reference is the command (always there); T_evap's and T_cab's a model prediction, when
            the last step made one (T_cab: in the economic mode only) */
-        const int pred_ok = ch == 2 || mon->pred_ok;
-        const int model_on = pred_ok && (ch != 1 || c->economic != 0);
-        const int is_jump = moved > jump[ch];
-        const int is_off = model_on && off > tol[ch];
+        const bool pred_ok = (ch == 2) || (mon->pred_ok != 0);
+        const bool model_on = pred_ok && ((ch != 1) || (c->economic != 0));
+        const bool is_jump = moved > jump[ch];
+        const bool is_off = model_on && (off > tol[ch]);
         u[ch] = x[ch];
         {
             int f = 0; /* the causes present now */
@@ -483,7 +484,7 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
             } else {
                 /* flagged: new causes add up; a step counts towards healing only without any cause (and,
                    for a frozen reading, with the reading moving) */
-                const int ok = f == 0 && (!(mon->flags[ch] & bit[ch][2]) || moved > frz[ch]);
+                const bool ok = (f == 0) && (((mon->flags[ch] & bit[ch][2]) == 0) || (moved > frz[ch]));
                 mon->flags[ch] |= f;
                 mon->n_flagged[ch]++;
                 mon->n_heal[ch] = ok ? mon->n_heal[ch] + 1 : 0;
@@ -555,7 +556,7 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
 {
     pcs_ws *w;
     pcs_real v[PCS_NV];
-    pcs_real cost = 0;
+    pcs_real cost = (pcs_real)0;
     int iterations = 0;
     int status;
     int fallback = PCS_FALLBACK_NONE;
@@ -607,19 +608,19 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
         {
             status = pcs_backend_solve(w, v, &iterations, &cost);
         }
-        if (status <= PCS_STATUS_ACCEPTABLE && !plan_ok(w, v, cost)) {
+        if ((status <= (int)PCS_STATUS_ACCEPTABLE) && (plan_ok(w, v, cost) == 0)) {
             status = PCS_STATUS_SOLVER_FAILED;
         }
         if (status < 0 || status >= PCS_NSTATUS) {
             status = PCS_STATUS_SOLVER_FAILED; /* a backend code outside the enum */
         }
     }
-    if (status > PCS_STATUS_ACCEPTABLE) {
+    if (status > (int)PCS_STATUS_ACCEPTABLE) {
         w->stats.n_fallback++;
         if (w->fallback_run < PCS_NP) {
             w->fallback_run++;
         }
-        if (w->have_plan && w->fallback_run < PCS_NP && status != PCS_STATUS_IMPLAUSIBLE_MEASUREMENT) {
+        if ((w->have_plan != 0) && (w->fallback_run < PCS_NP) && (status != (int)PCS_STATUS_IMPLAUSIBLE_MEASUREMENT)) {
             fallback = PCS_FALLBACK_PLAN;
             shifted_plan(w, v);
         } else {
@@ -639,10 +640,11 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
     }
     predicted = write_output(w, &mu, valid, v, status, fallback, iterations, cost, out);
     out->sensor_fault = implausible;
-    if ((implausible & (PCS_SENSOR_W_BL_JUMP | PCS_SENSOR_W_BL_MODEL | PCS_SENSOR_W_BL_FROZEN)) != 0) {
+    if ((implausible & ((int)PCS_SENSOR_W_BL_JUMP | (int)PCS_SENSOR_W_BL_MODEL | (int)PCS_SENSOR_W_BL_FROZEN)) != 0) {
         out->W_bl_pred_kgps[0] = mu.W_bl_kgps; /* exactly the substitute the command was clipped against */
     }
-    monitor_remember(w, status != PCS_STATUS_BAD_MEASUREMENT, valid && predicted, out);
+    monitor_remember(w, (status != (int)PCS_STATUS_BAD_MEASUREMENT) ? 1 : 0, ((valid != 0) && (predicted != 0)) ? 1 : 0,
+                     out);
     return status;
 }
 

@@ -20,7 +20,6 @@
 #include "pcs_qp.h"
 
 #define N PCS_QP_N
-#define M1 PCS_QP_M1
 #define MTOT (2 * PCS_QP_N + PCS_QP_M1)
 
 #ifdef PCS_FLOAT
@@ -47,11 +46,11 @@ static pcs_real hypot_r(pcs_real a, pcs_real b)
     pcs_real fa = QP_FABS(a), fb = QP_FABS(b), t;
     if (fa > fb) {
         t = fb / fa;
-        return fa * QP_SQRT(1 + t * t);
+        return fa * QP_SQRT((pcs_real)1 + t * t);
     }
-    if (fb > 0) {
+    if (fb > (pcs_real)0) {
         t = fa / fb;
-        return fb * QP_SQRT(1 + t * t);
+        return fb * QP_SQRT((pcs_real)1 + t * t);
     }
     return 0;
 }
@@ -81,7 +80,8 @@ static pcs_real slack(const pcs_qp_workspace *qp, int i, const pcs_real *x)
         const int r = i - 2 * N;
         const pcs_real *c = qp->C + r * N;
         const int len = qp->row_len[r];
-        pcs_real s0 = 0, s1 = 0;
+        pcs_real s0 = (pcs_real)0;
+        pcs_real s1 = (pcs_real)0;
         int k;
         for (k = 0; k + 1 < len; k += 2) {
             s0 += c[k] * x[k];
@@ -112,7 +112,8 @@ static void jt_normal(const pcs_qp_workspace *qp, int i, pcs_real *out)
         const int len = qp->row_len[r];
         for (j = 0; j < N; ++j) {
             const pcs_real *col = qp->J + j * N;
-            pcs_real s0 = col[N - 1] * c[N - 1], s1 = 0;
+            pcs_real s0 = col[N - 1] * c[N - 1];
+            pcs_real s1 = (pcs_real)0;
             for (k = 0; k + 1 < len; k += 2) {
                 s0 += col[k] * c[k];
                 s1 += col[k + 1] * c[k + 1];
@@ -202,7 +203,7 @@ static void start_cold(pcs_qp_workspace *qp)
         }
     }
     for (j = 0; j < N; ++j) { /* d = J' g (J upper triangular) */
-        pcs_real s = 0;
+        pcs_real s = (pcs_real)0;
         for (k = 0; k <= j; ++k) {
             s += AT(J, k, j) * qp->g[k];
         }
@@ -232,7 +233,7 @@ static void add_constraint(pcs_qp_workspace *qp, int p)
     for (j = N - 1; j > q; --j) {
         pcs_real h = hypot_r(d[j - 1], d[j]);
         pcs_real c, s;
-        if (h == 0) {
+        if (h == (pcs_real)0) {
             continue;
         }
         c = d[j - 1] / h;
@@ -270,7 +271,7 @@ static void drop_constraint(pcs_qp_workspace *qp, int l)
     for (j = l; j < q - 1; ++j) {
         pcs_real h = hypot_r(AT(R, j, j), AT(R, j + 1, j));
         pcs_real c, s;
-        if (h == 0) {
+        if (h == (pcs_real)0) {
             continue;
         }
         c = AT(R, j, j) / h;
@@ -325,7 +326,7 @@ static void directions(pcs_qp_workspace *qp)
 static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
 {
     pcs_real *x = qp->x, *z = qp->z, *r = qp->r, *u = qp->u;
-    pcs_real umax = 0;
+    pcs_real umax = (pcs_real)0;
     int w, j, k;
     for (w = 0; w < qp->n_warm && qp->n_active < N; ++w) {
         const int p = qp->warm[w];
@@ -361,7 +362,7 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
         umax = a > umax ? a : umax;
     }
     for (j = 0; j < qp->n_active; ++j) {
-        if (u[j] < -QP_FEAS_TOL * (1 + umax)) {
+        if (u[j] < (-QP_FEAS_TOL * ((pcs_real)1 + umax))) {
             return -1;
         }
         if (u[j] < 0) {
@@ -398,7 +399,8 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
         /* Step 1: the most violated constraint (rows are scaled to one unit). */
         int p = -1;
         pcs_real worst = -QP_FEAS_TOL;
-        pcs_real sp, u_plus = 0;
+        pcs_real sp;
+        pcs_real u_plus = (pcs_real)0;
         for (i = 0; i < N; ++i) { /* bounds: absent ones are +-PCS_QP_INF, never violated */
             const pcs_real sl = x[i] - qp->lb[i], su = qp->ub[i] - x[i];
             if (sl < worst && !qp->is_active[i]) {
@@ -429,7 +431,10 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
         /* Step 2: move until p is satisfied (full step) or blocked. */
         for (;;) {
             int q = qp->n_active, l = -1;
-            pcs_real t1 = 0, t2 = 0, t, zn;
+            pcs_real t1 = (pcs_real)0;
+            pcs_real t2 = (pcs_real)0;
+            pcs_real t;
+            pcs_real zn;
             int have_t1 = 0, have_t2 = 0;
             if (++iter > max_iter) {
                 qp->iterations = iter - 1;
@@ -469,7 +474,7 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
                 continue;
             }
             t = (have_t1 && t1 < t2) ? t1 : t2;
-            if (!isfinite(t) || t < 0 || (t != t2 && l < 0)) {
+            if (!isfinite(t) || (t < (pcs_real)0) || ((t != t2) && (l < (pcs_real)0))) {
                 /* numerical breakdown (NaN/Inf data, lost positivity): no step is
                    taken and the caller falls back; never index with l < 0 */
                 qp->iterations = iter;
