@@ -88,6 +88,12 @@ class FmuController:
             except Exception as exc:  # FMPy raises on fmi2Error: pcs_init rejected the calibration
                 raise ProblemError(f"{path}: the FMU rejected the calibration at initialisation ({exc})") from None
         except BaseException:
+            fmu = getattr(self, "fmu", None)
+            if fmu is not None:  # instantiated: free it (FMPy then unloads the library)
+                try:
+                    fmu.freeInstance()
+                except Exception:
+                    pass
             shutil.rmtree(self._dir, ignore_errors=True)
             raise
         self._closed = False
@@ -126,7 +132,7 @@ class FmuController:
         return StepResult(**values, solve_time_s=dt, message=msg)
 
     def inject_solver_failure(self, n_steps):
-        """Not available in an FMU (the test hook is not part of the exported controller)."""
+        """Not available in an FMU (the test hook is not reachable through the FMI interface)."""
         raise BuildError("FmuController: the FMU has no fault-injection hook (a test-only build option)")
 
     def close(self):

@@ -99,13 +99,13 @@ def workspace_bytes(problem, sizes):
         + sizes["arg"] + sizes["res"] + sizes["w"] + 1     # CasADi work, backend handle
     )
     eights += 1                                            # the workspace's own address (pcs_init)
-    fours = (6 + 3 + 1                                     # flags and counters, stats ints, config tag
+    fours = (6 + 3 + 1 + 1                                 # flags and counters, stats ints, config tag, warm
              + 2 * ng + 2 * m1                             # SQP rows
              + m1 + (n + 1) + (2 * n + m1) + 1 + n + 3     # QP: row_len, active, is_active, counters, warm
              + sizes["iw"])
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
     fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged
-    members = 26 + 10 + 21 + 6 + 11 + 2
+    members = 26 + 10 + 21 + 6 + 11 + 3
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 

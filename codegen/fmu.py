@@ -13,7 +13,9 @@ One variable list (:func:`variables`) gives both sides of the FMU, so they canno
 
 ``pcs export-fmu OUT.fmu --backend sqp|sqp-float`` (:func:`export_fmu`) zips the description with
 the linux64 binary CMake built from ``c_generated/`` (target ``pcs_fmu`` / ``pcs_fmu_float``),
-deterministically (sorted entries, fixed timestamps).
+deterministically (sorted entries, fixed timestamps). The binary links the backend's objects of the
+build tree it comes from: `pcs build`'s tree compiles the test-only fault hook in (PCS_TEST_HOOKS), which
+the FMU's interface cannot reach; an FMU from a ``c_generated/``-only build has none.
 """
 
 import hashlib
@@ -228,6 +230,9 @@ def export_fmu(out, backend="sqp", problem=None, build=None, force=False):
     so = fmu_binary(backend, build)
     if not so.exists():
         raise BuildError(f"{so} not found: run `pcs build` (CMake target {FMU_BACKENDS[backend]})")
+    if guid(problem).encode() not in so.read_bytes():
+        raise BuildError(f"{so} was built from another generation of c_generated/ (its GUID is not "
+                         f"{guid(problem)}): run `pcs build`")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     try:

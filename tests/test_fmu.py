@@ -165,12 +165,12 @@ def test_tuning_guid_and_instances(fmus, tmp_path):
                 s.setReal([vr[f"P_targ_W[{i}]"], vr[f"beta[{i}]"], vr[f"T_evap_max_C[{i}]"]], [500.0, 1.0, 12.0])
             s.doStep(currentCommunicationPoint=0.0, communicationStepSize=3.0)
         assert a.getReal([vr["T_evap_targ_C"]])[0] > 8.0 >= b.getReal([vr["T_evap_targ_C"]])[0]
-        a.setReal([vr["T_targ_min_C"]], [0.0])  # tuned to a calibration pcs_init rejects: error, old one kept
-        with pytest.raises(Exception):
-            a.doStep(currentCommunicationPoint=3.0, communicationStepSize=3.0)
+        a.setReal([vr["T_targ_min_C"]], [0.0])  # tuned to a calibration pcs_init rejects: warning, old one kept
+        a.doStep(currentCommunicationPoint=3.0, communicationStepSize=3.0)  # fmi2Warning: the step still runs
         assert a.getReal([vr["T_targ_min_C"]])[0] == 2.0
-        a.doStep(currentCommunicationPoint=3.0, communicationStepSize=3.0)
         assert a.getInteger([vr["status"]])[0] <= 1
+        with pytest.raises(Exception):  # a step beyond 1e15 control periods: refused
+            a.doStep(currentCommunicationPoint=6.0, communicationStepSize=1e300)
         for s in (a, b):
             s.terminate()
             s.freeInstance()

@@ -50,3 +50,10 @@ def test_gate_fails_when_the_generated_file_changed(tree):
     f.write_text(f.read_text() + "/* changed */\n")
     r = _gate(tree)
     assert r.returncode == 1 and "run `.ci/misra --generated`" in r.stderr
+
+
+def test_gate_fails_when_a_file_is_not_analysed(tree):
+    src = tree / "c_generated" / "src" / "pcs_fields.c"
+    src.write_text(src.read_text() + "\nint broken( {\n")
+    r = _gate(tree)
+    assert r.returncode == 1 and "misra:" in r.stderr

@@ -35,8 +35,11 @@
  * returns PCS_STATUS_BAD_CONFIG and writes nothing to the workspace; every
  * later call checks the tag stored in the workspace, so a workspace of one
  * build handed to another build's library also gets BAD_CONFIG (with the
- * hold command), never memory corruption.  The float libraries' CMake
- * targets and pkg-config files define PCS_FLOAT for their callers.
+ * hold command) instead of being read with the wrong layout.  The other
+ * calls take the records at the library's sizes: a caller that ignores
+ * pcs_init's BAD_CONFIG and goes on calling pcs_step with records of
+ * another header is not protected.  The float libraries' CMake targets and
+ * pkg-config files define PCS_FLOAT for their callers.
  *
  * Threads: one workspace is used by one thread at a time.  Different
  * workspaces may be used concurrently from different threads with every

@@ -35,6 +35,7 @@ typedef struct pcs_ws {
     int fallback_run;                  /* steps in a row that fell back (PLAN until PCS_NP, then SAFE_RULE) */
     int inject_fail;                   /* fault injection: optimiser calls still to fail (0 = off) */
     int solver_iter;                   /* backend's iteration counter */
+    int backend_warm;                  /* Ipopt: 1 when lam_g, z_l, z_u hold the last solve's multipliers */
     int qp_iter;                       /* QP iterations this step */
     pcs_calibration calib;             /* accepted calibration */
     pcs_stats stats;                   /* counters */

@@ -25,6 +25,14 @@
 #include "pcs_ipopt_compat.h"
 #include "pcs_nlp_funcs.h"
 
+/* Warm start (issue 11, item 4): the barrier parameter and the bound push of a warm-started solve. */
+#ifndef PCS_IPOPT_WARM_MU
+#define PCS_IPOPT_WARM_MU 1e-7
+#endif
+#ifndef PCS_IPOPT_WARM_PUSH
+#define PCS_IPOPT_WARM_PUSH 1e-9
+#endif
+
 #ifdef PCS_FLOAT
 #error "the Ipopt backend is double precision only (Ipopt Number is double)"
 #endif
@@ -171,6 +179,40 @@ int pcs_backend_init(pcs_ws *ws)
     return 0;
 }
 
+/* Shift a block of per-stage values by one stage (the last one kept), as the plan is shifted. */
+static void shift_block(pcs_real *x, int n, int stride)
+{
+    int i;
+    for (i = 0; i + stride < n; ++i) {
+        x[i] = x[i + stride];
+    }
+}
+
+/* Warm start from the last solve's multipliers, shifted one stage like the plan (constraint blocks of
+   N_p rows each, variables interleaved per stage), with a small barrier parameter and bound push;
+   a cold start (no plan, or the last solve failed) uses Ipopt's defaults. */
+static void set_start(pcs_ws *ws)
+{
+    IpoptProblem prob = (IpoptProblem)ws->solver;
+    const int warm = ws->have_plan != 0 && ws->backend_warm != 0;
+    int b;
+    if (warm) {
+        for (b = 0; b < PCS_NG / PCS_NP; ++b) {
+            shift_block(ws->lam_g + b * PCS_NP, PCS_NP, 1);
+        }
+        shift_block(ws->z_l, PCS_NV, PCS_NU);
+        shift_block(ws->z_u, PCS_NV, PCS_NU);
+    }
+    AddIpoptStrOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_init_point"),
+                      PCS_IPOPT_OPTION_NAME(warm ? "yes" : "no"));
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("mu_init"), warm ? PCS_IPOPT_WARM_MU : 0.1);
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_bound_push"), PCS_IPOPT_WARM_PUSH);
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_bound_frac"), PCS_IPOPT_WARM_PUSH);
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_slack_bound_push"), PCS_IPOPT_WARM_PUSH);
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_slack_bound_frac"), PCS_IPOPT_WARM_PUSH);
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_mult_bound_push"), PCS_IPOPT_WARM_PUSH);
+}
+
 int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
 {
     enum ApplicationReturnStatus rc;
@@ -180,8 +222,10 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
     }
     ws->solver_iter = 0;
     (void)pthread_mutex_lock(&pcs_ipopt_lock);
+    set_start(ws);
     rc = IpoptSolve((IpoptProblem)ws->solver, v, ws->g, &obj, ws->lam_g, ws->z_l, ws->z_u, ws);
     (void)pthread_mutex_unlock(&pcs_ipopt_lock);
+    ws->backend_warm = (rc == Solve_Succeeded || rc == Solved_To_Acceptable_Level) ? 1 : 0;
     *iterations = ws->solver_iter;
     *cost = obj;
     switch (rc) {
@@ -199,7 +243,7 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
 
 void pcs_backend_forget(pcs_ws *ws)
 {
-    (void)ws; /* Ipopt keeps no warm-start memory between steps here */
+    ws->backend_warm = 0; /* the next solve starts cold */
 }
 
 void pcs_backend_free(pcs_ws *ws)

@@ -44,6 +44,10 @@ option(PCS_SANITIZE "Build with -fsanitize=address,undefined (fuzz / CI sanitize
 option(PCS_TEST_HOOKS "Compile the test-only fault-injection hook (pcs_inject_solver_failure)" OFF)
 option(PCS_BUILD_FMU "Build the FMI 2.0 co-simulation binaries of the SQP backends (pcs export-fmu)" ON)
 option(PCS_BUILD_SHARED "Build the shared libraries and the examples (OFF for a bare-metal cross-build)" ON)
+if(NOT PCS_BUILD_SHARED AND (PCS_BUILD_IPOPT OR PCS_BUILD_FMU))
+  message(FATAL_ERROR "-DPCS_BUILD_SHARED=OFF builds the static SQP libraries only: add -DPCS_BUILD_IPOPT=OFF "
+                      "-DPCS_BUILD_FMU=OFF (the Ipopt backend and the FMU are shared objects)")
+endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -131,6 +135,10 @@ function(pcs_add_backend name)
     # pkg-config, relocatable (no absolute path): the prefix is found from the .pc file's folder
     string(REGEX REPLACE "[^/]+" ".." up "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
     set(cflags "-I\${includedir}")
+    set(libs "-L\${libdir} -l${name}")
+    if(NOT PCS_BUILD_SHARED)
+      set(libs "${libs} -lm") # a static archive only: its dependencies on the link line
+    endif()
     if(ARG_FLOAT)
       set(cflags "${cflags} -DPCS_FLOAT")
     endif()
@@ -138,7 +146,7 @@ function(pcs_add_backend name)
          "prefix=\${pcfiledir}/${up}\nlibdir=\${prefix}/${CMAKE_INSTALL_LIBDIR}\n"
          "includedir=\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}/pcs\n\n"
          "Name: ${name}\nDescription: pcs controller (Precision Cooling Strategy NMPC), backend ${name}\n"
-         "Version: ${PROJECT_VERSION}\nCflags: ${cflags}\nLibs: -L\${libdir} -l${name}\n"
+         "Version: ${PROJECT_VERSION}\nCflags: ${cflags}\nLibs: ${libs}\n"
          "Libs.private: -lm\n")
     install(FILES "${CMAKE_CURRENT_BINARY_DIR}/pkgconfig/${name}.pc"
             DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig")

@@ -4,10 +4,11 @@
  * One instance owns one pcs workspace and the four records of the API; its
  * variables (fmu/pcs_fmu_vars.h, rendered from design/fields.py like the
  * modelDescription.xml beside the binary) map one to one onto record fields:
- *   parameters  the pcs_calibration fields (tunable: a change after
- *               initialisation re-runs pcs_init at the next sample: a cold
- *               start with the new calibration, or, if pcs_init rejects it,
- *               fmi2Error and the old calibration kept);
+ *   parameters  the pcs_calibration fields (tunable: a changed value after
+ *               initialisation re-runs pcs_init at the next sample, a cold
+ *               start with the new calibration; if pcs_init's rules reject
+ *               it, the old calibration is kept, the step runs, and it
+ *               returns fmi2Warning; writing an unchanged value does nothing);
  *   inputs      the pcs_measurement and pcs_preview fields (stage i of a
  *               preview is NAME[i]);
  *   outputs     the pcs_output fields.
@@ -87,10 +88,18 @@ static int settable(pcs_fmu *f, const pcs_fmu_var *v)
         say(f, fmi2Error, "logStatusError", "the instance is terminated or failed");
         return 0;
     }
-    if (v->causality == PCS_FMU_PARAMETER && f->state == PCS_FMU_RUNNING) {
-        f->calib_dirty = 1; /* tunable: pcs_init again at the next sample */
-    }
     return 1;
+}
+
+/* Write a value into a variable's field; a parameter whose value changes while running is tuned
+   (pcs_init again at the next sample); writing the value it has changes nothing. */
+static void write_var(pcs_fmu *f, const pcs_fmu_var *v, const void *value, size_t size)
+{
+    unsigned char *dst = field_address(f, v);
+    if (v->causality == PCS_FMU_PARAMETER && f->state == PCS_FMU_RUNNING && memcmp(dst, value, size) != 0) {
+        f->calib_dirty = 1;
+    }
+    memcpy(dst, value, size);
 }
 
 static int instance_ok(const pcs_fmu *f)
@@ -305,7 +314,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (v == NULL || !settable(f, v)) {
             return fmi2Error;
         }
-        memcpy(field_address(f, v), &value[i], sizeof(double)); /* any value: pcs_step checks its inputs */
+        write_var(f, v, &value[i], sizeof(double)); /* any value: pcs_step checks its inputs */
     }
     return fmi2OK;
 }
@@ -324,7 +333,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
             return fmi2Error;
         }
         x = (int32_t)value[i];
-        memcpy(field_address(f, v), &x, sizeof(x));
+        write_var(f, v, &x, sizeof(x));
     }
     return fmi2OK;
 }
@@ -453,26 +462,29 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     const double eps = 1e-9 * PCS_TS_S;
     double t_end;
     int n = 0;
+    fmi2Status result = fmi2OK;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!instance_ok(f) || f->state != PCS_FMU_RUNNING) {
         return fmi2Error;
     }
-    if (!isfinite(currentCommunicationPoint) || !isfinite(communicationStepSize) || communicationStepSize < 0.0) {
-        say(f, fmi2Error, "logStatusError", "fmi2DoStep: the communication point or step is not finite or < 0");
+    if (!isfinite(currentCommunicationPoint) || !isfinite(communicationStepSize) || communicationStepSize < 0.0 ||
+        !isfinite(currentCommunicationPoint + communicationStepSize) ||
+        fabs(currentCommunicationPoint + communicationStepSize - f->t_start) > 1e15 * PCS_TS_S) {
+        say(f, fmi2Error, "logStatusError",
+            "fmi2DoStep: the communication point or step is not finite, < 0, or beyond 1e15 control periods");
         return fmi2Error;
     }
     if (f->calib_dirty) {
         const int32_t bad = pcs_check_calibration(&f->calib);
-        if (bad >= 0) { /* rejected: the running controller and its calibration stay as they were */
+        if (bad >= 0) { /* rejected: the running controller and its calibration stay as they were; the step runs */
             char msg[128];
             strcpy(msg, "tuned calibration rejected by pcs_init's rules, kept the previous one; field ");
             strncat(msg, pcs_calibration_field_name(bad), 40);
-            say(f, fmi2Error, "logStatusError", msg);
+            say(f, fmi2Warning, "logStatusWarning", msg);
             pcs_get_calibration(&f->ws, &f->calib);
             f->calib_dirty = 0;
-            return fmi2Error;
-        }
-        if (init_controller(f) != fmi2OK) {
+            result = fmi2Warning;
+        } else if (init_controller(f) != fmi2OK) {
             f->state = PCS_FMU_FAILED;
             return fmi2Error;
         }
@@ -490,7 +502,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         f->t_next = f->t_start + (double)f->n_samples * PCS_TS_S;
     }
     f->t_now = t_end;
-    return fmi2OK;
+    return result;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)

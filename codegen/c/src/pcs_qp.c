@@ -474,7 +474,7 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
                 continue;
             }
             t = (have_t1 && t1 < t2) ? t1 : t2;
-            if (!isfinite(t) || (t < (pcs_real)0) || ((t != t2) && (l < (pcs_real)0))) {
+            if (!isfinite(t) || (t < (pcs_real)0) || ((t != t2) && (l < 0))) {
                 /* numerical breakdown (NaN/Inf data, lost positivity): no step is
                    taken and the caller falls back; never index with l < 0 */
                 qp->iterations = iter;
