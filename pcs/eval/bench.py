@@ -32,10 +32,12 @@ def available_backends():
     return [b for b in BACKENDS if library_path(b).exists()]
 
 
-def _stats(t_us, statuses, budget_s):
+def _stats(t_us, statuses, budget_s, iterations=None):
     t = np.asarray(t_us)
     st = np.asarray(statuses)
-    return {
+    extra = {} if iterations is None else {"iterations_median": float(np.median(iterations)),
+                                           "iterations_max": int(np.max(iterations))}
+    return {**extra,
         "median_us": float(np.median(t)),
         "p99_us": float(np.percentile(t, 99)),
         "max_us": float(t.max()),
@@ -81,13 +83,15 @@ def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True):
         lib = build_peer(problem, int(problem.calibration()["sqp_iter"]))
         makers.append((PEER_NAME, lambda: PeerController(problem, lib_path=lib)))
     for name, make in makers:
-        times, statuses = [], []
+        times, statuses, iters = [], [], []
         for _ in range(repeats):
             with make() as ctl:
                 run = run_simple_loop(ctl, ctl.calib["gamma"], scenario, n_steps=n_steps, label=f"{name}, closed loop")
             times.append(run["solve_time_s"] * 1e6)
             statuses.append(run["status"])
-        out["backends"][name] = _stats(np.concatenate(times), np.concatenate(statuses), problem.Ts_s)
+            iters.append(run["iterations"])
+        out["backends"][name] = _stats(np.concatenate(times), np.concatenate(statuses), problem.Ts_s,
+                                       np.concatenate(iters))
     ref = out["backends"].get(REFERENCE)
     if ref:
         out["ratios_reference_over_backend"] = {
@@ -253,10 +257,12 @@ def run_cold(backends=("sqp", "sqp-float"), n_cases=1000, seed=7, problem=None, 
 
 def format_table(result):
     """A small text table of a :func:`run_bench` result."""
-    lines = [f"{'backend':16s} {'median us':>10s} {'p99 us':>10s} {'max us':>10s} {'steps':>6s} {'max/Ts':>9s}"]
+    lines = [f"{'backend':16s} {'median us':>10s} {'p99 us':>10s} {'max us':>10s} {'steps':>6s} {'max/Ts':>9s} "
+             f"{'iterations med/max':>19s}"]
     for name, b in result["backends"].items():
+        it = f"{b['iterations_median']:.0f}/{b['iterations_max']}" if "iterations_median" in b else "-"
         lines.append(f"{name:16s} {b['median_us']:10.1f} {b['p99_us']:10.1f} {b['max_us']:10.1f} "
-                     f"{b['n_steps']:6d} {b['worst_frac_of_budget']:9.2e}")
+                     f"{b['n_steps']:6d} {b['worst_frac_of_budget']:9.2e} {it:>19s}")
     for name, r in result.get("ratios_reference_over_backend", {}).items():
         lines.append(f"reference/{name}: median x{r['median']:.1f}, worst x{r['worst']:.1f}")
     for name, b in result.get("c_timing", {}).get("backends", {}).items():
