@@ -25,6 +25,8 @@ def default_problem():
 
 def cmd_codegen(args):
     problem = default_problem()
+    log.info("rendering the problem with CasADi %s's code generator%s ...", __import__("casadi").__version__,
+             " (check only)" if args.check else "")
     if args.check:
         diff = check(problem)
         if diff:
@@ -52,13 +54,29 @@ def cmake_build(build=None, options=(), jobs=2, quiet=False):
          *options],
         ["cmake", "--build", str(build), "-j", str(jobs)],
     ]
-    for cmd in cmds:
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+    import re
+
+    from pcs.progress import bar
+
+    for what, cmd in zip(("configuring", "compiling"), cmds):
+        if not quiet:
+            log.info("CMake: %s %s ...", what, shown(build))
+        out = []
+        with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as proc, \
+                bar(f"CMake {what}", 100, unit="%") as progress:
+            done = 0
+            for line in proc.stdout:
+                out.append(line)
+                m = re.match(r"\[\s*(\d+)%\]", line)  # make's "[ 42%] Building C object ..."
+                if m and int(m.group(1)) > done:
+                    progress.update(int(m.group(1)) - done)
+                    done = int(m.group(1))
+        text = "".join(out)
         if proc.returncode != 0:
-            raise BuildError(f"{' '.join(cmd)} failed:\n{proc.stdout[-4000:]}{proc.stderr[-4000:]}")
-        log.debug("%s\n%s%s", " ".join(cmd), proc.stdout, proc.stderr)
-        if not quiet and proc.stdout.strip():
-            log.info("%s", proc.stdout.strip().splitlines()[-1])
+            raise BuildError(f"{' '.join(cmd)} failed:\n{text[-8000:]}")
+        log.debug("%s\n%s", " ".join(cmd), text)
+        if not quiet and text.strip():
+            log.info("%s", text.strip().splitlines()[-1])
     return build
 
 
