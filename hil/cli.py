@@ -220,9 +220,11 @@ def cmd_simulate(args):
     params = DEFAULT_PARAMS if args.occupants is None else replace(DEFAULT_PARAMS, n_occupants=args.occupants)
     params = replace(params, fluid=args.refrigerant)
     humidity = HumidityPolicy() if args.rh_max is None else HumidityPolicy(RH_max=args.rh_max / 100.0)
+    if args.fmu is not None and not Path(args.fmu).is_file():
+        raise PcsError(f"--fmu: {args.fmu}: no such file (write one with `pcs export-fmu FILE.fmu`)")
     config = HilConfig(backend=args.backend, gamma_preset=args.preset, beta_map=beta, degradation=deg,
                        duration_s=args.duration, bias_gain=args.bias_gain, conditions=cond, params=params,
-                       humidity=humidity)
+                       humidity=humidity, fmu=args.fmu)
     from pcs.hil.faults import check_faults, parse_faults
 
     faults = parse_faults(args.faults)
@@ -286,6 +288,9 @@ def register(sub):
                         "benchmark always runs: it gives the target and pcs-eco's SET reference)")
     p.add_argument("--backend", default="sqp", choices=BACKENDS,
                    help=f"controller backend: {', '.join(BACKENDS)} (default sqp)")
+    p.add_argument("--fmu", default=None, metavar="FILE.fmu",
+                   help="run the PCS controllers as this exported FMU (`pcs export-fmu`) through FMPy instead of "
+                        "the --backend library")
     p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
     add_force_argument(p)
     from pcs.design.presets import preset_names

@@ -111,6 +111,15 @@ def comfort_of(result):
     return result["comfort"]
 
 
+def _relative(path):
+    import os
+
+    try:
+        return os.path.relpath(os.fspath(path))
+    except ValueError:
+        return os.fspath(path)
+
+
 def summarize(result, calib):
     """``summary.json`` content of a :func:`pcs.hil.loop.run_hil` result.
 
@@ -186,7 +195,8 @@ def summarize(result, calib):
         "cycle": cyc.name, "cycle_source": cyc.source, "duration_s": float(len(bench["t_s"]) * dt),
         "plant_dt_s": dt, "control_period_s": Ts_s,
         "settings": {
-            "backend": cfg.backend, "gamma_preset": cfg.gamma_preset, "beta_map": cfg.beta_map.describe(),
+            "backend": cfg.backend if cfg.fmu is None else f"fmu ({_relative(cfg.fmu)})",
+            "gamma_preset": cfg.gamma_preset, "beta_map": cfg.beta_map.describe(),
             "T_evap_max_policy": cfg.humidity.describe(),
             "speed_preview": cfg.degradation.describe(), "conditions": cfg.conditions,
             "refrigerant": cfg.params.fluid, "occupants": cfg.params.n_occupants,

@@ -188,3 +188,22 @@ def test_binary_exports_the_fmi_functions_only(built_lib):
     names = [s for s in syms if s.startswith(("fmi", "pcs"))]
     assert len(names) == 34 and all(s.startswith("fmi2") for s in names)
     assert str(build_dir()).encode() not in so.read_bytes()
+
+
+def test_pcs_simulate_runs_the_fmu(fmus, tmp_path):
+    """`pcs simulate --fmu`: the same energies as the library on a short run, and the report says so."""
+    import json
+
+    from pcs.cli import main
+
+    base = ["simulate", "--cycle", "sc03", "--duration", "60", "--controllers", "benchmark,pcs-const", "-q"]
+    assert main(base + ["--out", str(tmp_path / "lib")]) == 0
+    assert main(base + ["--fmu", str(fmus["sqp"]), "--out", str(tmp_path / "fmu")]) == 0
+    a = json.loads((tmp_path / "lib" / "summary.json").read_text())
+    b = json.loads((tmp_path / "fmu" / "summary.json").read_text())
+    assert a["controllers"]["pcs-const"]["E_tot_kJ"] == b["controllers"]["pcs-const"]["E_tot_kJ"]
+    import os
+
+    backend = b["settings"]["backend"]
+    assert backend.startswith("fmu (") and not os.path.isabs(backend[len("fmu ("):-1])
+    assert main(base + ["--fmu", str(tmp_path / "none.fmu"), "--out", str(tmp_path / "x")]) == 2
