@@ -98,33 +98,38 @@ class FmuController:
             raise
         self._closed = False
         self._t = 0.0
-        self._in_real = [(f.name, self._names[f.name], f.length != 1)
+        self._in_real = [(f.name, len(self._names[f.name]), f.length != 1)
                          for role in (F.MEASUREMENT, F.PREVIEW) for f in F.of_role(role)]
-        self._out = [(f.name, self._names[f.name], f.length != 1, f.ctype == "int32_t") for f in F.of_role(F.OUTPUT)]
+        self._in_vrs = [vr for role in (F.MEASUREMENT, F.PREVIEW) for f in F.of_role(role) for vr in self._names[f.name]]
+        # the outputs in two calls per step (one per FMI type), then split by field
+        outs = F.of_role(F.OUTPUT)
+        self._out_real = [vr for f in outs if f.ctype != "int32_t" for vr in self._names[f.name]]
+        self._out_int = [vr for f in outs if f.ctype == "int32_t" for vr in self._names[f.name]]
+        self._out = [(f.name, len(self._names[f.name]), f.length != 1, f.ctype == "int32_t") for f in outs]
 
     def step(self, meas, preview):
         """One control step (one ``fmi2DoStep`` of one control period); see ``Controller.step``."""
         m = _as_mapping(meas, F.names(F.MEASUREMENT), "measurement", self.N)
         pv = _as_mapping(preview, F.names(F.PREVIEW), "preview", self.N)
-        vrs, vals, problems = [], [], []
-        for name, refs, is_array in self._in_real:
+        vals, problems = [], []
+        for name, n, is_array in self._in_real:
             if is_array:
                 arr = _as_vector(pv[name])
-                if arr is None or arr.size != len(refs):
-                    problems.append(f"preview field {name!r}: expected {len(refs)} values (N_p + 1)")
-                    arr = np.full(len(refs), math.nan)
+                if arr is None or arr.size != n:
+                    problems.append(f"preview field {name!r}: expected {n} values (N_p + 1)")
+                    arr = np.full(n, math.nan)
                 vals += [float(x) for x in arr]
             else:
                 vals.append(_as_float(m[name]))
-            vrs += refs
-        self.fmu.setReal(vrs, vals)
+        self.fmu.setReal(self._in_vrs, vals)
         t0 = time.perf_counter()
         self.fmu.doStep(currentCommunicationPoint=self._t, communicationStepSize=self.problem.Ts_s)
         dt = time.perf_counter() - t0
         self._t += self.problem.Ts_s
+        reals, ints = iter(self.fmu.getReal(self._out_real)), iter(self.fmu.getInteger(self._out_int))
         values = {}
-        for name, refs, is_array, is_int in self._out:
-            got = self.fmu.getInteger(refs) if is_int else self.fmu.getReal(refs)
+        for name, n, is_array, is_int in self._out:
+            got = [next(ints if is_int else reals) for _ in range(n)]
             values[name] = np.array(got, dtype=float) if is_array else (int(got[0]) if is_int else float(got[0]))
         msg = status_message(values["status"])
         if problems:

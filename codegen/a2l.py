@@ -26,6 +26,7 @@ a calibration that breaks them (the application keeps its previous calibration t
 import re
 
 from pcs.codegen.fields_c import RECORDS
+from pcs.codegen.writers import plain_number
 from pcs.design import fields as F
 
 __all__ = ["SYMBOLS", "A2L_TYPES", "layout", "calibration_limits", "a2l_text"]
@@ -79,11 +80,6 @@ def calibration_limits(f):
         ilo, ihi = _INT_RANGE[f.ctype]
         lo, hi = max(lo, ilo), min(hi, ihi)
     return lo, hi
-
-
-def _num(x):
-    x = float(x)
-    return str(int(x)) if x.is_integer() and abs(x) < 1e15 else repr(x)
 
 
 def _text(s):
@@ -148,12 +144,12 @@ def a2l_text(problem, version):
                 lo, hi = calibration_limits(f)
                 kind = "VAL_BLK" if n > 1 else "VALUE"
                 out += [f'    /begin CHARACTERISTIC {name} "{doc}"',
-                        f"      {kind} 0x0 {rl} 0 {cm_of[f.unit]} {_num(lo)} {_num(hi)}",
+                        f"      {kind} 0x0 {rl} 0 {cm_of[f.unit]} {plain_number(lo)} {plain_number(hi)}",
                         f'      FORMAT "{fmt}"', *dim, *link, "    /end CHARACTERISTIC"]
             else:
                 lo, hi = _INT_RANGE.get(f.ctype, (-_MEAS_ABS_MAX, _MEAS_ABS_MAX))
                 out += [f'    /begin MEASUREMENT {name} "{doc}"',
-                        f"      {dtype} {cm_of[f.unit]} 0 0 {_num(lo)} {_num(hi)}",
+                        f"      {dtype} {cm_of[f.unit]} 0 0 {plain_number(lo)} {plain_number(hi)}",
                         "      ECU_ADDRESS 0x0", f'      FORMAT "{fmt}"', *dim, *link, "    /end MEASUREMENT"]
         groups[struct] = names
     for struct, names in groups.items():

@@ -26,6 +26,7 @@ from pathlib import Path
 from xml.sax.saxutils import escape
 
 from pcs.codegen.a2l import calibration_limits
+from pcs.codegen.writers import plain_number
 from pcs.design import fields as F
 from pcs.errors import BuildError, PcsError
 
@@ -81,13 +82,14 @@ def _input_start(f):
 def variables(problem):
     """Every FMU variable, in value-reference order: parameters, inputs, outputs."""
     out = []
+    calib = problem.calibration()
     for role in (F.CALIBRATION, F.MEASUREMENT, F.PREVIEW, F.OUTPUT):
         for f in F.of_role(role):
             n = F.length(f, problem.N)
             for i in range(n):
                 name = f.name if f.length == 1 else f"{f.name}[{i}]"
                 if role == F.CALIBRATION:
-                    d = problem.calibration()[f.name]
+                    d = calib[f.name]
                     start = float(d if f.length == 1 else d[i])
                     lo, hi = calibration_limits(f)
                 elif role == F.OUTPUT:
@@ -105,11 +107,6 @@ def guid(problem):
     return "{" + f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}" + "}"
 
 
-def _num(x):
-    x = float(x)
-    return str(int(x)) if x.is_integer() and abs(x) < 1e15 else repr(x)
-
-
 def _unit(f):
     return None if f.unit == "-" or "," in f.unit else f.unit
 
@@ -120,7 +117,7 @@ def model_description(problem, backend, version):
         raise PcsError(f"--backend: the FMU is built for {', '.join(FMU_BACKENDS)}, not {backend!r}")
     vs = variables(problem)
     units = sorted({u for v in vs if (u := _unit(v.field)) is not None})
-    ts = _num(problem.Ts_s)
+    ts = plain_number(problem.Ts_s)
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<fmiModelDescription fmiVersion="2.0" modelName="pcs" guid="{guid(problem)}" version="{version}"',
              f'  description="Precision Cooling Strategy NMPC (Wang et al., IEEE CCTA 2019), backend {backend}: '
@@ -142,9 +139,9 @@ def model_description(problem, backend, version):
         elif not v.real:
             attrs += ['variability="discrete"']
         attrs.append(f'description="{escape(f.doc + stage, {chr(34): "&quot;"})}"')
-        typ = ["start=" + f'"{_num(v.start)}"']
+        typ = ["start=" + f'"{plain_number(v.start)}"']
         if v.lo is not None:
-            typ += [f'min="{_num(v.lo)}"', f'max="{_num(v.hi)}"']
+            typ += [f'min="{plain_number(v.lo)}"', f'max="{plain_number(v.hi)}"']
         if v.real and _unit(f) is not None:
             typ.append(f'unit="{escape(_unit(f))}"')
         tag = "Real" if v.real else "Integer"
@@ -166,13 +163,13 @@ def vars_header(problem, banner):
         off = f"offsetof({_STRUCT[f.role]}, {f.name})" + (f" + {v.index}u * sizeof({size})" if f.length != 1 else "")
         typ = "PCS_FMU_REAL" if v.real else "PCS_FMU_INTEGER"
         rows.append(f"    {{{_RECORD[f.role]}, {_C_CAUSALITY[v.causality]}, {typ}, {off}}}, /* {v.vr}: {v.name} */")
-    starts = []
+    starts = ["    pcs_neutral_inputs(m, pv); /* the economic mode's inputs (pcs_fields.c) */"]
     for v in vs:
-        if v.causality == "parameter":
-            continue  # pcs_default_calibration
+        if v.causality == "parameter" or (v.causality == "input" and v.field.neutral is not None):
+            continue  # pcs_default_calibration; pcs_neutral_inputs
         rec = {F.MEASUREMENT: "m", F.PREVIEW: "pv", F.OUTPUT: "out"}[v.field.role]
         lhs = f"{rec}->{v.field.name}" + (f"[{v.index}]" if v.field.length != 1 else "")
-        val = _num(v.start) if not v.real else repr(float(v.start))
+        val = plain_number(v.start) if not v.real else repr(float(v.start))
         starts.append(f"    {lhs} = {val};")
     return "\n".join([
         f"/* {banner} */",

@@ -16,6 +16,12 @@ __all__ = [
 ]
 
 
+def plain_number(x):
+    """A number as a description file (A2L, FMI XML) writes it: whole values without a point, else repr."""
+    x = float(x)
+    return str(int(x)) if x.is_integer() and abs(x) < 1e15 else repr(x)
+
+
 def c_number(x):
     """A C literal for a double (exact round trip) or an int."""
     if isinstance(x, bool):

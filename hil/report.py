@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from pcs.log import shown
 from pcs.hil.comfort import COMFORT_KEYS, DEFAULT_COMFORT as COMFORT, comfort_series, comfort_summary
 from pcs.plant.params import DEFAULT_PARAMS
 from pcs.plant.run import e_all_kJ
@@ -111,15 +112,6 @@ def comfort_of(result):
     return result["comfort"]
 
 
-def _relative(path):
-    import os
-
-    try:
-        return os.path.relpath(os.fspath(path))
-    except ValueError:
-        return os.fspath(path)
-
-
 def summarize(result, calib):
     """``summary.json`` content of a :func:`pcs.hil.loop.run_hil` result.
 
@@ -195,7 +187,7 @@ def summarize(result, calib):
         "cycle": cyc.name, "cycle_source": cyc.source, "duration_s": float(len(bench["t_s"]) * dt),
         "plant_dt_s": dt, "control_period_s": Ts_s,
         "settings": {
-            "backend": cfg.backend if cfg.fmu is None else f"fmu ({_relative(cfg.fmu)})",
+            "backend": cfg.backend if cfg.fmu is None else f"fmu ({shown(cfg.fmu)})",
             "gamma_preset": cfg.gamma_preset, "beta_map": cfg.beta_map.describe(),
             "T_evap_max_policy": cfg.humidity.describe(),
             "speed_preview": cfg.degradation.describe(), "conditions": cfg.conditions,

@@ -239,20 +239,12 @@ static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
 /* The start values of modelDescription.xml: inputs, and the outputs before the first sample (hold). */
 static void pcs_fmu_start_values(pcs_measurement *m, pcs_preview *pv, pcs_output *out)
 {
+    pcs_neutral_inputs(m, pv); /* the economic mode's inputs (pcs_fields.c) */
     m->T_evap_C = 0.0;
     m->W_bl_kgps = 0.0;
     m->T_cab_C = 0.0;
     m->T_amb_C = 0.0;
     m->COP = 0.2;
-    m->T_int_C = 25.0;
-    m->q_cab_K = 0.0;
-    m->q_int_K = 0.0;
-    m->w_cab_kgkg = 0.01;
-    m->m_src_kgps = 0.0;
-    m->SET_C = 0.0;
-    m->s_Tcab = 0.0;
-    m->s_Tint = 0.0;
-    m->s_w_K_gkg = 0.0;
     pv->P_targ_W[0] = 0.0;
     pv->P_targ_W[1] = 0.0;
     pv->P_targ_W[2] = 0.0;
@@ -286,28 +278,6 @@ static void pcs_fmu_start_values(pcs_measurement *m, pcs_preview *pv, pcs_output
     pv->T_evap_max_C[8] = 0.0;
     pv->T_evap_max_C[9] = 0.0;
     pv->T_evap_max_C[10] = 0.0;
-    pv->speed_preview_kmh[0] = 0.0;
-    pv->speed_preview_kmh[1] = 0.0;
-    pv->speed_preview_kmh[2] = 0.0;
-    pv->speed_preview_kmh[3] = 0.0;
-    pv->speed_preview_kmh[4] = 0.0;
-    pv->speed_preview_kmh[5] = 0.0;
-    pv->speed_preview_kmh[6] = 0.0;
-    pv->speed_preview_kmh[7] = 0.0;
-    pv->speed_preview_kmh[8] = 0.0;
-    pv->speed_preview_kmh[9] = 0.0;
-    pv->speed_preview_kmh[10] = 0.0;
-    pv->SET_max_C[0] = 200.0;
-    pv->SET_max_C[1] = 200.0;
-    pv->SET_max_C[2] = 200.0;
-    pv->SET_max_C[3] = 200.0;
-    pv->SET_max_C[4] = 200.0;
-    pv->SET_max_C[5] = 200.0;
-    pv->SET_max_C[6] = 200.0;
-    pv->SET_max_C[7] = 200.0;
-    pv->SET_max_C[8] = 200.0;
-    pv->SET_max_C[9] = 200.0;
-    pv->SET_max_C[10] = 200.0;
     out->dW_bl_kgps = 0.0;
     out->T_evap_targ_C = 10.0;
     out->status = 6;

@@ -174,6 +174,12 @@ int pcs_backend_init(pcs_ws *ws)
     AddIpoptIntOption(prob, PCS_IPOPT_OPTION_NAME("max_iter"), pcs_ipopt_max_iter);
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("nlp_lower_bound_inf"), -PCS_INF);
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("nlp_upper_bound_inf"), PCS_INF);
+    /* the warm start's bound push (used only when set_start turns warm_start_init_point on) */
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_bound_push"), PCS_IPOPT_WARM_PUSH);
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_bound_frac"), PCS_IPOPT_WARM_PUSH);
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_slack_bound_push"), PCS_IPOPT_WARM_PUSH);
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_slack_bound_frac"), PCS_IPOPT_WARM_PUSH);
+    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_mult_bound_push"), PCS_IPOPT_WARM_PUSH);
     SetIntermediateCallback(prob, intermediate);
     (void)pthread_mutex_unlock(&pcs_ipopt_lock);
     return 0;
@@ -206,11 +212,6 @@ static void set_start(pcs_ws *ws)
     AddIpoptStrOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_init_point"),
                       PCS_IPOPT_OPTION_NAME(warm ? "yes" : "no"));
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("mu_init"), warm ? PCS_IPOPT_WARM_MU : 0.1);
-    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_bound_push"), PCS_IPOPT_WARM_PUSH);
-    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_bound_frac"), PCS_IPOPT_WARM_PUSH);
-    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_slack_bound_push"), PCS_IPOPT_WARM_PUSH);
-    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_slack_bound_frac"), PCS_IPOPT_WARM_PUSH);
-    AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_mult_bound_push"), PCS_IPOPT_WARM_PUSH);
 }
 
 int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
