@@ -48,10 +48,10 @@ def _headers():
 
 
 def _cdef():
-    from pcs.bindings.controller import cdef_text
+    from pcs.bindings.controller import cdef_text, real_typedef
 
     _, _, headers = _headers()
-    return "".join(cdef_text(h) for h in headers) + _EXTERN + "\n"
+    return real_typedef("double") + "".join(cdef_text(h) for h in headers) + _EXTERN + "\n"
 
 
 def _module_name(lib):

@@ -36,7 +36,8 @@ from pcs.design.status import STATUS_BY_NAME, status_message
 from pcs.errors import BackendError, BuildError, ProblemError
 from pcs.paths import build_dir, c_generated_dir
 
-__all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi", "cdef_text",
+__all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi", "real_type",
+           "real_typedef", "calibration_as_held", "cdef_text",
            "header_digest", "fill_calibration", "config_tag", "init_workspace"]
 
 C_BACKENDS = ("ipopt", "sqp", "sqp-float")
@@ -153,19 +154,58 @@ def init_workspace(ffi, lib, ws, calib, backend):
     return lib.pcs_init_checked(ws, calib, config_tag(lib, backend), ffi.sizeof("pcs_workspace"))
 
 
-def load_ffi(include_dir=None):
+def real_type(backend):
+    """The C type of ``pcs_real`` in ``backend``'s library: "float" for the ``-float`` backends
+    (built with ``-DPCS_FLOAT``), else "double"."""
+    return "float" if backend.endswith("-float") else "double"
+
+
+def calibration_as_held(calib, real):
+    """``calib`` with its ``pcs_real`` values as a library of that real type holds them.
+
+    For ``real="float"`` every real number of a ``pcs_real`` field is rounded to
+    single precision (beyond float's range: +-inf, which the rules reject), so
+    that the Python check of the rules and the contract's bounds are the
+    library's own; other values are left for :func:`check_calibration` to
+    report.  ``real="double"``: ``calib`` unchanged.
+    """
+    if real == "double":
+        return calib
+    out = dict(calib)
+    with np.errstate(over="ignore"):
+        for f in F.of_role(F.CALIBRATION):
+            if f.ctype != "pcs_real" or f.name not in out:
+                continue
+            x = out[f.name]
+            if f.length == 1 and _is_real(x):
+                out[f.name] = float(np.float32(_as_float(x)))
+            elif f.length != 1 and isinstance(x, (list, tuple, np.ndarray)) and all(_is_real(v) for v in x):
+                out[f.name] = [float(np.float32(_as_float(v))) for v in x]
+    return out
+
+
+def real_typedef(real="double"):
+    """The cffi declaration of ``pcs_real`` (the header's ``#ifdef PCS_FLOAT`` choice, made here)."""
+    if real not in ("double", "float"):
+        raise ValueError(f"pcs_real is double or float, got {real!r}")
+    return f"typedef {real} pcs_real;\n"
+
+
+def load_ffi(include_dir=None, real="double"):
     """Return a cffi FFI with the API's declarations (``pcs_config.h``, ``pcs_mpc.h``; cached).
 
     Parameters
     ----------
     include_dir : path, optional
         Default ``c_generated/include``.
+    real : {"double", "float"}
+        ``pcs_real`` of the library the FFI is for (:func:`real_type`).
     """
     inc = Path(include_dir) if include_dir else c_generated_dir() / "include"
-    key = str(inc.resolve())
+    key = (str(inc.resolve()), real)
     if key not in _FFI_CACHE:
         ffi = cffi.FFI()
-        ffi.cdef(cdef_text(inc / "pcs_config.h") + cdef_text(inc / "pcs_mpc.h"))
+        ffi.cdef(real_typedef(real) + cdef_text(inc / "pcs_config.h") + cdef_text(inc / "pcs_mpc.h"))
         _FFI_CACHE[key] = ffi
     return _FFI_CACHE[key]
 
@@ -223,8 +263,10 @@ class Controller:
             raise BackendError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
         self.backend = backend
         self.problem = problem or MpcProblem()
-        self.calib = dict(self.problem.calibration(), **(calib or {}))
-        check_calibration(self.calib)  # names the field; the rules pcs_init applies
+        # the calibration as the library holds it (float in the -float builds), checked by the rules
+        # pcs_init applies (names the field)
+        self.calib = calibration_as_held(dict(self.problem.calibration(), **(calib or {})), real_type(backend))
+        check_calibration(self.calib)
         self.N = self.problem.N
         self._closed = True
         self._solver = None
@@ -237,8 +279,9 @@ class Controller:
             path = library_path(backend, lib_dir)
             if not path.exists():
                 raise BuildError(f"{path} not found: run `pcs build` (backend {backend!r})")
-            self.ffi = load_ffi()
+            self.ffi = load_ffi(real=real_type(backend))
             self.lib = self.ffi.dlopen(str(path))
+        self._np_real = np.dtype(np.float32 if real_type(backend) == "float" else np.float64)
         ffi, lib = self.ffi, self.lib
         built = ffi.string(lib.pcs_problem_digest()).decode()
         if built != header_digest():
@@ -332,7 +375,9 @@ class Controller:
             elif arr.size != n_prev:
                 problems.append(f"preview field {name!r}: expected {n_prev} values (N_p + 1), got {arr.size}")
                 arr = np.full(n_prev, math.nan)
-            ffi.memmove(getattr(c_prev, name), ffi.from_buffer(np.ascontiguousarray(arr, np.float64)), 8 * n_prev)
+            with np.errstate(over="ignore"):  # beyond float's range: +-inf, which pcs_step rejects
+                arr = np.ascontiguousarray(arr, self._np_real)
+            ffi.memmove(getattr(c_prev, name), ffi.from_buffer(arr), arr.nbytes)
         for name in self._meas_names:
             setattr(c_meas, name, _as_float(m[name]))
         if self._solver is not None:
@@ -348,7 +393,8 @@ class Controller:
             if n is None:
                 values[name] = getattr(out, name)
             else:
-                values[name] = np.frombuffer(ffi.buffer(getattr(out, name), 8 * n), dtype=np.float64).copy()
+                values[name] = np.frombuffer(ffi.buffer(getattr(out, name), self._np_real.itemsize * n),
+                                             dtype=self._np_real).astype(np.float64)
         msg = ffi.string(self.lib.pcs_status_message(out.status)).decode()
         if error is not None:
             problems.append(f"the Python optimiser raised {type(error).__name__}: {error}")

@@ -22,7 +22,7 @@
 #                                             pcs::pcs_ipopt
 #   lib/pkgconfig/pcs_sqp.pc, ...             pkg-config (relocatable: paths from ${pcfiledir})
 #   share/pcs/examples/main_pcs.c             the example
-#   share/pcs/pcs.a2l                         the A2L of the calibration, output and counters
+#   share/pcs/pcs.a2l, pcs_float.a2l          the A2L of the calibration, output and counters (double, float build)
 #
 # FMU binaries (PCS_BUILD_FMU, ON): fmu/sqp/pcs_fmu.so and fmu/sqp-float/pcs_fmu.so in the build
 # tree, zipped with modelDescription.xml by `pcs export-fmu OUT.fmu --backend sqp|sqp-float`.
@@ -236,4 +236,4 @@ write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/pcsConfigVersion.c
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/pcsConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/pcsConfigVersion.cmake"
         DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/pcs")
 install(FILES examples/main_pcs.c DESTINATION "${CMAKE_INSTALL_DATADIR}/pcs/examples")
-install(FILES pcs.a2l DESTINATION "${CMAKE_INSTALL_DATADIR}/pcs")
+install(FILES pcs.a2l pcs_float.a2l DESTINATION "${CMAKE_INSTALL_DATADIR}/pcs")

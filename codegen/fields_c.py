@@ -90,19 +90,21 @@ def param_offset_macros(problem):
 def _rhs(rule, var, f=None):
     if isinstance(rule.rhs, F.Ref):
         return f"{var}->{rule.rhs.name}"
-    if isinstance(rule.rhs, F.RangeOf):
-        return f"PCS_RANGE_{c_name(rule.rhs.name)}_{rule.rhs.end.upper()}"
-    if f is not None and f.ctype == "int32_t" and float(rule.rhs).is_integer():
+    if f is not None and f.ctype == "int32_t" and not isinstance(rule.rhs, F.RangeOf) \
+            and float(rule.rhs).is_integer():
         return str(int(rule.rhs))
-    return w.c_number(float(rule.rhs))
+    # a real constant compared in pcs_real, so the float build does no double arithmetic
+    if isinstance(rule.rhs, F.RangeOf):
+        return f"(pcs_real)PCS_RANGE_{c_name(rule.rhs.name)}_{rule.rhs.end.upper()}"
+    return w.c_real(rule.rhs)
 
 
 def _default(f, value):
     if f.length != 1:
-        return "{" + ", ".join(w.c_number(float(x)) for x in value) + "}"
+        return "{" + ", ".join(w.c_real(x) for x in value) + "}"
     if f.ctype == "int32_t":
         return str(int(value))
-    return w.c_number(float(value))
+    return w.c_real(value)
 
 
 def _check_calibration():
@@ -111,7 +113,7 @@ def _check_calibration():
             "    /* every value finite and of bounded magnitude (also keeps it inside float range) */"]
     for f in cal:
         idx = f"PCS_CALIB_{c_name(f.name)}"
-        lim = w.c_number(float(f.abs_max))
+        lim = w.c_real(f.abs_max)
         if f.length != 1:
             body += [f"    for (i = 0; i < {_dim(f)}; ++i) {{",
                      f"        if (!finite_abs(c->{f.name}[i], {lim})) {{", f"            return {idx};",
@@ -125,8 +127,6 @@ def _check_calibration():
     for f in cal:
         idx = f"PCS_CALIB_{c_name(f.name)}"
         conds = [f"c->{f.name} {_OPS_C[r.op]} {_rhs(r, 'c', f)}" for r in f.rules]
-        if f.integer and f.ctype == "double":
-            conds.append(f"c->{f.name} == floor(c->{f.name})")
         for cond, r in zip(conds, list(f.rules) + [None]):
             why = f" /* {r.why} */" if r is not None and r.why else ""
             body += [f"    if (!({cond})) {{{why}", f"        return {idx};", "    }"]
@@ -141,7 +141,7 @@ def _declare_i(body):
 
 def _range_check(f, expr):
     cn = c_name(f.name)
-    return f"in_range({expr}, PCS_RANGE_{cn}_LO, PCS_RANGE_{cn}_HI)"
+    return f"in_range({expr}, (pcs_real)PCS_RANGE_{cn}_LO, (pcs_real)PCS_RANGE_{cn}_HI)"
 
 
 def _measurement_ok():
@@ -174,11 +174,12 @@ def _pack(role, var):
         if not f.param:
             continue
         off = f"PCS_P_{c_name(f.name)}"
+        cast = "" if f.ctype == "pcs_real" else "(pcs_real)"
         if f.length != 1:
             lines += [f"    for (i = 0; i < {_dim(f)}; ++i) {{",
-                      f"        p[{off} + i] = (pcs_real){var}->{f.name}[i];", "    }"]
+                      f"        p[{off} + i] = {cast}{var}->{f.name}[i];", "    }"]
         else:
-            lines.append(f"    p[{off}] = (pcs_real){var}->{f.name};")
+            lines.append(f"    p[{off}] = {cast}{var}->{f.name};")
     return lines
 
 
@@ -189,9 +190,9 @@ def _pack_calibration():
 
 def _pack_step():
     state = [f for f in F.of_role(F.STATE) if f.param]
-    args = "".join(f", double {f.name}" for f in state)
+    args = "".join(f", pcs_real {f.name}" for f in state)
     body = _pack(F.MEASUREMENT, "m")
-    body += [f"    p[PCS_P_{c_name(f.name)}] = (pcs_real){f.name};" for f in state]
+    body += [f"    p[PCS_P_{c_name(f.name)}] = {f.name};" for f in state]
     body = _declare_i(body + _pack(F.PREVIEW, "pv"))
     return (f"void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv{args})\n{{\n"
             + "\n".join(body) + "\n}")
@@ -201,10 +202,10 @@ def _neutral_inputs():
     body = []
     for f in F.of_role(F.MEASUREMENT):
         if f.neutral is not None:
-            body.append(f"    m->{f.name} = {w.c_number(float(f.neutral))};")
+            body.append(f"    m->{f.name} = {w.c_real(f.neutral)};")
     for f in F.of_role(F.PREVIEW):
         if f.neutral is not None:
-            body += [f"    for (i = 0; i < {_dim(f)}; ++i) {{", f"        pv->{f.name}[i] = {w.c_number(float(f.neutral))};",
+            body += [f"    for (i = 0; i < {_dim(f)}; ++i) {{", f"        pv->{f.name}[i] = {w.c_real(f.neutral)};",
                      "    }"]
     body = _declare_i(body)
     head = ["void pcs_neutral_inputs(pcs_measurement *m, pcs_preview *pv)", "{",
@@ -224,8 +225,8 @@ def fields_source(problem):
         "const pcs_calibration pcs_calibration_default = {\n    "
         + ",\n    ".join(f"{_default(f, defaults[f.name])} /* {f.name} */" for f in cal) + "\n};",
         f"static const char *const pcs_calibration_field_names[PCS_NCALIB] = {{\n    {names}\n}};",
-        "static int finite_abs(double x, double limit)\n{\n    return isfinite(x) && fabs(x) <= limit;\n}",
-        "static int in_range(double x, double lo, double hi)\n{\n    return isfinite(x) && x >= lo && x <= hi;\n}",
+        "static int finite_abs(pcs_real x, pcs_real limit)\n{\n    return isfinite(x) && PCS_FABS(x) <= limit;\n}",
+        "static int in_range(pcs_real x, pcs_real lo, pcs_real hi)\n{\n    return isfinite(x) && x >= lo && x <= hi;\n}",
         "const char *pcs_calibration_field_name(int32_t field)\n{\n"
         "    return field >= 0 && field < PCS_NCALIB ? pcs_calibration_field_names[field] : \"unknown field\";\n}",
         _check_calibration(),

@@ -60,7 +60,7 @@ class FmuVar:
 
     @property
     def real(self):
-        return self.field.ctype == "double"
+        return self.field.ctype == "pcs_real"
 
 
 def _output_start(f, i):
@@ -159,7 +159,7 @@ def vars_header(problem, banner):
     rows = []
     for v in vs:
         f = v.field
-        size = "double" if v.real else "int32_t"
+        size = "pcs_real" if v.real else "int32_t"
         off = f"offsetof({_STRUCT[f.role]}, {f.name})" + (f" + {v.index}u * sizeof({size})" if f.length != 1 else "")
         typ = "PCS_FMU_REAL" if v.real else "PCS_FMU_INTEGER"
         rows.append(f"    {{{_RECORD[f.role]}, {_C_CAUSALITY[v.causality]}, {typ}, {off}}}, /* {v.vr}: {v.name} */")
@@ -169,7 +169,7 @@ def vars_header(problem, banner):
             continue  # pcs_default_calibration; pcs_neutral_inputs
         rec = {F.MEASUREMENT: "m", F.PREVIEW: "pv", F.OUTPUT: "out"}[v.field.role]
         lhs = f"{rec}->{v.field.name}" + (f"[{v.index}]" if v.field.length != 1 else "")
-        val = plain_number(v.start) if not v.real else repr(float(v.start))
+        val = plain_number(v.start) if not v.real else f"(pcs_real){float(v.start)!r}"
         starts.append(f"    {lhs} = {val};")
     return "\n".join([
         f"/* {banner} */",

@@ -7,6 +7,7 @@ form), so the C holds exactly the double Python had.
 
 __all__ = [
     "c_number",
+    "c_real",
     "c_define",
     "c_array",
     "c_struct",
@@ -43,9 +44,16 @@ def c_define(name, value, comment=None):
     return line + (f" /* {comment} */" if comment else "")
 
 
+def c_real(x):
+    """A C constant of type ``pcs_real`` (a cast, so the float build converts it at compile time and
+    ``-Wfloat-conversion`` stays quiet; the same value as :func:`c_number` in the double build)."""
+    return f"(pcs_real){c_number(float(x))}"
+
+
 def c_array(ctype, name, values, per_line=8, qualifier="const"):
-    """A C array definition of numbers or string literals."""
-    items = [v if isinstance(v, str) and v.startswith('"') else c_number(v) for v in values]
+    """A C array definition of numbers or string literals (``pcs_real`` elements as :func:`c_real`)."""
+    num = c_real if ctype == "pcs_real" else c_number
+    items = [v if isinstance(v, str) and v.startswith('"') else num(v) for v in values]
     rows = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
     body = ",\n    ".join(rows)
     return f"{qualifier} {ctype} {name}[{len(items)}] = {{\n    {body}\n}};"

@@ -118,10 +118,13 @@ class Field:
         Unit text (``"degC"``, ``"kg/s"``, ``"-"``, ...).
     doc : str
         One line for the C comment, the docs and the A2L/FMU descriptions.
-    ctype : {"double", "int32_t", "uint32_t"}
-        ``int32_t`` for whole-number calibrations (``integer``) and the
-        output's codes and counters, ``uint32_t`` for the step counters of
-        ``pcs_stats``; the API has no ``int`` or ``long``.
+    ctype : {"pcs_real", "int32_t", "uint32_t"}
+        ``pcs_real`` for physical quantities: the API's real type, ``double``,
+        or ``float`` in the single-precision build (``-DPCS_FLOAT``), so a
+        float ECU build converts nothing on the step path; ``int32_t`` for
+        whole-number calibrations (``integer``) and the output's codes and
+        counters, ``uint32_t`` for the step counters of ``pcs_stats``; the
+        API has no ``int`` or ``long``.
     length : int or str
         1, or a key of :data:`SIZES`.
     default : float or tuple
@@ -148,7 +151,7 @@ class Field:
     role: str
     unit: str
     doc: str
-    ctype: str = "double"
+    ctype: str = "pcs_real"
     length: object = 1
     default: object = None
     range: tuple = None
@@ -173,7 +176,7 @@ def _prev(name, unit, lo, hi, doc, *rules, **kw):
     return Field(name, PREVIEW, unit, doc, length="NPREV", range=(lo, hi), rules=tuple(rules), **kw)
 
 
-def _out(name, unit, doc, ctype="double", length=1):
+def _out(name, unit, doc, ctype="pcs_real", length=1):
     return Field(name, OUTPUT, unit, doc, ctype=ctype, length=length, param=False)
 
 
@@ -347,11 +350,11 @@ def _self_check():
             raise ProblemError(f"design/fields.py: field {f.name!r}: unknown role {f.role!r}")
         if f.length != 1 and f.length not in SIZES:
             raise ProblemError(f"design/fields.py: field {f.name!r}: unknown length {f.length!r}")
-        if f.ctype not in ("double", "int32_t", "uint32_t") or (f.ctype == "uint32_t" and f.role != STATS):
-            raise ProblemError(f"design/fields.py: field {f.name!r}: ctype is double or int32_t (uint32_t: the "
+        if f.ctype not in ("pcs_real", "int32_t", "uint32_t") or (f.ctype == "uint32_t" and f.role != STATS):
+            raise ProblemError(f"design/fields.py: field {f.name!r}: ctype is pcs_real or int32_t (uint32_t: the "
                                f"counters of pcs_stats), got {f.ctype!r}")
-        if f.role in (MEASUREMENT, PREVIEW, STATE) and f.ctype != "double":
-            raise ProblemError(f"design/fields.py: field {f.name!r}: measurements, previews and states are double "
+        if f.role in (MEASUREMENT, PREVIEW, STATE) and f.ctype != "pcs_real":
+            raise ProblemError(f"design/fields.py: field {f.name!r}: measurements, previews and states are pcs_real "
                                f"(the C range checks and the bindings treat them so); got {f.ctype!r}")
         if f.role == CALIBRATION and (f.ctype == "int32_t") != f.integer:
             raise ProblemError(f"design/fields.py: field {f.name!r}: a whole-number calibration (integer=True) "

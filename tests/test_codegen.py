@@ -112,4 +112,41 @@ def test_default_calibration_follows_the_problem(tmp_path):
     render(MpcProblem(gamma_preset="plant", calib={"T_targ_max_C": 8.0}), tmp_path)
     text = (tmp_path / "src" / "pcs_fields.c").read_text()
     assert "8.0 /* T_targ_max_C */" in text
-    assert "{" + ", ".join(writers.c_number(g) for g in load_preset("plant")) + "} /* gamma */" in text
+    assert "{" + ", ".join(writers.c_real(g) for g in load_preset("plant")) + "} /* gamma */" in text
+
+
+def test_real_literals_casts_constants_and_maps_math_calls_outside_comments_and_strings():
+    from pcs.codegen.export import real_literals
+
+    src = ('#include <math.h>\n/* CasADi 3.8.2: sqrt(x) 1.5 */\nstatic const char *s = "pow(2.5)";\n'
+           "a1=(2.*a0); a2=(1./a1); a3=1.0000000000000000e-03; a4=sqrt(a3); a5=pow (a4,a1);\n"
+           "a6=casadi_fmin(a5,a4); a7=arg[1][26]; a8={1., -2.5E+10}; return fmax(x, y);\n")
+    out = real_literals(src)
+    assert "/* CasADi 3.8.2: sqrt(x) 1.5 */" in out and '"pow(2.5)"' in out  # comments and strings kept
+    assert "a1=((casadi_real)2.*a0); a2=((casadi_real)1./a1); a3=(casadi_real)1.0000000000000000e-03;" in out
+    assert "a4=PCS_MATH(sqrt)(a3); a5=PCS_MATH(pow) (a4,a1);" in out
+    assert "a6=casadi_fmin(a5,a4); a7=arg[1][26]; a8={(casadi_real)1., -(casadi_real)2.5E+10};" in out
+    assert "return PCS_MATH(fmax)(x, y);" in out and "#define PCS_MATH(name) name##f" in out
+    import pytest
+
+    from pcs.errors import BuildError
+
+    with pytest.raises(BuildError, match="math.h"):
+        real_literals("int x;\n")
+
+
+def test_the_float_build_does_no_double_arithmetic(tmp_path):
+    """-DPCS_FLOAT: no float is promoted to double anywhere in the step path's C (hand-written, rendered
+    and CasADi's), and no double is declared in the hand-written step path.  .ci/cross checks the linked
+    result on Cortex-M4F (no __aeabi_d* helper)."""
+    src = c_generated_dir() / "src"
+    files = ["pcs_common.c", "pcs_sqp.c", "pcs_qp.c", "pcs_fields.c", "pcs_problem_data.c", "pcs_nlp_funcs.c"]
+    for name in files:
+        r = subprocess.run(["gcc", "-std=c99", "-O1", "-DPCS_FLOAT", "-Dcasadi_real=float", "-Wdouble-promotion",
+                            "-Werror=double-promotion", f"-I{c_generated_dir() / 'include'}", f"-I{src}", "-c",
+                            str(src / name), "-o", str(tmp_path / (name + ".o"))], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr[-2000:]
+    for name in ("pcs_common.c", "pcs_sqp.c", "pcs_qp.c", "pcs_fields.c", "pcs_internal.h"):
+        code = re.sub(r"/\*.*?\*/", "", (src / name).read_text(), flags=re.S)
+        code = code.replace("extern const double pcs_ipopt_tol;", "")  # Ipopt's own (a double-only backend)
+        assert not re.search(r"\bdouble\b", code), name

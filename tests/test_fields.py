@@ -117,7 +117,7 @@ from pcs.codegen.export import generate
 from pcs.errors import ProblemError
 assert F.field("dT_amb_K").unit == "K"
 out = generate(MpcProblem())
-assert "double dT_amb_K; /* bias added to the measured ambient temperature in the model [K] */" in \
+assert "pcs_real dT_amb_K; /* bias added to the measured ambient temperature in the model [K] */" in \
     (out / "include" / "pcs_config.h").read_text()
 build = root / "build" / "c_generated"
 for cmd in (["cmake", "-S", str(out), "-B", str(build), "-DPCS_BUILD_IPOPT=OFF", "-DPCS_FLOAT=OFF"],

@@ -14,7 +14,7 @@ pytestmark = pytest.mark.skipif(shutil.which("cmake") is None or shutil.which("p
 
 CONSUMER = """cmake_minimum_required(VERSION 3.18)
 project(consumer C)
-find_package(pcs 2 REQUIRED)
+find_package(pcs 3 REQUIRED)
 add_executable(main_static main_pcs.c)
 target_link_libraries(main_static PRIVATE pcs::pcs_sqp_static)
 add_executable(main_shared main_pcs.c)
@@ -45,7 +45,7 @@ def test_install_tree(prefix):
     for f in ("include/pcs/pcs_mpc.h", "include/pcs/pcs_config.h", "lib/libpcs_sqp.so", "lib/libpcs_sqp.a",
               "lib/libpcs_sqp_float.a", "lib/cmake/pcs/pcsConfig.cmake", "lib/cmake/pcs/pcsConfigVersion.cmake",
               "lib/cmake/pcs/pcsTargets.cmake", "lib/pkgconfig/pcs_sqp.pc", "share/pcs/examples/main_pcs.c",
-              "share/pcs/pcs.a2l"):
+              "share/pcs/pcs.a2l", "share/pcs/pcs_float.a2l"):
         assert f in files, f
     assert not any("callback" in f or "fuzz" in f for f in files)  # desktop backend and tests stay out
     for f in ("lib/pkgconfig/pcs_sqp.pc", "lib/cmake/pcs/pcsConfig.cmake"):

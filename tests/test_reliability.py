@@ -103,9 +103,9 @@ def test_inconsistent_calibration_is_rejected(built_lib, problem, backend, over)
 
 @pytest.mark.parametrize("backend", C_ONLY)
 def test_uninitialised_and_rejected_workspaces_hold(built_lib, backend):
-    from pcs.bindings.controller import init_workspace, library_path, load_ffi
+    from pcs.bindings.controller import init_workspace, library_path, load_ffi, real_type
 
-    ffi = load_ffi()
+    ffi = load_ffi(real=real_type(backend))
     lib = ffi.dlopen(str(library_path(backend)))
     ws = ffi.new("pcs_workspace *")
     m, pv, out = ffi.new("pcs_measurement *"), ffi.new("pcs_preview *"), ffi.new("pcs_output *")
@@ -761,9 +761,9 @@ def test_refrigerant_is_selectable_from_the_command_line(tmp_path, capsys, built
 # -- API hardening (issue 12, item 5): build configuration, workspaces of any contents, fixed-width types ----
 
 def _lib(backend):
-    from pcs.bindings.controller import library_path, load_ffi
+    from pcs.bindings.controller import library_path, load_ffi, real_type
 
-    ffi = load_ffi()
+    ffi = load_ffi(real=real_type(backend))
     return ffi, ffi.dlopen(str(library_path(backend)))
 
 
@@ -799,17 +799,19 @@ def test_a_workspace_of_the_float_library_handed_to_the_double_one_gets_bad_conf
     from pcs.bindings.controller import init_workspace
 
     ffi, lib_f = _lib("sqp-float")
-    _, lib_d = _lib("sqp")
+    ffi_d, lib_d = _lib("sqp")  # the double library's records (pcs_real is double there)
     ws = ffi.new("pcs_workspace *")
     assert init_workspace(ffi, lib_f, ws, ffi.NULL, "sqp-float") == STATUS_BY_NAME["OK"]
-    m, pv, out = _step_inputs(ffi, lib_d)
-    assert lib_d.pcs_step(ws, m, pv, out) == STATUS_BY_NAME["BAD_CONFIG"]
+    ws_d = ffi_d.cast("pcs_workspace *", ws)  # the same storage, handed to the double library
+    m, pv, out = _step_inputs(ffi_d, lib_d)
+    assert lib_d.pcs_step(ws_d, m, pv, out) == STATUS_BY_NAME["BAD_CONFIG"]
     assert out.status == STATUS_BY_NAME["BAD_CONFIG"] and out.fallback == FALLBACK_BY_NAME["HOLD"]
     assert out.T_evap_targ_C == 10.0 and math.isfinite(out.dW_bl_kgps)
-    stats = ffi.new("pcs_stats *")
-    lib_d.pcs_get_stats(ws, stats)
+    stats = ffi_d.new("pcs_stats *")
+    lib_d.pcs_get_stats(ws_d, stats)
     assert stats.n_steps == 0
-    lib_d.pcs_free(ws)  # not its workspace: left alone
+    lib_d.pcs_free(ws_d)  # not its workspace: left alone
+    m, pv, out = _step_inputs(ffi, lib_f)
     assert lib_f.pcs_step(ws, m, pv, out) <= STATUS_BY_NAME["ACCEPTABLE"]  # still the float library's
     lib_f.pcs_free(ws)
 

@@ -32,7 +32,7 @@ int main(void)
     }
     pcs_neutral_inputs(&meas, &preview); /* the economic mode's inputs: unused with economic = 0 */
     meas.T_evap_C = 8.0;
-    meas.W_bl_kgps = 0.10;
+    meas.W_bl_kgps = (pcs_real)0.10;
     meas.T_cab_C = 30.0;
     meas.T_amb_C = 35.0;
     meas.COP = 2.0;

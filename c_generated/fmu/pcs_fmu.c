@@ -279,7 +279,11 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (v == NULL) {
             return fmi2Error;
         }
-        memcpy(&value[i], field_address(f, v), sizeof(double));
+        {
+            pcs_real x;
+            memcpy(&x, field_address(f, v), sizeof(x));
+            value[i] = (fmi2Real)x;
+        }
     }
     return fmi2OK;
 }
@@ -315,7 +319,12 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (v == NULL || !settable(f, v)) {
             return fmi2Error;
         }
-        write_var(f, v, &value[i], sizeof(double)); /* any value: pcs_step checks its inputs */
+        {
+            /* any value: pcs_step checks its inputs (in the float build, a value beyond float's range
+               becomes +-inf by IEEE 754 conversion, which the checks reject) */
+            const pcs_real x = (pcs_real)value[i];
+            write_var(f, v, &x, sizeof(x));
+        }
     }
     return fmi2OK;
 }

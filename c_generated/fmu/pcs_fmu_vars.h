@@ -6,7 +6,7 @@
 
 #include "pcs_mpc.h"
 
-#define PCS_FMU_GUID "{44583b72-c901-4b1d-2f6e-25f66f032860}"
+#define PCS_FMU_GUID "{80af919d-e6e5-d7cf-4def-3b38f31972d0}"
 #define PCS_FMU_NVARS 211
 
 enum { PCS_FMU_CALIBRATION, PCS_FMU_MEASUREMENT, PCS_FMU_PREVIEW, PCS_FMU_OUTPUT };
@@ -23,13 +23,13 @@ typedef struct pcs_fmu_var {
 
 /* by value reference (modelDescription.xml's valueReference) */
 static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 0u * sizeof(double)}, /* 0: gamma[0] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 1u * sizeof(double)}, /* 1: gamma[1] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 2u * sizeof(double)}, /* 2: gamma[2] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 3u * sizeof(double)}, /* 3: gamma[3] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 4u * sizeof(double)}, /* 4: gamma[4] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 5u * sizeof(double)}, /* 5: gamma[5] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 6u * sizeof(double)}, /* 6: gamma[6] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 0u * sizeof(pcs_real)}, /* 0: gamma[0] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 1u * sizeof(pcs_real)}, /* 1: gamma[1] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 2u * sizeof(pcs_real)}, /* 2: gamma[2] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 3u * sizeof(pcs_real)}, /* 3: gamma[3] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 4u * sizeof(pcs_real)}, /* 4: gamma[4] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 5u * sizeof(pcs_real)}, /* 5: gamma[5] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, gamma) + 6u * sizeof(pcs_real)}, /* 6: gamma[6] */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, c_p_J_kgK)}, /* 7: c_p_J_kgK */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, alpha_W_kW2)}, /* 8: alpha_W_kW2 */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, rho_dW_W)}, /* 9: rho_dW_W */
@@ -45,23 +45,23 @@ static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, soft_l2_W)}, /* 19: soft_l2_W */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, kappa_T_W_K)}, /* 20: kappa_T_W_K */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, economic)}, /* 21: economic */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, cabin) + 0u * sizeof(double)}, /* 22: cabin[0] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, cabin) + 1u * sizeof(double)}, /* 23: cabin[1] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, cabin) + 2u * sizeof(double)}, /* 24: cabin[2] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, cabin) + 3u * sizeof(double)}, /* 25: cabin[3] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, moisture) + 0u * sizeof(double)}, /* 26: moisture[0] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, moisture) + 1u * sizeof(double)}, /* 27: moisture[1] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, moisture) + 2u * sizeof(double)}, /* 28: moisture[2] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 0u * sizeof(double)}, /* 29: power_a[0] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 1u * sizeof(double)}, /* 30: power_a[1] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 2u * sizeof(double)}, /* 31: power_a[2] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 3u * sizeof(double)}, /* 32: power_a[3] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 4u * sizeof(double)}, /* 33: power_a[4] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 5u * sizeof(double)}, /* 34: power_a[5] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 0u * sizeof(double)}, /* 35: power_d[0] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 1u * sizeof(double)}, /* 36: power_d[1] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 2u * sizeof(double)}, /* 37: power_d[2] */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 3u * sizeof(double)}, /* 38: power_d[3] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, cabin) + 0u * sizeof(pcs_real)}, /* 22: cabin[0] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, cabin) + 1u * sizeof(pcs_real)}, /* 23: cabin[1] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, cabin) + 2u * sizeof(pcs_real)}, /* 24: cabin[2] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, cabin) + 3u * sizeof(pcs_real)}, /* 25: cabin[3] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, moisture) + 0u * sizeof(pcs_real)}, /* 26: moisture[0] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, moisture) + 1u * sizeof(pcs_real)}, /* 27: moisture[1] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, moisture) + 2u * sizeof(pcs_real)}, /* 28: moisture[2] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 0u * sizeof(pcs_real)}, /* 29: power_a[0] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 1u * sizeof(pcs_real)}, /* 30: power_a[1] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 2u * sizeof(pcs_real)}, /* 31: power_a[2] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 3u * sizeof(pcs_real)}, /* 32: power_a[3] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 4u * sizeof(pcs_real)}, /* 33: power_a[4] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_a) + 5u * sizeof(pcs_real)}, /* 34: power_a[5] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 0u * sizeof(pcs_real)}, /* 35: power_d[0] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 1u * sizeof(pcs_real)}, /* 36: power_d[1] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 2u * sizeof(pcs_real)}, /* 37: power_d[2] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 3u * sizeof(pcs_real)}, /* 38: power_d[3] */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, P_EDF_min_cbrt)}, /* 39: P_EDF_min_cbrt */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, k_bl_W_kgps3)}, /* 40: k_bl_W_kgps3 */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, rho_SET_W_K2)}, /* 41: rho_SET_W_K2 */
@@ -95,61 +95,61 @@ static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
     {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tcab)}, /* 69: s_Tcab */
     {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tint)}, /* 70: s_Tint */
     {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_w_K_gkg)}, /* 71: s_w_K_gkg */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 0u * sizeof(double)}, /* 72: P_targ_W[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 1u * sizeof(double)}, /* 73: P_targ_W[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 2u * sizeof(double)}, /* 74: P_targ_W[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 3u * sizeof(double)}, /* 75: P_targ_W[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 4u * sizeof(double)}, /* 76: P_targ_W[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 5u * sizeof(double)}, /* 77: P_targ_W[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 6u * sizeof(double)}, /* 78: P_targ_W[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 7u * sizeof(double)}, /* 79: P_targ_W[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 8u * sizeof(double)}, /* 80: P_targ_W[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 9u * sizeof(double)}, /* 81: P_targ_W[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 10u * sizeof(double)}, /* 82: P_targ_W[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 0u * sizeof(double)}, /* 83: beta[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 1u * sizeof(double)}, /* 84: beta[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 2u * sizeof(double)}, /* 85: beta[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 3u * sizeof(double)}, /* 86: beta[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 4u * sizeof(double)}, /* 87: beta[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 5u * sizeof(double)}, /* 88: beta[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 6u * sizeof(double)}, /* 89: beta[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 7u * sizeof(double)}, /* 90: beta[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 8u * sizeof(double)}, /* 91: beta[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 9u * sizeof(double)}, /* 92: beta[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 10u * sizeof(double)}, /* 93: beta[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 0u * sizeof(double)}, /* 94: T_evap_max_C[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 1u * sizeof(double)}, /* 95: T_evap_max_C[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 2u * sizeof(double)}, /* 96: T_evap_max_C[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 3u * sizeof(double)}, /* 97: T_evap_max_C[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 4u * sizeof(double)}, /* 98: T_evap_max_C[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 5u * sizeof(double)}, /* 99: T_evap_max_C[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 6u * sizeof(double)}, /* 100: T_evap_max_C[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 7u * sizeof(double)}, /* 101: T_evap_max_C[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 8u * sizeof(double)}, /* 102: T_evap_max_C[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 9u * sizeof(double)}, /* 103: T_evap_max_C[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 10u * sizeof(double)}, /* 104: T_evap_max_C[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 0u * sizeof(double)}, /* 105: speed_preview_kmh[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 1u * sizeof(double)}, /* 106: speed_preview_kmh[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 2u * sizeof(double)}, /* 107: speed_preview_kmh[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 3u * sizeof(double)}, /* 108: speed_preview_kmh[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 4u * sizeof(double)}, /* 109: speed_preview_kmh[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 5u * sizeof(double)}, /* 110: speed_preview_kmh[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 6u * sizeof(double)}, /* 111: speed_preview_kmh[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 7u * sizeof(double)}, /* 112: speed_preview_kmh[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 8u * sizeof(double)}, /* 113: speed_preview_kmh[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 9u * sizeof(double)}, /* 114: speed_preview_kmh[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 10u * sizeof(double)}, /* 115: speed_preview_kmh[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 0u * sizeof(double)}, /* 116: SET_max_C[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 1u * sizeof(double)}, /* 117: SET_max_C[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 2u * sizeof(double)}, /* 118: SET_max_C[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 3u * sizeof(double)}, /* 119: SET_max_C[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 4u * sizeof(double)}, /* 120: SET_max_C[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 5u * sizeof(double)}, /* 121: SET_max_C[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 6u * sizeof(double)}, /* 122: SET_max_C[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 7u * sizeof(double)}, /* 123: SET_max_C[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 8u * sizeof(double)}, /* 124: SET_max_C[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 9u * sizeof(double)}, /* 125: SET_max_C[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 10u * sizeof(double)}, /* 126: SET_max_C[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 0u * sizeof(pcs_real)}, /* 72: P_targ_W[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 1u * sizeof(pcs_real)}, /* 73: P_targ_W[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 2u * sizeof(pcs_real)}, /* 74: P_targ_W[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 3u * sizeof(pcs_real)}, /* 75: P_targ_W[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 4u * sizeof(pcs_real)}, /* 76: P_targ_W[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 5u * sizeof(pcs_real)}, /* 77: P_targ_W[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 6u * sizeof(pcs_real)}, /* 78: P_targ_W[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 7u * sizeof(pcs_real)}, /* 79: P_targ_W[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 8u * sizeof(pcs_real)}, /* 80: P_targ_W[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 9u * sizeof(pcs_real)}, /* 81: P_targ_W[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 10u * sizeof(pcs_real)}, /* 82: P_targ_W[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 0u * sizeof(pcs_real)}, /* 83: beta[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 1u * sizeof(pcs_real)}, /* 84: beta[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 2u * sizeof(pcs_real)}, /* 85: beta[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 3u * sizeof(pcs_real)}, /* 86: beta[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 4u * sizeof(pcs_real)}, /* 87: beta[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 5u * sizeof(pcs_real)}, /* 88: beta[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 6u * sizeof(pcs_real)}, /* 89: beta[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 7u * sizeof(pcs_real)}, /* 90: beta[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 8u * sizeof(pcs_real)}, /* 91: beta[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 9u * sizeof(pcs_real)}, /* 92: beta[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 10u * sizeof(pcs_real)}, /* 93: beta[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 0u * sizeof(pcs_real)}, /* 94: T_evap_max_C[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 1u * sizeof(pcs_real)}, /* 95: T_evap_max_C[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 2u * sizeof(pcs_real)}, /* 96: T_evap_max_C[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 3u * sizeof(pcs_real)}, /* 97: T_evap_max_C[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 4u * sizeof(pcs_real)}, /* 98: T_evap_max_C[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 5u * sizeof(pcs_real)}, /* 99: T_evap_max_C[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 6u * sizeof(pcs_real)}, /* 100: T_evap_max_C[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 7u * sizeof(pcs_real)}, /* 101: T_evap_max_C[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 8u * sizeof(pcs_real)}, /* 102: T_evap_max_C[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 9u * sizeof(pcs_real)}, /* 103: T_evap_max_C[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 10u * sizeof(pcs_real)}, /* 104: T_evap_max_C[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 0u * sizeof(pcs_real)}, /* 105: speed_preview_kmh[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 1u * sizeof(pcs_real)}, /* 106: speed_preview_kmh[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 2u * sizeof(pcs_real)}, /* 107: speed_preview_kmh[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 3u * sizeof(pcs_real)}, /* 108: speed_preview_kmh[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 4u * sizeof(pcs_real)}, /* 109: speed_preview_kmh[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 5u * sizeof(pcs_real)}, /* 110: speed_preview_kmh[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 6u * sizeof(pcs_real)}, /* 111: speed_preview_kmh[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 7u * sizeof(pcs_real)}, /* 112: speed_preview_kmh[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 8u * sizeof(pcs_real)}, /* 113: speed_preview_kmh[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 9u * sizeof(pcs_real)}, /* 114: speed_preview_kmh[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 10u * sizeof(pcs_real)}, /* 115: speed_preview_kmh[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 0u * sizeof(pcs_real)}, /* 116: SET_max_C[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 1u * sizeof(pcs_real)}, /* 117: SET_max_C[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 2u * sizeof(pcs_real)}, /* 118: SET_max_C[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 3u * sizeof(pcs_real)}, /* 119: SET_max_C[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 4u * sizeof(pcs_real)}, /* 120: SET_max_C[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 5u * sizeof(pcs_real)}, /* 121: SET_max_C[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 6u * sizeof(pcs_real)}, /* 122: SET_max_C[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 7u * sizeof(pcs_real)}, /* 123: SET_max_C[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 8u * sizeof(pcs_real)}, /* 124: SET_max_C[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 9u * sizeof(pcs_real)}, /* 125: SET_max_C[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 10u * sizeof(pcs_real)}, /* 126: SET_max_C[10] */
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_bl_kgps)}, /* 127: dW_bl_kgps */
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_C)}, /* 128: T_evap_targ_C */
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, status)}, /* 129: status */
@@ -159,209 +159,209 @@ static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, qp_iterations)}, /* 133: qp_iterations */
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, cost_W)}, /* 134: cost_W */
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, paper_cost_W)}, /* 135: paper_cost_W */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(double)}, /* 136: dW_plan_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(double)}, /* 137: dW_plan_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(double)}, /* 138: dW_plan_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(double)}, /* 139: dW_plan_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(double)}, /* 140: dW_plan_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(double)}, /* 141: dW_plan_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(double)}, /* 142: dW_plan_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(double)}, /* 143: dW_plan_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(double)}, /* 144: dW_plan_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(double)}, /* 145: dW_plan_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(double)}, /* 146: T_evap_targ_plan_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(double)}, /* 147: T_evap_targ_plan_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(double)}, /* 148: T_evap_targ_plan_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(double)}, /* 149: T_evap_targ_plan_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(double)}, /* 150: T_evap_targ_plan_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(double)}, /* 151: T_evap_targ_plan_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(double)}, /* 152: T_evap_targ_plan_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(double)}, /* 153: T_evap_targ_plan_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(double)}, /* 154: T_evap_targ_plan_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(double)}, /* 155: T_evap_targ_plan_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(double)}, /* 156: T_evap_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(double)}, /* 157: T_evap_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(double)}, /* 158: T_evap_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(double)}, /* 159: T_evap_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(double)}, /* 160: T_evap_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(double)}, /* 161: T_evap_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(double)}, /* 162: T_evap_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(double)}, /* 163: T_evap_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(double)}, /* 164: T_evap_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(double)}, /* 165: T_evap_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(double)}, /* 166: T_evap_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(double)}, /* 167: W_bl_pred_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(double)}, /* 168: W_bl_pred_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(double)}, /* 169: W_bl_pred_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(double)}, /* 170: W_bl_pred_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(double)}, /* 171: W_bl_pred_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(double)}, /* 172: W_bl_pred_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(double)}, /* 173: W_bl_pred_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(double)}, /* 174: W_bl_pred_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(double)}, /* 175: W_bl_pred_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(double)}, /* 176: W_bl_pred_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(double)}, /* 177: W_bl_pred_kgps[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(double)}, /* 178: DACP_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(double)}, /* 179: DACP_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(double)}, /* 180: DACP_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(double)}, /* 181: DACP_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(double)}, /* 182: DACP_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(double)}, /* 183: DACP_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(double)}, /* 184: DACP_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(double)}, /* 185: DACP_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(double)}, /* 186: DACP_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(double)}, /* 187: DACP_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(double)}, /* 188: DACP_pred_W[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(double)}, /* 189: T_cab_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(double)}, /* 190: T_cab_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(double)}, /* 191: T_cab_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(double)}, /* 192: T_cab_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(double)}, /* 193: T_cab_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(double)}, /* 194: T_cab_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(double)}, /* 195: T_cab_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(double)}, /* 196: T_cab_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(double)}, /* 197: T_cab_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(double)}, /* 198: T_cab_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(double)}, /* 199: T_cab_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(double)}, /* 200: P_elec_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(double)}, /* 201: P_elec_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(double)}, /* 202: P_elec_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(double)}, /* 203: P_elec_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(double)}, /* 204: P_elec_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(double)}, /* 205: P_elec_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(double)}, /* 206: P_elec_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(double)}, /* 207: P_elec_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(double)}, /* 208: P_elec_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(double)}, /* 209: P_elec_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(double)}, /* 210: P_elec_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(pcs_real)}, /* 136: dW_plan_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(pcs_real)}, /* 137: dW_plan_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(pcs_real)}, /* 138: dW_plan_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(pcs_real)}, /* 139: dW_plan_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(pcs_real)}, /* 140: dW_plan_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(pcs_real)}, /* 141: dW_plan_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(pcs_real)}, /* 142: dW_plan_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(pcs_real)}, /* 143: dW_plan_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(pcs_real)}, /* 144: dW_plan_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(pcs_real)}, /* 145: dW_plan_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(pcs_real)}, /* 146: T_evap_targ_plan_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(pcs_real)}, /* 147: T_evap_targ_plan_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(pcs_real)}, /* 148: T_evap_targ_plan_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(pcs_real)}, /* 149: T_evap_targ_plan_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(pcs_real)}, /* 150: T_evap_targ_plan_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(pcs_real)}, /* 151: T_evap_targ_plan_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(pcs_real)}, /* 152: T_evap_targ_plan_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(pcs_real)}, /* 153: T_evap_targ_plan_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(pcs_real)}, /* 154: T_evap_targ_plan_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(pcs_real)}, /* 155: T_evap_targ_plan_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(pcs_real)}, /* 156: T_evap_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(pcs_real)}, /* 157: T_evap_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(pcs_real)}, /* 158: T_evap_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(pcs_real)}, /* 159: T_evap_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(pcs_real)}, /* 160: T_evap_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(pcs_real)}, /* 161: T_evap_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(pcs_real)}, /* 162: T_evap_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(pcs_real)}, /* 163: T_evap_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(pcs_real)}, /* 164: T_evap_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(pcs_real)}, /* 165: T_evap_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(pcs_real)}, /* 166: T_evap_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(pcs_real)}, /* 167: W_bl_pred_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(pcs_real)}, /* 168: W_bl_pred_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(pcs_real)}, /* 169: W_bl_pred_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(pcs_real)}, /* 170: W_bl_pred_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(pcs_real)}, /* 171: W_bl_pred_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(pcs_real)}, /* 172: W_bl_pred_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(pcs_real)}, /* 173: W_bl_pred_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(pcs_real)}, /* 174: W_bl_pred_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(pcs_real)}, /* 175: W_bl_pred_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(pcs_real)}, /* 176: W_bl_pred_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(pcs_real)}, /* 177: W_bl_pred_kgps[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(pcs_real)}, /* 178: DACP_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(pcs_real)}, /* 179: DACP_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(pcs_real)}, /* 180: DACP_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(pcs_real)}, /* 181: DACP_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(pcs_real)}, /* 182: DACP_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(pcs_real)}, /* 183: DACP_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(pcs_real)}, /* 184: DACP_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(pcs_real)}, /* 185: DACP_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(pcs_real)}, /* 186: DACP_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(pcs_real)}, /* 187: DACP_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(pcs_real)}, /* 188: DACP_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(pcs_real)}, /* 189: T_cab_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(pcs_real)}, /* 190: T_cab_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(pcs_real)}, /* 191: T_cab_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(pcs_real)}, /* 192: T_cab_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(pcs_real)}, /* 193: T_cab_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(pcs_real)}, /* 194: T_cab_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(pcs_real)}, /* 195: T_cab_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(pcs_real)}, /* 196: T_cab_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(pcs_real)}, /* 197: T_cab_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(pcs_real)}, /* 198: T_cab_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(pcs_real)}, /* 199: T_cab_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(pcs_real)}, /* 200: P_elec_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(pcs_real)}, /* 201: P_elec_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(pcs_real)}, /* 202: P_elec_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(pcs_real)}, /* 203: P_elec_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(pcs_real)}, /* 204: P_elec_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(pcs_real)}, /* 205: P_elec_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(pcs_real)}, /* 206: P_elec_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(pcs_real)}, /* 207: P_elec_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(pcs_real)}, /* 208: P_elec_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(pcs_real)}, /* 209: P_elec_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(pcs_real)}, /* 210: P_elec_pred_W[10] */
 };
 
 /* The start values of modelDescription.xml: inputs, and the outputs before the first sample (hold). */
 static void pcs_fmu_start_values(pcs_measurement *m, pcs_preview *pv, pcs_output *out)
 {
     pcs_neutral_inputs(m, pv); /* the economic mode's inputs (pcs_fields.c) */
-    m->T_evap_C = 0.0;
-    m->W_bl_kgps = 0.0;
-    m->T_cab_C = 0.0;
-    m->T_amb_C = 0.0;
-    m->COP = 0.2;
-    pv->P_targ_W[0] = 0.0;
-    pv->P_targ_W[1] = 0.0;
-    pv->P_targ_W[2] = 0.0;
-    pv->P_targ_W[3] = 0.0;
-    pv->P_targ_W[4] = 0.0;
-    pv->P_targ_W[5] = 0.0;
-    pv->P_targ_W[6] = 0.0;
-    pv->P_targ_W[7] = 0.0;
-    pv->P_targ_W[8] = 0.0;
-    pv->P_targ_W[9] = 0.0;
-    pv->P_targ_W[10] = 0.0;
-    pv->beta[0] = 0.0;
-    pv->beta[1] = 0.0;
-    pv->beta[2] = 0.0;
-    pv->beta[3] = 0.0;
-    pv->beta[4] = 0.0;
-    pv->beta[5] = 0.0;
-    pv->beta[6] = 0.0;
-    pv->beta[7] = 0.0;
-    pv->beta[8] = 0.0;
-    pv->beta[9] = 0.0;
-    pv->beta[10] = 0.0;
-    pv->T_evap_max_C[0] = 0.0;
-    pv->T_evap_max_C[1] = 0.0;
-    pv->T_evap_max_C[2] = 0.0;
-    pv->T_evap_max_C[3] = 0.0;
-    pv->T_evap_max_C[4] = 0.0;
-    pv->T_evap_max_C[5] = 0.0;
-    pv->T_evap_max_C[6] = 0.0;
-    pv->T_evap_max_C[7] = 0.0;
-    pv->T_evap_max_C[8] = 0.0;
-    pv->T_evap_max_C[9] = 0.0;
-    pv->T_evap_max_C[10] = 0.0;
-    out->dW_bl_kgps = 0.0;
-    out->T_evap_targ_C = 10.0;
+    m->T_evap_C = (pcs_real)0.0;
+    m->W_bl_kgps = (pcs_real)0.0;
+    m->T_cab_C = (pcs_real)0.0;
+    m->T_amb_C = (pcs_real)0.0;
+    m->COP = (pcs_real)0.2;
+    pv->P_targ_W[0] = (pcs_real)0.0;
+    pv->P_targ_W[1] = (pcs_real)0.0;
+    pv->P_targ_W[2] = (pcs_real)0.0;
+    pv->P_targ_W[3] = (pcs_real)0.0;
+    pv->P_targ_W[4] = (pcs_real)0.0;
+    pv->P_targ_W[5] = (pcs_real)0.0;
+    pv->P_targ_W[6] = (pcs_real)0.0;
+    pv->P_targ_W[7] = (pcs_real)0.0;
+    pv->P_targ_W[8] = (pcs_real)0.0;
+    pv->P_targ_W[9] = (pcs_real)0.0;
+    pv->P_targ_W[10] = (pcs_real)0.0;
+    pv->beta[0] = (pcs_real)0.0;
+    pv->beta[1] = (pcs_real)0.0;
+    pv->beta[2] = (pcs_real)0.0;
+    pv->beta[3] = (pcs_real)0.0;
+    pv->beta[4] = (pcs_real)0.0;
+    pv->beta[5] = (pcs_real)0.0;
+    pv->beta[6] = (pcs_real)0.0;
+    pv->beta[7] = (pcs_real)0.0;
+    pv->beta[8] = (pcs_real)0.0;
+    pv->beta[9] = (pcs_real)0.0;
+    pv->beta[10] = (pcs_real)0.0;
+    pv->T_evap_max_C[0] = (pcs_real)0.0;
+    pv->T_evap_max_C[1] = (pcs_real)0.0;
+    pv->T_evap_max_C[2] = (pcs_real)0.0;
+    pv->T_evap_max_C[3] = (pcs_real)0.0;
+    pv->T_evap_max_C[4] = (pcs_real)0.0;
+    pv->T_evap_max_C[5] = (pcs_real)0.0;
+    pv->T_evap_max_C[6] = (pcs_real)0.0;
+    pv->T_evap_max_C[7] = (pcs_real)0.0;
+    pv->T_evap_max_C[8] = (pcs_real)0.0;
+    pv->T_evap_max_C[9] = (pcs_real)0.0;
+    pv->T_evap_max_C[10] = (pcs_real)0.0;
+    out->dW_bl_kgps = (pcs_real)0.0;
+    out->T_evap_targ_C = (pcs_real)10.0;
     out->status = 6;
     out->fallback = 3;
     out->sensor_fault = 0;
     out->iterations = 0;
     out->qp_iterations = 0;
-    out->cost_W = 0.0;
-    out->paper_cost_W = 0.0;
-    out->dW_plan_kgps[0] = 0.0;
-    out->dW_plan_kgps[1] = 0.0;
-    out->dW_plan_kgps[2] = 0.0;
-    out->dW_plan_kgps[3] = 0.0;
-    out->dW_plan_kgps[4] = 0.0;
-    out->dW_plan_kgps[5] = 0.0;
-    out->dW_plan_kgps[6] = 0.0;
-    out->dW_plan_kgps[7] = 0.0;
-    out->dW_plan_kgps[8] = 0.0;
-    out->dW_plan_kgps[9] = 0.0;
-    out->T_evap_targ_plan_C[0] = 10.0;
-    out->T_evap_targ_plan_C[1] = 10.0;
-    out->T_evap_targ_plan_C[2] = 10.0;
-    out->T_evap_targ_plan_C[3] = 10.0;
-    out->T_evap_targ_plan_C[4] = 10.0;
-    out->T_evap_targ_plan_C[5] = 10.0;
-    out->T_evap_targ_plan_C[6] = 10.0;
-    out->T_evap_targ_plan_C[7] = 10.0;
-    out->T_evap_targ_plan_C[8] = 10.0;
-    out->T_evap_targ_plan_C[9] = 10.0;
-    out->T_evap_pred_C[0] = 0.0;
-    out->T_evap_pred_C[1] = 0.0;
-    out->T_evap_pred_C[2] = 0.0;
-    out->T_evap_pred_C[3] = 0.0;
-    out->T_evap_pred_C[4] = 0.0;
-    out->T_evap_pred_C[5] = 0.0;
-    out->T_evap_pred_C[6] = 0.0;
-    out->T_evap_pred_C[7] = 0.0;
-    out->T_evap_pred_C[8] = 0.0;
-    out->T_evap_pred_C[9] = 0.0;
-    out->T_evap_pred_C[10] = 0.0;
-    out->W_bl_pred_kgps[0] = 0.0;
-    out->W_bl_pred_kgps[1] = 0.0;
-    out->W_bl_pred_kgps[2] = 0.0;
-    out->W_bl_pred_kgps[3] = 0.0;
-    out->W_bl_pred_kgps[4] = 0.0;
-    out->W_bl_pred_kgps[5] = 0.0;
-    out->W_bl_pred_kgps[6] = 0.0;
-    out->W_bl_pred_kgps[7] = 0.0;
-    out->W_bl_pred_kgps[8] = 0.0;
-    out->W_bl_pred_kgps[9] = 0.0;
-    out->W_bl_pred_kgps[10] = 0.0;
-    out->DACP_pred_W[0] = 0.0;
-    out->DACP_pred_W[1] = 0.0;
-    out->DACP_pred_W[2] = 0.0;
-    out->DACP_pred_W[3] = 0.0;
-    out->DACP_pred_W[4] = 0.0;
-    out->DACP_pred_W[5] = 0.0;
-    out->DACP_pred_W[6] = 0.0;
-    out->DACP_pred_W[7] = 0.0;
-    out->DACP_pred_W[8] = 0.0;
-    out->DACP_pred_W[9] = 0.0;
-    out->DACP_pred_W[10] = 0.0;
-    out->T_cab_pred_C[0] = 0.0;
-    out->T_cab_pred_C[1] = 0.0;
-    out->T_cab_pred_C[2] = 0.0;
-    out->T_cab_pred_C[3] = 0.0;
-    out->T_cab_pred_C[4] = 0.0;
-    out->T_cab_pred_C[5] = 0.0;
-    out->T_cab_pred_C[6] = 0.0;
-    out->T_cab_pred_C[7] = 0.0;
-    out->T_cab_pred_C[8] = 0.0;
-    out->T_cab_pred_C[9] = 0.0;
-    out->T_cab_pred_C[10] = 0.0;
-    out->P_elec_pred_W[0] = 0.0;
-    out->P_elec_pred_W[1] = 0.0;
-    out->P_elec_pred_W[2] = 0.0;
-    out->P_elec_pred_W[3] = 0.0;
-    out->P_elec_pred_W[4] = 0.0;
-    out->P_elec_pred_W[5] = 0.0;
-    out->P_elec_pred_W[6] = 0.0;
-    out->P_elec_pred_W[7] = 0.0;
-    out->P_elec_pred_W[8] = 0.0;
-    out->P_elec_pred_W[9] = 0.0;
-    out->P_elec_pred_W[10] = 0.0;
+    out->cost_W = (pcs_real)0.0;
+    out->paper_cost_W = (pcs_real)0.0;
+    out->dW_plan_kgps[0] = (pcs_real)0.0;
+    out->dW_plan_kgps[1] = (pcs_real)0.0;
+    out->dW_plan_kgps[2] = (pcs_real)0.0;
+    out->dW_plan_kgps[3] = (pcs_real)0.0;
+    out->dW_plan_kgps[4] = (pcs_real)0.0;
+    out->dW_plan_kgps[5] = (pcs_real)0.0;
+    out->dW_plan_kgps[6] = (pcs_real)0.0;
+    out->dW_plan_kgps[7] = (pcs_real)0.0;
+    out->dW_plan_kgps[8] = (pcs_real)0.0;
+    out->dW_plan_kgps[9] = (pcs_real)0.0;
+    out->T_evap_targ_plan_C[0] = (pcs_real)10.0;
+    out->T_evap_targ_plan_C[1] = (pcs_real)10.0;
+    out->T_evap_targ_plan_C[2] = (pcs_real)10.0;
+    out->T_evap_targ_plan_C[3] = (pcs_real)10.0;
+    out->T_evap_targ_plan_C[4] = (pcs_real)10.0;
+    out->T_evap_targ_plan_C[5] = (pcs_real)10.0;
+    out->T_evap_targ_plan_C[6] = (pcs_real)10.0;
+    out->T_evap_targ_plan_C[7] = (pcs_real)10.0;
+    out->T_evap_targ_plan_C[8] = (pcs_real)10.0;
+    out->T_evap_targ_plan_C[9] = (pcs_real)10.0;
+    out->T_evap_pred_C[0] = (pcs_real)0.0;
+    out->T_evap_pred_C[1] = (pcs_real)0.0;
+    out->T_evap_pred_C[2] = (pcs_real)0.0;
+    out->T_evap_pred_C[3] = (pcs_real)0.0;
+    out->T_evap_pred_C[4] = (pcs_real)0.0;
+    out->T_evap_pred_C[5] = (pcs_real)0.0;
+    out->T_evap_pred_C[6] = (pcs_real)0.0;
+    out->T_evap_pred_C[7] = (pcs_real)0.0;
+    out->T_evap_pred_C[8] = (pcs_real)0.0;
+    out->T_evap_pred_C[9] = (pcs_real)0.0;
+    out->T_evap_pred_C[10] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[0] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[1] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[2] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[3] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[4] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[5] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[6] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[7] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[8] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[9] = (pcs_real)0.0;
+    out->W_bl_pred_kgps[10] = (pcs_real)0.0;
+    out->DACP_pred_W[0] = (pcs_real)0.0;
+    out->DACP_pred_W[1] = (pcs_real)0.0;
+    out->DACP_pred_W[2] = (pcs_real)0.0;
+    out->DACP_pred_W[3] = (pcs_real)0.0;
+    out->DACP_pred_W[4] = (pcs_real)0.0;
+    out->DACP_pred_W[5] = (pcs_real)0.0;
+    out->DACP_pred_W[6] = (pcs_real)0.0;
+    out->DACP_pred_W[7] = (pcs_real)0.0;
+    out->DACP_pred_W[8] = (pcs_real)0.0;
+    out->DACP_pred_W[9] = (pcs_real)0.0;
+    out->DACP_pred_W[10] = (pcs_real)0.0;
+    out->T_cab_pred_C[0] = (pcs_real)0.0;
+    out->T_cab_pred_C[1] = (pcs_real)0.0;
+    out->T_cab_pred_C[2] = (pcs_real)0.0;
+    out->T_cab_pred_C[3] = (pcs_real)0.0;
+    out->T_cab_pred_C[4] = (pcs_real)0.0;
+    out->T_cab_pred_C[5] = (pcs_real)0.0;
+    out->T_cab_pred_C[6] = (pcs_real)0.0;
+    out->T_cab_pred_C[7] = (pcs_real)0.0;
+    out->T_cab_pred_C[8] = (pcs_real)0.0;
+    out->T_cab_pred_C[9] = (pcs_real)0.0;
+    out->T_cab_pred_C[10] = (pcs_real)0.0;
+    out->P_elec_pred_W[0] = (pcs_real)0.0;
+    out->P_elec_pred_W[1] = (pcs_real)0.0;
+    out->P_elec_pred_W[2] = (pcs_real)0.0;
+    out->P_elec_pred_W[3] = (pcs_real)0.0;
+    out->P_elec_pred_W[4] = (pcs_real)0.0;
+    out->P_elec_pred_W[5] = (pcs_real)0.0;
+    out->P_elec_pred_W[6] = (pcs_real)0.0;
+    out->P_elec_pred_W[7] = (pcs_real)0.0;
+    out->P_elec_pred_W[8] = (pcs_real)0.0;
+    out->P_elec_pred_W[9] = (pcs_real)0.0;
+    out->P_elec_pred_W[10] = (pcs_real)0.0;
 }
 
 #endif /* PCS_FMU_VARS_H */

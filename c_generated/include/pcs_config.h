@@ -14,6 +14,16 @@ extern "C" {
  * field is a row of the field table, with its unit; the rows also give the ranges below.
  */
 
+/* pcs_real: the type of every physical quantity of the records below.  double; float in the
+   single-precision build (-DPCS_FLOAT; the float libraries' CMake targets and pkg-config files define
+   it for their callers), so that the float build, on an MCU with a single-precision FPU, does no
+   double arithmetic on the step path.  PCS_CONFIG_TAG carries sizeof(pcs_real). */
+#ifdef PCS_FLOAT
+typedef float pcs_real;
+#else
+typedef double pcs_real;
+#endif
+
 /* PCS_CDEF_BEGIN (the bindings read from here to PCS_CDEF_END) */
 #define PCS_NP 10 /* prediction horizon N_p, control steps */
 #define PCS_NU 2 /* inputs per stage: dW_bl_kgps, T_evap_targ_C */
@@ -30,7 +40,7 @@ extern "C" {
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
 #define PCS_WORKSPACE_BYTES 39552 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 82861 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_HEADER_TAG 16171641 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -123,42 +133,42 @@ enum pcs_calibration_field {
  * Runtime calibration (pcs_default_calibration gives the generation-time values; pcs_init checks the rules of design/fields.py).
  */
 typedef struct pcs_calibration {
-    double gamma[PCS_NGAMMA]; /* model parameters gamma1..gamma7 of eq. (1), (3) (g1, g5, g6 -; g2, g3 s/kg; g4, g7 degC) [-, s/kg, degC] */
-    double c_p_J_kgK; /* specific heat of air [J/(kg K)] */
-    double alpha_W_kW2; /* DACP tracking weight: W of cost per kW^2 of tracking error [W/kW^2] */
-    double rho_dW_W; /* move penalty on dW_bl: W per (dW_bl / dW_bl_max)^2 [W] */
-    double rho_dT_W; /* move penalty on T_evap_targ changes: W per (change / target span)^2 [W] */
-    double T_evap_min_C; /* lower bound of the predicted evaporator wall temperature [degC] */
-    double W_bl_min_kgps; /* lower bound of the blower air flow [kg/s] */
-    double W_bl_max_kgps; /* upper bound of the blower air flow [kg/s] */
-    double dW_bl_max_kgps; /* rate bound |dW_bl| per control step [kg/s] */
-    double T_targ_min_C; /* lower bound of the evaporator target [degC] */
-    double T_targ_max_C; /* upper bound of the evaporator target [degC] */
+    pcs_real gamma[PCS_NGAMMA]; /* model parameters gamma1..gamma7 of eq. (1), (3) (g1, g5, g6 -; g2, g3 s/kg; g4, g7 degC) [-, s/kg, degC] */
+    pcs_real c_p_J_kgK; /* specific heat of air [J/(kg K)] */
+    pcs_real alpha_W_kW2; /* DACP tracking weight: W of cost per kW^2 of tracking error [W/kW^2] */
+    pcs_real rho_dW_W; /* move penalty on dW_bl: W per (dW_bl / dW_bl_max)^2 [W] */
+    pcs_real rho_dT_W; /* move penalty on T_evap_targ changes: W per (change / target span)^2 [W] */
+    pcs_real T_evap_min_C; /* lower bound of the predicted evaporator wall temperature [degC] */
+    pcs_real W_bl_min_kgps; /* lower bound of the blower air flow [kg/s] */
+    pcs_real W_bl_max_kgps; /* upper bound of the blower air flow [kg/s] */
+    pcs_real dW_bl_max_kgps; /* rate bound |dW_bl| per control step [kg/s] */
+    pcs_real T_targ_min_C; /* lower bound of the evaporator target [degC] */
+    pcs_real T_targ_max_C; /* upper bound of the evaporator target [degC] */
     int32_t sqp_iter; /* SQP iterations per step K, a cap (sqp backend) */
-    double soft_penalty_W; /* exact penalty on state-constraint violation, W per unit (sqp backend) [W] */
-    double soft_l2_W; /* quadratic slack penalty, W per unit^2 (sqp backend) [W] */
-    double kappa_T_W_K; /* warm-coil incentive: W per K that a planned target sits below T_targ_max_C, per stage (0: the paper) [W/K] */
+    pcs_real soft_penalty_W; /* exact penalty on state-constraint violation, W per unit (sqp backend) [W] */
+    pcs_real soft_l2_W; /* quadratic slack penalty, W per unit^2 (sqp backend) [W] */
+    pcs_real kappa_T_W_K; /* warm-coil incentive: W per K that a planned target sits below T_targ_max_C, per stage (0: the paper) [W/K] */
     int32_t economic; /* 1: economic cost (identified electric power) with the cabin predicted and the comfort ceiling; 0: the paper's cost */
-    double cabin[PCS_NCABIN]; /* cabin model per control step: c_amb, c_int (air node), c_hvac (K per kW of DACP), i_cab (interior mass) (design/cabin.py) [-, -, K/kW, -] */
-    double moisture[PCS_NMOIST]; /* moisture balance: k_eps, a_eps of the coil effectiveness, M_kg the cabin's store (design/moisture.py) [(kg/s)^-a, -, kg] */
-    double power_a[PCS_NPOWA]; /* inverse-COP map a0..a5 of the compressor (design/power.py; speed in 100 km/h, load in kW) [-, 1/K, 1/K, -, -, 1/kW] */
-    double power_d[PCS_NPOWD]; /* front-end fan map d0..d3 (design/power.py) [W^(1/3), W^(1/3)/kW, W^(1/3)/K, W^(1/3)] */
-    double P_EDF_min_cbrt; /* cube root of the front-end fan's least power [W^(1/3)] */
-    double k_bl_W_kgps3; /* blower power law P_bl = k_bl W_bl^3 [W/(kg/s)^3] */
-    double rho_SET_W_K2; /* comfort ceiling: W of cost per K^2 that a predicted SET sits above SET_max_C, per stage (0: none) [W/K^2] */
+    pcs_real cabin[PCS_NCABIN]; /* cabin model per control step: c_amb, c_int (air node), c_hvac (K per kW of DACP), i_cab (interior mass) (design/cabin.py) [-, -, K/kW, -] */
+    pcs_real moisture[PCS_NMOIST]; /* moisture balance: k_eps, a_eps of the coil effectiveness, M_kg the cabin's store (design/moisture.py) [(kg/s)^-a, -, kg] */
+    pcs_real power_a[PCS_NPOWA]; /* inverse-COP map a0..a5 of the compressor (design/power.py; speed in 100 km/h, load in kW) [-, 1/K, 1/K, -, -, 1/kW] */
+    pcs_real power_d[PCS_NPOWD]; /* front-end fan map d0..d3 (design/power.py) [W^(1/3), W^(1/3)/kW, W^(1/3)/K, W^(1/3)] */
+    pcs_real P_EDF_min_cbrt; /* cube root of the front-end fan's least power [W^(1/3)] */
+    pcs_real k_bl_W_kgps3; /* blower power law P_bl = k_bl W_bl^3 [W/(kg/s)^3] */
+    pcs_real rho_SET_W_K2; /* comfort ceiling: W of cost per K^2 that a predicted SET sits above SET_max_C, per stage (0: none) [W/K^2] */
     int32_t plaus_on; /* 1: check T_evap, T_cab and W_bl for jumps, frozen readings and model disagreement each step (status IMPLAUSIBLE_MEASUREMENT, safe rule on substitute values); 0: off */
-    double plaus_jump_T_evap_K; /* largest plausible change of the T_evap reading in one control step [K] */
-    double plaus_jump_T_cab_K; /* largest plausible change of the T_cab reading in one control step [K] */
-    double plaus_jump_W_bl_kgps; /* largest plausible change of the W_bl reading in one control step [kg/s] */
-    double plaus_tol_T_evap_K; /* largest plausible distance of T_evap from its one-step prediction [K] */
-    double plaus_tol_T_cab_K; /* largest plausible distance of T_cab from its one-step prediction (economic mode) [K] */
-    double plaus_tol_W_bl_kgps; /* largest plausible distance of W_bl from the previous flow plus the commanded move [kg/s] */
-    double plaus_frozen_T_evap_K; /* a T_evap reading changing by at most this in a step counts as frozen [K] */
-    double plaus_frozen_T_cab_K; /* a T_cab reading changing by at most this in a step counts as frozen [K] */
-    double plaus_frozen_W_bl_kgps; /* a W_bl reading changing by at most this in a step counts as frozen [kg/s] */
-    double plaus_motion_T_evap_K; /* predicted T_evap move per step that a frozen reading contradicts [K] */
-    double plaus_motion_T_cab_K; /* predicted T_cab move per step that a frozen reading contradicts [K] */
-    double plaus_motion_W_bl_kgps; /* commanded W_bl move per step that a frozen reading contradicts [kg/s] */
+    pcs_real plaus_jump_T_evap_K; /* largest plausible change of the T_evap reading in one control step [K] */
+    pcs_real plaus_jump_T_cab_K; /* largest plausible change of the T_cab reading in one control step [K] */
+    pcs_real plaus_jump_W_bl_kgps; /* largest plausible change of the W_bl reading in one control step [kg/s] */
+    pcs_real plaus_tol_T_evap_K; /* largest plausible distance of T_evap from its one-step prediction [K] */
+    pcs_real plaus_tol_T_cab_K; /* largest plausible distance of T_cab from its one-step prediction (economic mode) [K] */
+    pcs_real plaus_tol_W_bl_kgps; /* largest plausible distance of W_bl from the previous flow plus the commanded move [kg/s] */
+    pcs_real plaus_frozen_T_evap_K; /* a T_evap reading changing by at most this in a step counts as frozen [K] */
+    pcs_real plaus_frozen_T_cab_K; /* a T_cab reading changing by at most this in a step counts as frozen [K] */
+    pcs_real plaus_frozen_W_bl_kgps; /* a W_bl reading changing by at most this in a step counts as frozen [kg/s] */
+    pcs_real plaus_motion_T_evap_K; /* predicted T_evap move per step that a frozen reading contradicts [K] */
+    pcs_real plaus_motion_T_cab_K; /* predicted T_cab move per step that a frozen reading contradicts [K] */
+    pcs_real plaus_motion_W_bl_kgps; /* commanded W_bl move per step that a frozen reading contradicts [kg/s] */
     int32_t plaus_frozen_steps; /* control steps a frozen reading must last to be implausible */
     int32_t plaus_heal_steps; /* control steps in a row without the flag's cause (no jump; near the substitute; moving) to heal */
     int32_t plaus_heal_max_steps; /* control steps after which a flagged reading is accepted again as the new baseline */
@@ -168,53 +178,53 @@ typedef struct pcs_calibration {
  * What the controller measures at each control step.
  */
 typedef struct pcs_measurement {
-    double T_evap_C; /* measured evaporator wall temperature [degC]; range -30.0..60.0 */
-    double W_bl_kgps; /* measured blower air flow [kg/s]; range 0.0..0.5 */
-    double T_cab_C; /* cabin air temperature (held over the horizon) [degC]; range -40.0..85.0 */
-    double T_amb_C; /* ambient temperature [degC]; range -40.0..60.0 */
-    double COP; /* A/C coefficient of performance estimate (held over the horizon); range 0.2..20.0 */
-    double T_int_C; /* interior-mass temperature, estimated (economic mode) [degC]; range -40.0..85.0 */
-    double q_cab_K; /* heat gain of the cabin air per control step, estimated: sun, occupants, offset (economic mode) [K]; range -5.0..5.0 */
-    double q_int_K; /* solar gain of the interior mass per control step (economic mode) [K]; range -5.0..5.0 */
-    double w_cab_kgkg; /* cabin humidity ratio (economic mode) [kg/kg]; range 0.0..0.05 */
-    double m_src_kgps; /* moisture source of the cabin, estimated (economic mode) [kg/s]; range -0.01..0.01 */
-    double SET_C; /* standard effective temperature of the cabin now, estimated (economic mode) [degC]; range -40.0..80.0 */
-    double s_Tcab; /* SET's sensitivity to the cabin air temperature, K per K (economic mode); range 0.0..5.0 */
-    double s_Tint; /* SET's sensitivity to the interior-mass temperature, K per K (economic mode); range 0.0..5.0 */
-    double s_w_K_gkg; /* SET's sensitivity to the cabin humidity ratio (economic mode) [K/(g/kg)]; range 0.0..5.0 */
+    pcs_real T_evap_C; /* measured evaporator wall temperature [degC]; range -30.0..60.0 */
+    pcs_real W_bl_kgps; /* measured blower air flow [kg/s]; range 0.0..0.5 */
+    pcs_real T_cab_C; /* cabin air temperature (held over the horizon) [degC]; range -40.0..85.0 */
+    pcs_real T_amb_C; /* ambient temperature [degC]; range -40.0..60.0 */
+    pcs_real COP; /* A/C coefficient of performance estimate (held over the horizon); range 0.2..20.0 */
+    pcs_real T_int_C; /* interior-mass temperature, estimated (economic mode) [degC]; range -40.0..85.0 */
+    pcs_real q_cab_K; /* heat gain of the cabin air per control step, estimated: sun, occupants, offset (economic mode) [K]; range -5.0..5.0 */
+    pcs_real q_int_K; /* solar gain of the interior mass per control step (economic mode) [K]; range -5.0..5.0 */
+    pcs_real w_cab_kgkg; /* cabin humidity ratio (economic mode) [kg/kg]; range 0.0..0.05 */
+    pcs_real m_src_kgps; /* moisture source of the cabin, estimated (economic mode) [kg/s]; range -0.01..0.01 */
+    pcs_real SET_C; /* standard effective temperature of the cabin now, estimated (economic mode) [degC]; range -40.0..80.0 */
+    pcs_real s_Tcab; /* SET's sensitivity to the cabin air temperature, K per K (economic mode); range 0.0..5.0 */
+    pcs_real s_Tint; /* SET's sensitivity to the interior-mass temperature, K per K (economic mode); range 0.0..5.0 */
+    pcs_real s_w_K_gkg; /* SET's sensitivity to the cabin humidity ratio (economic mode) [K/(g/kg)]; range 0.0..5.0 */
 } pcs_measurement;
 
 /*
  * Previews over the horizon, stages 0..N_p.
  */
 typedef struct pcs_preview {
-    double P_targ_W[PCS_NPREV]; /* DACP target P_DACP,targ(i) [W]; range -2000.0..20000.0 */
-    double beta[PCS_NPREV]; /* target scaling beta(i); range 0.0..5.0 */
-    double T_evap_max_C[PCS_NPREV]; /* upper bound of T_evap(i) (stages 1..N_p used) [degC]; range -30.0..60.0 */
-    double speed_preview_kmh[PCS_NPREV]; /* vehicle speed preview (economic mode) [km/h]; range 0.0..250.0 */
-    double SET_max_C[PCS_NPREV]; /* comfort ceiling of the predicted SET, linearised at the present state (stages 1..N_p; rho_SET_W_K2) [degC]; range -100.0..200.0 */
+    pcs_real P_targ_W[PCS_NPREV]; /* DACP target P_DACP,targ(i) [W]; range -2000.0..20000.0 */
+    pcs_real beta[PCS_NPREV]; /* target scaling beta(i); range 0.0..5.0 */
+    pcs_real T_evap_max_C[PCS_NPREV]; /* upper bound of T_evap(i) (stages 1..N_p used) [degC]; range -30.0..60.0 */
+    pcs_real speed_preview_kmh[PCS_NPREV]; /* vehicle speed preview (economic mode) [km/h]; range 0.0..250.0 */
+    pcs_real SET_max_C[PCS_NPREV]; /* comfort ceiling of the predicted SET, linearised at the present state (stages 1..N_p; rho_SET_W_K2) [degC]; range -100.0..200.0 */
 } pcs_preview;
 
 /*
  * Result of one control step.
  */
 typedef struct pcs_output {
-    double dW_bl_kgps; /* command: blower flow increment [kg/s] */
-    double T_evap_targ_C; /* command: evaporator temperature target [degC] */
+    pcs_real dW_bl_kgps; /* command: blower flow increment [kg/s] */
+    pcs_real T_evap_targ_C; /* command: evaporator temperature target [degC] */
     int32_t status; /* PCS_STATUS_* */
     int32_t fallback; /* PCS_FALLBACK_*: which command of the fallback chain was returned */
     int32_t sensor_fault; /* PCS_SENSOR_* bits: the plausibility checks that hold a channel implausible (0: none) */
     int32_t iterations; /* optimiser iterations this step (SQP: iterations run, <= K) */
     int32_t qp_iterations; /* QP active-set changes this step (sqp backend) */
-    double cost_W; /* objective at the solution (with move penalties and kappa_T) [W] */
-    double paper_cost_W; /* the paper's objective along the returned plan [W] */
-    double dW_plan_kgps[PCS_NP]; /* planned dW_bl(0..N_p-1) [kg/s] */
-    double T_evap_targ_plan_C[PCS_NP]; /* planned T_evap_targ(0..N_p-1) [degC] */
-    double T_evap_pred_C[PCS_NPREV]; /* predicted T_evap(0..N_p) [degC] */
-    double W_bl_pred_kgps[PCS_NPREV]; /* predicted W_bl(0..N_p) [kg/s] */
-    double DACP_pred_W[PCS_NPREV]; /* predicted DACP(0..N_p) [W] */
-    double T_cab_pred_C[PCS_NPREV]; /* predicted cabin air T_cab(0..N_p) (economic mode; else held) [degC] */
-    double P_elec_pred_W[PCS_NPREV]; /* predicted electric power (power model) at stages 0..N_p [W] */
+    pcs_real cost_W; /* objective at the solution (with move penalties and kappa_T) [W] */
+    pcs_real paper_cost_W; /* the paper's objective along the returned plan [W] */
+    pcs_real dW_plan_kgps[PCS_NP]; /* planned dW_bl(0..N_p-1) [kg/s] */
+    pcs_real T_evap_targ_plan_C[PCS_NP]; /* planned T_evap_targ(0..N_p-1) [degC] */
+    pcs_real T_evap_pred_C[PCS_NPREV]; /* predicted T_evap(0..N_p) [degC] */
+    pcs_real W_bl_pred_kgps[PCS_NPREV]; /* predicted W_bl(0..N_p) [kg/s] */
+    pcs_real DACP_pred_W[PCS_NPREV]; /* predicted DACP(0..N_p) [W] */
+    pcs_real T_cab_pred_C[PCS_NPREV]; /* predicted cabin air T_cab(0..N_p) (economic mode; else held) [degC] */
+    pcs_real P_elec_pred_W[PCS_NPREV]; /* predicted electric power (power model) at stages 0..N_p [W] */
 } pcs_output;
 
 /*
@@ -230,7 +240,7 @@ typedef struct pcs_stats {
 } pcs_stats;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "5a9e674f3443f05d16ed4649be9ebcb49f931e7552b5e765a74a41142089cfa4" /* SHA-256 of the problem description */
+#define PCS_DIGEST "55feefb19b19f502ecc30045c50d15043d35a918f70a2b9fc09e834c4e5d8209" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */
@@ -275,86 +285,86 @@ typedef struct pcs_stats {
 
 /* pcs_calibration, field by field: X(ctype, name, length), in struct order */
 #define PCS_CALIBRATION_FIELDS(X) \
-    X(double, gamma, PCS_NGAMMA) \
-    X(double, c_p_J_kgK, 1) \
-    X(double, alpha_W_kW2, 1) \
-    X(double, rho_dW_W, 1) \
-    X(double, rho_dT_W, 1) \
-    X(double, T_evap_min_C, 1) \
-    X(double, W_bl_min_kgps, 1) \
-    X(double, W_bl_max_kgps, 1) \
-    X(double, dW_bl_max_kgps, 1) \
-    X(double, T_targ_min_C, 1) \
-    X(double, T_targ_max_C, 1) \
+    X(pcs_real, gamma, PCS_NGAMMA) \
+    X(pcs_real, c_p_J_kgK, 1) \
+    X(pcs_real, alpha_W_kW2, 1) \
+    X(pcs_real, rho_dW_W, 1) \
+    X(pcs_real, rho_dT_W, 1) \
+    X(pcs_real, T_evap_min_C, 1) \
+    X(pcs_real, W_bl_min_kgps, 1) \
+    X(pcs_real, W_bl_max_kgps, 1) \
+    X(pcs_real, dW_bl_max_kgps, 1) \
+    X(pcs_real, T_targ_min_C, 1) \
+    X(pcs_real, T_targ_max_C, 1) \
     X(int32_t, sqp_iter, 1) \
-    X(double, soft_penalty_W, 1) \
-    X(double, soft_l2_W, 1) \
-    X(double, kappa_T_W_K, 1) \
+    X(pcs_real, soft_penalty_W, 1) \
+    X(pcs_real, soft_l2_W, 1) \
+    X(pcs_real, kappa_T_W_K, 1) \
     X(int32_t, economic, 1) \
-    X(double, cabin, PCS_NCABIN) \
-    X(double, moisture, PCS_NMOIST) \
-    X(double, power_a, PCS_NPOWA) \
-    X(double, power_d, PCS_NPOWD) \
-    X(double, P_EDF_min_cbrt, 1) \
-    X(double, k_bl_W_kgps3, 1) \
-    X(double, rho_SET_W_K2, 1) \
+    X(pcs_real, cabin, PCS_NCABIN) \
+    X(pcs_real, moisture, PCS_NMOIST) \
+    X(pcs_real, power_a, PCS_NPOWA) \
+    X(pcs_real, power_d, PCS_NPOWD) \
+    X(pcs_real, P_EDF_min_cbrt, 1) \
+    X(pcs_real, k_bl_W_kgps3, 1) \
+    X(pcs_real, rho_SET_W_K2, 1) \
     X(int32_t, plaus_on, 1) \
-    X(double, plaus_jump_T_evap_K, 1) \
-    X(double, plaus_jump_T_cab_K, 1) \
-    X(double, plaus_jump_W_bl_kgps, 1) \
-    X(double, plaus_tol_T_evap_K, 1) \
-    X(double, plaus_tol_T_cab_K, 1) \
-    X(double, plaus_tol_W_bl_kgps, 1) \
-    X(double, plaus_frozen_T_evap_K, 1) \
-    X(double, plaus_frozen_T_cab_K, 1) \
-    X(double, plaus_frozen_W_bl_kgps, 1) \
-    X(double, plaus_motion_T_evap_K, 1) \
-    X(double, plaus_motion_T_cab_K, 1) \
-    X(double, plaus_motion_W_bl_kgps, 1) \
+    X(pcs_real, plaus_jump_T_evap_K, 1) \
+    X(pcs_real, plaus_jump_T_cab_K, 1) \
+    X(pcs_real, plaus_jump_W_bl_kgps, 1) \
+    X(pcs_real, plaus_tol_T_evap_K, 1) \
+    X(pcs_real, plaus_tol_T_cab_K, 1) \
+    X(pcs_real, plaus_tol_W_bl_kgps, 1) \
+    X(pcs_real, plaus_frozen_T_evap_K, 1) \
+    X(pcs_real, plaus_frozen_T_cab_K, 1) \
+    X(pcs_real, plaus_frozen_W_bl_kgps, 1) \
+    X(pcs_real, plaus_motion_T_evap_K, 1) \
+    X(pcs_real, plaus_motion_T_cab_K, 1) \
+    X(pcs_real, plaus_motion_W_bl_kgps, 1) \
     X(int32_t, plaus_frozen_steps, 1) \
     X(int32_t, plaus_heal_steps, 1) \
     X(int32_t, plaus_heal_max_steps, 1)
 /* pcs_measurement, field by field: X(ctype, name, length), in struct order */
 #define PCS_MEASUREMENT_FIELDS(X) \
-    X(double, T_evap_C, 1) \
-    X(double, W_bl_kgps, 1) \
-    X(double, T_cab_C, 1) \
-    X(double, T_amb_C, 1) \
-    X(double, COP, 1) \
-    X(double, T_int_C, 1) \
-    X(double, q_cab_K, 1) \
-    X(double, q_int_K, 1) \
-    X(double, w_cab_kgkg, 1) \
-    X(double, m_src_kgps, 1) \
-    X(double, SET_C, 1) \
-    X(double, s_Tcab, 1) \
-    X(double, s_Tint, 1) \
-    X(double, s_w_K_gkg, 1)
+    X(pcs_real, T_evap_C, 1) \
+    X(pcs_real, W_bl_kgps, 1) \
+    X(pcs_real, T_cab_C, 1) \
+    X(pcs_real, T_amb_C, 1) \
+    X(pcs_real, COP, 1) \
+    X(pcs_real, T_int_C, 1) \
+    X(pcs_real, q_cab_K, 1) \
+    X(pcs_real, q_int_K, 1) \
+    X(pcs_real, w_cab_kgkg, 1) \
+    X(pcs_real, m_src_kgps, 1) \
+    X(pcs_real, SET_C, 1) \
+    X(pcs_real, s_Tcab, 1) \
+    X(pcs_real, s_Tint, 1) \
+    X(pcs_real, s_w_K_gkg, 1)
 /* pcs_preview, field by field: X(ctype, name, length), in struct order */
 #define PCS_PREVIEW_FIELDS(X) \
-    X(double, P_targ_W, PCS_NPREV) \
-    X(double, beta, PCS_NPREV) \
-    X(double, T_evap_max_C, PCS_NPREV) \
-    X(double, speed_preview_kmh, PCS_NPREV) \
-    X(double, SET_max_C, PCS_NPREV)
+    X(pcs_real, P_targ_W, PCS_NPREV) \
+    X(pcs_real, beta, PCS_NPREV) \
+    X(pcs_real, T_evap_max_C, PCS_NPREV) \
+    X(pcs_real, speed_preview_kmh, PCS_NPREV) \
+    X(pcs_real, SET_max_C, PCS_NPREV)
 /* pcs_output, field by field: X(ctype, name, length), in struct order */
 #define PCS_OUTPUT_FIELDS(X) \
-    X(double, dW_bl_kgps, 1) \
-    X(double, T_evap_targ_C, 1) \
+    X(pcs_real, dW_bl_kgps, 1) \
+    X(pcs_real, T_evap_targ_C, 1) \
     X(int32_t, status, 1) \
     X(int32_t, fallback, 1) \
     X(int32_t, sensor_fault, 1) \
     X(int32_t, iterations, 1) \
     X(int32_t, qp_iterations, 1) \
-    X(double, cost_W, 1) \
-    X(double, paper_cost_W, 1) \
-    X(double, dW_plan_kgps, PCS_NP) \
-    X(double, T_evap_targ_plan_C, PCS_NP) \
-    X(double, T_evap_pred_C, PCS_NPREV) \
-    X(double, W_bl_pred_kgps, PCS_NPREV) \
-    X(double, DACP_pred_W, PCS_NPREV) \
-    X(double, T_cab_pred_C, PCS_NPREV) \
-    X(double, P_elec_pred_W, PCS_NPREV)
+    X(pcs_real, cost_W, 1) \
+    X(pcs_real, paper_cost_W, 1) \
+    X(pcs_real, dW_plan_kgps, PCS_NP) \
+    X(pcs_real, T_evap_targ_plan_C, PCS_NP) \
+    X(pcs_real, T_evap_pred_C, PCS_NPREV) \
+    X(pcs_real, W_bl_pred_kgps, PCS_NPREV) \
+    X(pcs_real, DACP_pred_W, PCS_NPREV) \
+    X(pcs_real, T_cab_pred_C, PCS_NPREV) \
+    X(pcs_real, P_elec_pred_W, PCS_NPREV)
 /* pcs_stats, field by field: X(ctype, name, length), in struct order */
 #define PCS_STATS_FIELDS(X) \
     X(uint32_t, n_steps, 1) \

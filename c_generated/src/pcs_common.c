@@ -31,14 +31,9 @@
 /* The caller's storage holds the internal state (compile-time check). */
 typedef char pcs_ws_fits_in_pcs_workspace[(sizeof(pcs_ws) <= sizeof(pcs_workspace)) ? 1 : -1];
 
-static int finite_in(double x, double lo, double hi)
+static int finite_in(pcs_real x, pcs_real lo, pcs_real hi)
 {
     return isfinite(x) && x >= lo && x <= hi;
-}
-
-static double clampd(double x, double lo, double hi)
-{
-    return x < lo ? lo : (x > hi ? hi : x);
 }
 
 static pcs_real clampr(pcs_real x, pcs_real lo, pcs_real hi)
@@ -113,8 +108,8 @@ static void cold_guess(const pcs_ws *w, pcs_real *v)
 {
     int i;
     for (i = 0; i < PCS_NP; ++i) {
-        v[2 * i] = 0.0;
-        v[2 * i + 1] = (pcs_real)clampd(w->T_targ_prev_C, w->calib.T_targ_min_C, w->calib.T_targ_max_C);
+        v[2 * i] = PCS_R(0);
+        v[2 * i + 1] = (pcs_real)clampr(w->T_targ_prev_C, w->calib.T_targ_min_C, w->calib.T_targ_max_C);
     }
 }
 
@@ -152,21 +147,21 @@ static void shifted_plan(const pcs_ws *w, pcs_real *v)
 static void safe_rule_plan(const pcs_ws *w, const pcs_measurement *m, pcs_real *v)
 {
     const pcs_calibration *c = &w->calib;
-    const double t_targ = clampd(pcs_safe_rule[SR_T_TARG], c->T_targ_min_C, c->T_targ_max_C);
+    const pcs_real t_targ = clampr(pcs_safe_rule[SR_T_TARG], c->T_targ_min_C, c->T_targ_max_C);
     int w_ok = w_trusted(m);
     int t_ok = finite_in(m->T_cab_C, PCS_RANGE_T_CAB_C_LO, PCS_RANGE_T_CAB_C_HI);
-    double flow = w_ok ? m->W_bl_kgps : 0.0;
-    double goal = flow;
+    pcs_real flow = w_ok ? m->W_bl_kgps : PCS_R(0);
+    pcs_real goal = flow;
     int i;
     if (w_ok && t_ok) {
-        double x = (m->T_cab_C - pcs_safe_rule[SR_T_SET] - pcs_safe_rule[SR_ERR_LO]) /
+        pcs_real x = (m->T_cab_C - pcs_safe_rule[SR_T_SET] - pcs_safe_rule[SR_ERR_LO]) /
                    (pcs_safe_rule[SR_ERR_HI] - pcs_safe_rule[SR_ERR_LO]);
-        x = clampd(x, 0.0, 1.0);
+        x = clampr(x, PCS_R(0), PCS_R(1));
         goal = pcs_safe_rule[SR_W_LO] + (pcs_safe_rule[SR_W_HI] - pcs_safe_rule[SR_W_LO]) * x;
-        goal = clampd(goal, c->W_bl_min_kgps, c->W_bl_max_kgps);
+        goal = clampr(goal, c->W_bl_min_kgps, c->W_bl_max_kgps);
     }
     for (i = 0; i < PCS_NP; ++i) {
-        double dw = (w_ok && t_ok) ? clampd(goal - flow, -c->dW_bl_max_kgps, c->dW_bl_max_kgps) : 0.0;
+        pcs_real dw = (w_ok && t_ok) ? clampr(goal - flow, -c->dW_bl_max_kgps, c->dW_bl_max_kgps) : PCS_R(0);
         flow += dw;
         v[2 * i] = (pcs_real)dw;
         v[2 * i + 1] = (pcs_real)t_targ;
@@ -179,7 +174,7 @@ static void reset_plan(pcs_ws *w)
 {
     w->have_plan = 0;
     w->fallback_run = 0;
-    w->T_targ_prev_C = 0.5 * (w->calib.T_targ_min_C + w->calib.T_targ_max_C);
+    w->T_targ_prev_C = PCS_R(0.5) * (w->calib.T_targ_min_C + w->calib.T_targ_max_C);
     (void)memset(w->plan, 0, sizeof(w->plan));
     monitor_restart(&w->mon);
     w->qp_iter = 0;
@@ -301,13 +296,13 @@ static int plan_ok(const pcs_ws *w, const pcs_real *v, pcs_real cost)
 }
 
 /* Rate- and range-safe blower move given the measured flow (if trusted). */
-static double safe_dw(const pcs_calibration *c, double w_meas, int trusted, double dw)
+static pcs_real safe_dw(const pcs_calibration *c, pcs_real w_meas, int trusted, pcs_real dw)
 {
-    double lo = -c->dW_bl_max_kgps;
-    double hi = c->dW_bl_max_kgps;
-    const double move = isfinite(dw) ? dw : 0.0;
+    pcs_real lo = -c->dW_bl_max_kgps;
+    pcs_real hi = c->dW_bl_max_kgps;
+    const pcs_real move = isfinite(dw) ? dw : PCS_R(0);
     if (trusted == 0) {
-        return 0.0;
+        return PCS_R(0);
     }
     if (c->W_bl_min_kgps - w_meas > lo) {
         lo = c->W_bl_min_kgps - w_meas;
@@ -318,7 +313,7 @@ static double safe_dw(const pcs_calibration *c, double w_meas, int trusted, doub
     if (lo > hi) { /* measured flow outside its bounds by more than one move */
         return w_meas < c->W_bl_min_kgps ? c->dW_bl_max_kgps : -c->dW_bl_max_kgps;
     }
-    return clampd(move, lo, hi);
+    return clampr(move, lo, hi);
 }
 
 /* Writes *out; returns 1 when the predictions of stages 0 and 1 were written (the monitor's next reference). */
@@ -332,18 +327,18 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
     pcs_real paper_cost = (pcs_real)0;
     for (i = 0; i < PCS_NP; ++i) {
         out->dW_plan_kgps[i] =
-            clampd(isfinite(v[2 * i]) ? v[2 * i] : 0.0, -c->dW_bl_max_kgps, c->dW_bl_max_kgps);
-        out->T_evap_targ_plan_C[i] = clampd(isfinite(v[2 * i + 1]) ? v[2 * i + 1] : c->T_targ_max_C,
+            clampr(isfinite(v[2 * i]) ? v[2 * i] : PCS_R(0), -c->dW_bl_max_kgps, c->dW_bl_max_kgps);
+        out->T_evap_targ_plan_C[i] = clampr(isfinite(v[2 * i + 1]) ? v[2 * i + 1] : c->T_targ_max_C,
                                             c->T_targ_min_C, c->T_targ_max_C);
     }
-    out->dW_bl_kgps = safe_dw(c, trusted ? m->W_bl_kgps : 0.0, trusted, out->dW_plan_kgps[0]);
+    out->dW_bl_kgps = safe_dw(c, trusted ? m->W_bl_kgps : PCS_R(0), trusted, out->dW_plan_kgps[0]);
     out->T_evap_targ_C = out->T_evap_targ_plan_C[0];
     out->dW_plan_kgps[0] = out->dW_bl_kgps;
     out->status = status;
     out->fallback = fallback;
     out->iterations = iterations;
     out->qp_iterations = w->qp_iter;
-    out->cost_W = isfinite(cost) ? cost : 0.0;
+    out->cost_W = isfinite(cost) ? cost : PCS_R(0);
     (void)memset(out->T_evap_pred_C, 0, sizeof(out->T_evap_pred_C));
     (void)memset(out->W_bl_pred_kgps, 0, sizeof(out->W_bl_pred_kgps));
     (void)memset(out->DACP_pred_W, 0, sizeof(out->DACP_pred_W));
@@ -370,7 +365,7 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
             }
         }
     }
-    out->paper_cost_W = isfinite(paper_cost) ? paper_cost : 0.0;
+    out->paper_cost_W = isfinite(paper_cost) ? paper_cost : PCS_R(0);
     /* Remember what was commanded: the next warm start and fallback. */
     for (i = 0; i < PCS_NP; ++i) {
         w->plan[2 * i] = (pcs_real)out->dW_plan_kgps[i];
@@ -390,7 +385,7 @@ static void hold_output(const pcs_workspace *ws, const pcs_measurement *m, int s
     const int trusted = w_trusted(m);
     int i;
     (void)memset(out, 0, sizeof(*out));
-    out->dW_bl_kgps = safe_dw(c, trusted ? m->W_bl_kgps : 0.0, trusted, 0.0);
+    out->dW_bl_kgps = safe_dw(c, trusted ? m->W_bl_kgps : PCS_R(0), trusted, PCS_R(0));
     out->T_evap_targ_C = c->T_targ_max_C;
     for (i = 0; i < PCS_NP; ++i) {
         out->T_evap_targ_plan_C[i] = c->T_targ_max_C;
@@ -432,16 +427,16 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
 {
     const pcs_calibration *c = &w->calib;
     pcs_monitor *mon = &w->mon;
-    const double x[PCS_NSENSOR] = {m->T_evap_C, m->T_cab_C, m->W_bl_kgps};
-    const double jump[PCS_NSENSOR] = {c->plaus_jump_T_evap_K, c->plaus_jump_T_cab_K, c->plaus_jump_W_bl_kgps};
-    const double tol[PCS_NSENSOR] = {c->plaus_tol_T_evap_K, c->plaus_tol_T_cab_K, c->plaus_tol_W_bl_kgps};
-    const double frz[PCS_NSENSOR] = {c->plaus_frozen_T_evap_K, c->plaus_frozen_T_cab_K, c->plaus_frozen_W_bl_kgps};
-    const double mov[PCS_NSENSOR] = {c->plaus_motion_T_evap_K, c->plaus_motion_T_cab_K, c->plaus_motion_W_bl_kgps};
+    const pcs_real x[PCS_NSENSOR] = {m->T_evap_C, m->T_cab_C, m->W_bl_kgps};
+    const pcs_real jump[PCS_NSENSOR] = {c->plaus_jump_T_evap_K, c->plaus_jump_T_cab_K, c->plaus_jump_W_bl_kgps};
+    const pcs_real tol[PCS_NSENSOR] = {c->plaus_tol_T_evap_K, c->plaus_tol_T_cab_K, c->plaus_tol_W_bl_kgps};
+    const pcs_real frz[PCS_NSENSOR] = {c->plaus_frozen_T_evap_K, c->plaus_frozen_T_cab_K, c->plaus_frozen_W_bl_kgps};
+    const pcs_real mov[PCS_NSENSOR] = {c->plaus_motion_T_evap_K, c->plaus_motion_T_cab_K, c->plaus_motion_W_bl_kgps};
     const int bit[PCS_NSENSOR][3] = {
         {PCS_SENSOR_T_EVAP_JUMP, PCS_SENSOR_T_EVAP_MODEL, PCS_SENSOR_T_EVAP_FROZEN},
         {PCS_SENSOR_T_CAB_JUMP, PCS_SENSOR_T_CAB_MODEL, PCS_SENSOR_T_CAB_FROZEN},
         {PCS_SENSOR_W_BL_JUMP, PCS_SENSOR_W_BL_MODEL, PCS_SENSOR_W_BL_FROZEN}};
-    double u[PCS_NSENSOR];
+    pcs_real u[PCS_NSENSOR];
     int mask = 0;
     int ch;
     *mu = *m;
@@ -454,8 +449,8 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
         return 0;
     }
     for (ch = 0; ch < PCS_NSENSOR; ++ch) {
-        const double moved = fabs(x[ch] - mon->prev[ch]);
-        const double off = fabs(x[ch] - mon->pred[ch]);
+        const pcs_real moved = PCS_FABS(x[ch] - mon->prev[ch]);
+        const pcs_real off = PCS_FABS(x[ch] - mon->pred[ch]);
         /* W_bl's reference is the command (always there); T_evap's and T_cab's a model prediction, when
            the last step made one (T_cab: in the economic mode only) */
         const bool pred_ok = (ch == 2) || (mon->pred_ok != 0);
@@ -465,7 +460,7 @@ static int monitor_check(pcs_ws *w, const pcs_measurement *m, pcs_measurement *m
         u[ch] = x[ch];
         {
             int f = 0; /* the causes present now */
-            mon->n_frozen[ch] = (pred_ok && moved <= frz[ch] && fabs(mon->pred[ch] - mon->used[ch]) >= mov[ch])
+            mon->n_frozen[ch] = (pred_ok && moved <= frz[ch] && PCS_FABS(mon->pred[ch] - mon->used[ch]) >= mov[ch])
                                     ? mon->n_frozen[ch] + 1 : 0;
             if (is_jump) {
                 f |= bit[ch][0];

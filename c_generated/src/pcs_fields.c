@@ -9,42 +9,42 @@
 #include "pcs_internal.h"
 
 const pcs_calibration pcs_calibration_default = {
-    {-0.084, -0.487, -1.121, -1.73, 0.729, 0.69, -11.457} /* gamma */,
-    1008.0 /* c_p_J_kgK */,
-    100000.0 /* alpha_W_kW2 */,
-    1.0 /* rho_dW_W */,
-    1.0 /* rho_dT_W */,
-    0.0 /* T_evap_min_C */,
-    0.05 /* W_bl_min_kgps */,
-    0.15 /* W_bl_max_kgps */,
-    0.05 /* dW_bl_max_kgps */,
-    2.0 /* T_targ_min_C */,
-    10.0 /* T_targ_max_C */,
+    {(pcs_real)-0.084, (pcs_real)-0.487, (pcs_real)-1.121, (pcs_real)-1.73, (pcs_real)0.729, (pcs_real)0.69, (pcs_real)-11.457} /* gamma */,
+    (pcs_real)1008.0 /* c_p_J_kgK */,
+    (pcs_real)100000.0 /* alpha_W_kW2 */,
+    (pcs_real)1.0 /* rho_dW_W */,
+    (pcs_real)1.0 /* rho_dT_W */,
+    (pcs_real)0.0 /* T_evap_min_C */,
+    (pcs_real)0.05 /* W_bl_min_kgps */,
+    (pcs_real)0.15 /* W_bl_max_kgps */,
+    (pcs_real)0.05 /* dW_bl_max_kgps */,
+    (pcs_real)2.0 /* T_targ_min_C */,
+    (pcs_real)10.0 /* T_targ_max_C */,
     4 /* sqp_iter */,
-    1000000.0 /* soft_penalty_W */,
-    100.0 /* soft_l2_W */,
-    0.0 /* kappa_T_W_K */,
+    (pcs_real)1000000.0 /* soft_penalty_W */,
+    (pcs_real)100.0 /* soft_l2_W */,
+    (pcs_real)0.0 /* kappa_T_W_K */,
     0 /* economic */,
-    {0.011372, 0.016254, 0.148203, 0.003666} /* cabin */,
-    {0.925073, -0.402385, 4.511816} /* moisture */,
-    {-0.129907, -0.012895, 0.011312, -0.002201, -0.037666, 0.082418} /* power_a */,
-    {-2.263564, 0.950906, 0.15603, -0.873063} /* power_d */,
-    3.385826 /* P_EDF_min_cbrt */,
-    74076.09 /* k_bl_W_kgps3 */,
-    0.0 /* rho_SET_W_K2 */,
+    {(pcs_real)0.011372, (pcs_real)0.016254, (pcs_real)0.148203, (pcs_real)0.003666} /* cabin */,
+    {(pcs_real)0.925073, (pcs_real)-0.402385, (pcs_real)4.511816} /* moisture */,
+    {(pcs_real)-0.129907, (pcs_real)-0.012895, (pcs_real)0.011312, (pcs_real)-0.002201, (pcs_real)-0.037666, (pcs_real)0.082418} /* power_a */,
+    {(pcs_real)-2.263564, (pcs_real)0.950906, (pcs_real)0.15603, (pcs_real)-0.873063} /* power_d */,
+    (pcs_real)3.385826 /* P_EDF_min_cbrt */,
+    (pcs_real)74076.09 /* k_bl_W_kgps3 */,
+    (pcs_real)0.0 /* rho_SET_W_K2 */,
     0 /* plaus_on */,
-    20.0 /* plaus_jump_T_evap_K */,
-    1.5 /* plaus_jump_T_cab_K */,
-    0.08 /* plaus_jump_W_bl_kgps */,
-    4.0 /* plaus_tol_T_evap_K */,
-    1.5 /* plaus_tol_T_cab_K */,
-    0.012 /* plaus_tol_W_bl_kgps */,
-    0.0001 /* plaus_frozen_T_evap_K */,
-    0.0001 /* plaus_frozen_T_cab_K */,
-    1e-05 /* plaus_frozen_W_bl_kgps */,
-    0.5 /* plaus_motion_T_evap_K */,
-    0.2 /* plaus_motion_T_cab_K */,
-    0.002 /* plaus_motion_W_bl_kgps */,
+    (pcs_real)20.0 /* plaus_jump_T_evap_K */,
+    (pcs_real)1.5 /* plaus_jump_T_cab_K */,
+    (pcs_real)0.08 /* plaus_jump_W_bl_kgps */,
+    (pcs_real)4.0 /* plaus_tol_T_evap_K */,
+    (pcs_real)1.5 /* plaus_tol_T_cab_K */,
+    (pcs_real)0.012 /* plaus_tol_W_bl_kgps */,
+    (pcs_real)0.0001 /* plaus_frozen_T_evap_K */,
+    (pcs_real)0.0001 /* plaus_frozen_T_cab_K */,
+    (pcs_real)1e-05 /* plaus_frozen_W_bl_kgps */,
+    (pcs_real)0.5 /* plaus_motion_T_evap_K */,
+    (pcs_real)0.2 /* plaus_motion_T_cab_K */,
+    (pcs_real)0.002 /* plaus_motion_W_bl_kgps */,
     5 /* plaus_frozen_steps */,
     3 /* plaus_heal_steps */,
     100 /* plaus_heal_max_steps */
@@ -92,12 +92,12 @@ static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
     "plaus_heal_max_steps"
 };
 
-static int finite_abs(double x, double limit)
+static int finite_abs(pcs_real x, pcs_real limit)
 {
-    return isfinite(x) && fabs(x) <= limit;
+    return isfinite(x) && PCS_FABS(x) <= limit;
 }
 
-static int in_range(double x, double lo, double hi)
+static int in_range(pcs_real x, pcs_real lo, pcs_real hi)
 {
     return isfinite(x) && x >= lo && x <= hi;
 }
@@ -115,121 +115,121 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     }
     /* every value finite and of bounded magnitude (also keeps it inside float range) */
     for (i = 0; i < PCS_NGAMMA; ++i) {
-        if (!finite_abs(c->gamma[i], 1000.0)) {
+        if (!finite_abs(c->gamma[i], (pcs_real)1000.0)) {
             return PCS_CALIB_GAMMA;
         }
     }
-    if (!finite_abs(c->c_p_J_kgK, 1000000000.0)) {
+    if (!finite_abs(c->c_p_J_kgK, (pcs_real)1000000000.0)) {
         return PCS_CALIB_C_P_J_KGK;
     }
-    if (!finite_abs(c->alpha_W_kW2, 1000000000.0)) {
+    if (!finite_abs(c->alpha_W_kW2, (pcs_real)1000000000.0)) {
         return PCS_CALIB_ALPHA_W_KW2;
     }
-    if (!finite_abs(c->rho_dW_W, 1000000000.0)) {
+    if (!finite_abs(c->rho_dW_W, (pcs_real)1000000000.0)) {
         return PCS_CALIB_RHO_DW_W;
     }
-    if (!finite_abs(c->rho_dT_W, 1000000000.0)) {
+    if (!finite_abs(c->rho_dT_W, (pcs_real)1000000000.0)) {
         return PCS_CALIB_RHO_DT_W;
     }
-    if (!finite_abs(c->T_evap_min_C, 1000000000.0)) {
+    if (!finite_abs(c->T_evap_min_C, (pcs_real)1000000000.0)) {
         return PCS_CALIB_T_EVAP_MIN_C;
     }
-    if (!finite_abs(c->W_bl_min_kgps, 1000000000.0)) {
+    if (!finite_abs(c->W_bl_min_kgps, (pcs_real)1000000000.0)) {
         return PCS_CALIB_W_BL_MIN_KGPS;
     }
-    if (!finite_abs(c->W_bl_max_kgps, 1000000000.0)) {
+    if (!finite_abs(c->W_bl_max_kgps, (pcs_real)1000000000.0)) {
         return PCS_CALIB_W_BL_MAX_KGPS;
     }
-    if (!finite_abs(c->dW_bl_max_kgps, 1000000000.0)) {
+    if (!finite_abs(c->dW_bl_max_kgps, (pcs_real)1000000000.0)) {
         return PCS_CALIB_DW_BL_MAX_KGPS;
     }
-    if (!finite_abs(c->T_targ_min_C, 1000000000.0)) {
+    if (!finite_abs(c->T_targ_min_C, (pcs_real)1000000000.0)) {
         return PCS_CALIB_T_TARG_MIN_C;
     }
-    if (!finite_abs(c->T_targ_max_C, 1000000000.0)) {
+    if (!finite_abs(c->T_targ_max_C, (pcs_real)1000000000.0)) {
         return PCS_CALIB_T_TARG_MAX_C;
     }
     if (c->sqp_iter > 1000000000 || c->sqp_iter < -1000000000) {
         return PCS_CALIB_SQP_ITER;
     }
-    if (!finite_abs(c->soft_penalty_W, 1000000000.0)) {
+    if (!finite_abs(c->soft_penalty_W, (pcs_real)1000000000.0)) {
         return PCS_CALIB_SOFT_PENALTY_W;
     }
-    if (!finite_abs(c->soft_l2_W, 1000000000.0)) {
+    if (!finite_abs(c->soft_l2_W, (pcs_real)1000000000.0)) {
         return PCS_CALIB_SOFT_L2_W;
     }
-    if (!finite_abs(c->kappa_T_W_K, 1000000000.0)) {
+    if (!finite_abs(c->kappa_T_W_K, (pcs_real)1000000000.0)) {
         return PCS_CALIB_KAPPA_T_W_K;
     }
     if (c->economic > 1000000000 || c->economic < -1000000000) {
         return PCS_CALIB_ECONOMIC;
     }
     for (i = 0; i < PCS_NCABIN; ++i) {
-        if (!finite_abs(c->cabin[i], 10.0)) {
+        if (!finite_abs(c->cabin[i], (pcs_real)10.0)) {
             return PCS_CALIB_CABIN;
         }
     }
     for (i = 0; i < PCS_NMOIST; ++i) {
-        if (!finite_abs(c->moisture[i], 1000.0)) {
+        if (!finite_abs(c->moisture[i], (pcs_real)1000.0)) {
             return PCS_CALIB_MOISTURE;
         }
     }
     for (i = 0; i < PCS_NPOWA; ++i) {
-        if (!finite_abs(c->power_a[i], 100.0)) {
+        if (!finite_abs(c->power_a[i], (pcs_real)100.0)) {
             return PCS_CALIB_POWER_A;
         }
     }
     for (i = 0; i < PCS_NPOWD; ++i) {
-        if (!finite_abs(c->power_d[i], 100.0)) {
+        if (!finite_abs(c->power_d[i], (pcs_real)100.0)) {
             return PCS_CALIB_POWER_D;
         }
     }
-    if (!finite_abs(c->P_EDF_min_cbrt, 1000000000.0)) {
+    if (!finite_abs(c->P_EDF_min_cbrt, (pcs_real)1000000000.0)) {
         return PCS_CALIB_P_EDF_MIN_CBRT;
     }
-    if (!finite_abs(c->k_bl_W_kgps3, 1000000000.0)) {
+    if (!finite_abs(c->k_bl_W_kgps3, (pcs_real)1000000000.0)) {
         return PCS_CALIB_K_BL_W_KGPS3;
     }
-    if (!finite_abs(c->rho_SET_W_K2, 1000000000.0)) {
+    if (!finite_abs(c->rho_SET_W_K2, (pcs_real)1000000000.0)) {
         return PCS_CALIB_RHO_SET_W_K2;
     }
     if (c->plaus_on > 1000000000 || c->plaus_on < -1000000000) {
         return PCS_CALIB_PLAUS_ON;
     }
-    if (!finite_abs(c->plaus_jump_T_evap_K, 1000000000.0)) {
+    if (!finite_abs(c->plaus_jump_T_evap_K, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_JUMP_T_EVAP_K;
     }
-    if (!finite_abs(c->plaus_jump_T_cab_K, 1000000000.0)) {
+    if (!finite_abs(c->plaus_jump_T_cab_K, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_JUMP_T_CAB_K;
     }
-    if (!finite_abs(c->plaus_jump_W_bl_kgps, 1000000000.0)) {
+    if (!finite_abs(c->plaus_jump_W_bl_kgps, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_JUMP_W_BL_KGPS;
     }
-    if (!finite_abs(c->plaus_tol_T_evap_K, 1000000000.0)) {
+    if (!finite_abs(c->plaus_tol_T_evap_K, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_TOL_T_EVAP_K;
     }
-    if (!finite_abs(c->plaus_tol_T_cab_K, 1000000000.0)) {
+    if (!finite_abs(c->plaus_tol_T_cab_K, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_TOL_T_CAB_K;
     }
-    if (!finite_abs(c->plaus_tol_W_bl_kgps, 1000000000.0)) {
+    if (!finite_abs(c->plaus_tol_W_bl_kgps, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_TOL_W_BL_KGPS;
     }
-    if (!finite_abs(c->plaus_frozen_T_evap_K, 1000000000.0)) {
+    if (!finite_abs(c->plaus_frozen_T_evap_K, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_FROZEN_T_EVAP_K;
     }
-    if (!finite_abs(c->plaus_frozen_T_cab_K, 1000000000.0)) {
+    if (!finite_abs(c->plaus_frozen_T_cab_K, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_FROZEN_T_CAB_K;
     }
-    if (!finite_abs(c->plaus_frozen_W_bl_kgps, 1000000000.0)) {
+    if (!finite_abs(c->plaus_frozen_W_bl_kgps, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_FROZEN_W_BL_KGPS;
     }
-    if (!finite_abs(c->plaus_motion_T_evap_K, 1000000000.0)) {
+    if (!finite_abs(c->plaus_motion_T_evap_K, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_MOTION_T_EVAP_K;
     }
-    if (!finite_abs(c->plaus_motion_T_cab_K, 1000000000.0)) {
+    if (!finite_abs(c->plaus_motion_T_cab_K, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_MOTION_T_CAB_K;
     }
-    if (!finite_abs(c->plaus_motion_W_bl_kgps, 1000000000.0)) {
+    if (!finite_abs(c->plaus_motion_W_bl_kgps, (pcs_real)1000000000.0)) {
         return PCS_CALIB_PLAUS_MOTION_W_BL_KGPS;
     }
     if (c->plaus_frozen_steps > 1000000000 || c->plaus_frozen_steps < -1000000000) {
@@ -242,40 +242,40 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
         return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
     }
     /* the rules of design/fields.py, in table order */
-    if (!(c->c_p_J_kgK > 0.0)) {
+    if (!(c->c_p_J_kgK > (pcs_real)0.0)) {
         return PCS_CALIB_C_P_J_KGK;
     }
-    if (!(c->alpha_W_kW2 > 0.0)) {
+    if (!(c->alpha_W_kW2 > (pcs_real)0.0)) {
         return PCS_CALIB_ALPHA_W_KW2;
     }
-    if (!(c->rho_dW_W >= 0.0)) {
+    if (!(c->rho_dW_W >= (pcs_real)0.0)) {
         return PCS_CALIB_RHO_DW_W;
     }
-    if (!(c->rho_dT_W >= 0.0)) {
+    if (!(c->rho_dT_W >= (pcs_real)0.0)) {
         return PCS_CALIB_RHO_DT_W;
     }
-    if (!(c->W_bl_min_kgps >= 0.0)) {
+    if (!(c->W_bl_min_kgps >= (pcs_real)0.0)) {
         return PCS_CALIB_W_BL_MIN_KGPS;
     }
     if (!(c->W_bl_min_kgps <= c->W_bl_max_kgps)) {
         return PCS_CALIB_W_BL_MIN_KGPS;
     }
-    if (!(c->W_bl_max_kgps <= PCS_RANGE_W_BL_KGPS_HI)) {
+    if (!(c->W_bl_max_kgps <= (pcs_real)PCS_RANGE_W_BL_KGPS_HI)) {
         return PCS_CALIB_W_BL_MAX_KGPS;
     }
-    if (!(c->dW_bl_max_kgps > 0.0)) {
+    if (!(c->dW_bl_max_kgps > (pcs_real)0.0)) {
         return PCS_CALIB_DW_BL_MAX_KGPS;
     }
-    if (!(c->dW_bl_max_kgps <= PCS_RANGE_W_BL_KGPS_HI)) {
+    if (!(c->dW_bl_max_kgps <= (pcs_real)PCS_RANGE_W_BL_KGPS_HI)) {
         return PCS_CALIB_DW_BL_MAX_KGPS;
     }
-    if (!(c->T_targ_min_C > 0.0)) { /* freeze protection */
+    if (!(c->T_targ_min_C > (pcs_real)0.0)) { /* freeze protection */
         return PCS_CALIB_T_TARG_MIN_C;
     }
     if (!(c->T_targ_min_C < c->T_targ_max_C)) {
         return PCS_CALIB_T_TARG_MIN_C;
     }
-    if (!(c->T_targ_max_C <= PCS_RANGE_T_EVAP_C_HI)) {
+    if (!(c->T_targ_max_C <= (pcs_real)PCS_RANGE_T_EVAP_C_HI)) {
         return PCS_CALIB_T_TARG_MAX_C;
     }
     if (!(c->sqp_iter >= 1)) {
@@ -284,13 +284,13 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     if (!(c->sqp_iter <= 20)) {
         return PCS_CALIB_SQP_ITER;
     }
-    if (!(c->soft_penalty_W > 0.0)) {
+    if (!(c->soft_penalty_W > (pcs_real)0.0)) {
         return PCS_CALIB_SOFT_PENALTY_W;
     }
-    if (!(c->soft_l2_W > 0.0)) {
+    if (!(c->soft_l2_W > (pcs_real)0.0)) {
         return PCS_CALIB_SOFT_L2_W;
     }
-    if (!(c->kappa_T_W_K >= 0.0)) {
+    if (!(c->kappa_T_W_K >= (pcs_real)0.0)) {
         return PCS_CALIB_KAPPA_T_W_K;
     }
     if (!(c->economic >= 0)) {
@@ -299,13 +299,13 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     if (!(c->economic <= 1)) {
         return PCS_CALIB_ECONOMIC;
     }
-    if (!(c->P_EDF_min_cbrt >= 0.0)) {
+    if (!(c->P_EDF_min_cbrt >= (pcs_real)0.0)) {
         return PCS_CALIB_P_EDF_MIN_CBRT;
     }
-    if (!(c->k_bl_W_kgps3 >= 0.0)) {
+    if (!(c->k_bl_W_kgps3 >= (pcs_real)0.0)) {
         return PCS_CALIB_K_BL_W_KGPS3;
     }
-    if (!(c->rho_SET_W_K2 >= 0.0)) {
+    if (!(c->rho_SET_W_K2 >= (pcs_real)0.0)) {
         return PCS_CALIB_RHO_SET_W_K2;
     }
     if (!(c->plaus_on >= 0)) {
@@ -314,40 +314,40 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     if (!(c->plaus_on <= 1)) {
         return PCS_CALIB_PLAUS_ON;
     }
-    if (!(c->plaus_jump_T_evap_K > 0.0)) {
+    if (!(c->plaus_jump_T_evap_K > (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_JUMP_T_EVAP_K;
     }
-    if (!(c->plaus_jump_T_cab_K > 0.0)) {
+    if (!(c->plaus_jump_T_cab_K > (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_JUMP_T_CAB_K;
     }
-    if (!(c->plaus_jump_W_bl_kgps > 0.0)) {
+    if (!(c->plaus_jump_W_bl_kgps > (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_JUMP_W_BL_KGPS;
     }
-    if (!(c->plaus_tol_T_evap_K > 0.0)) {
+    if (!(c->plaus_tol_T_evap_K > (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_TOL_T_EVAP_K;
     }
-    if (!(c->plaus_tol_T_cab_K > 0.0)) {
+    if (!(c->plaus_tol_T_cab_K > (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_TOL_T_CAB_K;
     }
-    if (!(c->plaus_tol_W_bl_kgps > 0.0)) {
+    if (!(c->plaus_tol_W_bl_kgps > (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_TOL_W_BL_KGPS;
     }
-    if (!(c->plaus_frozen_T_evap_K >= 0.0)) {
+    if (!(c->plaus_frozen_T_evap_K >= (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_FROZEN_T_EVAP_K;
     }
-    if (!(c->plaus_frozen_T_cab_K >= 0.0)) {
+    if (!(c->plaus_frozen_T_cab_K >= (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_FROZEN_T_CAB_K;
     }
-    if (!(c->plaus_frozen_W_bl_kgps >= 0.0)) {
+    if (!(c->plaus_frozen_W_bl_kgps >= (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_FROZEN_W_BL_KGPS;
     }
-    if (!(c->plaus_motion_T_evap_K > 0.0)) {
+    if (!(c->plaus_motion_T_evap_K > (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_MOTION_T_EVAP_K;
     }
-    if (!(c->plaus_motion_T_cab_K > 0.0)) {
+    if (!(c->plaus_motion_T_cab_K > (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_MOTION_T_CAB_K;
     }
-    if (!(c->plaus_motion_W_bl_kgps > 0.0)) {
+    if (!(c->plaus_motion_W_bl_kgps > (pcs_real)0.0)) {
         return PCS_CALIB_PLAUS_MOTION_W_BL_KGPS;
     }
     if (!(c->plaus_frozen_steps >= 1)) {
@@ -373,31 +373,31 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
 
 int pcs_measurement_ok(const pcs_measurement *m)
 {
-    return in_range(m->T_evap_C, PCS_RANGE_T_EVAP_C_LO, PCS_RANGE_T_EVAP_C_HI) &&
-           in_range(m->W_bl_kgps, PCS_RANGE_W_BL_KGPS_LO, PCS_RANGE_W_BL_KGPS_HI) &&
-           in_range(m->T_cab_C, PCS_RANGE_T_CAB_C_LO, PCS_RANGE_T_CAB_C_HI) &&
-           in_range(m->T_amb_C, PCS_RANGE_T_AMB_C_LO, PCS_RANGE_T_AMB_C_HI) &&
-           in_range(m->COP, PCS_RANGE_COP_LO, PCS_RANGE_COP_HI) &&
-           in_range(m->T_int_C, PCS_RANGE_T_INT_C_LO, PCS_RANGE_T_INT_C_HI) &&
-           in_range(m->q_cab_K, PCS_RANGE_Q_CAB_K_LO, PCS_RANGE_Q_CAB_K_HI) &&
-           in_range(m->q_int_K, PCS_RANGE_Q_INT_K_LO, PCS_RANGE_Q_INT_K_HI) &&
-           in_range(m->w_cab_kgkg, PCS_RANGE_W_CAB_KGKG_LO, PCS_RANGE_W_CAB_KGKG_HI) &&
-           in_range(m->m_src_kgps, PCS_RANGE_M_SRC_KGPS_LO, PCS_RANGE_M_SRC_KGPS_HI) &&
-           in_range(m->SET_C, PCS_RANGE_SET_C_LO, PCS_RANGE_SET_C_HI) &&
-           in_range(m->s_Tcab, PCS_RANGE_S_TCAB_LO, PCS_RANGE_S_TCAB_HI) &&
-           in_range(m->s_Tint, PCS_RANGE_S_TINT_LO, PCS_RANGE_S_TINT_HI) &&
-           in_range(m->s_w_K_gkg, PCS_RANGE_S_W_K_GKG_LO, PCS_RANGE_S_W_K_GKG_HI);
+    return in_range(m->T_evap_C, (pcs_real)PCS_RANGE_T_EVAP_C_LO, (pcs_real)PCS_RANGE_T_EVAP_C_HI) &&
+           in_range(m->W_bl_kgps, (pcs_real)PCS_RANGE_W_BL_KGPS_LO, (pcs_real)PCS_RANGE_W_BL_KGPS_HI) &&
+           in_range(m->T_cab_C, (pcs_real)PCS_RANGE_T_CAB_C_LO, (pcs_real)PCS_RANGE_T_CAB_C_HI) &&
+           in_range(m->T_amb_C, (pcs_real)PCS_RANGE_T_AMB_C_LO, (pcs_real)PCS_RANGE_T_AMB_C_HI) &&
+           in_range(m->COP, (pcs_real)PCS_RANGE_COP_LO, (pcs_real)PCS_RANGE_COP_HI) &&
+           in_range(m->T_int_C, (pcs_real)PCS_RANGE_T_INT_C_LO, (pcs_real)PCS_RANGE_T_INT_C_HI) &&
+           in_range(m->q_cab_K, (pcs_real)PCS_RANGE_Q_CAB_K_LO, (pcs_real)PCS_RANGE_Q_CAB_K_HI) &&
+           in_range(m->q_int_K, (pcs_real)PCS_RANGE_Q_INT_K_LO, (pcs_real)PCS_RANGE_Q_INT_K_HI) &&
+           in_range(m->w_cab_kgkg, (pcs_real)PCS_RANGE_W_CAB_KGKG_LO, (pcs_real)PCS_RANGE_W_CAB_KGKG_HI) &&
+           in_range(m->m_src_kgps, (pcs_real)PCS_RANGE_M_SRC_KGPS_LO, (pcs_real)PCS_RANGE_M_SRC_KGPS_HI) &&
+           in_range(m->SET_C, (pcs_real)PCS_RANGE_SET_C_LO, (pcs_real)PCS_RANGE_SET_C_HI) &&
+           in_range(m->s_Tcab, (pcs_real)PCS_RANGE_S_TCAB_LO, (pcs_real)PCS_RANGE_S_TCAB_HI) &&
+           in_range(m->s_Tint, (pcs_real)PCS_RANGE_S_TINT_LO, (pcs_real)PCS_RANGE_S_TINT_HI) &&
+           in_range(m->s_w_K_gkg, (pcs_real)PCS_RANGE_S_W_K_GKG_LO, (pcs_real)PCS_RANGE_S_W_K_GKG_HI);
 }
 
 int pcs_preview_ok(const pcs_preview *pv, const pcs_calibration *c)
 {
     int i;
     for (i = 0; i < PCS_NPREV; ++i) {
-        if (!(in_range(pv->P_targ_W[i], PCS_RANGE_P_TARG_W_LO, PCS_RANGE_P_TARG_W_HI) &&
-              in_range(pv->beta[i], PCS_RANGE_BETA_LO, PCS_RANGE_BETA_HI) &&
-              in_range(pv->T_evap_max_C[i], PCS_RANGE_T_EVAP_MAX_C_LO, PCS_RANGE_T_EVAP_MAX_C_HI) &&
-              in_range(pv->speed_preview_kmh[i], PCS_RANGE_SPEED_PREVIEW_KMH_LO, PCS_RANGE_SPEED_PREVIEW_KMH_HI) &&
-              in_range(pv->SET_max_C[i], PCS_RANGE_SET_MAX_C_LO, PCS_RANGE_SET_MAX_C_HI))) {
+        if (!(in_range(pv->P_targ_W[i], (pcs_real)PCS_RANGE_P_TARG_W_LO, (pcs_real)PCS_RANGE_P_TARG_W_HI) &&
+              in_range(pv->beta[i], (pcs_real)PCS_RANGE_BETA_LO, (pcs_real)PCS_RANGE_BETA_HI) &&
+              in_range(pv->T_evap_max_C[i], (pcs_real)PCS_RANGE_T_EVAP_MAX_C_LO, (pcs_real)PCS_RANGE_T_EVAP_MAX_C_HI) &&
+              in_range(pv->speed_preview_kmh[i], (pcs_real)PCS_RANGE_SPEED_PREVIEW_KMH_LO, (pcs_real)PCS_RANGE_SPEED_PREVIEW_KMH_HI) &&
+              in_range(pv->SET_max_C[i], (pcs_real)PCS_RANGE_SET_MAX_C_LO, (pcs_real)PCS_RANGE_SET_MAX_C_HI))) {
             return 0;
         }
         if (i >= 1 && !(pv->T_evap_max_C[i] >= c->T_evap_min_C)) { /* an empty state constraint set is infeasible */
@@ -411,69 +411,69 @@ void pcs_pack_calibration(pcs_real *p, const pcs_calibration *c)
 {
     int i;
     for (i = 0; i < PCS_NGAMMA; ++i) {
-        p[PCS_P_GAMMA + i] = (pcs_real)c->gamma[i];
+        p[PCS_P_GAMMA + i] = c->gamma[i];
     }
-    p[PCS_P_C_P_J_KGK] = (pcs_real)c->c_p_J_kgK;
-    p[PCS_P_ALPHA_W_KW2] = (pcs_real)c->alpha_W_kW2;
-    p[PCS_P_RHO_DW_W] = (pcs_real)c->rho_dW_W;
-    p[PCS_P_RHO_DT_W] = (pcs_real)c->rho_dT_W;
-    p[PCS_P_T_EVAP_MIN_C] = (pcs_real)c->T_evap_min_C;
-    p[PCS_P_W_BL_MIN_KGPS] = (pcs_real)c->W_bl_min_kgps;
-    p[PCS_P_W_BL_MAX_KGPS] = (pcs_real)c->W_bl_max_kgps;
-    p[PCS_P_DW_BL_MAX_KGPS] = (pcs_real)c->dW_bl_max_kgps;
-    p[PCS_P_T_TARG_MIN_C] = (pcs_real)c->T_targ_min_C;
-    p[PCS_P_T_TARG_MAX_C] = (pcs_real)c->T_targ_max_C;
-    p[PCS_P_KAPPA_T_W_K] = (pcs_real)c->kappa_T_W_K;
+    p[PCS_P_C_P_J_KGK] = c->c_p_J_kgK;
+    p[PCS_P_ALPHA_W_KW2] = c->alpha_W_kW2;
+    p[PCS_P_RHO_DW_W] = c->rho_dW_W;
+    p[PCS_P_RHO_DT_W] = c->rho_dT_W;
+    p[PCS_P_T_EVAP_MIN_C] = c->T_evap_min_C;
+    p[PCS_P_W_BL_MIN_KGPS] = c->W_bl_min_kgps;
+    p[PCS_P_W_BL_MAX_KGPS] = c->W_bl_max_kgps;
+    p[PCS_P_DW_BL_MAX_KGPS] = c->dW_bl_max_kgps;
+    p[PCS_P_T_TARG_MIN_C] = c->T_targ_min_C;
+    p[PCS_P_T_TARG_MAX_C] = c->T_targ_max_C;
+    p[PCS_P_KAPPA_T_W_K] = c->kappa_T_W_K;
     p[PCS_P_ECONOMIC] = (pcs_real)c->economic;
     for (i = 0; i < PCS_NCABIN; ++i) {
-        p[PCS_P_CABIN + i] = (pcs_real)c->cabin[i];
+        p[PCS_P_CABIN + i] = c->cabin[i];
     }
     for (i = 0; i < PCS_NMOIST; ++i) {
-        p[PCS_P_MOISTURE + i] = (pcs_real)c->moisture[i];
+        p[PCS_P_MOISTURE + i] = c->moisture[i];
     }
     for (i = 0; i < PCS_NPOWA; ++i) {
-        p[PCS_P_POWER_A + i] = (pcs_real)c->power_a[i];
+        p[PCS_P_POWER_A + i] = c->power_a[i];
     }
     for (i = 0; i < PCS_NPOWD; ++i) {
-        p[PCS_P_POWER_D + i] = (pcs_real)c->power_d[i];
+        p[PCS_P_POWER_D + i] = c->power_d[i];
     }
-    p[PCS_P_P_EDF_MIN_CBRT] = (pcs_real)c->P_EDF_min_cbrt;
-    p[PCS_P_K_BL_W_KGPS3] = (pcs_real)c->k_bl_W_kgps3;
-    p[PCS_P_RHO_SET_W_K2] = (pcs_real)c->rho_SET_W_K2;
+    p[PCS_P_P_EDF_MIN_CBRT] = c->P_EDF_min_cbrt;
+    p[PCS_P_K_BL_W_KGPS3] = c->k_bl_W_kgps3;
+    p[PCS_P_RHO_SET_W_K2] = c->rho_SET_W_K2;
 }
 
-void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv, double T_targ_prev_C)
+void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv, pcs_real T_targ_prev_C)
 {
     int i;
-    p[PCS_P_T_EVAP_C] = (pcs_real)m->T_evap_C;
-    p[PCS_P_W_BL_KGPS] = (pcs_real)m->W_bl_kgps;
-    p[PCS_P_T_CAB_C] = (pcs_real)m->T_cab_C;
-    p[PCS_P_T_AMB_C] = (pcs_real)m->T_amb_C;
-    p[PCS_P_COP] = (pcs_real)m->COP;
-    p[PCS_P_T_INT_C] = (pcs_real)m->T_int_C;
-    p[PCS_P_Q_CAB_K] = (pcs_real)m->q_cab_K;
-    p[PCS_P_Q_INT_K] = (pcs_real)m->q_int_K;
-    p[PCS_P_W_CAB_KGKG] = (pcs_real)m->w_cab_kgkg;
-    p[PCS_P_M_SRC_KGPS] = (pcs_real)m->m_src_kgps;
-    p[PCS_P_SET_C] = (pcs_real)m->SET_C;
-    p[PCS_P_S_TCAB] = (pcs_real)m->s_Tcab;
-    p[PCS_P_S_TINT] = (pcs_real)m->s_Tint;
-    p[PCS_P_S_W_K_GKG] = (pcs_real)m->s_w_K_gkg;
-    p[PCS_P_T_TARG_PREV_C] = (pcs_real)T_targ_prev_C;
+    p[PCS_P_T_EVAP_C] = m->T_evap_C;
+    p[PCS_P_W_BL_KGPS] = m->W_bl_kgps;
+    p[PCS_P_T_CAB_C] = m->T_cab_C;
+    p[PCS_P_T_AMB_C] = m->T_amb_C;
+    p[PCS_P_COP] = m->COP;
+    p[PCS_P_T_INT_C] = m->T_int_C;
+    p[PCS_P_Q_CAB_K] = m->q_cab_K;
+    p[PCS_P_Q_INT_K] = m->q_int_K;
+    p[PCS_P_W_CAB_KGKG] = m->w_cab_kgkg;
+    p[PCS_P_M_SRC_KGPS] = m->m_src_kgps;
+    p[PCS_P_SET_C] = m->SET_C;
+    p[PCS_P_S_TCAB] = m->s_Tcab;
+    p[PCS_P_S_TINT] = m->s_Tint;
+    p[PCS_P_S_W_K_GKG] = m->s_w_K_gkg;
+    p[PCS_P_T_TARG_PREV_C] = T_targ_prev_C;
     for (i = 0; i < PCS_NPREV; ++i) {
-        p[PCS_P_P_TARG_W + i] = (pcs_real)pv->P_targ_W[i];
+        p[PCS_P_P_TARG_W + i] = pv->P_targ_W[i];
     }
     for (i = 0; i < PCS_NPREV; ++i) {
-        p[PCS_P_BETA + i] = (pcs_real)pv->beta[i];
+        p[PCS_P_BETA + i] = pv->beta[i];
     }
     for (i = 0; i < PCS_NPREV; ++i) {
-        p[PCS_P_T_EVAP_MAX_C + i] = (pcs_real)pv->T_evap_max_C[i];
+        p[PCS_P_T_EVAP_MAX_C + i] = pv->T_evap_max_C[i];
     }
     for (i = 0; i < PCS_NPREV; ++i) {
-        p[PCS_P_SPEED_PREVIEW_KMH + i] = (pcs_real)pv->speed_preview_kmh[i];
+        p[PCS_P_SPEED_PREVIEW_KMH + i] = pv->speed_preview_kmh[i];
     }
     for (i = 0; i < PCS_NPREV; ++i) {
-        p[PCS_P_SET_MAX_C + i] = (pcs_real)pv->SET_max_C[i];
+        p[PCS_P_SET_MAX_C + i] = pv->SET_max_C[i];
     }
 }
 
@@ -483,19 +483,19 @@ void pcs_neutral_inputs(pcs_measurement *m, pcs_preview *pv)
         return;
     }
     int i;
-    m->T_int_C = 25.0;
-    m->q_cab_K = 0.0;
-    m->q_int_K = 0.0;
-    m->w_cab_kgkg = 0.01;
-    m->m_src_kgps = 0.0;
-    m->SET_C = 0.0;
-    m->s_Tcab = 0.0;
-    m->s_Tint = 0.0;
-    m->s_w_K_gkg = 0.0;
+    m->T_int_C = (pcs_real)25.0;
+    m->q_cab_K = (pcs_real)0.0;
+    m->q_int_K = (pcs_real)0.0;
+    m->w_cab_kgkg = (pcs_real)0.01;
+    m->m_src_kgps = (pcs_real)0.0;
+    m->SET_C = (pcs_real)0.0;
+    m->s_Tcab = (pcs_real)0.0;
+    m->s_Tint = (pcs_real)0.0;
+    m->s_w_K_gkg = (pcs_real)0.0;
     for (i = 0; i < PCS_NPREV; ++i) {
-        pv->speed_preview_kmh[i] = 0.0;
+        pv->speed_preview_kmh[i] = (pcs_real)0.0;
     }
     for (i = 0; i < PCS_NPREV; ++i) {
-        pv->SET_max_C[i] = 200.0;
+        pv->SET_max_C[i] = (pcs_real)200.0;
     }
 }

@@ -20,9 +20,9 @@ typedef struct pcs_monitor {
     int n_frozen[PCS_NSENSOR];  /* steps in a row frozen while a move was predicted */
     int n_heal[PCS_NSENSOR];    /* steps in a row a flagged channel looked plausible */
     int n_flagged[PCS_NSENSOR]; /* steps the channel has been flagged */
-    double prev[PCS_NSENSOR];   /* the last step's reading, as measured */
-    double used[PCS_NSENSOR];   /* the last step's value as used (the reading, or its substitute) */
-    double pred[PCS_NSENSOR];   /* this step's value predicted at the last step from `used` and the command */
+    pcs_real prev[PCS_NSENSOR];   /* the last step's reading, as measured */
+    pcs_real used[PCS_NSENSOR];   /* the last step's value as used (the reading, or its substitute) */
+    pcs_real pred[PCS_NSENSOR];   /* this step's value predicted at the last step from `used` and the command */
 } pcs_monitor;
 
 /* What lives in the caller's pcs_workspace (PCS_WS casts the storage). */
@@ -39,7 +39,7 @@ typedef struct pcs_ws {
     int qp_iter;                       /* QP iterations this step */
     pcs_calibration calib;             /* accepted calibration */
     pcs_stats stats;                   /* counters */
-    double T_targ_prev_C;              /* last commanded T_evap_targ_C (state field of design/fields.py) */
+    pcs_real T_targ_prev_C;              /* last commanded T_evap_targ_C (state field of design/fields.py) */
     pcs_monitor mon;                   /* sensor plausibility */
     pcs_real plan[PCS_NV];             /* last commanded plan */
     pcs_real p[PCS_NPARAM];            /* NLP parameters (calibration part packed at pcs_init) */
@@ -67,7 +67,7 @@ extern const pcs_calibration pcs_calibration_default;
 int pcs_measurement_ok(const pcs_measurement *m);
 int pcs_preview_ok(const pcs_preview *pv, const pcs_calibration *c);
 void pcs_pack_calibration(pcs_real *p, const pcs_calibration *c);
-void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv, double T_targ_prev_C);
+void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv, pcs_real T_targ_prev_C);
 
 /* Problem data written by the code generator (pcs_problem_data.c). */
 extern const int pcs_jac_row[PCS_NNZ_JAC];
@@ -77,9 +77,9 @@ extern const int pcs_hess_col[PCS_NNZ_HESS];
 extern const char *const pcs_status_messages[PCS_NSTATUS];
 extern const double pcs_ipopt_tol;
 extern const int pcs_ipopt_max_iter;
-extern const double pcs_g_scale[PCS_NG];
-extern const double pcs_sqp_step_tol;
-extern const double pcs_safe_rule[PCS_NSAFE_RULE];
+extern const pcs_real pcs_g_scale[PCS_NG];
+extern const pcs_real pcs_sqp_step_tol;
+extern const pcs_real pcs_safe_rule[PCS_NSAFE_RULE];
 
 /* The generated per-step functions exist twice (design/nlp.py VARIANT_FUNCS): the paper's
    (calibration economic = 0) and the economic mode's, pcs_eco_<name>.  PCS_FN picks by the

@@ -98,20 +98,20 @@ const double pcs_ipopt_tol = 1e-08;
 
 const int pcs_ipopt_max_iter = 100;
 
-const double pcs_g_scale[30] = {
-    0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01,
-    0.01, 0.01, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
-    1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
-    1.0, 1.0, 1.0, 1.0, 1.0, 1.0
+const pcs_real pcs_g_scale[30] = {
+    (pcs_real)0.01, (pcs_real)0.01, (pcs_real)0.01, (pcs_real)0.01, (pcs_real)0.01, (pcs_real)0.01, (pcs_real)0.01, (pcs_real)0.01,
+    (pcs_real)0.01, (pcs_real)0.01, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0,
+    (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0,
+    (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0, (pcs_real)1.0
 };
 
-const double pcs_sqp_step_tol = 0.0001;
+const pcs_real pcs_sqp_step_tol = (pcs_real)0.0001;
 
 const int pcs_g_row_len[30] = {
     1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 2, 4, 6, 8, 10, 12,
     14, 16, 18, 20, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20
 };
 
-const double pcs_safe_rule[6] = {
-    23.0, 5.0, 17.0, 0.07, 0.15, 3.0
+const pcs_real pcs_safe_rule[6] = {
+    (pcs_real)23.0, (pcs_real)5.0, (pcs_real)17.0, (pcs_real)0.07, (pcs_real)0.15, (pcs_real)3.0
 };

@@ -87,7 +87,7 @@ static pcs_real merit(const pcs_ws *ws, pcs_real f, const pcs_real *g)
         worst = lo > worst ? lo : worst;
         worst = hi > worst ? hi : worst;
     }
-    return f + (pcs_real)ws->calib.soft_penalty_W * worst + (pcs_real)(0.5 * ws->calib.soft_l2_W) * worst * worst;
+    return f + (ws->calib.soft_penalty_W * worst) + (PCS_R(0.5) * ws->calib.soft_l2_W * worst * worst);
 }
 
 /* f and g of the NLP at v (the line search's trial points). */
@@ -131,8 +131,8 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
        part is added to the diagonal.  It damps the step, not the solution.
        With the default penalties it is 0. */
     {
-        const double rho = ws->calib.rho_dW_W < ws->calib.rho_dT_W ? ws->calib.rho_dW_W : ws->calib.rho_dT_W;
-        const pcs_real need = PCS_SQP_LEVENBERG * hmax + PCS_SQP_LEVENBERG - (pcs_real)(2.0 * rho);
+        const pcs_real rho = (ws->calib.rho_dW_W < ws->calib.rho_dT_W) ? ws->calib.rho_dW_W : ws->calib.rho_dT_W;
+        const pcs_real need = ((PCS_SQP_LEVENBERG * hmax) + PCS_SQP_LEVENBERG) - (PCS_R(2) * rho);
         if (need > (pcs_real)0) {
             for (j = 0; j < PCS_NV; ++j) {
                 qp->H[j * n + j] += need;
@@ -158,7 +158,7 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
         int side;
         for (side = 0; side < 2; ++side) {
             pcs_real bound = side == 0 ? ws->lbg[i] : ws->ubg[i];
-            pcs_real f = (pcs_real)((side == 0 ? 1.0 : -1.0) / pcs_g_scale[i]);
+            pcs_real f = ((side == 0) ? PCS_R(1) : PCS_R(-1)) / pcs_g_scale[i];
             pcs_real *c;
             if ((side == 0 && bound <= -(pcs_real)PCS_INF) || (side == 1 && bound >= (pcs_real)PCS_INF)) {
                 continue;

@@ -72,12 +72,12 @@ def _qp_lib():
     if not _QP_FFI:
         import cffi
 
-        from pcs.bindings.controller import cdef_text, library_path
+        from pcs.bindings.controller import cdef_text, library_path, real_typedef
         from pcs.paths import c_generated_dir
 
         inc, src = c_generated_dir() / "include", c_generated_dir() / "src"
         ffi = cffi.FFI()
-        ffi.cdef(cdef_text(inc / "pcs_config.h") + cdef_text(inc / "pcs_mpc.h") + "typedef double pcs_real;\n"
+        ffi.cdef(real_typedef("double") + cdef_text(inc / "pcs_config.h") + cdef_text(inc / "pcs_mpc.h")
                  + cdef_text(src / "pcs_problem.h") + cdef_text(src / "pcs_qp.h")
                  + "int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter);\n"
                  + "pcs_qp_workspace *pcs_sqp_last_qp(pcs_workspace *ws);\n")

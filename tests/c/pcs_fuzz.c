@@ -48,36 +48,56 @@ static double uniform(double lo, double hi)
     return lo + (hi - lo) * u;
 }
 
+static pcs_real uniform_r(double lo, double hi)
+{
+    return (pcs_real)uniform(lo, hi);
+}
+
 static int chance(int percent)
 {
     return (int)(rng_next() % 100ULL) < percent;
 }
 
+/* The extremes of pcs_real (float with -DPCS_FLOAT, else double) and an integer of its width. */
+#ifdef PCS_FLOAT
+#define REAL_MAX FLT_MAX
+#define REAL_MIN FLT_MIN
+#define REAL_TRUE_MIN 1.40129846e-45f
+#define REAL_JUST_OUT 1e-6 /* relative: just outside a range, still outside after rounding to float */
+typedef uint32_t real_bits;
+#else
+#define REAL_MAX DBL_MAX
+#define REAL_MIN DBL_MIN
+#define REAL_TRUE_MIN 4.9e-324
+#define REAL_JUST_OUT 1e-12
+typedef unsigned long long real_bits;
+#endif
+
 /* A value for a field whose accepted range is [lo, hi]: nominal (in range)
-   most of the time, else one of the adversarial classes. */
-static double value(double lo, double hi, int bad_percent)
+   most of the time, else one of the adversarial classes (in pcs_real). */
+static pcs_real value(double lo, double hi, int bad_percent)
 {
-    double bits;
-    unsigned long long raw;
+    pcs_real bits;
+    real_bits raw;
     if (!chance(bad_percent)) {
-        return uniform(lo, hi);
+        return (pcs_real)uniform(lo, hi);
     }
     switch ((int)(rng_next() % 14ULL)) {
     case 0: return NAN;
     case 1: return INFINITY;
     case 2: return -INFINITY;
-    case 3: return DBL_MAX;
-    case 4: return -DBL_MAX;
-    case 5: return 4.9e-324; /* smallest denormal */
-    case 6: return -0.0;
-    case 7: return lo - uniform(1e-12, 1.0) * (1.0 + fabs(lo));
-    case 8: return hi + uniform(1e-12, 1.0) * (1.0 + fabs(hi));
-    case 9: return lo;
-    case 10: return hi;
-    case 11: return uniform(-1e30, 1e30);
-    case 12: return DBL_MIN * uniform(-1.0, 1.0); /* denormal range */
+    case 3: return REAL_MAX;
+    case 4: return -REAL_MAX;
+    case 5: return REAL_TRUE_MIN; /* smallest denormal */
+    case 6: return (pcs_real)-0.0;
+    case 7: return (pcs_real)(lo - uniform(REAL_JUST_OUT, 1.0) * (1.0 + fabs(lo)));
+    case 8: return (pcs_real)(hi + uniform(REAL_JUST_OUT, 1.0) * (1.0 + fabs(hi)));
+    case 9: return (pcs_real)lo;
+    case 10: return (pcs_real)hi;
+    case 11: return (pcs_real)uniform(-1e30, 1e30);
+    case 12: return REAL_MIN * (pcs_real)uniform(-1.0, 1.0); /* denormal range */
     default:
-        raw = rng_next();
+        raw = (real_bits)rng_next();
         memcpy(&bits, &raw, sizeof bits);
         return bits; /* any bit pattern: NaNs with payloads, denormals, ... */
     }
@@ -101,6 +121,10 @@ static int32_t int_value(void)
 enum { N_CALIB_VALUES = 0 PCS_CALIBRATION_FIELDS(PCS_COUNT_FIELD) };
 #undef PCS_COUNT_FIELD
 
+/* Which field types are real (the X-macro's ctype token: pcs_real or int32_t). */
+#define IS_REAL_pcs_real 1
+#define IS_REAL_int32_t 0
+
 /* Set the which-th calibration value to anything (by its own type). */
 static void corrupt_calibration_value(pcs_calibration *c, int which)
 {
@@ -109,8 +133,8 @@ static void corrupt_calibration_value(pcs_calibration *c, int which)
     for (j = 0; j < (len); ++j, ++idx) {                                    \
         if (idx == which) {                                                 \
             ctype *slot = (ctype *)(void *)&c->name + j;                    \
-            if (sizeof(ctype) == sizeof(double)) {                          \
-                *(double *)(void *)slot = value(-10.0, 10.0, 60);           \
+            if (IS_REAL_##ctype) {                                          \
+                *(pcs_real *)(void *)slot = value(-10.0, 10.0, 60);         \
             } else {                                                        \
                 *(int32_t *)(void *)slot = int_value();                     \
             }                                                               \
@@ -130,26 +154,26 @@ static void random_calibration(pcs_calibration *c)
     }
     if (chance(50)) {
         /* a plausible calibration: bounds jittered, mostly consistent */
-        c->T_targ_min_C = uniform(-1.0, 5.0);
-        c->T_targ_max_C = uniform(4.0, 15.0);
-        c->W_bl_min_kgps = uniform(0.0, 0.1);
-        c->W_bl_max_kgps = uniform(0.08, 0.3);
-        c->dW_bl_max_kgps = uniform(0.001, 0.1);
-        c->T_evap_min_C = uniform(-2.0, 3.0);
+        c->T_targ_min_C = uniform_r(-1.0, 5.0);
+        c->T_targ_max_C = uniform_r(4.0, 15.0);
+        c->W_bl_min_kgps = uniform_r(0.0, 0.1);
+        c->W_bl_max_kgps = uniform_r(0.08, 0.3);
+        c->dW_bl_max_kgps = uniform_r(0.001, 0.1);
+        c->T_evap_min_C = uniform_r(-2.0, 3.0);
         c->sqp_iter = (int32_t)(1 + (int)(rng_next() % 6ULL));
         if (chance(50)) { /* the sensor plausibility monitor on, thresholds jittered */
             c->plaus_on = 1;
-            c->plaus_jump_T_cab_K = uniform(0.1, 3.0);
-            c->plaus_tol_T_evap_K = uniform(0.1, 6.0);
-            c->plaus_tol_W_bl_kgps = uniform(0.001, 0.05);
+            c->plaus_jump_T_cab_K = uniform_r(0.1, 3.0);
+            c->plaus_tol_T_evap_K = uniform_r(0.1, 6.0);
+            c->plaus_tol_W_bl_kgps = uniform_r(0.001, 0.05);
             c->plaus_frozen_steps = (int32_t)(1 + (int)(rng_next() % 6ULL));
             c->plaus_heal_steps = (int32_t)(1 + (int)(rng_next() % 4ULL));
         }
         if (chance(50)) { /* the economic mode (pcs-eco's calibration) */
             c->economic = 1;
             c->alpha_W_kW2 = 10.0;
-            c->rho_SET_W_K2 = chance(70) ? 1e5 : uniform(0.0, 1e6);
-            c->rho_dT_W = c->rho_dW_W = uniform(0.0, 1000.0);
+            c->rho_SET_W_K2 = chance(70) ? (pcs_real)1e5 : uniform_r(0.0, 1e6);
+            c->rho_dT_W = c->rho_dW_W = uniform_r(0.0, 1000.0);
         }
         return;
     }
@@ -162,7 +186,11 @@ static void random_calibration(pcs_calibration *c)
 static int check_output(const pcs_calibration *c, const pcs_measurement *m, int status,
                         const pcs_output *o)
 {
+#ifdef PCS_FLOAT
+    const double tol = 1e-6; /* the float build's sums carry float rounding */
+#else
     const double tol = 1e-9;
+#endif
     int i, bad = 0;
     const int w_flagged = (o->sensor_fault & (PCS_SENSOR_W_BL_JUMP | PCS_SENSOR_W_BL_MODEL | PCS_SENSOR_W_BL_FROZEN)) != 0;
     const double w_meas = w_flagged ? o->W_bl_pred_kgps[0] : m->W_bl_kgps; /* the monitor's substitute */
@@ -218,7 +246,7 @@ int main(int argc, char **argv)
     memset(&out, 0, sizeof out);
     pcs_default_calibration(&active);
     m.T_evap_C = 8.0;
-    m.W_bl_kgps = 0.1;
+    m.W_bl_kgps = (pcs_real)0.1;
     m.T_cab_C = 30.0;
     m.T_amb_C = 35.0;
     m.COP = 2.0;
@@ -265,7 +293,7 @@ int main(int argc, char **argv)
         }
         /* measurement: nominal evolution or adversarial */
         if (chance(70)) {
-            m.T_evap_C = chance(bad_pct) ? value(-30.0, 60.0, 100) : uniform(-1.0, 20.0);
+            m.T_evap_C = chance(bad_pct) ? value(-30.0, 60.0, 100) : uniform_r(-1.0, 20.0);
             m.W_bl_kgps = isfinite(m.W_bl_kgps) && isfinite(out.dW_bl_kgps) && chance(80) ? m.W_bl_kgps + out.dW_bl_kgps
                                                                              : value(0.0, 0.5, bad_pct);
             m.T_cab_C = value(15.0, 50.0, bad_pct);
@@ -299,11 +327,11 @@ int main(int argc, char **argv)
         {
             double p0 = uniform(0.0, 3500.0), tb = uniform(3.0, 12.0);
             for (i = 0; i < PCS_NPREV; ++i) {
-                pv.P_targ_W[i] = chance(bad_pct / 4) ? value(-2000.0, 20000.0, 100) : p0 + uniform(-200.0, 200.0);
-                pv.beta[i] = chance(bad_pct / 4) ? value(0.0, 5.0, 100) : uniform(0.8, 1.2);
-                pv.T_evap_max_C[i] = chance(bad_pct / 4) ? value(-30.0, 60.0, 100) : tb;
-                pv.speed_preview_kmh[i] = chance(bad_pct / 4) ? value(0.0, 250.0, 100) : uniform(0.0, 120.0);
-                pv.SET_max_C[i] = chance(bad_pct / 4) ? value(-100.0, 200.0, 100) : m.SET_C + uniform(-1.0, 0.5);
+                pv.P_targ_W[i] = chance(bad_pct / 4) ? value(-2000.0, 20000.0, 100) : (pcs_real)(p0 + uniform(-200.0, 200.0));
+                pv.beta[i] = chance(bad_pct / 4) ? value(0.0, 5.0, 100) : uniform_r(0.8, 1.2);
+                pv.T_evap_max_C[i] = chance(bad_pct / 4) ? value(-30.0, 60.0, 100) : (pcs_real)tb;
+                pv.speed_preview_kmh[i] = chance(bad_pct / 4) ? value(0.0, 250.0, 100) : uniform_r(0.0, 120.0);
+                pv.SET_max_C[i] = chance(bad_pct / 4) ? value(-100.0, 200.0, 100) : m.SET_C + uniform_r(-1.0, 0.5);
             }
         }
         if (chance(1)) {
@@ -337,7 +365,7 @@ int main(int argc, char **argv)
         }
         if (status >= 0 && status < PCS_NSTATUS) by_status[status]++;
         if (out.fallback >= 0 && out.fallback < 4) by_fallback[out.fallback]++;
-        if (!isfinite(m.W_bl_kgps) || m.W_bl_kgps < 0.0 || m.W_bl_kgps > 0.5) m.W_bl_kgps = 0.1;
+        if (!isfinite(m.W_bl_kgps) || m.W_bl_kgps < 0.0 || m.W_bl_kgps > 0.5) m.W_bl_kgps = (pcs_real)0.1;
     }
     pcs_free(&ws);
     printf("fuzz: backend %s real %d inputs %ld steps %ld inits %ld (rejected %ld) null-calls %ld injections %ld",

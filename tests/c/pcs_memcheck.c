@@ -68,24 +68,24 @@ int main(int argc, char **argv)
     pcs_noalloc_armed = 1;
 #endif
     meas.T_evap_C = 8.0;
-    meas.W_bl_kgps = 0.10;
+    meas.W_bl_kgps = (pcs_real)0.10;
     meas.T_cab_C = 30.0;
     meas.T_amb_C = 35.0;
     meas.COP = 2.0;
     pcs_neutral_inputs(&meas, &preview);
     if (eco) { /* a warm cabin above its comfort ceiling: the penalty and the line search are active */
         meas.T_int_C = 40.0;
-        meas.q_cab_K = 0.08;
-        meas.q_int_K = 0.02;
-        meas.w_cab_kgkg = 0.010;
-        meas.m_src_kgps = 1e-4;
+        meas.q_cab_K = (pcs_real)0.08;
+        meas.q_int_K = (pcs_real)0.02;
+        meas.w_cab_kgkg = (pcs_real)0.010;
+        meas.m_src_kgps = (pcs_real)1e-4;
         meas.SET_C = 33.0;
-        meas.s_Tcab = 0.3;
-        meas.s_Tint = 0.4;
-        meas.s_w_K_gkg = 0.3;
+        meas.s_Tcab = (pcs_real)0.3;
+        meas.s_Tint = (pcs_real)0.4;
+        meas.s_w_K_gkg = (pcs_real)0.3;
         for (i = 0; i < PCS_NPREV; ++i) {
-            preview.speed_preview_kmh[i] = 10.0 * (double)i;
-            preview.SET_max_C[i] = 32.8;
+            preview.speed_preview_kmh[i] = (pcs_real)(10.0 * (double)i);
+            preview.SET_max_C[i] = (pcs_real)32.8;
         }
     }
     for (k = 0; k < n; ++k) {

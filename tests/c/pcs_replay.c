@@ -79,9 +79,12 @@ int main(int argc, char **argv)
             continue;
         }
         if (line[0] == '#') {
-            if (sscanf(line, "#calib %lf %lf %lf %lf %lf %lf %lf", &calib.gamma[0], &calib.gamma[1],
-                       &calib.gamma[2], &calib.gamma[3], &calib.gamma[4], &calib.gamma[5],
-                       &calib.gamma[6]) == 7) {
+            double g[7];
+            if (sscanf(line, "#calib %lf %lf %lf %lf %lf %lf %lf", &g[0], &g[1], &g[2], &g[3], &g[4], &g[5],
+                       &g[6]) == 7) {
+                for (i = 0; i < 7; ++i) {
+                    calib.gamma[i] = (pcs_real)g[i];
+                }
                 need_init = 1; /* (re-)initialise before the next data line */
             }
             continue;
@@ -102,25 +105,25 @@ int main(int argc, char **argv)
             }
             need_init = 0;
         }
-        m.T_evap_C = vals[pos++];
-        m.W_bl_kgps = vals[pos++];
-        m.T_cab_C = vals[pos++];
-        m.T_amb_C = vals[pos++];
-        m.COP = vals[pos++];
-        m.T_int_C = vals[pos++];
-        m.q_cab_K = vals[pos++];
-        m.q_int_K = vals[pos++];
-        m.w_cab_kgkg = vals[pos++];
-        m.m_src_kgps = vals[pos++];
-        m.SET_C = vals[pos++];
-        m.s_Tcab = vals[pos++];
-        m.s_Tint = vals[pos++];
-        m.s_w_K_gkg = vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.P_targ_W[i] = vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.beta[i] = vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.T_evap_max_C[i] = vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.speed_preview_kmh[i] = vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.SET_max_C[i] = vals[pos++];
+        m.T_evap_C = (pcs_real)vals[pos++];
+        m.W_bl_kgps = (pcs_real)vals[pos++];
+        m.T_cab_C = (pcs_real)vals[pos++];
+        m.T_amb_C = (pcs_real)vals[pos++];
+        m.COP = (pcs_real)vals[pos++];
+        m.T_int_C = (pcs_real)vals[pos++];
+        m.q_cab_K = (pcs_real)vals[pos++];
+        m.q_int_K = (pcs_real)vals[pos++];
+        m.w_cab_kgkg = (pcs_real)vals[pos++];
+        m.m_src_kgps = (pcs_real)vals[pos++];
+        m.SET_C = (pcs_real)vals[pos++];
+        m.s_Tcab = (pcs_real)vals[pos++];
+        m.s_Tint = (pcs_real)vals[pos++];
+        m.s_w_K_gkg = (pcs_real)vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.P_targ_W[i] = (pcs_real)vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.beta[i] = (pcs_real)vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.T_evap_max_C[i] = (pcs_real)vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.speed_preview_kmh[i] = (pcs_real)vals[pos++];
+        for (i = 0; i < PCS_NPREV; ++i) pv.SET_max_C[i] = (pcs_real)vals[pos++];
         clock_gettime(CLOCK_MONOTONIC, &t0);
         pcs_step(&ws, &m, &pv, &out);
         clock_gettime(CLOCK_MONOTONIC, &t1);

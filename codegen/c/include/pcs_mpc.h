@@ -15,7 +15,9 @@
  *
  * Types: every integer of the API is fixed-width (<stdint.h>): codes,
  * counters and whole-number calibrations (sqp_iter, economic, plaus_on,
- * plaus_*_steps) are int32_t or uint32_t; physical quantities are double.
+ * plaus_*_steps) are int32_t or uint32_t; physical quantities are pcs_real
+ * (pcs_config.h): double, or float in the single-precision build
+ * (-DPCS_FLOAT), whose step path then does no double arithmetic at all.
  *
  * Memory: the caller owns the workspace (pcs_workspace, PCS_WORKSPACE_BYTES
  * of aligned, opaque storage: static, on the stack or in a pool), and
@@ -115,9 +117,11 @@ extern "C" {
 
 /* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
    CMake's package version (find_package(pcs), pkg-config) is read from these lines.
+   3.0.0: the records' physical quantities are pcs_real, float in the -DPCS_FLOAT build (2.x: double
+   in both builds; the double build's layout is unchanged).
    2.0.0: fixed-width integers, int32_t whole-number calibrations, pcs_init_checked and
    PCS_STATUS_BAD_CONFIG, fault injection only with PCS_TEST_HOOKS (1.x: int/long/double). */
-#define PCS_API_VERSION_MAJOR 2
+#define PCS_API_VERSION_MAJOR 3
 #define PCS_API_VERSION_MINOR 0
 #define PCS_API_VERSION_PATCH 0
 
@@ -167,7 +171,7 @@ const char *pcs_status_message(int32_t status);
 const char *pcs_backend_name(void);
 /* SHA-256 of the problem description this library was generated from (PCS_DIGEST). */
 const char *pcs_problem_digest(void);
-/* sizeof(pcs_workspace) and sizeof of the internal real (4: -DPCS_FLOAT, 8) in this build. */
+/* sizeof(pcs_workspace) and sizeof(pcs_real) (4: -DPCS_FLOAT, 8) in this build. */
 size_t pcs_sizeof_workspace(void);
 int32_t pcs_sizeof_real(void);
 /* Fault injection (tests only): the next n_steps optimiser calls report SOLVER_FAILED
@@ -178,7 +182,7 @@ int32_t pcs_inject_solver_failure(pcs_workspace *ws, int32_t n_steps);
 /* PCS_CDEF_END */
 
 /* The caller's build configuration: API major version, the generated header's tag
-   (PCS_HEADER_TAG, pcs_config.h), and the internal real size it expects. */
+   (PCS_HEADER_TAG, pcs_config.h), and sizeof(pcs_real) it expects. */
 #ifdef PCS_FLOAT
 #define PCS_CONFIG_REAL_BYTES 4u
 #else

@@ -29,13 +29,9 @@
    every QP feasible (docs/reliability.md, "sqp-float on random in-range steps"). */
 #define QP_EPS 1e-9f
 #define QP_FEAS_TOL 1e-5f
-#define QP_SQRT sqrtf
-#define QP_FABS fabsf
 #else
 #define QP_EPS 1e-12
 #define QP_FEAS_TOL 1e-9
-#define QP_SQRT sqrt
-#define QP_FABS fabs
 #endif
 
 /* Column-major n x n access. */
@@ -43,14 +39,14 @@
 
 static pcs_real hypot_r(pcs_real a, pcs_real b)
 {
-    pcs_real fa = QP_FABS(a), fb = QP_FABS(b), t;
+    pcs_real fa = PCS_FABS(a), fb = PCS_FABS(b), t;
     if (fa > fb) {
         t = fb / fa;
-        return fa * QP_SQRT((pcs_real)1 + t * t);
+        return fa * PCS_SQRT((pcs_real)1 + t * t);
     }
     if (fb > (pcs_real)0) {
         t = fa / fb;
-        return fb * QP_SQRT((pcs_real)1 + t * t);
+        return fb * PCS_SQRT((pcs_real)1 + t * t);
     }
     return 0;
 }
@@ -167,7 +163,7 @@ static int cholesky(pcs_qp_workspace *qp)
         if (!(cj[j] > 0)) {
             return -1;
         }
-        piv = QP_SQRT(cj[j]);
+        piv = PCS_SQRT(cj[j]);
         for (i = j; i < N; ++i) {
             cj[i] /= piv;
         }
@@ -358,7 +354,7 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
         add_constraint(qp, p);
     }
     for (j = 0; j < qp->n_active; ++j) {
-        const pcs_real a = QP_FABS(u[j]);
+        const pcs_real a = PCS_FABS(u[j]);
         umax = a > umax ? a : umax;
     }
     for (j = 0; j < qp->n_active; ++j) {
