@@ -7,6 +7,7 @@ from pathlib import Path
 from pcs.argtypes import integer
 from pcs.bindings.controller import BACKENDS
 from pcs.design.problem import MpcProblem
+from pcs.eval.simple_loop import SCENARIOS
 from pcs.log import get, shown
 from pcs.outdir import add_force_argument, atomic_dir, check_target
 
@@ -87,20 +88,27 @@ def cmd_bench(args):
 
     check_target(args.out, args.force)
 
+    from pcs.eval.simple_loop import scenario_named
+
     backends = args.backends.split(",") if args.backends else None
-    problem = _problem(args)
-    result = run_bench(backends, n_steps=args.steps, problem=problem, repeats=args.repeats, peer=not args.no_peer)
+    scenario = scenario_named(args.scenario, args.steps)
+    problem = _problem(args).with_calib(**scenario.calib) if scenario.calib else _problem(args)
+    steps = args.steps if args.scenario == "loop" else scenario.n_steps
+    result = run_bench(backends, n_steps=steps, problem=problem, repeats=args.repeats, peer=not args.no_peer,
+                       scenario=scenario)
+    result["scenario"] = {"name": args.scenario, "n_steps": steps, "calib": dict(scenario.calib),
+                          "plant_conditions": dict(scenario.plant_conditions)}
     sqp = [b for b in (backends or ("sqp", "sqp-float")) if b.startswith("sqp") and library_path(b).exists()]
-    rows = record_reference(args.steps, problem) if sqp else None  # one recording for both replays
+    rows = record_reference(steps, problem, scenario) if sqp else None  # one recording for both replays
     if sqp:
-        result["c_timing"] = run_c_timing(sqp, n_steps=args.steps, problem=problem, rows=rows)
+        result["c_timing"] = run_c_timing(sqp, n_steps=steps, problem=problem, rows=rows)
         ref = result["backends"].get("casadi")
         if ref:
             result["ratios_reference_over_c_timing"] = {
                 name: {"median": ref["median_us"] / b["median_us"], "worst": ref["max_us"] / b["max_us"]}
                 for name, b in result["c_timing"]["backends"].items()}
     if args.instructions:
-        result["instructions"] = run_instructions(sqp, n_steps=args.steps, problem=problem, rows=rows)
+        result["instructions"] = run_instructions(sqp, n_steps=steps, problem=problem, rows=rows)
     if args.cold and sqp:
         from pcs.eval.bench import run_cold
 
@@ -153,7 +161,12 @@ def register(sub):
 
     p = sub.add_parser("bench", help="time every backend over one closed loop; writes bench.json")
     p.add_argument("--backends", help=f"comma-separated, of {', '.join(BACKENDS)} (default: all built here)")
-    p.add_argument("--steps", type=integer(1, 100000), default=240, help="control steps per loop (default 240)")
+    p.add_argument("--steps", type=integer(1, 100000), default=240,
+                   help="control steps per loop (default 240; the paper scenario has its own 250)")
+    p.add_argument("--scenario", choices=SCENARIOS, default="loop",
+                   help="loop: the simplified-model loop of four target segments (default); paper: the solver "
+                        "issue's loop on the exact paper problem (move penalties 2.5e-6 / 0.064, T_evap bound 12 degC, "
+                        "T_amb 40 degC, targets 2000/1500/2100 W then a sine, 250 steps)")
     p.add_argument("--repeats", type=integer(1, 100), default=1, help="loops per backend (default 1)")
     p.add_argument("--preset", default=preset, help=f"gamma preset: {', '.join(preset_names())} "
                                                     "(default: $PCS_GAMMA_PRESET or 'paper')")

@@ -62,3 +62,40 @@ def test_bench_cold_reports_fallbacks_agreement_and_instructions(built_lib, tmp_
             assert i["median"] <= i["p99"] <= i["max"] == i["worst"][0]["instructions"]
             assert i["worst"][0]["qp_changes"] <= i["qp_changes_max"] <= 4 * 100  # K x PCS_QP_MAX_ITER
     assert 0 < cold["agreement"]["both_solved"] <= 40
+
+
+def test_paper_scenario_is_the_solver_issue_s_loop():
+    from pcs.eval.simple_loop import PaperScenario, scenario_named
+
+    s = scenario_named("paper", 240)
+    assert isinstance(s, PaperScenario) and s.n_steps == 250
+    assert s.calib == {"rho_dW_W": 2.5e-6, "rho_dT_W": 0.064}
+    assert s.plant_conditions == {"T_cab_C": 30.0, "T_amb_C": 40.0}
+    assert [s.target_W(k) for k in (0, 19, 20, 49, 50, 79)] == [2000.0, 2000.0, 1500.0, 1500.0, 2100.0, 2100.0]
+    assert s.target_W(80) == pytest.approx(1800.0) and s.target_W(90) == pytest.approx(2100.0)
+    assert s.preview(0, 10)["T_evap_max_C"] == [12.0] * 11
+    with pytest.raises(ValueError, match="unknown scenario"):
+        scenario_named("nope", 10)
+
+
+def test_bench_paper_scenario_reports_the_worst_step_with_its_counters(built_lib, tmp_path):
+    """``pcs bench --scenario paper --instructions``: per SQP library the worst step's index, SQP
+    iterations and QP active-set changes (the replay driver's counters), the warm-step maximum and the
+    cold first step; the problem carries the scenario's move penalties."""
+    import shutil
+
+    from pcs.cli import main
+
+    if not shutil.which("valgrind"):
+        pytest.skip("valgrind not installed")
+    assert main(["bench", "--backends", "sqp", "--no-peer", "--scenario", "paper", "--instructions",
+                 "--out", str(tmp_path)]) == 0
+    r = json.loads((tmp_path / "bench.json").read_text())
+    assert r["scenario"]["name"] == "paper" and r["scenario"]["n_steps"] == 250
+    assert r["scenario"]["calib"] == {"rho_dW_W": 2.5e-6, "rho_dT_W": 0.064}
+    assert r["backends"]["sqp"]["n_steps"] == 250
+    b = r["instructions"]["backends"]["sqp"]
+    assert b["n_steps"] == 250 and b["median"] <= b["p99"] <= b["max"]
+    assert b["max"] == max(b["warm_max"], b["cold_first_step"])
+    assert 1 <= b["worst_step_sqp_iterations"] <= b["sqp_iterations_max"] <= b["sqp_iter"]
+    assert 0 <= b["worst_step_qp_changes"] <= b["qp_changes_max"] <= b["sqp_iter"] * 100

@@ -47,7 +47,7 @@ def _stats(t_us, statuses, budget_s, iterations=None):
     }
 
 
-def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True):
+def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True, scenario=None):
     """Time every backend over the same closed loop.
 
     Parameters
@@ -73,7 +73,7 @@ def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True):
 
     problem = problem or MpcProblem()
     backends = list(backends or available_backends())
-    scenario = Scenario.for_steps(n_steps)
+    scenario = scenario or Scenario.for_steps(n_steps)
     out = {"budget_s": problem.Ts_s, "machine": platform.processor() or platform.machine(),
            "sqp_iterations": int(problem.calibration()["sqp_iter"]), "backends": {}}
     makers = [(name, lambda name=name: Controller(name, problem)) for name in backends]
@@ -101,13 +101,14 @@ def run_bench(backends=None, n_steps=240, problem=None, repeats=1, peer=True):
     return out
 
 
-def record_reference(n_steps=240, problem=None):
-    """The reference's closed-loop inputs, recorded once for the C replays."""
+def record_reference(n_steps=240, problem=None, scenario=None):
+    """The reference's closed-loop inputs, recorded once for the C replays (``scenario``: default the
+    stretched :class:`Scenario`)."""
     from pcs.design.problem import MpcProblem
     from pcs.eval.replay import record_loop
 
     with Controller(REFERENCE, problem or MpcProblem()) as ref:
-        return record_loop(ref, n_steps)
+        return record_loop(ref, n_steps, scenario)
 
 
 def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, iterations=None, rows=None):
@@ -129,7 +130,7 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
     from pathlib import Path
 
     from pcs.design.problem import MpcProblem
-    from pcs.eval.replay import MCU_HZ, callgrind_per_step, static_footprint, write_replay
+    from pcs.eval.replay import MCU_HZ, callgrind_per_step, replay_iterations, static_footprint, write_replay
 
     problem = problem or MpcProblem()
     rows = rows or record_reference(n_steps, problem)
@@ -144,11 +145,18 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
         progress = bar("instructions under callgrind", len(backends), unit="library")
         for name in backends:
             counts = callgrind_per_step(name, path, iterations)
+            its, qps = replay_iterations(name, path, iterations)
             progress.update(1)
+            w = int(np.argmax(counts))
+            warm = counts[1:] if counts.size > 1 else counts
             out["backends"][name] = {
                 "sqp_iter": iterations,
                 "median": int(np.median(counts)), "p99": int(np.percentile(counts, 99)), "max": int(counts.max()),
-                "worst_step": int(np.argmax(counts)),
+                "worst_step": w, "worst_step_sqp_iterations": int(its[w]), "worst_step_qp_changes": int(qps[w]),
+                "warm_max": int(warm.max()), "warm_worst_step": int(np.argmax(warm)) + (counts.size > 1),
+                "cold_first_step": int(counts[0]),
+                "sqp_iterations_median": float(np.median(its)), "sqp_iterations_max": int(its.max()),
+                "qp_changes_median": float(np.median(qps)), "qp_changes_max": int(qps.max()),
                 "mcu_us_median": float(np.median(counts) / MCU_HZ * 1e6),
                 "mcu_us_max": float(counts.max() / MCU_HZ * 1e6),
                 "footprint_bytes": static_footprint(name),
@@ -271,9 +279,15 @@ def format_table(result):
                      f"(one run's raw max {b['raw_max_us']:.1f} us)")
     for name, b in result.get("instructions", {}).get("backends", {}).items():
         fp = b["footprint_bytes"]
-        lines.append(f"{name}: instructions/step median {b['median']}, max {b['max']} "
+        lines.append(f"{name}: instructions/step median {b['median']}, p99 {b['p99']}, max {b['max']} "
                      f"(300 MHz MCU: {b['mcu_us_median']:.0f} / {b['mcu_us_max']:.0f} us); "
                      f"text {fp.get('text', 0)} B, data {fp.get('data', 0)} B, bss {fp.get('bss', 0)} B")
+        if "worst_step_sqp_iterations" in b:
+            lines.append(f"{name}: worst step {b['worst_step']} ({b['worst_step_sqp_iterations']} SQP iterations, "
+                         f"{b['worst_step_qp_changes']} QP active-set changes); warm steps max {b['warm_max']} "
+                         f"(step {b['warm_worst_step']}), cold first step {b['cold_first_step']}; SQP iterations "
+                         f"median/max {b['sqp_iterations_median']:.0f}/{b['sqp_iterations_max']}, QP changes "
+                         f"median/max {b['qp_changes_median']:.0f}/{b['qp_changes_max']}")
     cold = result.get("cold", {})
     for name, b in cold.get("backends", {}).items():
         for key in ("cold", "sequence"):

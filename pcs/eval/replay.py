@@ -23,7 +23,7 @@ from pcs.errors import BuildError
 from pcs.paths import build_dir
 from pcs.eval.simple_loop import Scenario, run_simple_loop
 
-__all__ = ["replay_inputs", "record_loop", "record_eco", "calibration_values", "write_replay", "callgrind_per_step", "replay_times_ns", "static_footprint", "MCU_HZ"]
+__all__ = ["replay_inputs", "record_loop", "record_eco", "calibration_values", "write_replay", "callgrind_per_step", "replay_iterations", "replay_times_ns", "static_footprint", "MCU_HZ"]
 
 #: Clock of the single-issue MCU core used for the time estimate, Hz.
 MCU_HZ = 300e6
@@ -55,15 +55,17 @@ class _Recorder:
         return res
 
 
-def record_loop(controller, n_steps=240):
+def record_loop(controller, n_steps=240, scenario=None):
     """Run the simplified-model loop, return [(inputs, expected)] per step.
 
-    The first row is ``("#calib", gamma)``: the replay re-initialises the C
-    controller with that gamma, so it replays the recorded controller.
+    The first row is ``("#calfull", calibration)``: the replay re-initialises
+    the C controller with the recorded controller's whole calibration, so it
+    replays that controller.  ``scenario``: default :class:`Scenario` stretched
+    over ``n_steps``.
     """
     rec = _Recorder(controller)
-    rec.rows.append(("#calib", tuple(controller.calib["gamma"])))
-    scenario = Scenario.for_steps(n_steps)
+    rec.rows.append(("#calfull", tuple(calibration_values(controller.calib))))
+    scenario = scenario or Scenario.for_steps(n_steps)
     run_simple_loop(rec, controller.calib["gamma"], scenario, n_steps=n_steps)
     return rec.rows
 
@@ -147,6 +149,22 @@ def callgrind_per_step(backend, replay_file, sqp_iter=None):
             if m:
                 counts.append(int(m.group(1)))
     return np.asarray(counts, dtype=np.int64)
+
+
+def replay_iterations(backend, replay_file, sqp_iter=None):
+    """SQP iterations and QP active-set changes of every replayed step (the driver's own counters).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray) of int
+    """
+    exe = _replay_exe(backend)
+    cmd = [str(exe), str(replay_file)] + ([str(float(sqp_iter))] if sqp_iter is not None else [])
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode not in (0, 1):
+        raise BuildError(f"{exe} failed: {proc.stderr[-2000:]}")
+    rows = [line.split() for line in proc.stdout.splitlines()]
+    return (np.asarray([int(r[2]) for r in rows], dtype=np.int64), np.asarray([int(r[3]) for r in rows], dtype=np.int64))
 
 
 def replay_times_ns(backend, replay_file, repeats=5, sqp_iter=None):

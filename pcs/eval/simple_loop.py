@@ -13,7 +13,18 @@ COP = 2.0, paper gamma, start T_evap = 8 degC, W_bl = 0.10 kg/s; target
 segments of 30 control steps (90 s) at 2000, 1400, 2300 and 1700 W; the
 upper bound T̄_evap is 10 degC, lowered to 8 degC in the third segment to
 show a time-varying bound.
+
+The paper scenario (:class:`PaperScenario`, ``pcs bench --scenario paper``) is
+the solver issue's loop on the exact paper problem: move penalties of 1e-3 on
+the raw dW_bl [kg/s] and T_evap_targ [degC] changes (``rho_dW_W`` 2.5e-6,
+``rho_dT_W`` 0.064 in the scaled calibration), T̄_evap 12 degC, T_amb 40 degC,
+T_cab 30 degC, 250 steps; targets 2000 W (steps 0-19), 1500 W (20-49),
+2100 W (50-79), then 1800 + 300 sin(2 pi k / 40) W.  The segment lengths are
+this project's choice (the issue names the levels and the set-point changes at
+k = 20 and 50).
 """
+
+import math
 
 from dataclasses import dataclass
 
@@ -21,7 +32,8 @@ import numpy as np
 
 from pcs.plant.simple import SimplifiedPlant
 
-__all__ = ["Scenario", "run_simple_loop", "tracking_report", "plot_simple_loop", "LOG_KEYS"]
+__all__ = ["Scenario", "PaperScenario", "SCENARIOS", "scenario_named", "run_simple_loop", "tracking_report",
+           "plot_simple_loop", "LOG_KEYS"]
 
 #: Per-step series of :func:`run_simple_loop` (the names carry their units).
 LOG_KEYS = ("T_evap_C", "W_bl_kgps", "dW_bl_kgps", "T_evap_targ_C", "DACP_W", "P_targ_W", "T_evap_max_C",
@@ -45,6 +57,10 @@ class Scenario:
     levels_W: tuple = (2000.0, 1400.0, 2300.0, 1700.0)
     segment_steps: int = 30
     T_evap_max_C: tuple = (10.0, 10.0, 8.0, 10.0)
+    #: The simplified plant's constant conditions (SimplifiedPlant keywords).
+    plant_conditions = {}
+    #: Calibration overrides the scenario's problem takes (none: the problem's own).
+    calib = {}
 
     @property
     def n_steps(self):
@@ -73,6 +89,47 @@ class Scenario:
         }
 
 
+class PaperScenario:
+    """The solver issue's loop on the exact paper problem (module doc); the shape of :class:`Scenario`."""
+
+    n_steps = 250
+    segment_steps = 30  # for tracking_report's settling windows
+    plant_conditions = {"T_cab_C": 30.0, "T_amb_C": 40.0}
+    calib = {"rho_dW_W": 2.5e-6, "rho_dT_W": 0.064}
+
+    def target_W(self, k):
+        """DACP target at control step k, W."""
+        if k < 20:
+            return 2000.0
+        if k < 50:
+            return 1500.0
+        if k < 80:
+            return 2100.0
+        return 1800.0 + 300.0 * math.sin(2.0 * math.pi * k / 40.0)
+
+    def bound_C(self, k):
+        """T̄_evap at control step k, degC."""
+        return 12.0
+
+    def preview(self, k, N):
+        """The controller's preview fields at step k over stages 0..N (beta = 1)."""
+        return {"P_targ_W": [self.target_W(k + i) for i in range(N + 1)], "beta": [1.0] * (N + 1),
+                "T_evap_max_C": [self.bound_C(k + i) for i in range(N + 1)]}
+
+
+#: The loops ``pcs bench --scenario`` knows.
+SCENARIOS = ("loop", "paper")
+
+
+def scenario_named(name, n_steps):
+    """``"loop"``: :class:`Scenario` stretched over ``n_steps``; ``"paper"``: :class:`PaperScenario`."""
+    if name == "loop":
+        return Scenario.for_steps(n_steps)
+    if name == "paper":
+        return PaperScenario()
+    raise ValueError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
+
+
 def run_simple_loop(controller, gamma, scenario=None, n_steps=None, label=None):
     """Run a controller (any backend) on the simplified plant.
 
@@ -94,7 +151,7 @@ def run_simple_loop(controller, gamma, scenario=None, n_steps=None, label=None):
     scenario = scenario or Scenario()
     n_steps = n_steps or scenario.n_steps
     N = controller.N
-    plant = SimplifiedPlant(gamma)
+    plant = SimplifiedPlant(gamma, **scenario.plant_conditions)
     rows = {k: [] for k in LOG_KEYS}
     from pcs.progress import bar
 
