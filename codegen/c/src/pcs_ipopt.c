@@ -173,6 +173,9 @@ int pcs_backend_init(pcs_ws *ws)
     AddIpoptIntOption(prob, PCS_IPOPT_OPTION_NAME("max_iter"), pcs_ipopt_max_iter);
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("nlp_lower_bound_inf"), -PCS_INF);
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("nlp_upper_bound_inf"), PCS_INF);
+    /* no iterative-refinement solve unless the residual asks for one (Ipopt: at least 1): one MUMPS solve
+       less per iteration, 21 % fewer instructions on pcs bench's loop at the same commands (docs/solver.md) */
+    AddIpoptIntOption(prob, PCS_IPOPT_OPTION_NAME("min_refinement_steps"), 0);
     /* the warm start's bound push (used only when set_start turns warm_start_init_point on) */
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_bound_push"), PCS_IPOPT_WARM_PUSH);
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_bound_frac"), PCS_IPOPT_WARM_PUSH);
