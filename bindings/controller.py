@@ -37,7 +37,7 @@ from pcs.errors import BackendError, BuildError, ProblemError
 from pcs.paths import build_dir, c_generated_dir
 
 __all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi", "real_type",
-           "real_typedef", "calibration_as_held", "cdef_text",
+           "real_typedef", "calibration_as_held", "open_library", "PrecisionLib", "FLOAT_SUFFIX", "cdef_text",
            "header_digest", "fill_calibration", "config_tag", "init_workspace"]
 
 C_BACKENDS = ("ipopt", "sqp", "sqp-float")
@@ -191,6 +191,50 @@ def real_typedef(real="double"):
     return f"typedef {real} pcs_real;\n"
 
 
+#: Suffix of the float build's function names (pcs_mpc.h).
+FLOAT_SUFFIX = "_f32"
+
+_FUNC = re.compile(r"\b(pcs_[a-z0-9_]+)(\s*\()")
+
+
+def _api_functions(text):
+    """Names of the functions declared in a cdef text."""
+    return sorted(set(m.group(1) for m in _FUNC.finditer(re.sub(r"/\*.*?\*/", "", text, flags=re.S))))
+
+
+class PrecisionLib:
+    """A cffi library of the float build seen under the API's plain names: ``lib.pcs_step`` is the
+    library's ``pcs_step_f32`` (pcs_mpc.h gives the float build's functions that suffix, so that a
+    caller of the other precision cannot link it); constants pass through."""
+
+    def __init__(self, raw, functions):
+        self._raw = raw
+        self._functions = frozenset(functions)
+
+    def __getattr__(self, name):
+        if name in self._functions:
+            return getattr(self._raw, name + FLOAT_SUFFIX)
+        return getattr(self._raw, name)
+
+
+def open_library(backend, path=None):
+    """``(ffi, lib)`` of a compiled backend's library: the FFI of its ``pcs_real`` and its functions
+    under the API's plain names (:class:`PrecisionLib` for the float build).
+
+    Parameters
+    ----------
+    backend : {"ipopt", "sqp", "sqp-float"}
+    path : path, optional
+        Default :func:`library_path`.
+    """
+    real = real_type(backend)
+    ffi = load_ffi(real=real)
+    raw = ffi.dlopen(str(path or library_path(backend)))
+    if real == "float":
+        return ffi, PrecisionLib(raw, ffi._pcs_functions)
+    return ffi, raw
+
+
 def load_ffi(include_dir=None, real="double"):
     """Return a cffi FFI with the API's declarations (``pcs_config.h``, ``pcs_mpc.h``; cached).
 
@@ -205,7 +249,12 @@ def load_ffi(include_dir=None, real="double"):
     key = (str(inc.resolve()), real)
     if key not in _FFI_CACHE:
         ffi = cffi.FFI()
-        ffi.cdef(real_typedef(real) + cdef_text(inc / "pcs_config.h") + cdef_text(inc / "pcs_mpc.h"))
+        api = cdef_text(inc / "pcs_mpc.h")
+        functions = _api_functions(api)
+        if real == "float":  # the float build's symbols (pcs_mpc.h)
+            api = _FUNC.sub(lambda m: m.group(1) + FLOAT_SUFFIX + m.group(2), api)
+        ffi.cdef(real_typedef(real) + cdef_text(inc / "pcs_config.h") + api)
+        ffi._pcs_functions = functions
         _FFI_CACHE[key] = ffi
     return _FFI_CACHE[key]
 
@@ -279,8 +328,7 @@ class Controller:
             path = library_path(backend, lib_dir)
             if not path.exists():
                 raise BuildError(f"{path} not found: run `pcs build` (backend {backend!r})")
-            self.ffi = load_ffi(real=real_type(backend))
-            self.lib = self.ffi.dlopen(str(path))
+            self.ffi, self.lib = open_library(backend, path)
         self._np_real = np.dtype(np.float32 if real_type(backend) == "float" else np.float64)
         ffi, lib = self.ffi, self.lib
         built = ffi.string(lib.pcs_problem_digest()).decode()

@@ -125,7 +125,7 @@ def _compu_methods(records):
 
 def a2l_text(problem, version, real="double"):
     """The text of ``pcs.a2l`` (``real="double"``) or ``pcs_float.a2l`` (``"float"``) for ``problem``
-    (its horizon sets the array lengths); ``version`` is the API version (``"2.0.0"``), written in the
+    (its horizon sets the array lengths); ``version`` is the API version (``"3.0.0"``), written in the
     HEADER."""
     N = problem.N
     records = [(s, layout(s, N, real)) for s in SYMBOLS]

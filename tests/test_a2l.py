@@ -84,10 +84,9 @@ def test_record_layouts_carry_the_c_types(a2l, real):
 def test_characteristic_limits_are_the_ones_pcs_init_checks(built_lib, a2l, real):
     """Just outside a limit derived from a rule, that build's pcs_check_calibration rejects the field;
     at a non-strict limit it accepts it."""
-    from pcs.bindings.controller import fill_calibration, library_path, load_ffi
+    from pcs.bindings.controller import fill_calibration, open_library
 
-    ffi = load_ffi(real=real)
-    lib = ffi.dlopen(str(library_path("sqp-float" if real == "float" else "sqp")))
+    ffi, lib = open_library("sqp-float" if real == "float" else "sqp")
     rel = 1e-9 if real == "double" else 1e-6  # beyond the last digit the type holds
     c = ffi.new("pcs_calibration *")
     chars = {x.name: x for x in a2l.query(A2L.Characteristic).all()}

@@ -88,14 +88,15 @@ def test_bench_paper_scenario_reports_the_worst_step_with_its_counters(built_lib
 
     if not shutil.which("valgrind"):
         pytest.skip("valgrind not installed")
-    assert main(["bench", "--backends", "sqp", "--no-peer", "--scenario", "paper", "--instructions",
+    assert main(["bench", "--backends", "sqp,sqp-float", "--no-peer", "--scenario", "paper", "--instructions",
                  "--out", str(tmp_path)]) == 0
     r = json.loads((tmp_path / "bench.json").read_text())
     assert r["scenario"]["name"] == "paper" and r["scenario"]["n_steps"] == 250
     assert r["scenario"]["calib"] == {"rho_dW_W": 2.5e-6, "rho_dT_W": 0.064}
     assert r["backends"]["sqp"]["n_steps"] == 250
-    b = r["instructions"]["backends"]["sqp"]
-    assert b["n_steps"] == 250 and b["median"] <= b["p99"] <= b["max"]
-    assert b["max"] == max(b["warm_max"], b["cold_first_step"])
-    assert 1 <= b["worst_step_sqp_iterations"] <= b["sqp_iterations_max"] <= b["sqp_iter"]
-    assert 0 <= b["worst_step_qp_changes"] <= b["qp_changes_max"] <= b["sqp_iter"] * 100
+    for name in ("sqp", "sqp-float"):  # the float library's step is pcs_step_f32: counted too
+        b = r["instructions"]["backends"][name]
+        assert b["n_steps"] == 250 and 10_000 < b["median"] <= b["p99"] <= b["max"]
+        assert b["cold_first_step"] > b["median"]  # no plan yet: the most QP work of the loop's quiet start
+        assert 1 <= b["worst_step_sqp_iterations"] <= b["sqp_iterations_max"] <= b["sqp_iter"]
+        assert 0 <= b["worst_step_qp_changes"] <= b["qp_changes_max"] <= b["sqp_iter"] * 100

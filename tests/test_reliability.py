@@ -103,10 +103,9 @@ def test_inconsistent_calibration_is_rejected(built_lib, problem, backend, over)
 
 @pytest.mark.parametrize("backend", C_ONLY)
 def test_uninitialised_and_rejected_workspaces_hold(built_lib, backend):
-    from pcs.bindings.controller import init_workspace, library_path, load_ffi, real_type
+    from pcs.bindings.controller import init_workspace, open_library
 
-    ffi = load_ffi(real=real_type(backend))
-    lib = ffi.dlopen(str(library_path(backend)))
+    ffi, lib = open_library(backend)
     ws = ffi.new("pcs_workspace *")
     m, pv, out = ffi.new("pcs_measurement *"), ffi.new("pcs_preview *"), ffi.new("pcs_output *")
     m.W_bl_kgps = 0.1
@@ -761,10 +760,9 @@ def test_refrigerant_is_selectable_from_the_command_line(tmp_path, capsys, built
 # -- API hardening (issue 12, item 5): build configuration, workspaces of any contents, fixed-width types ----
 
 def _lib(backend):
-    from pcs.bindings.controller import library_path, load_ffi, real_type
+    from pcs.bindings.controller import open_library
 
-    ffi = load_ffi(real=real_type(backend))
-    return ffi, ffi.dlopen(str(library_path(backend)))
+    return open_library(backend)
 
 
 def _step_inputs(ffi, lib):
@@ -836,8 +834,11 @@ def test_init_accepts_storage_of_any_contents_and_a_copy_is_not_initialised(buil
         lib.pcs_free(ws)
 
 
-def test_a_double_compiled_caller_on_the_float_library_gets_bad_config(built_lib, tmp_path):
-    """The issue's case in plain C: a caller compiled without -DPCS_FLOAT linked to libpcs_sqp_float."""
+def test_a_caller_of_the_other_precision_does_not_link(built_lib, tmp_path):
+    """The issue's case in plain C: a caller compiled without -DPCS_FLOAT against libpcs_sqp_float (and a
+    float caller against libpcs_sqp) fails to link, naming the missing symbol -- its records would have
+    the other layout, and pcs_default_calibration or pcs_step's hold command would write past them; the
+    matching caller links and initialises."""
     import subprocess
 
     from pcs.bindings.controller import library_path
@@ -845,15 +846,21 @@ def test_a_double_compiled_caller_on_the_float_library_gets_bad_config(built_lib
 
     src = tmp_path / "caller.c"
     src.write_text('#include <stdio.h>\n#include "pcs_mpc.h"\nint main(void)\n{\n    static pcs_workspace ws;\n'
-                   '    int32_t rc = pcs_init(&ws, NULL);\n    printf("%d %s\\n", (int)rc, pcs_status_message(rc));\n'
+                   '    pcs_calibration c;\n    int32_t rc;\n    pcs_default_calibration(&c);\n'
+                   '    rc = pcs_init(&ws, &c);\n    printf("%d %s\\n", (int)rc, pcs_status_message(rc));\n'
                    '    return 0;\n}\n')
-    lib = library_path("sqp-float")
-    for defs, expect in (([], STATUS_BY_NAME["BAD_CONFIG"]), (["-DPCS_FLOAT"], STATUS_BY_NAME["OK"])):
-        exe = tmp_path / f"caller{len(defs)}"
-        subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", *defs, f"-I{c_generated_dir() / 'include'}",
-                        str(src), str(lib), f"-Wl,-rpath,{lib.parent}", "-o", str(exe)], check=True)
+    for backend, defs, ok in (("sqp-float", [], False), ("sqp-float", ["-DPCS_FLOAT"], True),
+                              ("sqp", ["-DPCS_FLOAT"], False), ("sqp", [], True)):
+        lib = library_path(backend)
+        exe = tmp_path / f"caller_{backend}_{len(defs)}"
+        r = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", *defs, f"-I{c_generated_dir() / 'include'}",
+                            str(src), str(lib), f"-Wl,-rpath,{lib.parent}", "-o", str(exe)], capture_output=True, text=True)
+        if not ok:
+            assert r.returncode != 0 and "undefined reference to `pcs_default_calibration" in r.stderr, r.stderr
+            continue
+        assert r.returncode == 0, r.stderr
         out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
-        assert int(out[0]) == expect, out
+        assert int(out[0]) == STATUS_BY_NAME["OK"], out
 
 
 def test_the_api_has_fixed_width_integers_only():

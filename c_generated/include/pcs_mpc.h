@@ -32,8 +32,9 @@
  * Build configuration: pcs_init is a macro that passes the caller's
  * PCS_CONFIG_TAG (API major version, the generated header's tag, the real
  * size the caller expects: 4 with -DPCS_FLOAT, else 8) and
- * sizeof(pcs_workspace) to pcs_init_checked.  A library built otherwise
- * (another problem, a float library under a double caller, an older header)
+ * sizeof(pcs_workspace) to pcs_init_checked.  A caller of the other
+ * precision does not link at all (the float build's symbols end in _f32,
+ * below).  A library built otherwise (another problem, an older header)
  * returns PCS_STATUS_BAD_CONFIG and writes nothing to the workspace; every
  * later call checks the tag stored in the workspace, so a workspace of one
  * build handed to another build's library also gets BAD_CONFIG (with the
@@ -112,6 +113,32 @@
 
 #ifdef __cplusplus
 extern "C" {
+#endif
+
+/* The float build's functions carry the suffix _f32: with -DPCS_FLOAT the names below are
+   pcs_step_f32, pcs_init_checked_f32, ...  A caller compiled for one precision therefore cannot
+   link (or dlopen-resolve) the other library: its records have the other layout (pcs_real), and
+   the calls that run before a workspace is checked (pcs_default_calibration, pcs_get_calibration
+   of an uninitialised workspace, pcs_step's hold command on a NULL or foreign workspace) would
+   write past them.  The double build keeps the plain names. */
+#ifdef PCS_FLOAT
+#define pcs_default_calibration pcs_default_calibration_f32
+#define pcs_neutral_inputs pcs_neutral_inputs_f32
+#define pcs_check_calibration pcs_check_calibration_f32
+#define pcs_calibration_field_name pcs_calibration_field_name_f32
+#define pcs_init_checked pcs_init_checked_f32
+#define pcs_config_tag pcs_config_tag_f32
+#define pcs_get_calibration pcs_get_calibration_f32
+#define pcs_reset pcs_reset_f32
+#define pcs_step pcs_step_f32
+#define pcs_get_stats pcs_get_stats_f32
+#define pcs_free pcs_free_f32
+#define pcs_status_message pcs_status_message_f32
+#define pcs_backend_name pcs_backend_name_f32
+#define pcs_problem_digest pcs_problem_digest_f32
+#define pcs_sizeof_workspace pcs_sizeof_workspace_f32
+#define pcs_sizeof_real pcs_sizeof_real_f32
+#define pcs_inject_solver_failure pcs_inject_solver_failure_f32
 #endif
 
 /* PCS_CDEF_BEGIN (the bindings read from here to PCS_CDEF_END) */

@@ -136,8 +136,9 @@ def callgrind_per_step(backend, replay_file, sqp_iter=None):
     exe = _replay_exe(backend)
     with tempfile.TemporaryDirectory(prefix="pcs-cg-") as tmp:
         out = Path(tmp) / "cg.out"
-        cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", "--toggle-collect=pcs_step",
-               "--dump-after=pcs_step", "--dump-instr=no", "--compress-strings=no", str(exe), str(replay_file)]
+        step = "pcs_step_f32" if backend.endswith("-float") else "pcs_step"  # the float build's symbol (pcs_mpc.h)
+        cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", f"--toggle-collect={step}",
+               f"--dump-after={step}", "--dump-instr=no", "--compress-strings=no", str(exe), str(replay_file)]
         if sqp_iter is not None:
             cmd.append(str(float(sqp_iter)))
         proc = subprocess.run(cmd, capture_output=True, text=True)
