@@ -37,7 +37,7 @@ from pcs.errors import BackendError, BuildError, ProblemError
 from pcs.paths import build_dir, c_generated_dir
 
 __all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi", "real_type",
-           "real_typedef", "calibration_as_held", "open_library", "PrecisionLib", "FLOAT_SUFFIX", "cdef_text",
+           "real_typedef", "calibration_as_held", "held_value", "api_symbol", "REAL_BYTES", "open_library", "PrecisionLib", "FLOAT_SUFFIX", "cdef_text",
            "header_digest", "fill_calibration", "config_tag", "init_workspace"]
 
 C_BACKENDS = ("ipopt", "sqp", "sqp-float")
@@ -144,8 +144,8 @@ def fill_calibration(c_calib, calib):
 def config_tag(lib, backend):
     """``PCS_CONFIG_TAG`` as a C caller of ``backend``'s library computes it from the headers: API major
     version, the generated header's tag, and the real size (4 for the ``-float`` backends, else 8)."""
-    real = 4 if backend.endswith("-float") else 8
-    return (lib.PCS_API_VERSION_MAJOR << 28) | (real << 24) | (lib.PCS_HEADER_TAG & 0xFFFFFF)
+    return ((lib.PCS_API_VERSION_MAJOR << 28) | (REAL_BYTES[real_type(backend)] << 24)
+            | (lib.PCS_HEADER_TAG & 0xFFFFFF))
 
 
 def init_workspace(ffi, lib, ws, calib, backend):
@@ -154,10 +154,29 @@ def init_workspace(ffi, lib, ws, calib, backend):
     return lib.pcs_init_checked(ws, calib, config_tag(lib, backend), ffi.sizeof("pcs_workspace"))
 
 
+#: sizeof(pcs_real) per real type.
+REAL_BYTES = {"double": 8, "float": 4}
+
+
 def real_type(backend):
     """The C type of ``pcs_real`` in ``backend``'s library: "float" for the ``-float`` backends
     (built with ``-DPCS_FLOAT``), else "double"."""
     return "float" if backend.endswith("-float") else "double"
+
+
+def api_symbol(name, backend):
+    """The library symbol of API function ``name`` in ``backend``'s library (``pcs_step_f32`` in the
+    float build: pcs_mpc.h)."""
+    return name + FLOAT_SUFFIX if real_type(backend) == "float" else name
+
+
+def held_value(x, real):
+    """A real number as a library of that real type holds it (``float``: rounded to single precision,
+    beyond its range +-inf); anything else unchanged."""
+    if real != "float" or not _is_real(x):
+        return x
+    with np.errstate(over="ignore"):
+        return float(np.float32(_as_float(x)))
 
 
 def calibration_as_held(calib, real):
@@ -172,15 +191,14 @@ def calibration_as_held(calib, real):
     if real == "double":
         return calib
     out = dict(calib)
-    with np.errstate(over="ignore"):
-        for f in F.of_role(F.CALIBRATION):
-            if f.ctype != "pcs_real" or f.name not in out:
-                continue
-            x = out[f.name]
-            if f.length == 1 and _is_real(x):
-                out[f.name] = float(np.float32(_as_float(x)))
-            elif f.length != 1 and isinstance(x, (list, tuple, np.ndarray)) and all(_is_real(v) for v in x):
-                out[f.name] = [float(np.float32(_as_float(v))) for v in x]
+    for f in F.of_role(F.CALIBRATION):
+        if f.ctype != "pcs_real" or f.name not in out:
+            continue
+        x = out[f.name]
+        if f.length == 1:
+            out[f.name] = held_value(x, real)
+        elif isinstance(x, (list, tuple, np.ndarray)) and all(_is_real(v) for v in x):
+            out[f.name] = [held_value(v, real) for v in x]
     return out
 
 
@@ -340,7 +358,7 @@ class Controller:
                              f"run `pcs build`")
         if lib.PCS_NP != self.N:  # the headers' horizon: the library's too (same digest)
             raise BuildError(f"the {backend!r} library was generated for N_p = {lib.PCS_NP}, problem has N = {self.N}")
-        if lib.pcs_sizeof_real() != (4 if backend.endswith("-float") else 8):
+        if lib.pcs_sizeof_real() != REAL_BYTES[real_type(backend)]:
             raise BuildError(f"the {backend!r} library has a {lib.pcs_sizeof_real()}-byte internal real: run `pcs build`")
         self.ws = ffi.new("pcs_workspace *")
         self.c_calib = ffi.new("pcs_calibration *")
@@ -415,17 +433,17 @@ class Controller:
         pv = _as_mapping(preview, self._preview_names, "preview", self.N)
         problems = []
         n_prev = self.N + 1
-        for name in self._preview_names:
-            arr = _as_vector(pv[name])
-            if arr is None:
-                problems.append(f"preview field {name!r}: not a sequence of numbers")
-                arr = np.full(n_prev, math.nan)
-            elif arr.size != n_prev:
-                problems.append(f"preview field {name!r}: expected {n_prev} values (N_p + 1), got {arr.size}")
-                arr = np.full(n_prev, math.nan)
-            with np.errstate(over="ignore"):  # beyond float's range: +-inf, which pcs_step rejects
+        with np.errstate(over="ignore"):  # -float backends: beyond float's range is +-inf, which pcs_step rejects
+            for name in self._preview_names:
+                arr = _as_vector(pv[name])
+                if arr is None:
+                    problems.append(f"preview field {name!r}: not a sequence of numbers")
+                    arr = np.full(n_prev, math.nan)
+                elif arr.size != n_prev:
+                    problems.append(f"preview field {name!r}: expected {n_prev} values (N_p + 1), got {arr.size}")
+                    arr = np.full(n_prev, math.nan)
                 arr = np.ascontiguousarray(arr, self._np_real)
-            ffi.memmove(getattr(c_prev, name), ffi.from_buffer(arr), arr.nbytes)
+                ffi.memmove(getattr(c_prev, name), ffi.from_buffer(arr), arr.nbytes)
         for name in self._meas_names:
             setattr(c_meas, name, _as_float(m[name]))
         if self._solver is not None:

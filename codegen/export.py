@@ -222,8 +222,6 @@ def _config_header(problem, sizes):
 
 def api_version():
     """``"MAJOR.MINOR.PATCH"`` of ``PCS_API_VERSION_*`` in the hand-written ``pcs_mpc.h``."""
-    import re
-
     text = (HANDWRITTEN_DIR / "include" / "pcs_mpc.h").read_text()
     parts = [re.search(rf"^#define PCS_API_VERSION_{p} (\d+)", text, re.M) for p in ("MAJOR", "MINOR", "PATCH")]
     if not all(parts):
@@ -380,8 +378,9 @@ def render(problem, outdir):
     (src / "pcs_problem.h").write_text(_problem_header(problem, nlp, sizes))
     (src / "pcs_problem_data.c").write_text(_problem_data(problem, nlp))
     (src / "pcs_fields.c").write_text(fields_c.fields_source(problem))
+    version = api_version()
     for real, name in a2l.REALS.items():
-        (outdir / name).write_text(a2l.a2l_text(problem, api_version(), real))
+        (outdir / name).write_text(a2l.a2l_text(problem, version, real))
     (outdir / "fmu").mkdir(exist_ok=True)
     (outdir / "fmu" / "pcs_fmu_vars.h").write_text(
         fmu.vars_header(problem, _generated("fmu/pcs_fmu_vars.h", "design/fields.py (pcs.codegen.fmu)")))

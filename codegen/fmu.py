@@ -19,16 +19,17 @@ the FMU's interface cannot reach; an FMU from a ``c_generated/``-only build has 
 """
 
 import hashlib
-import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import escape
 
 from pcs.codegen.a2l import calibration_limits
-from pcs.codegen.writers import plain_number
+from pcs.codegen.fields_c import RECORDS
+from pcs.codegen.writers import c_real, plain_number
 from pcs.design import fields as F
 from pcs.errors import BuildError, PcsError
+from pcs.outdir import atomic_file
 
 __all__ = ["FmuVar", "variables", "guid", "model_description", "vars_header", "export_fmu", "FMU_BACKENDS",
            "MODEL_IDENTIFIER", "fmu_binary"]
@@ -39,8 +40,7 @@ FMU_BACKENDS = {"sqp": "pcs_fmu", "sqp-float": "pcs_fmu_float"}
 
 _RECORD = {F.CALIBRATION: "PCS_FMU_CALIBRATION", F.MEASUREMENT: "PCS_FMU_MEASUREMENT",
            F.PREVIEW: "PCS_FMU_PREVIEW", F.OUTPUT: "PCS_FMU_OUTPUT"}
-_STRUCT = {F.CALIBRATION: "pcs_calibration", F.MEASUREMENT: "pcs_measurement", F.PREVIEW: "pcs_preview",
-           F.OUTPUT: "pcs_output"}
+_STRUCT = {role: struct for struct, role, _, _ in RECORDS}
 _CAUSALITY = {F.CALIBRATION: "parameter", F.MEASUREMENT: "input", F.PREVIEW: "input", F.OUTPUT: "output"}
 _C_CAUSALITY = {"parameter": "PCS_FMU_PARAMETER", "input": "PCS_FMU_INPUT", "output": "PCS_FMU_OUTPUT_VAR"}
 
@@ -100,9 +100,11 @@ def variables(problem):
     return out
 
 
-def guid(problem):
-    """The FMU's GUID: a hash of the interface (problem digest, field table, variable list)."""
-    text = problem.digest() + F.table_digest() + "".join(f"{v.name}:{v.causality};" for v in variables(problem))
+def guid(problem, vs=None):
+    """The FMU's GUID: a hash of the interface (problem digest, field table, variable list; ``vs``:
+    :func:`variables` of ``problem`` when the caller has them)."""
+    vs = variables(problem) if vs is None else vs
+    text = problem.digest() + F.table_digest() + "".join(f"{v.name}:{v.causality};" for v in vs)
     h = hashlib.sha256(text.encode()).hexdigest()
     return "{" + f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}" + "}"
 
@@ -119,7 +121,7 @@ def model_description(problem, backend, version):
     units = sorted({u for v in vs if (u := _unit(v.field)) is not None})
     ts = plain_number(problem.Ts_s)
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
-             f'<fmiModelDescription fmiVersion="2.0" modelName="pcs" guid="{guid(problem)}" version="{version}"',
+             f'<fmiModelDescription fmiVersion="2.0" modelName="pcs" guid="{guid(problem, vs)}" version="{version}"',
              f'  description="Precision Cooling Strategy NMPC (Wang et al., IEEE CCTA 2019), backend {backend}: '
              f'samples its inputs every {ts} s"',
              '  generationTool="pcs export-fmu" variableNamingConvention="structured" numberOfEventIndicators="0">',
@@ -169,12 +171,12 @@ def vars_header(problem, banner):
             continue  # pcs_default_calibration; pcs_neutral_inputs
         rec = {F.MEASUREMENT: "m", F.PREVIEW: "pv", F.OUTPUT: "out"}[v.field.role]
         lhs = f"{rec}->{v.field.name}" + (f"[{v.index}]" if v.field.length != 1 else "")
-        val = plain_number(v.start) if not v.real else f"(pcs_real){float(v.start)!r}"
+        val = plain_number(v.start) if not v.real else c_real(v.start)
         starts.append(f"    {lhs} = {val};")
     return "\n".join([
         f"/* {banner} */",
         "#ifndef PCS_FMU_VARS_H", "#define PCS_FMU_VARS_H", "", "#include <stddef.h>", "", '#include "pcs_mpc.h"', "",
-        f'#define PCS_FMU_GUID "{guid(problem)}"', f"#define PCS_FMU_NVARS {len(vs)}", "",
+        f'#define PCS_FMU_GUID "{guid(problem, vs)}"', f"#define PCS_FMU_NVARS {len(vs)}", "",
         "enum { PCS_FMU_CALIBRATION, PCS_FMU_MEASUREMENT, PCS_FMU_PREVIEW, PCS_FMU_OUTPUT };",
         "enum { PCS_FMU_PARAMETER, PCS_FMU_INPUT, PCS_FMU_OUTPUT_VAR };",
         "enum { PCS_FMU_REAL, PCS_FMU_INTEGER };", "",
@@ -227,17 +229,12 @@ def export_fmu(out, backend="sqp", problem=None, build=None, force=False):
     so = fmu_binary(backend, build)
     if not so.exists():
         raise BuildError(f"{so} not found: run `pcs build` (CMake target {FMU_BACKENDS[backend]})")
-    if guid(problem).encode() not in so.read_bytes():
+    binary, the_guid = so.read_bytes(), guid(problem)
+    if the_guid.encode() not in binary:
         raise BuildError(f"{so} was built from another generation of c_generated/ (its GUID is not "
-                         f"{guid(problem)}): run `pcs build`")
+                         f"{the_guid}): run `pcs build`")
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    try:
-        with zipfile.ZipFile(tmp, "w") as zf:
-            _zip_entry(zf, "binaries/linux64/" + so.name, so.read_bytes(), 0o755)
-            _zip_entry(zf, "modelDescription.xml", xml.encode("utf-8"))
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with atomic_file(out) as tmp, zipfile.ZipFile(tmp, "w") as zf:
+        _zip_entry(zf, "binaries/linux64/" + so.name, binary, 0o755)
+        _zip_entry(zf, "modelDescription.xml", xml.encode("utf-8"))
     return out

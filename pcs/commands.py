@@ -92,7 +92,7 @@ def cmd_bench(args):
 
     backends = args.backends.split(",") if args.backends else None
     scenario = scenario_named(args.scenario, args.steps)
-    problem = _problem(args).with_calib(**scenario.calib) if scenario.calib else _problem(args)
+    problem = _problem(args).with_calib(**scenario.calib)
     steps = args.steps if args.scenario == "loop" else scenario.n_steps
     result = run_bench(backends, n_steps=steps, problem=problem, repeats=args.repeats, peer=not args.no_peer,
                        scenario=scenario)

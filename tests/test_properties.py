@@ -23,6 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pcs.bindings import Controller
+from pcs.bindings.controller import held_value, real_type
 from pcs.design.status import FALLBACK_BY_NAME, FALLBACKS, STATUSES
 
 BACKENDS = ("ipopt", "sqp", "sqp-float", "casadi")
@@ -66,14 +67,6 @@ previews = st.fixed_dictionaries({k: any_preview_field(k) for k in PREVIEW})
 steps = st.tuples(measurements, previews, st.integers(0, 12), st.booleans())
 
 
-def held(x, real):
-    """A real input as a library of that precision reads it (``float``: rounded to single precision)."""
-    if real == "float" and isinstance(x, float):
-        with np.errstate(over="ignore"):
-            return float(np.float32(x))
-    return x
-
-
 def check_contract(res, calib, w_meas, real="double"):
     """The contract, against the calibration as the library holds it (Controller.calib), in the
     library's precision: the float build's sums carry float rounding (1e-6 of a kg/s)."""
@@ -90,7 +83,7 @@ def check_contract(res, calib, w_meas, real="double"):
     assert np.all(np.abs(res.dW_plan_kgps) <= calib["dW_bl_max_kgps"] + 1e-12)
     assert np.all((res.T_evap_targ_plan_C >= calib["T_targ_min_C"] - 1e-12)
                   & (res.T_evap_targ_plan_C <= calib["T_targ_max_C"] + 1e-12))
-    w = held(w_meas, real) if isinstance(w_meas, float) else math.nan
+    w = held_value(w_meas, real) if isinstance(w_meas, float) else math.nan
     if math.isfinite(w) and 0.0 <= w <= 0.5:
         lo, hi, d = calib["W_bl_min_kgps"], calib["W_bl_max_kgps"], calib["dW_bl_max_kgps"]
         if lo - d <= w <= hi + d:
@@ -113,12 +106,10 @@ def _step(ctl, m, pv, fail, reset):
     if fail:
         ctl.inject_solver_failure(fail)
     res = ctl.step(m, pv)
-    check_contract(res, ctl.calib, m["W_bl_kgps"], _real(ctl.backend))
+    check_contract(res, ctl.calib, m["W_bl_kgps"], real_type(ctl.backend))
     return res
 
 
-def _real(backend):
-    return "float" if backend.endswith("-float") else "double"
 
 
 @PROFILE
@@ -136,9 +127,9 @@ def test_any_sequence_of_inputs_keeps_the_contract_and_recovers(ctl, seq):
 @given(m=measurements, pv=previews)
 def test_single_cold_step_keeps_the_contract(ctl, m, pv):
     res = _step(ctl, m, pv, 0, True)
-    r = _real(ctl.backend)  # the range check runs in the library's precision
-    nominal = all(isinstance(m[k], float) and held(RANGES[k][0], r) <= held(m[k], r) <= held(RANGES[k][1], r)
-                  for k in m)
+    r = real_type(ctl.backend)  # the range check runs in the library's precision
+    nominal = all(isinstance(m[k], float)
+                  and held_value(RANGES[k][0], r) <= held_value(m[k], r) <= held_value(RANGES[k][1], r) for k in m)
     if not nominal:
         assert res.status == 4  # BAD_MEASUREMENT
 
@@ -165,5 +156,5 @@ def test_init_rejects_or_accepts_a_consistent_calibration(built_lib, problem, ba
         assert 0.0 < cal["T_targ_min_C"] < cal["T_targ_max_C"]
         assert 0.0 <= cal["W_bl_min_kgps"] <= cal["W_bl_max_kgps"] and cal["dW_bl_max_kgps"] > 0.0 and cal["c_p_J_kgK"] > 0.0
         for _ in range(2):
-            check_contract(c.step(m, pv), cal, m["W_bl_kgps"], _real(backend))
-        check_contract(c.step(MEAS, PREVIEW), cal, MEAS["W_bl_kgps"], _real(backend))
+            check_contract(c.step(m, pv), cal, m["W_bl_kgps"], real_type(backend))
+        check_contract(c.step(MEAS, PREVIEW), cal, MEAS["W_bl_kgps"], real_type(backend))

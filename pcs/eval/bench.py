@@ -13,7 +13,6 @@ depend on machine load.
 """
 
 import json
-import subprocess
 import platform
 
 import numpy as np
@@ -218,7 +217,7 @@ def run_cold(backends=("sqp", "sqp-float"), n_cases=1000, seed=7, problem=None, 
     from pcs.design.problem import MpcProblem
     from pcs.design.status import STATUSES
     from pcs.eval.agreement import random_in_range_cases
-    from pcs.eval.replay import _replay_exe, callgrind_per_step, replay_inputs, write_replay
+    from pcs.eval.replay import _replay_rows, callgrind_per_step, replay_inputs, write_replay
 
     problem = problem or MpcProblem()
     cal = problem.calibration()
@@ -237,8 +236,7 @@ def run_cold(backends=("sqp", "sqp-float"), n_cases=1000, seed=7, problem=None, 
         for name in backends:
             b = {}
             for key, path in (("cold", cold), ("sequence", seq)):
-                proc = subprocess.run([str(_replay_exe(name)), str(path)], capture_output=True, text=True)
-                rows = np.array([[float(x) for x in ln.split()[:7]] for ln in proc.stdout.splitlines()])
+                rows = np.array([[float(x) for x in r[:7]] for r in _replay_rows(name, path)])
                 st = rows[:, 1].astype(int)
                 b[key] = {"status_count": {n: int(np.sum(st == c)) for c, n, _ in STATUSES},
                           "fallback_frac": float(np.mean(st > 1)), "solver_failed": int(np.sum(st == 3))}

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pcs.bindings.controller import library_path
+from pcs.bindings.controller import api_symbol, library_path
 from pcs.design import fields as F
 from pcs.errors import BuildError
 from pcs.paths import build_dir
@@ -136,7 +136,7 @@ def callgrind_per_step(backend, replay_file, sqp_iter=None):
     exe = _replay_exe(backend)
     with tempfile.TemporaryDirectory(prefix="pcs-cg-") as tmp:
         out = Path(tmp) / "cg.out"
-        step = "pcs_step_f32" if backend.endswith("-float") else "pcs_step"  # the float build's symbol (pcs_mpc.h)
+        step = api_symbol("pcs_step", backend)
         cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", f"--toggle-collect={step}",
                f"--dump-after={step}", "--dump-instr=no", "--compress-strings=no", str(exe), str(replay_file)]
         if sqp_iter is not None:
@@ -152,6 +152,17 @@ def callgrind_per_step(backend, replay_file, sqp_iter=None):
     return np.asarray(counts, dtype=np.int64)
 
 
+def _replay_rows(backend, replay_file, sqp_iter=None):
+    """One run of the replay driver: its output rows, split (``k status iterations qp_changes dW T_targ
+    DACP1 ns``, tests/c/pcs_replay.c)."""
+    exe = _replay_exe(backend)
+    cmd = [str(exe), str(replay_file)] + ([str(float(sqp_iter))] if sqp_iter is not None else [])
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode not in (0, 1):
+        raise BuildError(f"{exe} failed: {proc.stderr[-2000:]}")
+    return [line.split() for line in proc.stdout.splitlines()]
+
+
 def replay_iterations(backend, replay_file, sqp_iter=None):
     """SQP iterations and QP active-set changes of every replayed step (the driver's own counters).
 
@@ -159,12 +170,7 @@ def replay_iterations(backend, replay_file, sqp_iter=None):
     -------
     (numpy.ndarray, numpy.ndarray) of int
     """
-    exe = _replay_exe(backend)
-    cmd = [str(exe), str(replay_file)] + ([str(float(sqp_iter))] if sqp_iter is not None else [])
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode not in (0, 1):
-        raise BuildError(f"{exe} failed: {proc.stderr[-2000:]}")
-    rows = [line.split() for line in proc.stdout.splitlines()]
+    rows = _replay_rows(backend, replay_file, sqp_iter)
     return (np.asarray([int(r[2]) for r in rows], dtype=np.int64), np.asarray([int(r[3]) for r in rows], dtype=np.int64))
 
 
@@ -181,14 +187,7 @@ def replay_times_ns(backend, replay_file, repeats=5, sqp_iter=None):
     (numpy.ndarray, numpy.ndarray)
         Per step: minimum over repeats, and the raw times of the first run, ns.
     """
-    exe = _replay_exe(backend)
-    runs = []
-    for _ in range(repeats):
-        cmd = [str(exe), str(replay_file)] + ([str(float(sqp_iter))] if sqp_iter is not None else [])
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode not in (0, 1):
-            raise BuildError(f"{exe} failed: {proc.stderr[-2000:]}")
-        runs.append([int(line.split()[7]) for line in proc.stdout.splitlines()])
+    runs = [[int(r[7]) for r in _replay_rows(backend, replay_file, sqp_iter)] for _ in range(repeats)]
     arr = np.asarray(runs, dtype=np.int64)
     return arr.min(axis=0), arr[0]
 

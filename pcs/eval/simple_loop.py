@@ -89,11 +89,11 @@ class Scenario:
         }
 
 
-class PaperScenario:
-    """The solver issue's loop on the exact paper problem (module doc); the shape of :class:`Scenario`."""
+class PaperScenario(Scenario):
+    """The solver issue's loop on the exact paper problem (module doc): its own targets, bound, plant
+    conditions and calibration, :class:`Scenario`'s preview."""
 
-    n_steps = 250
-    segment_steps = 30  # for tracking_report's settling windows
+    n_steps = 250  # a class attribute: it shadows Scenario's property
     plant_conditions = {"T_cab_C": 30.0, "T_amb_C": 40.0}
     calib = {"rho_dW_W": 2.5e-6, "rho_dT_W": 0.064}
 
@@ -110,11 +110,6 @@ class PaperScenario:
     def bound_C(self, k):
         """T̄_evap at control step k, degC."""
         return 12.0
-
-    def preview(self, k, N):
-        """The controller's preview fields at step k over stages 0..N (beta = 1)."""
-        return {"P_targ_W": [self.target_W(k + i) for i in range(N + 1)], "beta": [1.0] * (N + 1),
-                "T_evap_max_C": [self.bound_C(k + i) for i in range(N + 1)]}
 
 
 #: The loops ``pcs bench --scenario`` knows.

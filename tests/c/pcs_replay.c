@@ -25,6 +25,11 @@
 
 #include "pcs_mpc.h"
 
+/* Values of a replay line's inputs: the measurement and preview fields, arrays element by element. */
+#define PCS_COUNT_FIELD(ctype, name, len) +(len)
+enum { N_INPUT_VALUES = 0 PCS_MEASUREMENT_FIELDS(PCS_COUNT_FIELD) PCS_PREVIEW_FIELDS(PCS_COUNT_FIELD) };
+#undef PCS_COUNT_FIELD
+
 int main(int argc, char **argv)
 {
     static pcs_workspace ws;
@@ -50,8 +55,8 @@ int main(int argc, char **argv)
     }
     /* optional calibration line: "#calib gamma1..gamma7" */
     while (fgets(line, sizeof line, fh) != NULL) {
-        double vals[5 * PCS_NPREV + 20];
-        const int need = 14 + 5 * PCS_NPREV; /* the field table's measurement and preview order */
+        double vals[N_INPUT_VALUES + 3];
+        const int need = N_INPUT_VALUES; /* then, optionally, the expected dW_bl, T_evap_targ, DACP_pred[1] */
         int n, i, pos = 0, used;
         struct timespec t0, t1;
         char *p = line;
@@ -105,25 +110,21 @@ int main(int argc, char **argv)
             }
             need_init = 0;
         }
-        m.T_evap_C = (pcs_real)vals[pos++];
-        m.W_bl_kgps = (pcs_real)vals[pos++];
-        m.T_cab_C = (pcs_real)vals[pos++];
-        m.T_amb_C = (pcs_real)vals[pos++];
-        m.COP = (pcs_real)vals[pos++];
-        m.T_int_C = (pcs_real)vals[pos++];
-        m.q_cab_K = (pcs_real)vals[pos++];
-        m.q_int_K = (pcs_real)vals[pos++];
-        m.w_cab_kgkg = (pcs_real)vals[pos++];
-        m.m_src_kgps = (pcs_real)vals[pos++];
-        m.SET_C = (pcs_real)vals[pos++];
-        m.s_Tcab = (pcs_real)vals[pos++];
-        m.s_Tint = (pcs_real)vals[pos++];
-        m.s_w_K_gkg = (pcs_real)vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.P_targ_W[i] = (pcs_real)vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.beta[i] = (pcs_real)vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.T_evap_max_C[i] = (pcs_real)vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.speed_preview_kmh[i] = (pcs_real)vals[pos++];
-        for (i = 0; i < PCS_NPREV; ++i) pv.SET_max_C[i] = (pcs_real)vals[pos++];
+        /* the measurement, then the previews, field by field in struct order (the field table's) */
+#define PCS_TAKE_MEAS(ctype, name, len)                        \
+    for (i = 0; i < (len); ++i) {                              \
+        ((ctype *)(void *)&m.name)[i] = (ctype)vals[pos++];    \
+    }
+#define PCS_TAKE_PREVIEW(ctype, name, len)                     \
+    for (i = 0; i < (len); ++i) {                              \
+        ((ctype *)(void *)&pv.name)[i] = (ctype)vals[pos++];   \
+    }
+        /* a scalar field is its own one-element array (len 1: index 0 only) */
+        /* cppcheck-suppress objectIndex */
+        PCS_MEASUREMENT_FIELDS(PCS_TAKE_MEAS)
+        PCS_PREVIEW_FIELDS(PCS_TAKE_PREVIEW)
+#undef PCS_TAKE_MEAS
+#undef PCS_TAKE_PREVIEW
         clock_gettime(CLOCK_MONOTONIC, &t0);
         pcs_step(&ws, &m, &pv, &out);
         clock_gettime(CLOCK_MONOTONIC, &t1);
