@@ -97,13 +97,14 @@ def workspace_bytes(problem, sizes):
         + 2 + len(STATUSES)                                # stats: counters (8 bytes each, a bound)
         + nv + npar + 2 * nv + 2 * ng + 2 * ng + 2 * nv    # plan, p, bounds, Ipopt results
         + 1 + nv + nv * nv + ng + ng * nv + nv             # SQP: f, grad, H, g, jac, D
-        + 3 * n * n + 4 * n + m1 * n + m1 + 3 * n + n + 1  # QP: H, J, R, g/lb/ub/x, C, b, d/z/r, u
+        + 2 * (n * n + 4 * n + m1 * n + m1) + n          # QP and the solved problem: H, g/lb/ub/x, C, b; xfix
+        + 3 * n * n + 3 * n + n + 1                        # QP: J, J0, R, d/z/r, u
         + sizes["arg"] + sizes["res"] + sizes["w"] + 1     # CasADi work, backend handle
     )
     eights += 1                                            # the workspace's own address (pcs_init)
     fours = (6 + 3 + 1 + 1                                 # flags and counters, stats ints, config tag, warm
              + 2 * ng + 2 * m1                             # SQP rows
-             + m1 + (n + 1) + (2 * n + m1) + 1 + n + 3     # QP: row_len, active, is_active, counters, warm
+             + 2 * m1 + 2 * n + 2 + (n + 1) + (2 * n + m1) + 1 + n + 4  # QP: row_len/lens, var/fixed, ns/slack_free, active, is_active, counters, warm
              + sizes["iw"])
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
     fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged

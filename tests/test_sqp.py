@@ -167,7 +167,8 @@ def test_sqp_float_does_not_fail_where_double_solves_on_random_in_range_cold_ste
     """Issue 14, item 6: on cold steps drawn over every input's whole range, the float library used to
     report SOLVER_FAILED on ~20 % (its QP took true steps along a new constraint, |J2' n|^2 of 1e-7..1e-6,
     for dependent ones).  Now it fails on none, and falls back (the QP change cap, MAX_ITER) no more often
-    than the double library; where both solve they agree within dW 1e-4 x range and DACP 1 W."""
+    than the double library and on at most 1 % of them; where both solve they agree within dW 1e-4 x range
+    and DACP 1 W."""
     from pcs.design.status import STATUS_BY_NAME
     from pcs.eval.agreement import random_in_range_cases
 
@@ -183,8 +184,102 @@ def test_sqp_float_does_not_fail_where_double_solves_on_random_in_range_cold_ste
     st = {b: np.array([r.status for r in rows]) for b, rows in out.items()}
     assert np.sum(st["sqp-float"] == STATUS_BY_NAME["SOLVER_FAILED"]) == 0
     fb = {b: float(np.mean(s > STATUS_BY_NAME["ACCEPTABLE"])) for b, s in st.items()}
-    assert fb["sqp-float"] <= fb["sqp"] + 0.01 and fb["sqp-float"] <= 0.03, fb
+    assert fb["sqp-float"] <= fb["sqp"] + 0.01 and fb["sqp-float"] <= 0.01, fb  # issue 14, item 6: <= 1 %
     both = (st["sqp"] <= 1) & (st["sqp-float"] <= 1)
     dw = np.abs([a.dW_bl_kgps - b.dW_bl_kgps for a, b in zip(out["sqp"], out["sqp-float"])])[both]
     dacp = np.abs([a.DACP_pred_W[1] - b.DACP_pred_W[1] for a, b in zip(out["sqp"], out["sqp-float"])])[both]
     assert np.mean((dw <= 1e-4 * 2 * problem.calibration()["dW_bl_max_kgps"]) & (dacp <= 1.0)) >= 0.99
+
+
+def _paper_replay(tmp_path, ipopt_tol):
+    """The solver issue's paper loop recorded from the reference solved to ``ipopt_tol``, as a replay file."""
+    import dataclasses
+
+    from pcs.design.problem import MpcProblem
+    from pcs.eval.bench import record_reference
+    from pcs.eval.replay import write_replay
+    from pcs.eval.simple_loop import PaperScenario
+
+    sc = PaperScenario()
+    problem = dataclasses.replace(MpcProblem().with_calib(**sc.calib), ipopt_tol=ipopt_tol)
+    path = tmp_path / f"paper-{ipopt_tol:g}.txt"
+    write_replay(record_reference(sc.n_steps, problem, sc), path)
+    return path
+
+
+def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
+    """Issue 11, the paper loop (250 steps, rho_dW 2.5e-6): every replayed step's first dW_bl within 1e-3
+    of its range and DACP within 1 W of the Python Ipopt reference solved to 1e-10.  At Ipopt's 1e-8 the
+    reference stops early along the cost's flat direction (its first dW_bl up to 3e-4 kg/s off, the SQP's
+    cost lower in every step: docs/solver.md), so that tolerance cannot judge dW_bl on this problem."""
+    path = _paper_replay(tmp_path, 1e-10)
+    proc = subprocess.run([str(build_dir() / "tests" / "c" / "pcs_sqp_replay"), str(path)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert len(proc.stdout.splitlines()) == 250
+
+
+@pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 235_000, 95_000), ("bench", 290_000, 95_000)])
+def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
+    """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
+    within the budgets of docs/solver.md (measured 226,024 / 89,433 on the paper loop and 282,269 / 89,171
+    on pcs bench's loop, worst / median, with the compilers of Debian 12)."""
+    import shutil
+
+    from pcs.design.problem import MpcProblem
+    from pcs.eval.bench import record_reference
+    from pcs.eval.replay import callgrind_per_step, write_replay
+
+    if not shutil.which("valgrind"):
+        pytest.skip("valgrind not installed")
+    if loop == "paper":
+        path = _paper_replay(tmp_path, 1e-8)
+    else:
+        path = tmp_path / "bench.txt"
+        write_replay(record_reference(240, MpcProblem()), path)
+    counts = callgrind_per_step("sqp", path)
+    assert counts.size in (240, 250)
+    assert counts.max() <= budget_max and np.median(counts) <= budget_median, (int(counts.max()), float(np.median(counts)))
+
+
+def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
+    """The QP's warm start fixes the warm set's simple bounds and solves the smaller QP; the result is the
+    QP's solution (checked against qpOASES, CasADi's conic interface) whether the warm set is the previous
+    QP's active set, a wrong one (every lower bound: their multipliers are negative and they are freed)
+    or empty (cold)."""
+    import casadi as ca
+
+    from pcs.eval.qp_compare import _qp_lib, collect_qps
+
+    ctl, qps = collect_qps(60)
+    ffi, lib = _qp_lib()
+    n, m = lib.PCS_QP_N, lib.PCS_QP_M1
+    S = ca.conic("S", "qpoases", {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)},
+                 {"printLevel": "none", "error_on_fail": False})
+    w = ffi.new("pcs_qp_workspace *")
+    fixed_used, prev = 0, []
+    for qp in qps:
+        C = qp["C"].copy()
+        for r, length in enumerate(qp["row_len"]):
+            C[r, length:n - 1] = 0.0  # columns the solver never reads
+        ref = S(h=qp["H"], g=qp["g"], a=C, lbx=np.where(qp["lb"] <= -1e19, -np.inf, qp["lb"]),
+                ubx=np.where(qp["ub"] >= 1e19, np.inf, qp["ub"]), lba=np.where(qp["b"] <= -1e19, -np.inf, qp["b"]),
+                uba=np.inf)
+        x_ref = np.array(ref["x"]).ravel()
+        for warm in (prev, list(range(n)), []):
+            ffi.memmove(w.H, qp["H"].T.astype(np.float64).tobytes(), 8 * n * n)
+            for name in ("g", "lb", "ub", "C", "b"):
+                ffi.memmove(getattr(w, name), qp[name].astype(np.float64).tobytes(), qp[name].nbytes)
+            for i, v in enumerate(qp["row_len"]):
+                w.row_len[i] = v
+            w.n_warm = len(warm)
+            for i, v in enumerate(warm):
+                w.warm[i] = v
+            assert lib.pcs_qp_solve(w, lib.PCS_QP_MAX_ITER) == 0
+            x = np.frombuffer(ffi.buffer(w.x, 8 * n), dtype=np.float64)
+            assert np.abs(x - x_ref).max() <= 1e-6
+            H_after = np.frombuffer(ffi.buffer(w.H, 8 * n * n), dtype=np.float64).reshape(n, n).T
+            np.testing.assert_array_equal(H_after, qp["H"])  # the QP's data are not modified
+            fixed_used += int(w.n_fixed > 0)
+        prev = qp["active"]
+    ctl.close()
+    assert fixed_used >= 50  # the reduced QP was the one solved in most warm solves

@@ -39,8 +39,8 @@ typedef double pcs_real;
 #define PCS_NSTATUS 11 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
-#define PCS_WORKSPACE_BYTES 39552 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 16171641 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_WORKSPACE_BYTES 54784 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_HEADER_TAG 6885582 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.

@@ -145,13 +145,15 @@ extern "C" {
 
 /* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
    CMake's package version (find_package(pcs), pkg-config) is read from these lines.
+   3.0.1: PCS_WORKSPACE_BYTES 54,784 (was 39,552): the QP keeps its data apart from the reduced copy it
+   solves; callers rebuild (the size is part of the configuration check: a stale header gets BAD_CONFIG).
    3.0.0: the records' physical quantities are pcs_real, float in the -DPCS_FLOAT build (2.x: double
    in both builds; the double build's layout is unchanged).
    2.0.0: fixed-width integers, int32_t whole-number calibrations, pcs_init_checked and
    PCS_STATUS_BAD_CONFIG, fault injection only with PCS_TEST_HOOKS (1.x: int/long/double). */
 #define PCS_API_VERSION_MAJOR 3
 #define PCS_API_VERSION_MINOR 0
-#define PCS_API_VERSION_PATCH 0
+#define PCS_API_VERSION_PATCH 1
 
 /* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned
    for any member of the controller's internal state.  Declare it (static,

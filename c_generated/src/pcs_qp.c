@@ -7,21 +7,26 @@
  * triangular.  Each iteration picks the most violated constraint p and
  * moves primal x along z = J2 J2' n_p and the multipliers u along
  * r = R^-1 J1' n_p, adding p (full step) or dropping a blocking active
- * constraint (partial step).  Constraints are one-sided, c'x >= b:
- * (a general row r has nonzeros in columns [0, row_len[r]) and in the
- * last column only: the SQP's state rows are causal in the inputs and
- * the last variable is the slack)
- *   index i < n        : x_i >= lb_i
- *   index n <= i < 2n  : -x_(i-n) >= -ub_(i-n)
- *   index 2n + r       : C_r x >= b_r
+ * constraint (partial step).
+ *
+ * The dual method runs on the "solved problem" (qp->Hs, ...: ns variables):
+ * the QP itself, or the QP with the variables of the warm set's simple
+ * bounds fixed at those bounds (pcs_qp.h).  Its constraints are one-sided,
+ * c'x >= b (a general row r has nonzeros in columns [0, lens[r]) and, when
+ * the slack is free, in the last column: the SQP's state rows are causal in
+ * the inputs and the last variable is the slack):
+ *   index i < ns         : x_i >= lb_i
+ *   index ns <= i < 2 ns : -x_(i-ns) >= -ub_(i-ns)
+ *   index 2 ns + r       : C_r x >= b_r
  * No allocation, no recursion, no I/O; the loop is capped by max_iter.
  */
 #include <math.h>
+#include <stdbool.h>
 
 #include "pcs_qp.h"
 
 #define N PCS_QP_N
-#define MTOT (2 * PCS_QP_N + PCS_QP_M1)
+#define M1 PCS_QP_M1
 
 #ifdef PCS_FLOAT
 /* QP_EPS bounds |J2' n_p|^2, the step's curvature along a new constraint.  Single precision rounds it with
@@ -35,7 +40,7 @@
 #define QP_FEAS_TOL 1e-9
 #endif
 
-/* Column-major n x n access. */
+/* Column-major access with leading dimension N (every matrix, whatever ns). */
 #define AT(A, row, col) ((A)[(col) * N + (row)])
 
 static pcs_real hypot_r(pcs_real a, pcs_real b)
@@ -52,32 +57,34 @@ static pcs_real hypot_r(pcs_real a, pcs_real b)
     return 0;
 }
 
-/* Does constraint i exist (finite bound)? */
+/* Does constraint i of the solved problem exist (finite bound)? */
 static int present(const pcs_qp_workspace *qp, int i)
 {
-    if (i < N) {
-        return qp->lb[i] > -PCS_QP_INF;
+    const int n = qp->ns;
+    if (i < n) {
+        return qp->lbs[i] > -PCS_QP_INF;
     }
-    if (i < 2 * N) {
-        return qp->ub[i - N] < PCS_QP_INF;
+    if (i < 2 * n) {
+        return qp->ubs[i - n] < PCS_QP_INF;
     }
-    return qp->b[i - 2 * N] > -PCS_QP_INF;
+    return qp->bs[i - 2 * n] > -PCS_QP_INF;
 }
 
 /* Slack c_i'x - b_i of constraint i at x. */
 static pcs_real slack(const pcs_qp_workspace *qp, int i, const pcs_real *x)
 {
-    if (i < N) {
-        return x[i] - qp->lb[i];
+    const int n = qp->ns;
+    if (i < n) {
+        return x[i] - qp->lbs[i];
     }
-    if (i < 2 * N) {
-        return qp->ub[i - N] - x[i - N];
+    if (i < 2 * n) {
+        return qp->ubs[i - n] - x[i - n];
     }
     {
-        const int r = i - 2 * N;
-        const pcs_real *c = qp->C + r * N;
-        const int len = qp->row_len[r];
-        pcs_real s0 = (pcs_real)0;
+        const int r = i - 2 * n;
+        const pcs_real *c = qp->rows + r * N;
+        const int len = qp->lens[r];
+        pcs_real s0 = (qp->slack_free != 0) ? c[n - 1] * x[n - 1] : (pcs_real)0;
         pcs_real s1 = (pcs_real)0;
         int k;
         for (k = 0; k + 1 < len; k += 2) {
@@ -87,38 +94,45 @@ static pcs_real slack(const pcs_qp_workspace *qp, int i, const pcs_real *x)
         if (k < len) {
             s0 += c[k] * x[k];
         }
-        return s0 + s1 + c[N - 1] * x[N - 1] - qp->b[r];
+        return s0 + s1 - qp->bs[r];
     }
 }
 
 /* out = J' c_i (the normal of constraint i in the J basis). */
 static void jt_normal(const pcs_qp_workspace *qp, int i, pcs_real *out)
 {
+    const int n = qp->ns;
     int j, k;
-    if (i < 2 * N) {
-        int row = i < N ? i : i - N;
-        pcs_real sign = i < N ? (pcs_real)1 : (pcs_real)-1;
-        for (j = 0; j < N; ++j) {
+    if (i < 2 * n) {
+        int row = i < n ? i : i - n;
+        pcs_real sign = i < n ? (pcs_real)1 : (pcs_real)-1;
+        for (j = 0; j < n; ++j) {
             out[j] = sign * AT(qp->J, row, j);
         }
         return;
     }
     {
-        const int r = i - 2 * N;
-        const pcs_real *c = qp->C + r * N;
-        const int len = qp->row_len[r];
-        for (j = 0; j < N; ++j) {
+        const int r = i - 2 * n;
+        const pcs_real *c = qp->rows + r * N;
+        const int len = qp->lens[r];
+        for (j = 0; j + 1 < n; j += 2) { /* two columns per pass over c */
+            const pcs_real *c0 = qp->J + j * N, *c1 = c0 + N;
+            pcs_real s0 = (qp->slack_free != 0) ? c0[n - 1] * c[n - 1] : (pcs_real)0;
+            pcs_real s1 = (qp->slack_free != 0) ? c1[n - 1] * c[n - 1] : (pcs_real)0;
+            for (k = 0; k < len; ++k) {
+                s0 += c0[k] * c[k];
+                s1 += c1[k] * c[k];
+            }
+            out[j] = s0;
+            out[j + 1] = s1;
+        }
+        if (j < n) {
             const pcs_real *col = qp->J + j * N;
-            pcs_real s0 = col[N - 1] * c[N - 1];
-            pcs_real s1 = (pcs_real)0;
-            for (k = 0; k + 1 < len; k += 2) {
-                s0 += col[k] * c[k];
-                s1 += col[k + 1] * c[k + 1];
-            }
-            if (k < len) {
+            pcs_real s0 = (qp->slack_free != 0) ? col[n - 1] * c[n - 1] : (pcs_real)0;
+            for (k = 0; k < len; ++k) {
                 s0 += col[k] * c[k];
             }
-            out[j] = s0 + s1;
+            out[j] = s0;
         }
     }
 }
@@ -126,17 +140,18 @@ static void jt_normal(const pcs_qp_workspace *qp, int i, pcs_real *out)
 /* c_i' z */
 static pcs_real normal_dot(const pcs_qp_workspace *qp, int i, const pcs_real *z)
 {
-    if (i < N) {
+    const int n = qp->ns;
+    if (i < n) {
         return z[i];
     }
-    if (i < 2 * N) {
-        return -z[i - N];
+    if (i < 2 * n) {
+        return -z[i - n];
     }
     {
-        const int r = i - 2 * N;
-        const pcs_real *c = qp->C + r * N;
-        const int len = qp->row_len[r];
-        pcs_real s = c[N - 1] * z[N - 1];
+        const int r = i - 2 * n;
+        const pcs_real *c = qp->rows + r * N;
+        const int len = qp->lens[r];
+        pcs_real s = (qp->slack_free != 0) ? c[n - 1] * z[n - 1] : (pcs_real)0;
         int k;
         for (k = 0; k < len; ++k) {
             s += c[k] * z[k];
@@ -145,49 +160,68 @@ static pcs_real normal_dot(const pcs_qp_workspace *qp, int i, const pcs_real *z)
     }
 }
 
-/* Cholesky H = L L' in place (lower triangle, column-major, left-looking
+/* Cholesky Hs = L L' in place (lower triangle, column-major, left-looking
    with contiguous column updates).  0 on success. */
 static int cholesky(pcs_qp_workspace *qp)
 {
-    pcs_real *H = qp->H;
+    pcs_real *H = qp->Hs;
+    const int n = qp->ns;
     int i, j, k;
-    for (j = 0; j < N; ++j) {
+    for (j = 0; j < n; ++j) {
         pcs_real *cj = H + j * N;
         pcs_real piv;
-        for (k = 0; k < j; ++k) {
+        for (k = 0; k + 3 < j; k += 4) { /* four columns per pass over cj */
+            const pcs_real *c0 = H + k * N, *c1 = c0 + N, *c2 = c1 + N, *c3 = c2 + N;
+            const pcs_real a0 = c0[j], a1 = c1[j], a2 = c2[j], a3 = c3[j];
+            for (i = j; i < n; ++i) {
+                cj[i] -= ((c0[i] * a0) + (c1[i] * a1)) + ((c2[i] * a2) + (c3[i] * a3));
+            }
+        }
+        for (; k < j; ++k) {
             const pcs_real *ck = H + k * N;
             const pcs_real a = ck[j];
-            for (i = j; i < N; ++i) {
+            for (i = j; i < n; ++i) {
                 cj[i] -= ck[i] * a;
             }
         }
         if (!(cj[j] > 0)) {
             return -1;
         }
-        piv = PCS_SQRT(cj[j]);
-        for (i = j; i < N; ++i) {
-            cj[i] /= piv;
+        piv = (pcs_real)1 / PCS_SQRT(cj[j]);
+        for (i = j; i < n; ++i) {
+            cj[i] *= piv;
         }
     }
     return 0;
 }
 
 /* J = L^-T (columns of J are the rows of L^-1):
-   J[:,i] = (e_i - sum_{k<i} L[i,k] J[:,k]) / L[i,i]; J[:,k] is zero below row k.
-   Then the unconstrained minimiser x = -J J' g; no constraint active. */
-static void start_cold(pcs_qp_workspace *qp)
+   J[:,i] = (e_i - sum_{k<i} L[i,k] J[:,k]) / L[i,i]; J[:,k] is zero below row k. */
+static void form_j(pcs_qp_workspace *qp)
 {
-    const pcs_real *H = qp->H;
-    pcs_real *J = qp->J, *x = qp->x, *d = qp->d;
-    int i, j, k;
-    for (i = 0; i < N; ++i) {
+    const pcs_real *H = qp->Hs;
+    pcs_real *J = qp->J;
+    const int n = qp->ns;
+    int i, k;
+    for (i = 0; i < n; ++i) {
         pcs_real *ji = J + i * N;
         const pcs_real inv = 1 / AT(H, i, i);
-        for (k = 0; k < N; ++k) {
+        for (k = 0; k < n; ++k) {
             ji[k] = 0;
         }
         ji[i] = 1;
-        for (k = 0; k < i; ++k) {
+        for (k = 0; k + 3 < i; k += 4) { /* four columns per pass over ji; J[:,k] is zero below row k */
+            const pcs_real *j0 = J + k * N, *j1 = j0 + N, *j2 = j1 + N, *j3 = j2 + N;
+            const pcs_real a0 = AT(H, i, k), a1 = AT(H, i, k + 1), a2 = AT(H, i, k + 2), a3 = AT(H, i, k + 3);
+            int r;
+            for (r = 0; r <= k; ++r) {
+                ji[r] -= ((a0 * j0[r]) + (a1 * j1[r])) + ((a2 * j2[r]) + (a3 * j3[r]));
+            }
+            ji[k + 1] -= (a1 * j1[k + 1]) + ((a2 * j2[k + 1]) + (a3 * j3[k + 1]));
+            ji[k + 2] -= (a2 * j2[k + 2]) + (a3 * j3[k + 2]);
+            ji[k + 3] -= a3 * j3[k + 3];
+        }
+        for (; k < i; ++k) {
             const pcs_real *jk = J + k * N;
             const pcs_real a = AT(H, i, k);
             int r;
@@ -199,24 +233,33 @@ static void start_cold(pcs_qp_workspace *qp)
             ji[k] *= inv;
         }
     }
-    for (j = 0; j < N; ++j) { /* d = J' g (J upper triangular) */
+}
+
+/* With J = L^-T: the unconstrained minimiser x = -J J' g; no constraint active. */
+static void start_cold(pcs_qp_workspace *qp)
+{
+    const pcs_real *J = qp->J;
+    pcs_real *x = qp->xs, *d = qp->d;
+    const int n = qp->ns;
+    int i, j, k;
+    for (j = 0; j < n; ++j) { /* d = J' g (J upper triangular) */
         pcs_real s = (pcs_real)0;
         for (k = 0; k <= j; ++k) {
-            s += AT(J, k, j) * qp->g[k];
+            s += AT(J, k, j) * qp->gs[k];
         }
         d[j] = s;
     }
-    for (k = 0; k < N; ++k) {
+    for (k = 0; k < n; ++k) {
         x[k] = 0;
     }
-    for (j = 0; j < N; ++j) { /* x = -J d, column by column */
+    for (j = 0; j < n; ++j) { /* x = -J d, column by column */
         const pcs_real *col = J + j * N;
         for (k = 0; k <= j; ++k) {
             x[k] -= col[k] * d[j];
         }
     }
     qp->n_active = 0;
-    for (i = 0; i < MTOT; ++i) {
+    for (i = 0; i < 2 * n + M1; ++i) {
         qp->is_active[i] = 0;
     }
 }
@@ -225,9 +268,10 @@ static void start_cold(pcs_qp_workspace *qp)
 static void add_constraint(pcs_qp_workspace *qp, int p)
 {
     pcs_real *J = qp->J, *d = qp->d;
+    const int n = qp->ns;
     int q = qp->n_active;
     int j, k;
-    for (j = N - 1; j > q; --j) {
+    for (j = n - 1; j > q; --j) {
         pcs_real h = hypot_r(d[j - 1], d[j]);
         pcs_real c, s;
         if (h == (pcs_real)0) {
@@ -237,7 +281,7 @@ static void add_constraint(pcs_qp_workspace *qp, int p)
         s = d[j] / h;
         d[j - 1] = h;
         d[j] = 0;
-        for (k = 0; k < N; ++k) {
+        for (k = 0; k < n; ++k) {
             pcs_real a = AT(J, k, j - 1), b = AT(J, k, j);
             AT(J, k, j - 1) = c * a + s * b;
             AT(J, k, j) = -s * a + c * b;
@@ -255,13 +299,14 @@ static void add_constraint(pcs_qp_workspace *qp, int p)
 static void drop_constraint(pcs_qp_workspace *qp, int l)
 {
     pcs_real *J = qp->J, *R = qp->R;
+    const int n = qp->ns;
     int q = qp->n_active;
     int j, k;
     qp->is_active[qp->active[l]] = 0;
     for (j = l; j < q - 1; ++j) {
         qp->active[j] = qp->active[j + 1];
         qp->u[j] = qp->u[j + 1];
-        for (k = 0; k < N; ++k) {
+        for (k = 0; k < n; ++k) {
             AT(R, k, j) = AT(R, k, j + 1);
         }
     }
@@ -280,7 +325,7 @@ static void drop_constraint(pcs_qp_workspace *qp, int l)
             AT(R, j, k) = c * a + s * b;
             AT(R, j + 1, k) = -s * a + c * b;
         }
-        for (k = 0; k < N; ++k) {
+        for (k = 0; k < n; ++k) {
             pcs_real a = AT(J, k, j), b = AT(J, k, j + 1);
             AT(J, k, j) = c * a + s * b;
             AT(J, k, j + 1) = -s * a + c * b;
@@ -293,16 +338,24 @@ static void drop_constraint(pcs_qp_workspace *qp, int l)
 static void directions(pcs_qp_workspace *qp)
 {
     const int q = qp->n_active;
+    const int n = qp->ns;
     pcs_real *z = qp->z, *r = qp->r;
     const pcs_real *d = qp->d;
     int j, k;
-    for (k = 0; k < N; ++k) {
+    for (k = 0; k < n; ++k) {
         z[k] = 0;
     }
-    for (j = q; j < N; ++j) {
+    for (j = q; j + 1 < n; j += 2) { /* two columns per pass over z */
+        const pcs_real *c0 = qp->J + j * N, *c1 = c0 + N;
+        const pcs_real d0 = d[j], d1 = d[j + 1];
+        for (k = 0; k < n; ++k) {
+            z[k] += (c0[k] * d0) + (c1[k] * d1);
+        }
+    }
+    if (j < n) {
         const pcs_real *col = qp->J + j * N;
         const pcs_real dj = d[j];
-        for (k = 0; k < N; ++k) {
+        for (k = 0; k < n; ++k) {
             z[k] += col[k] * dj;
         }
     }
@@ -315,21 +368,42 @@ static void directions(pcs_qp_workspace *qp)
     }
 }
 
+/* Index of QP constraint p (the caller's numbering, 2N + M1 of them) in the solved problem, or -1 if it
+   is not one of its constraints (a bound of a fixed variable). */
+static int solved_index(const pcs_qp_workspace *qp, int p)
+{
+    int k;
+    if (p >= 2 * N) {
+        return (p < 2 * N + M1) ? 2 * qp->ns + (p - 2 * N) : -1;
+    }
+    if (p < 0) {
+        return -1;
+    }
+    for (k = 0; k < qp->ns; ++k) {
+        if (qp->var[k] == p % N) {
+            return (p < N) ? k : qp->ns + k;
+        }
+    }
+    return -1;
+}
+
 /* Warm start: make the constraints of qp->warm active one by one (each a
    Goldfarb-Idnani full step, whatever the sign of its multiplier), giving
    the minimiser on that set with its multipliers.  It is a valid start
    (an "S-pair") only if every multiplier is >= 0; otherwise return -1 and
-   the caller starts cold.  Skips absent or dependent constraints. */
+   the caller starts cold.  Skips absent or dependent constraints and the
+   bounds of fixed variables. */
 static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
 {
-    pcs_real *x = qp->x, *z = qp->z, *r = qp->r, *u = qp->u;
+    pcs_real *x = qp->xs, *z = qp->z, *r = qp->r, *u = qp->u;
+    const int n = qp->ns;
     pcs_real umax = (pcs_real)0;
     int w, j, k;
-    for (w = 0; w < qp->n_warm && qp->n_active < N; ++w) {
-        const int p = qp->warm[w];
+    for (w = 0; w < qp->n_warm && qp->n_active < n; ++w) {
+        const int p = solved_index(qp, qp->warm[w]);
         const int q = qp->n_active;
         pcs_real zn, t;
-        if (p < 0 || p >= MTOT || qp->is_active[p] || !present(qp, p)) {
+        if (p < 0 || qp->is_active[p] || !present(qp, p)) {
             continue;
         }
         if (++(*iter) > max_iter) {
@@ -345,7 +419,7 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
         if (!isfinite(t)) {
             return -1;
         }
-        for (k = 0; k < N; ++k) {
+        for (k = 0; k < n; ++k) {
             x[k] += t * z[k];
         }
         for (j = 0; j < q; ++j) {
@@ -369,27 +443,38 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
     return 0;
 }
 
-int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
+/* The dual method on the solved problem (qp->Hs, ...), warm-started from qp->warm when n_warm > 0.
+   *iter counts its active-set changes against max_iter.  Returns PCS_QP_RC_*. */
+static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter)
 {
-    pcs_real *x = qp->x, *d = qp->d, *z = qp->z, *r = qp->r, *u = qp->u;
+    pcs_real *x = qp->xs, *d = qp->d, *z = qp->z, *r = qp->r, *u = qp->u;
+    const int n = qp->ns;
     int i, j, k;
-    int iter = 0;
-    qp->iterations = 0;
-    qp->warm_used = 0;
     if (cholesky(qp) != 0) {
         return PCS_QP_RC_NOT_CONVEX;
     }
+    form_j(qp);
     start_cold(qp);
-    for (k = 0; k < N; ++k) {
+    for (k = 0; k < n; ++k) {
         if (!isfinite(x[k])) {
             return PCS_QP_RC_NOT_CONVEX; /* non-finite data: nothing to solve */
         }
     }
     if (qp->n_warm > 0) {
-        if (start_warm(qp, &iter, max_iter) == 0) {
+        for (k = 0; k < n; ++k) {
+            for (j = 0; j <= k; ++j) {
+                AT(qp->J0, j, k) = AT(qp->J, j, k); /* J is upper triangular */
+            }
+        }
+        if (start_warm(qp, iter, max_iter) == 0) {
             qp->warm_used = 1;
         } else {
-            start_cold(qp); /* J was rotated: rebuild it from L */
+            for (k = 0; k < n; ++k) { /* J was rotated: restore L^-T */
+                for (j = 0; j < n; ++j) {
+                    AT(qp->J, j, k) = (j <= k) ? AT(qp->J0, j, k) : (pcs_real)0;
+                }
+            }
+            start_cold(qp);
         }
     }
     for (;;) {
@@ -398,30 +483,39 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
         pcs_real worst = -QP_FEAS_TOL;
         pcs_real sp;
         pcs_real u_plus = (pcs_real)0;
-        for (i = 0; i < N; ++i) { /* bounds: absent ones are +-PCS_QP_INF, never violated */
-            const pcs_real sl = x[i] - qp->lb[i], su = qp->ub[i] - x[i];
+        for (i = 0; i < n; ++i) { /* bounds: absent ones are +-PCS_QP_INF, never violated */
+            const pcs_real sl = x[i] - qp->lbs[i], su = qp->ubs[i] - x[i];
             if (sl < worst && !qp->is_active[i]) {
                 worst = sl;
                 p = i;
             }
-            if (su < worst && !qp->is_active[N + i]) {
+            if (su < worst && !qp->is_active[n + i]) {
                 worst = su;
-                p = N + i;
+                p = n + i;
             }
         }
-        for (i = 2 * N; i < MTOT; ++i) {
-            pcs_real s;
-            if (qp->is_active[i] || !present(qp, i)) {
+        for (i = 0; i < M1; ++i) { /* rows: slack c'x - b inline (absent rows have b = -PCS_QP_INF) */
+            const pcs_real *c = qp->rows + i * N;
+            const int len = qp->lens[i];
+            pcs_real s0 = (qp->slack_free != 0) ? c[n - 1] * x[n - 1] : (pcs_real)0;
+            pcs_real s1 = (pcs_real)0;
+            if (qp->is_active[2 * n + i] || !(qp->bs[i] > -PCS_QP_INF)) {
                 continue;
             }
-            s = slack(qp, i, x);
-            if (s < worst) {
-                worst = s;
-                p = i;
+            for (k = 0; k + 1 < len; k += 2) {
+                s0 += c[k] * x[k];
+                s1 += c[k + 1] * x[k + 1];
+            }
+            if (k < len) {
+                s0 += c[k] * x[k];
+            }
+            s0 = (s0 + s1) - qp->bs[i];
+            if (s0 < worst) {
+                worst = s0;
+                p = 2 * n + i;
             }
         }
         if (p < 0) {
-            qp->iterations = iter;
             return PCS_QP_RC_OK;
         }
         sp = worst;
@@ -433,8 +527,8 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
             pcs_real t;
             pcs_real zn;
             int have_t1 = 0, have_t2 = 0;
-            if (++iter > max_iter) {
-                qp->iterations = iter - 1;
+            if (++(*iter) > max_iter) {
+                *iter = max_iter;
                 return PCS_QP_RC_MAX_ITER;
             }
             jt_normal(qp, p, d);
@@ -455,12 +549,10 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
                 have_t2 = 1;
             }
             if (!have_t1 && !have_t2) {
-                qp->iterations = iter;
                 return PCS_QP_RC_INFEASIBLE;
             }
             if (!have_t2) { /* dual step only: drop the blocking constraint */
                 if (l < 0 || !isfinite(t1)) {
-                    qp->iterations = iter;
                     return PCS_QP_RC_INFEASIBLE;
                 }
                 for (j = 0; j < q; ++j) {
@@ -474,10 +566,9 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
             if (!isfinite(t) || (t < (pcs_real)0) || ((t != t2) && (l < 0))) {
                 /* numerical breakdown (NaN/Inf data, lost positivity): no step is
                    taken and the caller falls back; never index with l < 0 */
-                qp->iterations = iter;
                 return PCS_QP_RC_INFEASIBLE;
             }
-            for (k = 0; k < N; ++k) {
+            for (k = 0; k < n; ++k) {
                 x[k] += t * z[k];
             }
             for (j = 0; j < q; ++j) {
@@ -493,4 +584,236 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
             sp = slack(qp, p, x);
         }
     }
+}
+
+/* Set up the solved problem: the QP with the variables of qp->fixed (1: at lb, 2: at ub) fixed.  The rows
+   are copied only when fixing changes them (a variable fixed inside a row, or the slack moved to another
+   column); with the slack alone fixed, the typical warm start, the QP's own rows are used. */
+static void reduce(pcs_qp_workspace *qp)
+{
+    const pcs_real *H = qp->H;
+    int fx[N] = {0};
+    int a, j, k, r, n = 0, nf = 0, first = N;
+    bool gather = false;
+    for (k = 0; k < N; ++k) {
+        if (qp->fixed[k] == 0) {
+            qp->var[n] = k;
+            n++;
+            qp->xfix[k] = (pcs_real)0;
+        } else {
+            qp->xfix[k] = (qp->fixed[k] == 1) ? qp->lb[k] : qp->ub[k];
+            fx[nf] = k;
+            nf++;
+            first = (k < first) ? k : first;
+        }
+    }
+    qp->ns = n;
+    qp->slack_free = 0;
+    if (qp->fixed[N - 1] == 0) {
+        qp->slack_free = 1;
+    }
+    for (a = 0; a < n; ++a) {
+        const int va = qp->var[a];
+        const pcs_real *hc = H + va * N; /* column va of H (= row va: symmetric) */
+        pcs_real *hs = qp->Hs + a * N;
+        pcs_real gk = qp->g[va];
+        for (j = 0; (j < n) && (j < first); ++j) {
+            hs[j] = hc[j]; /* the free variables before the first fixed one keep their index */
+        }
+        for (; j < n; ++j) {
+            hs[j] = hc[qp->var[j]];
+        }
+        for (j = 0; j < nf; ++j) {
+            gk += hc[fx[j]] * qp->xfix[fx[j]];
+        }
+        qp->gs[a] = gk;
+        qp->lbs[a] = qp->lb[va];
+        qp->ubs[a] = qp->ub[va];
+    }
+    if ((qp->slack_free != 0) && (n < N)) {
+        gather = true; /* the slack's column moves to n - 1 */
+    }
+    for (r = 0; (r < M1) && !gather; ++r) {
+        gather = qp->row_len[r] > first;
+    }
+    qp->rows = gather ? qp->Cs : qp->C;
+    for (r = 0; r < M1; ++r) {
+        const pcs_real *c = qp->C + r * N;
+        const int len = qp->row_len[r];
+        pcs_real shift = (qp->slack_free != 0) ? (pcs_real)0 : c[N - 1] * qp->xfix[N - 1];
+        int l = len;
+        for (j = 0; j < nf; ++j) {
+            if (fx[j] < len) {
+                shift += c[fx[j]] * qp->xfix[fx[j]];
+            }
+        }
+        if (gather) {
+            pcs_real *cs = qp->Cs + r * N;
+            l = 0;
+            for (; (l < len) && (l < first); ++l) {
+                cs[l] = c[l]; /* the free variables before the first fixed one keep their index */
+            }
+            for (a = l; (a < n) && (qp->var[a] < len); ++a) {
+                cs[l] = c[qp->var[a]];
+                l++;
+            }
+            if (qp->slack_free != 0) {
+                cs[n - 1] = c[N - 1];
+            }
+        }
+        qp->lens[r] = l;
+        qp->bs[r] = (qp->b[r] > -PCS_QP_INF) ? qp->b[r] - shift : qp->b[r]; /* an absent row stays absent */
+    }
+}
+
+/* Multipliers of the fixed bounds at the solved problem's solution (the QP's x already in qp->x, the
+   active set still in the solved problem's numbering): a bound whose multiplier is negative beyond the
+   tolerance is freed (qp->fixed[k] = 0) and leaves the warm set.  Returns how many were. */
+static int free_negative_bounds(pcs_qp_workspace *qp)
+{
+    int j, k, freed = 0;
+    for (k = 0; k < N; ++k) {
+        if (qp->fixed[k] != 0) {
+            /* the multiplier: the gradient of the Lagrangian along x_k without the bound, g + H x - sum u_r c_r;
+               the tolerance is relative to the size of its terms */
+            pcs_real s = qp->g[k];
+            pcs_real size = PCS_FABS(qp->g[k]);
+            int i;
+            for (i = 0; i < N; ++i) {
+                const pcs_real t = AT(qp->H, k, i) * qp->x[i];
+                s += t;
+                size += PCS_FABS(t);
+            }
+            for (j = 0; j < qp->n_active; ++j) {
+                const int p = qp->active[j] - 2 * qp->ns;
+                pcs_real t = (pcs_real)0;
+                if (p >= 0) {
+                    const pcs_real *c = qp->C + p * N;
+                    if (k == N - 1) {
+                        t = qp->u[j] * c[N - 1];
+                    } else if (k < qp->row_len[p]) {
+                        t = qp->u[j] * c[k];
+                    } else {
+                        /* row p does not depend on x_k */
+                    }
+                }
+                s -= t;
+                size += PCS_FABS(t);
+            }
+            if (((qp->fixed[k] == 1) ? s : -s) < (-QP_FEAS_TOL * ((pcs_real)1 + size))) {
+                qp->fixed[k] = 0;
+                freed++;
+            }
+        }
+    }
+    if (freed > 0) {
+        int m = 0;
+        for (j = 0; j < qp->n_warm; ++j) {
+            const int p = qp->warm[j];
+            if ((p >= 2 * N) || ((p >= 0) && (qp->fixed[p % N] != 0))) {
+                qp->warm[m] = p;
+                m++;
+            }
+        }
+        qp->n_warm = m;
+    }
+    return freed;
+}
+
+/* The solved problem's solution as the QP's x. */
+static void expand_x(pcs_qp_workspace *qp)
+{
+    int a, k;
+    for (k = 0; k < N; ++k) {
+        qp->x[k] = qp->xfix[k];
+    }
+    for (a = 0; a < qp->ns; ++a) {
+        qp->x[qp->var[a]] = qp->xs[a];
+    }
+}
+
+/* The active set in the QP's numbering, the fixed bounds appended (their multipliers are not kept). */
+static void expand_active(pcs_qp_workspace *qp)
+{
+    const int n = qp->ns;
+    int j, k, m = 0;
+    for (j = 0; j < qp->n_active; ++j) {
+        const int p = qp->active[j];
+        int full;
+        if (p < n) {
+            full = qp->var[p];
+        } else if (p < 2 * n) {
+            full = N + qp->var[p - n];
+        } else {
+            full = 2 * N + (p - 2 * n);
+        }
+        qp->active[m] = full;
+        m++;
+    }
+    for (k = 0; k < N; ++k) {
+        if (qp->fixed[k] != 0) {
+            qp->active[m] = (qp->fixed[k] == 1) ? k : N + k;
+            m++;
+        }
+    }
+    qp->n_active = m;
+}
+
+int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
+{
+    int used = 0; /* changes of the reduced passes, at most PCS_QP_REDUCED_MAX_ITER */
+    int iter = 0;
+    int k, w, rc, n_fix = 0;
+    qp->iterations = 0;
+    qp->warm_used = 0;
+    qp->n_fixed = 0;
+    for (k = 0; k < N; ++k) {
+        qp->fixed[k] = 0;
+    }
+    for (w = 0; w < qp->n_warm; ++w) { /* the warm set's simple bounds, the first one of a variable */
+        const int p = qp->warm[w];
+        if ((p >= 0) && (p < 2 * N)) {
+            const int v = p % N;
+            const pcs_real bound = (p < N) ? qp->lb[v] : qp->ub[v];
+            if ((qp->fixed[v] == 0) && (PCS_FABS(bound) < PCS_QP_INF)) {
+                qp->fixed[v] = 2;
+                if (p < N) {
+                    qp->fixed[v] = 1;
+                }
+                n_fix++;
+            }
+        }
+    }
+    while ((n_fix > 0) && (used < PCS_QP_REDUCED_MAX_ITER)) {
+        reduce(qp);
+        rc = solve_dual(qp, &used, PCS_QP_REDUCED_MAX_ITER);
+        if (rc != PCS_QP_RC_OK) {
+            break; /* its budget spent, fixing made it infeasible (the slack fixed too) or it broke down */
+        }
+        expand_x(qp);
+        if (free_negative_bounds(qp) == 0) {
+            expand_active(qp);
+            qp->n_fixed = n_fix;
+            qp->iterations = used;
+            return PCS_QP_RC_OK;
+        }
+        n_fix = 0;
+        for (k = 0; k < N; ++k) {
+            n_fix += (qp->fixed[k] != 0) ? 1 : 0;
+        }
+        used++; /* each pass counts as one change */
+    }
+    /* the whole QP, warm-started (bound by bound) from what is left of the warm set */
+    for (k = 0; k < N; ++k) {
+        qp->fixed[k] = 0;
+    }
+    reduce(qp);
+    qp->warm_used = 0;
+    rc = solve_dual(qp, &iter, max_iter);
+    qp->iterations = used + iter;
+    if (rc == PCS_QP_RC_OK) {
+        expand_x(qp);
+        expand_active(qp);
+    }
+    return rc;
 }

@@ -1,4 +1,7 @@
 /* Copied by `pcs codegen` from codegen/c/src/pcs_sqp.c: do not edit here; edit the source and run `pcs codegen`. */
+
+
+
 /*
  * pcs_sqp.c - the ECU backend: fixed-iteration SQP with a condensed,
  * dense QP solved by pcs_qp.c.  No allocation, no recursion, no I/O;
@@ -16,7 +19,9 @@
  *        lbg <= g + Jg D x  (+/- s * g_scale)  <= ubg   (soft: states)
  *
  * then takes the full step v += D x.  K is a cap: the loop stops early once
- * the scaled step is below pcs_sqp_step_tol (converged).  The state constraints are softened
+ * the scaled step is below pcs_sqp_step_tol (converged), or, in the paper's
+ * mode, once the next step predicted from the observed contraction
+ * (step^2 / previous step) is.  The state constraints are softened
  * by the exact (L-infinity) penalty so every QP is feasible; the actuator
  * and rate bounds stay hard.
  */
@@ -232,6 +237,7 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
     bool converged = false;
     pcs_real f = (pcs_real)0;
     pcs_real step;
+    pcs_real prev_step = (pcs_real)0;
     for (j = 0; j < PCS_NV; ++j) {
         ws->sqp.D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max_kgps : ws->calib.T_targ_max_C - ws->calib.T_targ_min_C);
     }
@@ -307,6 +313,13 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
         }
         *iterations = it + 1;
         converged = step < (pcs_real)pcs_sqp_step_tol;
+        if (!converged && (it > 0) && (step < prev_step) && (ws->calib.economic == 0)) {
+            /* Contraction monitor (the paper's mode, full steps): the iteration contracts by step / prev_step,
+               so the next step is predicted as step * (step / prev_step); below the tolerance, that QP is not
+               solved.  Not in the economic mode, whose line search may shorten a step. */
+            converged = (step * (step / prev_step)) < (pcs_real)pcs_sqp_step_tol;
+        }
+        prev_step = step;
         if (converged) {
             break; /* K is a cap, not a quota */
         }

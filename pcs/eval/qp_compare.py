@@ -43,11 +43,7 @@ def collect_qps(n_steps=240):
         preview = scen.preview(k, ctl.N)
         res = ctl.step(meas, preview)
         qp = lib.pcs_sqp_last_qp(ws)
-        H = np.frombuffer(ffi.buffer(qp.H, 8 * n * n), dtype=np.float64).reshape(n, n).T.copy()
-        # The in-place Cholesky left L in the lower triangle; the strict upper
-        # triangle is the original H, and diag(H) = diag(L L').
-        L = np.tril(H)
-        H = np.triu(H, 1) + np.triu(H, 1).T + np.diag((L * L).sum(axis=1))
+        H = np.frombuffer(ffi.buffer(qp.H, 8 * n * n), dtype=np.float64).reshape(n, n).T.copy()  # not modified by the solve
         qps.append({
             "H": H,
             "g": np.frombuffer(ffi.buffer(qp.g, 8 * n), dtype=np.float64).copy(),

@@ -9,6 +9,13 @@
  * H must be symmetric positive definite (the SQP's Gauss-Newton Hessian
  * plus slack curvature is).  All memory is the caller's pcs_qp_workspace;
  * work is bounded by PCS_QP_MAX_ITER constraint additions/removals.
+ *
+ * Warm start: the simple bounds of the warm set are not added one by one
+ * but eliminated -- their variables are fixed at the bound and the dual
+ * method runs on the smaller QP of the others (its rows warm-started); the
+ * result is the QP's solution when every fixed bound's multiplier is >= 0,
+ * otherwise the bounds with a negative multiplier are freed and the smaller
+ * QP solved again (each pass counted as one change).
  */
 #ifndef PCS_QP_H
 #define PCS_QP_H
@@ -22,33 +29,57 @@
 #define PCS_QP_RC_INFEASIBLE 2
 #define PCS_QP_RC_NOT_CONVEX 3
 
+/* Changes the passes on the reduced QP (the warm set's bounds fixed) may spend in one solve, before the
+   whole QP is solved with its own max_iter: a solve makes at most PCS_QP_REDUCED_MAX_ITER + max_iter changes. */
+#define PCS_QP_REDUCED_MAX_ITER 12
+
 /* A bound with |value| >= PCS_QP_INF is absent. */
 #define PCS_QP_INF ((pcs_real)1e19)
 
 /* Workspace of the dense QP solver. */
 /* PCS_CDEF_BEGIN (pcs.eval.qp_compare reads the struct) */
 typedef struct pcs_qp_workspace {
-    pcs_real H[PCS_QP_N * PCS_QP_N];     /* Hessian (column-major), factorised in place */
+    /* in: the QP (not modified by the solve) */
+    pcs_real H[PCS_QP_N * PCS_QP_N];     /* Hessian (column-major) */
     pcs_real g[PCS_QP_N];                /* linear term */
     pcs_real lb[PCS_QP_N];               /* variable bounds */
     pcs_real ub[PCS_QP_N];
     pcs_real C[PCS_QP_M1 * PCS_QP_N];    /* one-sided rows C x >= b (row-major) */
     pcs_real b[PCS_QP_M1];
     int row_len[PCS_QP_M1];              /* row r is zero in columns [row_len[r], PCS_QP_N - 1) */
-    pcs_real x[PCS_QP_N];                /* solution */
-    pcs_real J[PCS_QP_N * PCS_QP_N];     /* Goldfarb-Idnani basis, J J' = H^-1 */
+    pcs_real x[PCS_QP_N];                /* out: solution */
+    /* The problem the dual method solves: the QP itself, or the QP on the variables that the
+       warm start's bounds leave free, the others fixed at those bounds (its variable k is the
+       QP's variable var[k]; rows compacted to its columns, the slack last if it is free). */
+    pcs_real Hs[PCS_QP_N * PCS_QP_N];    /* its Hessian, factorised in place */
+    pcs_real gs[PCS_QP_N];
+    pcs_real lbs[PCS_QP_N];
+    pcs_real ubs[PCS_QP_N];
+    pcs_real Cs[PCS_QP_M1 * PCS_QP_N];   /* its rows when they differ from the QP's */
+    const pcs_real *rows;                /* its rows: Cs, or C itself */
+    pcs_real bs[PCS_QP_M1];
+    pcs_real xs[PCS_QP_N];               /* its solution */
+    pcs_real xfix[PCS_QP_N];             /* value of a fixed variable */
+    int lens[PCS_QP_M1];                 /* its row r is zero in columns [lens[r], ns - 1) */
+    int var[PCS_QP_N];
+    int fixed[PCS_QP_N];                 /* per QP variable: 0 free, 1 at its lower bound, 2 at its upper */
+    int ns;                              /* its number of variables */
+    int slack_free;                      /* 1: its last variable is the QP's last (the slack) */
+    pcs_real J[PCS_QP_N * PCS_QP_N];     /* Goldfarb-Idnani basis, J J' = Hs^-1 */
+    pcs_real J0[PCS_QP_N * PCS_QP_N];    /* L^-T, kept while a warm start is tried (restored if it is not valid) */
     pcs_real R[PCS_QP_N * PCS_QP_N];     /* upper-triangular factor of the active normals */
     pcs_real d[PCS_QP_N];                /* work */
     pcs_real z[PCS_QP_N];
     pcs_real r[PCS_QP_N];
     pcs_real u[PCS_QP_N + 1];            /* multipliers of the active set */
-    int active[PCS_QP_N + 1];            /* active constraint indices */
+    int active[PCS_QP_N + 1];            /* active constraint indices (out: of the QP, fixed bounds included) */
     int is_active[2 * PCS_QP_N + PCS_QP_M1]; /* flags per one-sided constraint */
     int n_active;
     int warm[PCS_QP_N];                  /* in: constraints to start active (warm start) */
     int n_warm;                          /* in: their number (0: cold start) */
     int warm_used;                       /* out: 1 if the warm start was a valid start */
-    int iterations;                      /* active-set changes of the last solve */
+    int n_fixed;                         /* out: variables fixed at a warm bound in the solve that ended */
+    int iterations;                      /* out: active-set changes of the last solve */
 } pcs_qp_workspace;
 /* PCS_CDEF_END */
 
