@@ -218,11 +218,12 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
     assert len(proc.stdout.splitlines()) == 250
 
 
-@pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 235_000, 95_000), ("bench", 290_000, 95_000)])
+@pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 218_000, 90_000), ("bench", 275_000, 90_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 226,024 / 89,433 on the paper loop and 282,269 / 89,171
-    on pcs bench's loop, worst / median, with the compilers of Debian 12)."""
+    within the budgets of docs/solver.md (measured 210,027 / 85,457 on the paper loop and 264,365 / 85,195
+    on pcs bench's loop, worst / median, with the compilers of Debian 12); the paper loop's worst step
+    below acados SQP-RTI + DAQP's 218,525 on the same loop (the solver issue's figure)."""
     import shutil
 
     from pcs.design.problem import MpcProblem

@@ -165,30 +165,34 @@ static int cholesky(pcs_qp_workspace *qp)
 {
     pcs_real *H = qp->Hs;
     const int n = qp->ns;
+    pcs_real col[N]; /* column j, updated in a local copy: no aliasing with the columns it reads */
     int i, j, k;
     for (j = 0; j < n; ++j) {
         pcs_real *cj = H + j * N;
         pcs_real piv;
-        for (k = 0; k + 3 < j; k += 4) { /* four columns per pass over cj */
+        for (i = j; i < n; ++i) {
+            col[i] = cj[i];
+        }
+        for (k = 0; k + 3 < j; k += 4) { /* four columns per pass over the column */
             const pcs_real *c0 = H + k * N, *c1 = c0 + N, *c2 = c1 + N, *c3 = c2 + N;
             const pcs_real a0 = c0[j], a1 = c1[j], a2 = c2[j], a3 = c3[j];
             for (i = j; i < n; ++i) {
-                cj[i] -= ((c0[i] * a0) + (c1[i] * a1)) + ((c2[i] * a2) + (c3[i] * a3));
+                col[i] -= ((c0[i] * a0) + (c1[i] * a1)) + ((c2[i] * a2) + (c3[i] * a3));
             }
         }
         for (; k < j; ++k) {
             const pcs_real *ck = H + k * N;
             const pcs_real a = ck[j];
             for (i = j; i < n; ++i) {
-                cj[i] -= ck[i] * a;
+                col[i] -= ck[i] * a;
             }
         }
-        if (!(cj[j] > 0)) {
+        if (!(col[j] > (pcs_real)0)) {
             return -1;
         }
-        piv = (pcs_real)1 / PCS_SQRT(cj[j]);
+        piv = (pcs_real)1 / PCS_SQRT(col[j]);
         for (i = j; i < n; ++i) {
-            cj[i] *= piv;
+            cj[i] = col[i] * piv;
         }
     }
     return 0;
@@ -201,35 +205,39 @@ static void form_j(pcs_qp_workspace *qp)
     const pcs_real *H = qp->Hs;
     pcs_real *J = qp->J;
     const int n = qp->ns;
+    pcs_real col[N]; /* column i, built in a local copy: no aliasing with the columns it reads */
     int i, k;
     for (i = 0; i < n; ++i) {
         pcs_real *ji = J + i * N;
         const pcs_real inv = 1 / AT(H, i, i);
         for (k = 0; k < n; ++k) {
-            ji[k] = 0;
+            col[k] = 0;
         }
-        ji[i] = 1;
-        for (k = 0; k + 3 < i; k += 4) { /* four columns per pass over ji; J[:,k] is zero below row k */
+        col[i] = 1;
+        for (k = 0; k + 3 < i; k += 4) { /* four columns per pass; J[:,k] is zero below row k */
             const pcs_real *j0 = J + k * N, *j1 = j0 + N, *j2 = j1 + N, *j3 = j2 + N;
             const pcs_real a0 = AT(H, i, k), a1 = AT(H, i, k + 1), a2 = AT(H, i, k + 2), a3 = AT(H, i, k + 3);
             int r;
             for (r = 0; r <= k; ++r) {
-                ji[r] -= ((a0 * j0[r]) + (a1 * j1[r])) + ((a2 * j2[r]) + (a3 * j3[r]));
+                col[r] -= ((a0 * j0[r]) + (a1 * j1[r])) + ((a2 * j2[r]) + (a3 * j3[r]));
             }
-            ji[k + 1] -= (a1 * j1[k + 1]) + ((a2 * j2[k + 1]) + (a3 * j3[k + 1]));
-            ji[k + 2] -= (a2 * j2[k + 2]) + (a3 * j3[k + 2]);
-            ji[k + 3] -= a3 * j3[k + 3];
+            col[k + 1] -= (a1 * j1[k + 1]) + ((a2 * j2[k + 1]) + (a3 * j3[k + 1]));
+            col[k + 2] -= (a2 * j2[k + 2]) + (a3 * j3[k + 2]);
+            col[k + 3] -= a3 * j3[k + 3];
         }
         for (; k < i; ++k) {
             const pcs_real *jk = J + k * N;
             const pcs_real a = AT(H, i, k);
             int r;
             for (r = 0; r <= k; ++r) {
-                ji[r] -= a * jk[r];
+                col[r] -= a * jk[r];
             }
         }
         for (k = 0; k <= i; ++k) {
-            ji[k] *= inv;
+            ji[k] = col[k] * inv;
+        }
+        for (; k < N; ++k) {
+            ji[k] = 0; /* to row N - 1: the rotations run over every row */
         }
     }
 }
@@ -280,7 +288,7 @@ static void add_constraint(pcs_qp_workspace *qp, int p)
         s = d[j] / h;
         d[j - 1] = h;
         d[j] = 0;
-        for (k = 0; k < n; ++k) {
+        for (k = 0; k < N; ++k) { /* all N rows (those below n are never read): a fixed count */
             pcs_real a = AT(J, k, j - 1), b = AT(J, k, j);
             AT(J, k, j - 1) = c * a + s * b;
             AT(J, k, j) = -s * a + c * b;
@@ -324,7 +332,7 @@ static void drop_constraint(pcs_qp_workspace *qp, int l)
             AT(R, j, k) = c * a + s * b;
             AT(R, j + 1, k) = -s * a + c * b;
         }
-        for (k = 0; k < n; ++k) {
+        for (k = 0; k < N; ++k) { /* all N rows (those below n are never read): a fixed count */
             pcs_real a = AT(J, k, j), b = AT(J, k, j + 1);
             AT(J, k, j) = c * a + s * b;
             AT(J, k, j + 1) = -s * a + c * b;
@@ -341,20 +349,20 @@ static void directions(pcs_qp_workspace *qp)
     pcs_real *z = qp->z, *r = qp->r;
     const pcs_real *d = qp->d;
     int j, k;
-    for (k = 0; k < n; ++k) {
+    for (k = 0; k < N; ++k) {
         z[k] = 0;
     }
-    for (j = q; j + 1 < n; j += 2) { /* two columns per pass over z */
+    for (j = q; j + 1 < n; j += 2) { /* two columns per pass over z, all N rows (a fixed count) */
         const pcs_real *c0 = qp->J + j * N, *c1 = c0 + N;
         const pcs_real d0 = d[j], d1 = d[j + 1];
-        for (k = 0; k < n; ++k) {
+        for (k = 0; k < N; ++k) {
             z[k] += (c0[k] * d0) + (c1[k] * d1);
         }
     }
     if (j < n) {
         const pcs_real *col = qp->J + j * N;
         const pcs_real dj = d[j];
-        for (k = 0; k < n; ++k) {
+        for (k = 0; k < N; ++k) {
             z[k] += col[k] * dj;
         }
     }
@@ -468,8 +476,8 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter)
         if (start_warm(qp, iter, max_iter) == 0) {
             qp->warm_used = 1;
         } else {
-            for (k = 0; k < n; ++k) { /* J was rotated: restore L^-T */
-                for (j = 0; j < n; ++j) {
+            for (k = 0; k < n; ++k) { /* J was rotated: restore L^-T (every row: see form_j) */
+                for (j = 0; j < N; ++j) {
                     AT(qp->J, j, k) = (j <= k) ? AT(qp->J0, j, k) : (pcs_real)0;
                 }
             }
@@ -591,8 +599,8 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter)
 static void reduce(pcs_qp_workspace *qp)
 {
     const pcs_real *H = qp->H;
-    int fx[N] = {0};
-    int a, j, k, r, n = 0, nf = 0, first = N;
+    int fx[N] = {0}; /* the fixed variables whose value is not 0 (the others shift nothing) */
+    int a, j, k, r, lim, n = 0, nf = 0, first = N;
     bool gather = false;
     for (k = 0; k < N; ++k) {
         if (qp->fixed[k] == 0) {
@@ -601,8 +609,10 @@ static void reduce(pcs_qp_workspace *qp)
             qp->xfix[k] = (pcs_real)0;
         } else {
             qp->xfix[k] = (qp->fixed[k] == 1) ? qp->lb[k] : qp->ub[k];
-            fx[nf] = k;
-            nf++;
+            if (qp->xfix[k] != (pcs_real)0) {
+                fx[nf] = k;
+                nf++;
+            }
             first = (k < first) ? k : first;
         }
     }
@@ -611,12 +621,13 @@ static void reduce(pcs_qp_workspace *qp)
     if (qp->fixed[N - 1] == 0) {
         qp->slack_free = 1;
     }
+    lim = (n < first) ? n : first;
     for (a = 0; a < n; ++a) {
         const int va = qp->var[a];
         const pcs_real *hc = H + va * N; /* column va of H (= row va: symmetric) */
         pcs_real *hs = qp->Hs + a * N;
         pcs_real gk = qp->g[va];
-        for (j = 0; (j < n) && (j < first); ++j) {
+        for (j = 0; j < lim; ++j) {
             hs[j] = hc[j]; /* the free variables before the first fixed one keep their index */
         }
         for (; j < n; ++j) {
@@ -639,11 +650,15 @@ static void reduce(pcs_qp_workspace *qp)
     for (r = 0; r < M1; ++r) {
         const pcs_real *c = qp->C + r * N;
         const int len = qp->row_len[r];
-        pcs_real shift = (qp->slack_free != 0) ? (pcs_real)0 : c[N - 1] * qp->xfix[N - 1];
+        pcs_real shift = (pcs_real)0;
         int l = len;
         for (j = 0; j < nf; ++j) {
             if (fx[j] < len) {
                 shift += c[fx[j]] * qp->xfix[fx[j]];
+            } else if (fx[j] == N - 1) {
+                shift += c[N - 1] * qp->xfix[N - 1]; /* the slack, fixed at a nonzero bound */
+            } else {
+                /* row r does not depend on x_fx[j] */
             }
         }
         if (gather) {
