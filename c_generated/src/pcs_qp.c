@@ -715,8 +715,8 @@ static int free_negative_bounds(pcs_qp_workspace *qp)
                 s -= t;
                 size += PCS_FABS(t);
             }
-            if (((qp->fixed[k] == 1) ? s : -s) < (-QP_FEAS_TOL * ((pcs_real)1 + size))) {
-                qp->fixed[k] = 0;
+            if (!(((qp->fixed[k] == 1) ? s : -s) >= (-QP_FEAS_TOL * ((pcs_real)1 + size)))) {
+                qp->fixed[k] = 0; /* a negative multiplier, or NaN data: the whole QP reports it */
                 freed++;
             }
         }
@@ -778,7 +778,14 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
 {
     int used = 0; /* changes of the reduced passes, at most PCS_QP_REDUCED_MAX_ITER */
     int iter = 0;
+    int passes = 0;
     int k, w, rc, n_fix = 0;
+    if (qp->n_warm > N) {
+        qp->n_warm = N; /* warm[] holds N entries */
+    }
+    if (qp->n_warm < 0) {
+        qp->n_warm = 0;
+    }
     qp->iterations = 0;
     qp->warm_used = 0;
     qp->n_fixed = 0;
@@ -799,7 +806,8 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
             }
         }
     }
-    while ((n_fix > 0) && (used < PCS_QP_REDUCED_MAX_ITER)) {
+    while ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES) && (used < PCS_QP_REDUCED_MAX_ITER)) {
+        passes++;
         reduce(qp);
         rc = solve_dual(qp, &used, PCS_QP_REDUCED_MAX_ITER);
         if (rc != PCS_QP_RC_OK) {
@@ -816,7 +824,6 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
         for (k = 0; k < N; ++k) {
             n_fix += (qp->fixed[k] != 0) ? 1 : 0;
         }
-        used++; /* each pass counts as one change */
     }
     /* the whole QP, warm-started (bound by bound) from what is left of the warm set */
     for (k = 0; k < N; ++k) {

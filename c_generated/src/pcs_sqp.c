@@ -1,7 +1,4 @@
 /* Copied by `pcs codegen` from codegen/c/src/pcs_sqp.c: do not edit here; edit the source and run `pcs codegen`. */
-
-
-
 /*
  * pcs_sqp.c - the ECU backend: fixed-iteration SQP with a condensed,
  * dense QP solved by pcs_qp.c.  No allocation, no recursion, no I/O;
@@ -313,16 +310,19 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
         }
         *iterations = it + 1;
         converged = step < (pcs_real)pcs_sqp_step_tol;
-        if (!converged && (it > 0) && (step < prev_step) && (ws->calib.economic == 0)) {
-            /* Contraction monitor (the paper's mode, full steps): the iteration contracts by step / prev_step,
-               so the next step is predicted as step * (step / prev_step); below the tolerance, that QP is not
-               solved.  Not in the economic mode, whose line search may shorten a step. */
-            converged = (step * (step / prev_step)) < (pcs_real)pcs_sqp_step_tol;
-        }
-        prev_step = step;
         if (converged) {
             break; /* K is a cap, not a quota */
         }
+        if ((it > 0) && (step < prev_step) && (ws->calib.economic == 0) &&
+            ((step * (step / prev_step)) < (pcs_real)pcs_sqp_step_tol)) {
+            /* Contraction monitor (the paper's mode, full steps): the iteration contracts by step / prev_step,
+               so the next step is predicted as step * (step / prev_step); below the tolerance the iteration
+               counts as converged and that QP is not solved.  Not in the economic mode, whose line search may
+               shorten a step. */
+            converged = true;
+            break;
+        }
+        prev_step = step;
     }
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
@@ -331,9 +331,11 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
         return PCS_STATUS_SOLVER_FAILED;
     }
     *cost = f;
-    /* OK: the last step was below the tolerance and no state bound needed its
-       slack; ACCEPTABLE: the iteration cap K was reached first, or a state
-       bound is violated by the softened optimum (still a fresh solution). */
+    /* OK: converged -- the last step, or in the paper's mode the next step
+       predicted from the observed contraction, was below the tolerance -- and no
+       state bound needed its slack; ACCEPTABLE: the iteration cap K was reached
+       first, or a state bound is violated by the softened optimum (still a
+       fresh solution). */
     if (!converged || ws->sqp.qp.x[PCS_NV] > (pcs_real)PCS_SQP_SLACK_TOL) {
         return PCS_STATUS_ACCEPTABLE;
     }

@@ -8,14 +8,15 @@
  *
  * H must be symmetric positive definite (the SQP's Gauss-Newton Hessian
  * plus slack curvature is).  All memory is the caller's pcs_qp_workspace;
- * work is bounded by PCS_QP_MAX_ITER constraint additions/removals.
+ * work is bounded by the changes cap (max_iter) and the reduced passes' caps
+ * below.
  *
  * Warm start: the simple bounds of the warm set are not added one by one
  * but eliminated -- their variables are fixed at the bound and the dual
  * method runs on the smaller QP of the others (its rows warm-started); the
  * result is the QP's solution when every fixed bound's multiplier is >= 0,
  * otherwise the bounds with a negative multiplier are freed and the smaller
- * QP solved again (each pass counted as one change).
+ * QP solved again (at most PCS_QP_REDUCED_MAX_PASSES passes).
  */
 #ifndef PCS_QP_H
 #define PCS_QP_H
@@ -29,9 +30,12 @@
 #define PCS_QP_RC_INFEASIBLE 2
 #define PCS_QP_RC_NOT_CONVEX 3
 
-/* Changes the passes on the reduced QP (the warm set's bounds fixed) may spend in one solve, before the
-   whole QP is solved with its own max_iter: a solve makes at most PCS_QP_REDUCED_MAX_ITER + max_iter changes. */
+/* The passes on the reduced QP (the warm set's bounds fixed) in one solve: at most PCS_QP_REDUCED_MAX_PASSES
+   of them, spending at most PCS_QP_REDUCED_MAX_ITER changes together, before the whole QP is solved with its
+   own max_iter.  A solve therefore makes at most PCS_QP_REDUCED_MAX_ITER + max_iter changes and at most
+   PCS_QP_REDUCED_MAX_PASSES + 1 factorisations. */
 #define PCS_QP_REDUCED_MAX_ITER 12
+#define PCS_QP_REDUCED_MAX_PASSES 3
 
 /* A bound with |value| >= PCS_QP_INF is absent. */
 #define PCS_QP_INF ((pcs_real)1e19)
@@ -75,7 +79,8 @@ typedef struct pcs_qp_workspace {
     int active[PCS_QP_N + 1];            /* active constraint indices (out: of the QP, fixed bounds included) */
     int is_active[2 * PCS_QP_N + PCS_QP_M1]; /* flags per one-sided constraint */
     int n_active;
-    int warm[PCS_QP_N];                  /* in: constraints to start active (warm start) */
+    int warm[PCS_QP_N];                  /* in: constraints to start active (warm start); the solve drops the
+                                            bounds it had to free */
     int n_warm;                          /* in: their number (0: cold start) */
     int warm_used;                       /* out: 1 if the warm start was a valid start */
     int n_fixed;                         /* out: variables fixed at a warm bound in the solve that ended */
