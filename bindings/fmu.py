@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from pcs.bindings.controller import StepResult, _as_float, _as_mapping, _as_vector
+from pcs.codegen.fmu import variable_names
 from pcs.design import fields as F
 from pcs.design.problem import MpcProblem
 from pcs.design.status import status_message
@@ -60,7 +61,7 @@ class FmuController:
             self._names = {}
             for role in (F.CALIBRATION, F.MEASUREMENT, F.PREVIEW, F.OUTPUT):
                 for f in F.of_role(role):
-                    names = [f.name] if f.length == 1 else [f"{f.name}[{i}]" for i in range(F.length(f, self.N))]
+                    names = variable_names(f, self.N)
                     missing = [n for n in names if n not in self._vr]
                     if missing:
                         raise BuildError(f"{path}: no FMU variable {missing[0]!r}: exported from another "

@@ -31,7 +31,7 @@ from pcs.design import fields as F
 from pcs.errors import BuildError, PcsError
 from pcs.outdir import atomic_file
 
-__all__ = ["FmuVar", "variables", "guid", "model_description", "vars_header", "export_fmu", "FMU_BACKENDS",
+__all__ = ["FmuVar", "variable_names", "variables", "guid", "model_description", "vars_header", "export_fmu", "FMU_BACKENDS",
            "MODEL_IDENTIFIER", "fmu_binary"]
 
 MODEL_IDENTIFIER = "pcs_fmu"
@@ -79,15 +79,18 @@ def _input_start(f):
     return min(max(0.0, lo), hi)
 
 
+def variable_names(f, N):
+    """The FMU variable names of field ``f`` (horizon ``N``): its name, or ``name[i]`` per element."""
+    return [f.name] if f.length == 1 else [f"{f.name}[{i}]" for i in range(F.length(f, N))]
+
+
 def variables(problem):
     """Every FMU variable, in value-reference order: parameters, inputs, outputs."""
     out = []
     calib = problem.calibration()
     for role in (F.CALIBRATION, F.MEASUREMENT, F.PREVIEW, F.OUTPUT):
         for f in F.of_role(role):
-            n = F.length(f, problem.N)
-            for i in range(n):
-                name = f.name if f.length == 1 else f"{f.name}[{i}]"
+            for i, name in enumerate(variable_names(f, problem.N)):
                 if role == F.CALIBRATION:
                     d = calib[f.name]
                     start = float(d if f.length == 1 else d[i])

@@ -221,7 +221,7 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
 @pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 218_000, 90_000), ("bench", 275_000, 90_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 210,036 / 85,461 on the paper loop and 264,371 / 85,199
+    within the budgets of docs/solver.md (measured 209,988 / 85,453 on the paper loop and 264,243 / 85,191
     on pcs bench's loop, worst / median, with the compilers of Debian 12); the paper loop's worst step
     below acados SQP-RTI + DAQP's 218,525 on the same loop (the solver issue's figure)."""
     import shutil
@@ -249,7 +249,7 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
     or empty (cold)."""
     import casadi as ca
 
-    from pcs.eval.qp_compare import _qp_lib, collect_qps
+    from pcs.eval.qp_compare import _load_qp, _qp_lib, collect_qps
 
     ctl, qps = collect_qps(60)
     ffi, lib = _qp_lib()
@@ -267,14 +267,7 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
                 uba=np.inf)
         x_ref = np.array(ref["x"]).ravel()
         for warm in (prev, list(range(n)), []):
-            ffi.memmove(w.H, qp["H"].T.astype(np.float64).tobytes(), 8 * n * n)
-            for name in ("g", "lb", "ub", "C", "b"):
-                ffi.memmove(getattr(w, name), qp[name].astype(np.float64).tobytes(), qp[name].nbytes)
-            for i, v in enumerate(qp["row_len"]):
-                w.row_len[i] = v
-            w.n_warm = len(warm)
-            for i, v in enumerate(warm):
-                w.warm[i] = v
+            _load_qp(ffi, w, qp, warm)
             assert lib.pcs_qp_solve(w, lib.PCS_QP_MAX_ITER) == 0
             x = np.frombuffer(ffi.buffer(w.x, 8 * n), dtype=np.float64)
             assert np.abs(x - x_ref).max() <= 1e-6

@@ -81,23 +81,27 @@ def _qp_lib():
     return _QP_FFI["ffi"], _QP_FFI["lib"]
 
 
+def _load_qp(ffi, w, qp, warm):
+    """Write a collected QP (a dict of :func:`collect_qps`) and a warm set into a ``pcs_qp_workspace``.
+    Every field is written each time: the solve rewrites the warm set (it drops the bounds it frees)."""
+    n = len(qp["g"])
+    ffi.memmove(w.H, qp["H"].T.astype(np.float64).tobytes(), 8 * n * n)
+    for name in ("g", "lb", "ub", "C", "b"):
+        ffi.memmove(getattr(w, name), qp[name].astype(np.float64).tobytes(), qp[name].nbytes)
+    for i, v in enumerate(qp["row_len"]):
+        w.row_len[i] = v
+    w.n_warm = len(warm)
+    for i, v in enumerate(warm):
+        w.warm[i] = v
+
+
 def _solve_own(ctl, qp, warm, repeats):
     ffi, lib = _qp_lib()
     n = lib.PCS_QP_N
     w = ffi.new("pcs_qp_workspace *")
     best = float("inf")
     for _ in range(repeats):
-        ffi.memmove(w.H, qp["H"].T.astype(np.float64).tobytes(), 8 * n * n)
-        ffi.memmove(w.g, qp["g"].tobytes(), 8 * n)
-        ffi.memmove(w.lb, qp["lb"].tobytes(), 8 * n)
-        ffi.memmove(w.ub, qp["ub"].tobytes(), 8 * n)
-        ffi.memmove(w.C, qp["C"].tobytes(), qp["C"].nbytes)
-        ffi.memmove(w.b, qp["b"].tobytes(), qp["b"].nbytes)
-        for i, v in enumerate(qp["row_len"]):
-            w.row_len[i] = v
-        w.n_warm = len(warm)
-        for i, v in enumerate(warm):
-            w.warm[i] = v
+        _load_qp(ffi, w, qp, warm)
         t0 = time.perf_counter()
         rc = lib.pcs_qp_solve(w, lib.PCS_QP_MAX_ITER)
         best = min(best, time.perf_counter() - t0)

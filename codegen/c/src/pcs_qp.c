@@ -501,7 +501,9 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter)
                 p = n + i;
             }
         }
-        for (i = 0; i < M1; ++i) { /* rows: slack c'x - b inline (absent rows have b = -PCS_QP_INF) */
+        /* rows: slack()'s row case written out here, the QP's innermost loop (through a static inline helper
+           the worst step took 0.6 % more instructions); absent rows have b = -PCS_QP_INF */
+        for (i = 0; i < M1; ++i) {
             const pcs_real *c = qp->rows + i * N;
             const int len = qp->lens[i];
             pcs_real s0 = (qp->slack_free != 0) ? c[n - 1] * x[n - 1] : (pcs_real)0;
@@ -778,7 +780,7 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
     int used = 0; /* changes of the reduced passes, at most PCS_QP_REDUCED_MAX_ITER */
     int iter = 0;
     int passes = 0;
-    int k, w, rc, n_fix = 0;
+    int k, w, rc, freed, n_fix = 0;
     if (qp->n_warm > N) {
         qp->n_warm = N; /* warm[] holds N entries */
     }
@@ -813,16 +815,14 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
             break; /* its budget spent, fixing made it infeasible (the slack fixed too) or it broke down */
         }
         expand_x(qp);
-        if (free_negative_bounds(qp) == 0) {
+        freed = free_negative_bounds(qp);
+        if (freed == 0) {
             expand_active(qp);
             qp->n_fixed = n_fix;
             qp->iterations = used;
             return PCS_QP_RC_OK;
         }
-        n_fix = 0;
-        for (k = 0; k < N; ++k) {
-            n_fix += (qp->fixed[k] != 0) ? 1 : 0;
-        }
+        n_fix -= freed;
     }
     /* the whole QP, warm-started (bound by bound) from what is left of the warm set */
     for (k = 0; k < N; ++k) {
