@@ -36,6 +36,9 @@ from pcs.design.status import STATUS_BY_NAME, status_message
 from pcs.errors import BackendError, BuildError, ProblemError
 from pcs.paths import build_dir, c_generated_dir
 
+#: status code -> name (pcs.design.status)
+STATUS_NAMES = {code: name for name, code in STATUS_BY_NAME.items()}
+
 __all__ = ["Controller", "StepResult", "BACKENDS", "C_BACKENDS", "library_path", "load_ffi", "real_type",
            "real_typedef", "calibration_as_held", "held_value", "api_symbol", "REAL_BYTES", "open_library", "PrecisionLib", "FLOAT_SUFFIX", "cdef_text",
            "header_digest", "fill_calibration", "config_tag", "init_workspace"]
@@ -312,6 +315,11 @@ class Controller:
         :mod:`pcs.design.fields`).
     lib_dir : path, optional
         Folder of the built library.
+    split : bool
+        :meth:`step` runs the step in its two phases, ``pcs_prepare`` then ``pcs_feedback``
+        (:meth:`prepare`, :meth:`feedback`), instead of ``pcs_step``: the same inputs, the
+        prepared solve corrected for the measurement's difference from its prediction
+        (docs/solver.md, "Prepare and feedback").
 
     Raises
     ------
@@ -325,10 +333,11 @@ class Controller:
         Calibration rejected (names the field and the rule).
     """
 
-    def __init__(self, backend="ipopt", problem=None, calib=None, lib_dir=None):
+    def __init__(self, backend="ipopt", problem=None, calib=None, lib_dir=None, split=False):
         if backend not in BACKENDS:
             raise BackendError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
         self.backend = backend
+        self.split = bool(split)
         self.problem = problem or MpcProblem()
         # the calibration as the library holds it (float in the -float builds), checked by the rules
         # pcs_init applies (names the field)
@@ -428,8 +437,71 @@ class Controller:
         ValueError
             A missing field (names it): a programming error, not an input value.
         """
-        ffi, c_meas, c_prev, out = self.ffi, self.meas, self.preview, self.out
-        m = _as_mapping(meas, self._meas_names, "measurement", self.N)
+        if self.split:
+            self.prepare(preview)
+            return self.feedback(meas)
+        self._prepare_problems = []  # a step uses up a preparation
+        problems = self._fill_preview(preview) + self._fill_meas(meas)
+        return self._call(lambda: self.lib.pcs_step(self.ws, self.meas, self.preview, self.out), problems)
+
+    def prepare(self, preview):
+        """The preparation phase of a step (``pcs_prepare``): everything that needs no measurement.
+
+        Parameters
+        ----------
+        preview : mapping or object
+            The preview fields of the coming step, as for :meth:`step`.
+
+        Returns
+        -------
+        str
+            The status name: ``"OK"`` (prepared), ``"NOT_PREPARED"`` (nothing to predict the
+            measurement from, or a backend without the split: :meth:`feedback` then solves the
+            whole step), ``"BAD_PREVIEW"`` (kept: :meth:`feedback` falls back and says so).
+        """
+        self._prepare_problems = self._fill_preview(preview)
+        rc = self.lib.pcs_prepare(self.ws, self.preview)
+        return STATUS_NAMES.get(rc, str(rc))
+
+    def feedback(self, meas):
+        """The feedback phase (``pcs_feedback``): the command for ``meas`` from the prepared step.
+
+        Parameters
+        ----------
+        meas : mapping or object
+            The measurement fields, as for :meth:`step`.
+
+        Returns
+        -------
+        StepResult
+            As :meth:`step`; ``NOT_PREPARED`` with a fallback command without a :meth:`prepare`
+            since the last step.
+        """
+        problems = list(getattr(self, "_prepare_problems", [])) + self._fill_meas(meas)
+        self._prepare_problems = []
+        return self._call(lambda: self.lib.pcs_feedback(self.ws, self.meas, self.out), problems)
+
+    def warm_up(self, meas, preview):
+        """Solve the first step ahead of its deadline (``pcs_warm_up``); the next step is warm.
+
+        Returns
+        -------
+        str
+            The status name (``"OK"`` or ``"ACCEPTABLE"``: warmed up; otherwise as after :meth:`reset`).
+        """
+        self._prepare_problems = []
+        self._fill_preview(preview)
+        self._fill_meas(meas)
+        if self._solver is not None:
+            self._solver.last_error = None
+        rc = self.lib.pcs_warm_up(self.ws, self.meas, self.preview)
+        error = self._solver.last_error if self._solver is not None else None
+        if isinstance(error, (KeyboardInterrupt, SystemExit)):
+            raise error  # the C has finished its warm-up; the interrupt goes on
+        return STATUS_NAMES.get(rc, str(rc))
+
+    def _fill_preview(self, preview):
+        ffi, c_prev = self.ffi, self.preview
         pv = _as_mapping(preview, self._preview_names, "preview", self.N)
         problems = []
         n_prev = self.N + 1
@@ -444,12 +516,20 @@ class Controller:
                     arr = np.full(n_prev, math.nan)
                 arr = np.ascontiguousarray(arr, self._np_real)
                 ffi.memmove(getattr(c_prev, name), ffi.from_buffer(arr), arr.nbytes)
+        return problems
+
+    def _fill_meas(self, meas):
+        m = _as_mapping(meas, self._meas_names, "measurement", self.N)
         for name in self._meas_names:
-            setattr(c_meas, name, _as_float(m[name]))
+            setattr(self.meas, name, _as_float(m[name]))
+        return []
+
+    def _call(self, run, problems):
+        ffi, out = self.ffi, self.out
         if self._solver is not None:
             self._solver.last_error = None
         t0 = time.perf_counter()
-        self.lib.pcs_step(self.ws, c_meas, c_prev, out)
+        run()
         dt = time.perf_counter() - t0
         error = self._solver.last_error if self._solver is not None else None
         if isinstance(error, (KeyboardInterrupt, SystemExit)):

@@ -66,7 +66,7 @@ RUNTIME_SOURCES = (
     "CMakeLists.txt",
 )
 
-_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "nlp_bounds", "predict", "sqp_eval") + tuple(
+_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "nlp_bounds", "predict", "sqp_eval", "sqp_sens") + tuple(
     "eco_" + key for key in VARIANT_FUNCS)
 _SAFE_RULE_KEYS = ("T_set_C", "err_lo_K", "err_hi_K", "W_lo_kgps", "W_hi_kgps", "T_evap_targ_C")
 
@@ -106,9 +106,14 @@ def workspace_bytes(problem, sizes):
              + 2 * ng + 2 * m1                             # SQP rows
              + 2 * m1 + 2 * n + 2 + (n + 1) + (2 * n + m1) + 1 + n + 4  # QP: row_len/lens, var/fixed, ns/slack_free, active, is_active, counters, warm
              + sizes["iw"])
+    n_meas = sum(F.length(f, problem.N) for f in F.of_role(F.MEASUREMENT))
+    n_prev = sum(F.length(f, problem.N) for f in F.of_role(F.PREVIEW))
+    n_pm = sum(k for name, (off, k) in problem.param_offsets.items() if F.field(name).role == F.MEASUREMENT)
+    eights += n_meas + n_prev + (nv + ng + 1) * n_pm + nv  # prepare/feedback: meas_hat, preview; sensitivities, p_hat, v_prep
+    fours += 7                                             # plan_now, warm_now, prepared, prep_iter, have_meas_hat; QP prefactored, pre_fix
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
     fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged
-    members = 26 + 10 + 21 + 6 + 11 + 3
+    members = 26 + 10 + 21 + 6 + 11 + 3 + 13
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 
@@ -245,6 +250,8 @@ def _problem_header(problem, nlp, sizes):
     defines = [
         w.c_define("PCS_NG", nlp.g.numel(), "constraints: W_bl(1..N), T_evap(1..N), T_evap(i)-Tbar(i)"),
         w.c_define("PCS_NPARAM", problem.n_param, "length of the NLP parameter vector"),
+        w.c_define("PCS_NPMEAS", f["sqp_sens"].sparsity_out(0).size2(),
+                   "measured entries of p (its first ones): the columns of sqp_sens"),
         w.c_define("PCS_NNZ_JAC", f["nlp_jac_g"].sparsity_out(1).nnz(), "nonzeros of the constraint Jacobian"),
         w.c_define("PCS_NNZ_HESS", f["nlp_hess_l"].sparsity_out(0).nnz(),
                    "nonzeros of tril(Hessian of the Lagrangian)"),

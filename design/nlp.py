@@ -57,7 +57,12 @@ class Nlp:
         ``predict(v,p)->(T_evap, W_bl, DACP, paper_cost)``,
         ``nlp_bounds(p)->(lbv, ubv, lbg, ubg)``,
         ``sqp_eval(v,p)->(f, grad, H_gn, g, jac_g_T)`` (dense, column-major;
-        the Jacobian transposed so each constraint's row is contiguous).
+        the Jacobian transposed so each constraint's row is contiguous),
+        ``sqp_sens(v,p)->(dgrad_dm, dg_dm)``: the objective gradient's and
+        the constraints' first derivatives with respect to the measurement
+        part of p (its first ``n_meas`` entries; dense, column-major, one
+        column per measured value), for the feedback phase of the
+        prepare/feedback split.
     """
 
     v: ca.SX
@@ -69,7 +74,7 @@ class Nlp:
 
 #: The per-step functions generated twice: the paper's (economic = 0) and the economic mode's,
 #: ``eco_<name>`` (CasADi name ``pcs_eco_<name>``); the C picks by the calibration.
-VARIANT_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "predict", "sqp_eval")
+VARIANT_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "predict", "sqp_eval", "sqp_sens")
 
 
 def build_nlp(problem):
@@ -191,6 +196,14 @@ def _build(problem, economic):
         h_gn = (h_gn + ca.mtimes([j_wb.T, d_bl, j_wb]) + ca.mtimes([j_y.T, d_y, j_y])
                 + 2 * q["rho_SET_W_K2"] * ca.mtimes(j_o.T, j_o))
 
+    # Sensitivities to the measurement (the first n_meas entries of p): the feedback phase of
+    # the prepare/feedback split corrects the QP prepared at a predicted measurement to first
+    # order (the real-time iteration's tangential predictor; docs/solver.md).
+    n_meas = sum(k for name, (off, k) in problem.param_offsets.items() if F.field(name).role == F.MEASUREMENT)
+    pm = p[:n_meas]
+    d_grad = ca.jacobian(grad, pm)
+    d_g = ca.jacobian(g, pm)
+
     # Common-subexpression elimination keeps the generated C small and fast.
     opt = {"cse": True}
     pre = "pcs_eco_" if economic else "pcs_"
@@ -198,6 +211,10 @@ def _build(problem, economic):
         "sqp_eval": ca.Function(
             pre + "sqp_eval", [v, p], [f, grad, ca.densify(h_gn), g, ca.densify(jac.T)],
             ["v", "p"], ["f", "grad", "H_gn", "g", "jac_g_T"], opt,
+        ),
+        "sqp_sens": ca.Function(
+            pre + "sqp_sens", [v, p], [ca.densify(d_grad), ca.densify(d_g)],
+            ["v", "p"], ["dgrad_dm", "dg_dm"], opt,
         ),
         "nlp_f": ca.Function(pre + "nlp_f", [v, p], [f], ["v", "p"], ["f"], opt),
         "nlp_grad_f": ca.Function(pre + "nlp_grad_f", [v, p], [f, grad], ["v", "p"], ["f", "grad"], opt),

@@ -224,7 +224,9 @@ def cmd_simulate(args):
         raise PcsError(f"--fmu: {args.fmu}: no such file (write one with `pcs export-fmu FILE.fmu`)")
     config = HilConfig(backend=args.backend, gamma_preset=args.preset, beta_map=beta, degradation=deg,
                        duration_s=args.duration, bias_gain=args.bias_gain, conditions=cond, params=params,
-                       humidity=humidity, fmu=args.fmu)
+                       humidity=humidity, fmu=args.fmu, split=args.split)
+    if args.split and args.fmu is not None:
+        raise PcsError("--split: not with --fmu (the FMU's doStep is one whole step)")
     from pcs.hil.faults import check_faults, parse_faults
 
     faults = parse_faults(args.faults)
@@ -291,6 +293,8 @@ def register(sub):
     p.add_argument("--fmu", default=None, metavar="FILE.fmu",
                    help="run the PCS controllers as this exported FMU (`pcs export-fmu`) through FMPy instead of "
                         "the --backend library")
+    p.add_argument("--split", action="store_true",
+                   help="run each PCS step in its two phases, pcs_prepare then pcs_feedback (docs/solver.md)")
     p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
     add_force_argument(p)
     from pcs.design.presets import preset_names

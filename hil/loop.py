@@ -103,6 +103,8 @@ class HilConfig:
     fmu : path or None
         Run the PCS controllers as this exported FMU (``pcs export-fmu``) through FMPy
         (:class:`pcs.bindings.fmu.FmuController`) instead of the ``backend`` library.
+    split : bool
+        Run each PCS step as ``pcs_prepare`` then ``pcs_feedback`` (``Controller(split=True)``).
     """
 
     backend: str = "sqp"
@@ -121,6 +123,7 @@ class HilConfig:
     comfort_offset_K: float = 0.0
     eco_calib: dict = field(default_factory=dict)
     fmu: str = None
+    split: bool = False
 
     def calibration(self, warm=False, eco=False):
         """The controller's calibration: the problem's, γ of ``gamma_preset``, the overrides.
@@ -151,7 +154,7 @@ def make_controller(config, warm=False, eco=False):
         from pcs.bindings.fmu import FmuController
 
         return FmuController(config.fmu, config.problem, config.calibration(warm, eco))
-    return Controller(config.backend, config.problem, config.calibration(warm, eco))
+    return Controller(config.backend, config.problem, config.calibration(warm, eco), split=config.split)
 
 
 def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None, comfort_ref_C=None):

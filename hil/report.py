@@ -188,6 +188,7 @@ def summarize(result, calib):
         "plant_dt_s": dt, "control_period_s": Ts_s,
         "settings": {
             "backend": cfg.backend if cfg.fmu is None else f"fmu ({shown(cfg.fmu)})",
+            "step": "pcs_prepare + pcs_feedback" if cfg.split else "pcs_step",
             "gamma_preset": cfg.gamma_preset, "beta_map": cfg.beta_map.describe(),
             "T_evap_max_policy": cfg.humidity.describe(),
             "speed_preview": cfg.degradation.describe(), "conditions": cfg.conditions,

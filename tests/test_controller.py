@@ -213,3 +213,103 @@ def test_python_optimiser_errors_reach_the_caller(built_lib, problem, monkeypatc
             c.step(MEAS, PREVIEW)
         monkeypatch.undo()
         assert c.step(MEAS, PREVIEW).status == 0  # and the next step solves normally
+
+
+# -- the step in two phases (pcs_prepare / pcs_feedback) and pcs_warm_up: the API's contract --------------
+
+FALLBACK_PLAN = 1
+
+
+@pytest.mark.parametrize("backend", ["sqp", "sqp-float", "ipopt"])
+def test_prepare_says_what_it_prepared_and_feedback_always_answers(built_lib, problem, backend):
+    """pcs_prepare's status: NOT_PREPARED with nothing to predict from (after init) or with a backend
+    that does not split (ipopt), OK once a step has run (sqp); pcs_feedback then returns a fresh
+    solution either way, within the bounds."""
+    with Controller(backend, problem) as c:
+        assert c.prepare(PREVIEW) == "NOT_PREPARED"  # no earlier measurement
+        first = c.feedback(MEAS)
+        assert first.status == STATUS_BY_NAME["OK"] and first.fallback == 0
+        assert_command_in_bounds(first, c.calib, MEAS["W_bl_kgps"])
+        meas = dict(MEAS, W_bl_kgps=MEAS["W_bl_kgps"] + first.dW_bl_kgps, T_evap_C=float(first.T_evap_pred_C[1]))
+        assert c.prepare(PREVIEW) == ("NOT_PREPARED" if backend == "ipopt" else "OK")
+        second = c.feedback(meas)
+        assert second.status <= STATUS_BY_NAME["ACCEPTABLE"] and second.fallback == 0
+        assert_command_in_bounds(second, c.calib, meas["W_bl_kgps"])
+        assert c.stats()["n_steps"] == 2
+
+
+@pytest.mark.parametrize("backend", ["sqp", "ipopt"])
+def test_feedback_without_prepare_falls_back_and_says_so(built_lib, problem, backend):
+    """A preparation serves one step: pcs_feedback without a pcs_prepare since the last step returns
+    NOT_PREPARED with the fallback chain's command (the shifted plan), and the next prepared step solves."""
+    with Controller(backend, problem) as c:
+        c.step(MEAS, PREVIEW)
+        res = c.feedback(MEAS)
+        assert res.status == STATUS_BY_NAME["NOT_PREPARED"] and res.fallback == FALLBACK_PLAN
+        assert "pcs_prepare" in res.message
+        assert_command_in_bounds(res, c.calib, MEAS["W_bl_kgps"])
+        c.prepare(PREVIEW)
+        assert c.feedback(MEAS).fallback == 0
+        res = c.feedback(MEAS)  # the preparation was used up
+        assert res.status == STATUS_BY_NAME["NOT_PREPARED"]
+
+
+def test_a_bad_preview_given_to_prepare_is_reported_by_both_phases(built_lib, problem):
+    with Controller("sqp", problem) as c:
+        c.step(MEAS, PREVIEW)
+        bad = dict(PREVIEW, beta=[1.0] * 10 + [float("nan")])
+        assert c.prepare(bad) == "BAD_PREVIEW"
+        res = c.feedback(MEAS)
+        assert res.status == STATUS_BY_NAME["BAD_PREVIEW"] and res.fallback == FALLBACK_PLAN
+        assert_command_in_bounds(res, c.calib, MEAS["W_bl_kgps"])
+
+
+def test_a_bad_measurement_after_prepare_falls_back_and_the_next_prepare_has_nothing_to_predict_from(built_lib,
+                                                                                                    problem):
+    with Controller("sqp", problem) as c:
+        c.step(MEAS, PREVIEW)
+        assert c.prepare(PREVIEW) == "OK"
+        res = c.feedback(dict(MEAS, T_evap_C=float("nan")))
+        assert res.status == STATUS_BY_NAME["BAD_MEASUREMENT"] and res.fallback == FALLBACK_PLAN
+        assert c.prepare(PREVIEW) == "NOT_PREPARED"
+        assert c.feedback(MEAS).status == STATUS_BY_NAME["OK"]
+
+
+def test_step_after_prepare_ignores_the_preparation(built_lib, problem):
+    """pcs_step after pcs_prepare solves the whole step itself: the same command as without the
+    preparation (the warm start it leaves differs, the optimum does not)."""
+    with Controller("sqp", problem) as a, Controller("sqp", problem) as b:
+        for k in range(3):
+            pv = dict(PREVIEW, P_targ_W=[2000.0 - 100 * k] * 11)
+            b.prepare(dict(PREVIEW, P_targ_W=[1000.0] * 11))  # another preview: ignored
+            ra, rb = a.step(MEAS, pv), b.step(MEAS, pv)
+            assert rb.fallback == 0
+            assert abs(ra.dW_bl_kgps - rb.dW_bl_kgps) <= 1e-6 and abs(ra.T_evap_targ_C - rb.T_evap_targ_C) <= 1e-6
+            assert abs(ra.DACP_pred_W[1] - rb.DACP_pred_W[1]) <= 1e-3
+
+
+@pytest.mark.parametrize("backend", ["sqp", "sqp-float", "ipopt"])
+def test_warm_up_solves_ahead_and_the_first_step_is_warm(built_lib, problem, backend):
+    """pcs_warm_up solves the first step's problem before its deadline: no step is counted, no command
+    is sent, and the first step starts from its plan (sqp: one SQP iteration confirms it), with the
+    command of a cold first step within the agreement tolerances."""
+    with Controller(backend, problem) as cold, Controller(backend, problem) as warm:
+        assert warm.warm_up(MEAS, PREVIEW) in ("OK", "ACCEPTABLE")
+        assert warm.stats()["n_steps"] == 0
+        a, b = cold.step(MEAS, PREVIEW), warm.step(MEAS, PREVIEW)
+        assert b.status <= STATUS_BY_NAME["ACCEPTABLE"] and b.fallback == 0
+        rng = 2 * warm.calib["dW_bl_max_kgps"]
+        assert abs(a.dW_bl_kgps - b.dW_bl_kgps) <= 1e-3 * rng and abs(a.DACP_pred_W[1] - b.DACP_pred_W[1]) <= 1.0
+        if backend == "sqp":
+            assert b.iterations < a.iterations and b.iterations <= 2, (a.iterations, b.iterations)
+
+
+def test_warm_up_on_bad_inputs_leaves_a_reset_workspace(built_lib, problem):
+    with Controller("sqp", problem) as c:
+        c.step(MEAS, PREVIEW)
+        assert c.warm_up(dict(MEAS, COP=float("inf")), PREVIEW) == "BAD_MEASUREMENT"
+        assert c.warm_up(MEAS, dict(PREVIEW, beta=[-1.0] * 11)) == "BAD_PREVIEW"
+        res = c.step(MEAS, PREVIEW)  # a cold step, as after pcs_reset
+        with Controller("sqp", problem) as fresh:
+            ref = fresh.step(MEAS, PREVIEW)
+        assert res.iterations == ref.iterations and abs(res.dW_bl_kgps - ref.dW_bl_kgps) <= 1e-12

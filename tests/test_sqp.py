@@ -277,3 +277,81 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
         prev = qp["active"]
     ctl.close()
     assert fixed_used >= 50  # the reduced QP was the one solved in most warm solves
+
+
+# -- the step in two phases (issue 11 items 2 and 3) -------------------------------------------------------
+
+@pytest.mark.parametrize("mode", ["split", "warm"])
+def test_split_and_warm_up_agree_with_a_converged_reference_along_both_loops(built_lib, tmp_path, mode):
+    """Every replayed step of the paper loop (reference solved to 1e-10) and of pcs bench's loop, run as
+    pcs_prepare + pcs_feedback, or with pcs_warm_up before the first step: the first dW_bl within 1e-3
+    of its range and DACP within 1 W of the reference (the replay driver's check, exit 0).  sqp-float on
+    pcs bench's loop only: on the paper loop's flat direction (rho_dW 2.5e-6) single precision misses the
+    dW_bl tolerance in pcs_step as well (108 of 250 steps)."""
+    from pcs.design.problem import MpcProblem
+    from pcs.eval.bench import record_reference
+    from pcs.eval.replay import write_replay
+
+    bench = tmp_path / "bench.txt"
+    write_replay(record_reference(240, MpcProblem()), bench)
+    for path, n, libs in ((_paper_replay(tmp_path, 1e-10), 250, ("pcs_sqp_replay",)),
+                          (bench, 240, ("pcs_sqp_replay", "pcs_sqp_float_replay"))):
+        for lib in libs:
+            proc = subprocess.run([str(build_dir() / "tests" / "c" / lib), str(path), "-", mode], capture_output=True,
+                                  text=True)
+            assert proc.returncode == 0, (lib, path.name, proc.stderr[-2000:])
+            assert len(proc.stdout.splitlines()) == n
+
+
+@pytest.mark.parametrize("loop, feedback_max, first_after_warm_up", [("paper", 50_000, 60_000),
+                                                                     ("bench", 65_000, 60_000)])
+def test_feedback_and_the_warmed_up_first_step_stay_within_their_budgets(built_lib, tmp_path, loop, feedback_max,
+                                                                         first_after_warm_up):
+    """Issue 11 items 2 and 3, counted by callgrind (deterministic): pcs_feedback's worst warm step on the
+    paper loop within the issue's 50,000 instructions (measured 27,148; pcs bench's loop 61,226, above
+    it: docs/solver.md), and after pcs_warm_up the first step costs what a warm step costs (measured
+    46,595 against a cold first step's 141,493)."""
+    import shutil
+
+    from pcs.design.problem import MpcProblem
+    from pcs.eval.bench import record_reference
+    from pcs.eval.replay import callgrind_per_step, write_replay
+
+    if not shutil.which("valgrind"):
+        pytest.skip("valgrind not installed")
+    if loop == "paper":
+        path = _paper_replay(tmp_path, 1e-8)
+    else:
+        path = tmp_path / "bench.txt"
+        write_replay(record_reference(240, MpcProblem()), path)
+    fb = callgrind_per_step("sqp", path, mode="split", phase="feedback")
+    assert fb[1:].max() <= feedback_max, int(fb[1:].max())
+    step = callgrind_per_step("sqp", path)
+    warm = callgrind_per_step("sqp", path, mode="warm")
+    assert warm[0] <= first_after_warm_up and warm[0] < step[0] / 2, (int(warm[0]), int(step[0]))
+    assert np.median(fb) < np.median(step) / 3
+
+
+def test_feedback_corrects_the_prepared_solve_for_the_measurement(built_lib, problem):
+    """The feedback phase's first-order correction: when the measurement differs from the prediction the
+    preparation used (a coil 0.4 K warmer, 3 g/s more air, a cabin 1 K warmer), the split's command is
+    within the agreement tolerances of pcs_step's, and much closer to it than the uncorrected prepared
+    solve (the same split fed its own prediction)."""
+    rng = 2 * problem.calibration()["dW_bl_max_kgps"]
+    with Controller("sqp", problem) as full, Controller("sqp", problem, split=True) as split, \
+            Controller("sqp", problem, split=True) as blind:
+        meas = dict(MEAS)
+        for k in range(6):
+            pv = dict(PREVIEW, P_targ_W=[2000.0 + 50 * k] * 11)
+            a, b, c = full.step(meas, pv), split.step(meas, pv), blind.step(meas, pv)
+            predicted = dict(meas, T_evap_C=float(a.T_evap_pred_C[1]), W_bl_kgps=float(a.W_bl_pred_kgps[1]))
+            meas = dict(predicted, T_evap_C=predicted["T_evap_C"] + 0.4, W_bl_kgps=predicted["W_bl_kgps"] + 0.003,
+                        T_cab_C=meas["T_cab_C"] + 1.0)
+        pv = dict(PREVIEW, P_targ_W=[2300.0] * 11)
+        blind.prepare(pv)
+        a, b, c = full.step(meas, pv), split.step(meas, pv), blind.feedback(predicted)
+        assert b.status <= STATUS_BY_NAME["ACCEPTABLE"] and b.fallback == 0
+        err, err_blind = abs(a.dW_bl_kgps - b.dW_bl_kgps), abs(a.dW_bl_kgps - c.dW_bl_kgps)
+        assert err <= 1e-3 * rng and abs(a.DACP_pred_W[1] - b.DACP_pred_W[1]) <= 1.0, (err, a.DACP_pred_W[1],
+                                                                                       b.DACP_pred_W[1])
+        assert err <= 0.1 * err_blind, (err, err_blind)

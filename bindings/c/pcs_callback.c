@@ -62,3 +62,24 @@ int pcs_callback_attach(pcs_workspace *ws, pcs_callback *cb)
     PCS_WS(ws)->solver = cb;
     return 0;
 }
+
+/* No prepare/feedback split in this backend: pcs_prepare stores the preview only
+   (PCS_STATUS_NOT_PREPARED) and pcs_feedback solves the whole step. */
+int pcs_backend_prepare(pcs_ws *ws, pcs_real *v, int *iterations)
+{
+    (void)ws;
+    (void)v;
+    *iterations = 0;
+    return -1;
+}
+
+int pcs_backend_feedback(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
+{
+    return pcs_backend_solve(ws, v, iterations, cost); /* not reached: pcs_backend_prepare never succeeds */
+}
+
+/* pcs_warm_up: the same solve (its iteration cap does not depend on the calibration). */
+int pcs_backend_warm_up(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
+{
+    return pcs_backend_solve(ws, v, iterations, cost);
+}

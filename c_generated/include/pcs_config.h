@@ -36,11 +36,11 @@ typedef double pcs_real;
 #define PCS_NPOWA 6 /* inverse-COP map coefficients (economic mode) */
 #define PCS_NPOWD 4 /* front-end fan map coefficients (economic mode) */
 #define PCS_NCALIB 39 /* calibration fields */
-#define PCS_NSTATUS 11 /* status codes */
+#define PCS_NSTATUS 12 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
-#define PCS_WORKSPACE_BYTES 54784 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 6885582 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_WORKSPACE_BYTES 61504 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_HEADER_TAG 12309340 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -56,7 +56,8 @@ enum pcs_status {
     PCS_STATUS_BAD_CALIBRATION = 7, /* calibration inconsistent (bound order, non-positive c_p/alpha, T_targ_min <= 0 degC, non-finite) */
     PCS_STATUS_NULL_ARGUMENT = 8, /* a required pointer argument is NULL */
     PCS_STATUS_IMPLAUSIBLE_MEASUREMENT = 9, /* a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values */
-    PCS_STATUS_BAD_CONFIG = 10 /* the caller's header or the workspace belongs to another build of the controller (API version, problem, precision or workspace size; see pcs_config_tag): nothing written to the workspace, safe hold command */
+    PCS_STATUS_BAD_CONFIG = 10, /* the caller's header or the workspace belongs to another build of the controller (API version, problem, precision or workspace size; see pcs_config_tag): nothing written to the workspace, safe hold command */
+    PCS_STATUS_NOT_PREPARED = 11 /* no prepared solve: from pcs_prepare, nothing could be prepared (no earlier measurement to predict from, or the backend does not split) and pcs_feedback will solve the whole step; from pcs_feedback, no pcs_prepare since the last step (fallback, see out->fallback) */
 };
 
 /*

@@ -113,7 +113,7 @@ static void cold_guess(const pcs_ws *w, pcs_real *v)
     }
 }
 
-/* The previous plan shifted one stage (last stage repeated), clipped. */
+/* The previous plan shifted one stage (last stage repeated), clipped; pcs_warm_up's as it is. */
 static void shifted_plan(const pcs_ws *w, pcs_real *v)
 {
     int i;
@@ -122,7 +122,8 @@ static void shifted_plan(const pcs_ws *w, pcs_real *v)
         return;
     }
     for (i = 0; i < PCS_NV; ++i) { /* the stored plan is finite (write_output clips it) */
-        int src = i + PCS_NU < PCS_NV ? i + PCS_NU : i;
+        /* pcs_warm_up's plan is for the coming step: not shifted */
+        int src = (w->plan_now == 0) && (i + PCS_NU < PCS_NV) ? i + PCS_NU : i;
         v[i] = clampr(w->plan[src], w->lbv[i], w->ubv[i]);
     }
 }
@@ -178,6 +179,10 @@ static void reset_plan(pcs_ws *w)
     (void)memset(w->plan, 0, sizeof(w->plan));
     monitor_restart(&w->mon);
     w->qp_iter = 0;
+    w->plan_now = 0;
+    w->warm_now = 0;
+    w->prepared = 0;
+    w->have_meas_hat = 0;
     pcs_backend_forget(w); /* cold start: forget the backend's warm-start memory too */
 }
 
@@ -372,6 +377,9 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
         w->plan[2 * i + 1] = (pcs_real)out->T_evap_targ_plan_C[i];
     }
     w->have_plan = 1;
+    w->plan_now = 0;
+    w->warm_now = 0;
+    w->prepared = 0; /* a preparation is for one step */
     w->T_targ_prev_C = out->T_evap_targ_C;
     return predicted == 2;
 }
@@ -548,7 +556,26 @@ int32_t pcs_inject_solver_failure(pcs_workspace *ws, int32_t n_steps)
 #endif
 }
 
-int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out)
+/* Where the shell's solution comes from. */
+#define PHASE_STEP 0     /* pcs_step: the whole solve */
+#define PHASE_FEEDBACK 1 /* pcs_feedback: the prepared one (preview NULL: none was prepared) */
+
+/* 1 if the preview is given and valid; a prepared one (pcs_prepare checked it, the workspace holds it) is. */
+static int preview_ok(const pcs_ws *w, const pcs_preview *preview, int phase)
+{
+    if (preview == NULL) {
+        return 0;
+    }
+    if ((phase == PHASE_FEEDBACK) && (w->prepared == 2)) {
+        return 1;
+    }
+    return pcs_preview_ok(preview, &w->calib);
+}
+
+/* The step shell of pcs_step and pcs_feedback: checks, plausibility, the solve, the fallback
+   chain, the output and the monitor's and pcs_prepare's memory of this step. */
+static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out,
+                          int phase)
 {
     pcs_ws *w;
     pcs_real v[PCS_NV];
@@ -563,7 +590,10 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
     if (out == NULL) {
         return PCS_STATUS_NULL_ARGUMENT;
     }
-    if (ws == NULL || meas == NULL || preview == NULL) {
+    if (ws == NULL || meas == NULL || (preview == NULL && phase == PHASE_STEP)) {
+        if ((ws != NULL) && (ws_state(ws) == 0)) {
+            PCS_WS(ws)->prepared = 0; /* a step was due: the preparation is used up, as by any step */
+        }
         hold_output(ws, meas, PCS_STATUS_NULL_ARGUMENT, out);
         return PCS_STATUS_NULL_ARGUMENT;
     }
@@ -574,20 +604,24 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
         return status;
     }
     w->stats.n_steps++;
-    w->qp_iter = 0;
+    if (phase == PHASE_STEP || w->prepared != 2) {
+        w->qp_iter = 0; /* (a prepared step counts pcs_prepare's QP changes too) */
+    }
     shifted_plan(w, v);
     mu = *meas;
     if (!pcs_measurement_ok(meas)) {
         status = PCS_STATUS_BAD_MEASUREMENT;
         valid = 0;
         pcs_backend_forget(w); /* the plan moves on without a solve */
-    } else if ((implausible = monitor_check(w, meas, &mu)) != 0 || !pcs_preview_ok(preview, &w->calib)) {
-        if (implausible && pcs_preview_ok(preview, &w->calib)) {
+    } else if ((implausible = monitor_check(w, meas, &mu)) != 0 || (preview_ok(w, preview, phase) == 0)) {
+        if (implausible && (preview_ok(w, preview, phase) != 0)) {
             status = PCS_STATUS_IMPLAUSIBLE_MEASUREMENT; /* the safe rule on the substitutes; no solve */
             valid = 1;
             pcs_pack_step(w->p, &mu, preview, w->T_targ_prev_C);
         } else {
-            status = PCS_STATUS_BAD_PREVIEW; /* wins over the monitor, whose flags and substitutes stay */
+            /* no preview (pcs_feedback without pcs_prepare) or a bad one: wins over the monitor, whose
+               flags and substitutes stay */
+            status = (preview == NULL) ? PCS_STATUS_NOT_PREPARED : PCS_STATUS_BAD_PREVIEW;
             valid = 0;
         }
         pcs_backend_forget(w);
@@ -601,7 +635,9 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
             status = PCS_STATUS_SOLVER_FAILED; /* fault injection: the optimiser is not called */
         } else
 #endif
-        {
+        if ((phase == PHASE_FEEDBACK) && (w->prepared == 2)) {
+            status = pcs_backend_feedback(w, v, &iterations, &cost);
+        } else {
             status = pcs_backend_solve(w, v, &iterations, &cost);
         }
         if ((status <= (int)PCS_STATUS_ACCEPTABLE) && (plan_ok(w, v, cost) == 0)) {
@@ -641,6 +677,120 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
     }
     monitor_remember(w, (status != (int)PCS_STATUS_BAD_MEASUREMENT) ? 1 : 0, ((valid != 0) && (predicted != 0)) ? 1 : 0,
                      out);
+    /* pcs_prepare's starting point for the next step: this measurement as used, with the model's
+       one-step predictions of what the controller moves (T_evap, W_bl; T_cab in the economic mode) */
+    w->have_meas_hat = 0;
+    if ((valid != 0) && (predicted != 0)) {
+        w->meas_hat = mu;
+        w->meas_hat.T_evap_C = out->T_evap_pred_C[1];
+        w->meas_hat.W_bl_kgps = out->W_bl_pred_kgps[1];
+        if (w->calib.economic != 0) {
+            w->meas_hat.T_cab_C = out->T_cab_pred_C[1];
+        }
+        w->have_meas_hat = 1;
+    }
+    return status;
+}
+
+int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out)
+{
+    return step_shell(ws, meas, preview, out, PHASE_STEP);
+}
+
+int32_t pcs_prepare(pcs_workspace *ws, const pcs_preview *preview)
+{
+    pcs_ws *w;
+    pcs_real v[PCS_NV];
+    int iterations = 0;
+    int status;
+    if (ws == NULL) {
+        return PCS_STATUS_NULL_ARGUMENT;
+    }
+    status = ws_state(ws);
+    if (status != 0) {
+        return status; /* NOT_INITIALISED or BAD_CONFIG: nothing written */
+    }
+    w = PCS_WS(ws);
+    if (preview == NULL) {
+        w->prepared = 0; /* replaces an earlier preparation: nothing prepared */
+        return PCS_STATUS_NULL_ARGUMENT;
+    }
+    w->prep_pv = *preview;
+    w->prepared = 1; /* pcs_feedback will use this preview */
+    w->prep_iter = 0;
+    w->qp_iter = 0;
+    if (!pcs_preview_ok(preview, &w->calib)) {
+        return PCS_STATUS_BAD_PREVIEW; /* pcs_feedback reports it again, with its fallback */
+    }
+    if ((w->have_meas_hat == 0) || !pcs_measurement_ok(&w->meas_hat)) {
+        return PCS_STATUS_NOT_PREPARED; /* nothing to predict from: pcs_feedback solves the whole step */
+    }
+    shifted_plan(w, v);
+    pcs_pack_step(w->p, &w->meas_hat, preview, w->T_targ_prev_C);
+    status = pcs_backend_prepare(w, v, &iterations);
+    w->warm_now = 1; /* the backend's warm start has moved to this step (or was dropped) */
+    w->prep_iter = iterations;
+    if (status != 0) {
+        return PCS_STATUS_NOT_PREPARED; /* no split, or the preparation failed: pcs_feedback solves */
+    }
+    w->prepared = 2;
+    return PCS_STATUS_OK;
+}
+
+int32_t pcs_feedback(pcs_workspace *ws, const pcs_measurement *meas, pcs_output *out)
+{
+    const pcs_preview *pv = NULL;
+    if ((ws != NULL) && (ws_state(ws) == 0) && (PCS_WS(ws)->prepared != 0)) {
+        pv = &PCS_WS(ws)->prep_pv;
+    }
+    return step_shell(ws, meas, pv, out, PHASE_FEEDBACK);
+}
+
+int32_t pcs_warm_up(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview)
+{
+    pcs_ws *w;
+    pcs_real v[PCS_NV];
+    pcs_real cost = (pcs_real)0;
+    int iterations = 0;
+    int status;
+    int i;
+    if (ws == NULL || meas == NULL || preview == NULL) {
+        return PCS_STATUS_NULL_ARGUMENT;
+    }
+    status = ws_state(ws);
+    if (status != 0) {
+        return status;
+    }
+    w = PCS_WS(ws);
+    reset_plan(w); /* from cold, whatever came before */
+    if (!pcs_measurement_ok(meas)) {
+        return PCS_STATUS_BAD_MEASUREMENT;
+    }
+    if (!pcs_preview_ok(preview, &w->calib)) {
+        return PCS_STATUS_BAD_PREVIEW;
+    }
+    cold_guess(w, v);
+    pcs_pack_step(w->p, meas, preview, w->T_targ_prev_C);
+    status = pcs_backend_warm_up(w, v, &iterations, &cost);
+    if ((status <= (int)PCS_STATUS_ACCEPTABLE) && (plan_ok(w, v, cost) == 0)) {
+        status = PCS_STATUS_SOLVER_FAILED;
+    }
+    if (status < 0 || status >= PCS_NSTATUS) {
+        status = PCS_STATUS_SOLVER_FAILED;
+    }
+    w->qp_iter = 0;
+    if (status > (int)PCS_STATUS_ACCEPTABLE) {
+        pcs_backend_forget(w);
+        return status; /* the workspace stays as after pcs_reset */
+    }
+    for (i = 0; i < PCS_NV; ++i) {
+        w->plan[i] = clampr(v[i], w->lbv[i], w->ubv[i]);
+    }
+    w->have_plan = 1;
+    w->plan_now = 1; /* the next step starts from this plan as it is */
+    w->warm_now = 1; /* and from its final active set */
+    w->meas_hat = *meas;
+    w->have_meas_hat = 1;
     return status;
 }
 

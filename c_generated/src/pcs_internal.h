@@ -37,6 +37,13 @@ typedef struct pcs_ws {
     int solver_iter;                   /* backend's iteration counter */
     int backend_warm;                  /* Ipopt: 1 when lam_g, z_l, z_u hold the last solve's multipliers */
     int qp_iter;                       /* QP iterations this step */
+    int plan_now;                      /* 1: plan[] is for the coming step (pcs_warm_up), not shifted again */
+    int warm_now;                      /* 1: the backend's warm-start memory already belongs to the coming step */
+    int prepared;                      /* pcs_prepare: 0 none; 1 preview stored; 2 stored and the backend prepared */
+    int prep_iter;                     /* pcs_prepare: optimiser iterations it ran */
+    int have_meas_hat;                 /* 1: meas_hat holds a predicted measurement to prepare from */
+    pcs_measurement meas_hat;          /* the next measurement as predicted by the last step (pcs_prepare) */
+    pcs_preview prep_pv;               /* the preview pcs_prepare was given (used by pcs_feedback) */
     pcs_calibration calib;             /* accepted calibration */
     pcs_stats stats;                   /* counters */
     pcs_real T_targ_prev_C;              /* last commanded T_evap_targ_C (state field of design/fields.py) */
@@ -101,9 +108,23 @@ int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w
  *   pcs_backend_forget: the plan moved on without a solve (fallback, reset):
  *                       drop any warm-start memory that no longer fits.
  *   pcs_backend_free  : release what init acquired (idempotent).
+ *   pcs_backend_prepare: the preparation phase (pcs_prepare) from the guess
+ *                       in v with w->p packed from the predicted measurement;
+ *                       0 when prepared, -1 when this backend does not split
+ *                       or the preparation failed (pcs_feedback then calls
+ *                       pcs_backend_solve); *iterations: what it ran.
+ *   pcs_backend_feedback: the feedback phase after a successful prepare,
+ *                       with w->p packed from the measurement; the solution
+ *                       in v; returns a PCS_STATUS_* code.
+ *   pcs_backend_warm_up: like pcs_backend_solve with the iteration cap
+ *                       PCS_SQP_MAX_ITER instead of the calibration's
+ *                       (pcs_warm_up: no deadline).
  */
 int pcs_backend_init(pcs_ws *w);
 int pcs_backend_solve(pcs_ws *w, pcs_real *v, int *iterations, pcs_real *cost);
+int pcs_backend_prepare(pcs_ws *w, pcs_real *v, int *iterations);
+int pcs_backend_feedback(pcs_ws *w, pcs_real *v, int *iterations, pcs_real *cost);
+int pcs_backend_warm_up(pcs_ws *w, pcs_real *v, int *iterations, pcs_real *cost);
 void pcs_backend_forget(pcs_ws *w);
 void pcs_backend_free(pcs_ws *w);
 extern const char pcs_backend_id[];

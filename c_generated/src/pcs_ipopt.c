@@ -205,7 +205,7 @@ static void set_start(pcs_ws *ws)
     IpoptProblem prob = (IpoptProblem)ws->solver;
     const int warm = ws->have_plan != 0 && ws->backend_warm != 0;
     int b;
-    if (warm) {
+    if (warm && (ws->plan_now == 0)) { /* (pcs_warm_up's multipliers belong to this step already) */
         for (b = 0; b < PCS_NG / PCS_NP; ++b) {
             shift_block(ws->lam_g + b * PCS_NP, PCS_NP, 1);
         }
@@ -258,4 +258,25 @@ void pcs_backend_free(pcs_ws *ws)
         (void)pthread_mutex_unlock(&pcs_ipopt_lock);
         ws->solver = NULL;
     }
+}
+
+/* No prepare/feedback split in this backend: pcs_prepare stores the preview only
+   (PCS_STATUS_NOT_PREPARED) and pcs_feedback solves the whole step. */
+int pcs_backend_prepare(pcs_ws *ws, pcs_real *v, int *iterations)
+{
+    (void)ws;
+    (void)v;
+    *iterations = 0;
+    return -1;
+}
+
+int pcs_backend_feedback(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
+{
+    return pcs_backend_solve(ws, v, iterations, cost); /* not reached: pcs_backend_prepare never succeeds */
+}
+
+/* pcs_warm_up: the same solve (its iteration cap does not depend on the calibration). */
+int pcs_backend_warm_up(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
+{
+    return pcs_backend_solve(ws, v, iterations, cost);
 }

@@ -15,6 +15,7 @@ extern "C" {
 /* PCS_CDEF_BEGIN (pcs.eval.qp_compare reads the sizes) */
 #define PCS_NG 30 /* constraints: W_bl(1..N), T_evap(1..N), T_evap(i)-Tbar(i) */
 #define PCS_NPARAM 109 /* length of the NLP parameter vector */
+#define PCS_NPMEAS 14 /* measured entries of p (its first ones): the columns of sqp_sens */
 #define PCS_NNZ_JAC 275 /* nonzeros of the constraint Jacobian */
 #define PCS_NNZ_HESS 210 /* nonzeros of tril(Hessian of the Lagrangian) */
 #define PCS_QP_N 21 /* QP variables: scaled input steps + one slack */
@@ -30,7 +31,7 @@ extern "C" {
 #define PCS_SZ_ARG 4 /* CasADi work size (arg) */
 #define PCS_SZ_RES 6 /* CasADi work size (res) */
 #define PCS_SZ_IW 1 /* CasADi work size (iw) */
-#define PCS_SZ_W 823 /* CasADi work size (w) */
+#define PCS_SZ_W 836 /* CasADi work size (w) */
 
 #define PCS_P_T_EVAP_C 0 /* parameter offset of T_evap_C (1) */
 #define PCS_P_W_BL_KGPS 1 /* parameter offset of W_bl_kgps (1) */

@@ -452,16 +452,19 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
 }
 
 /* The dual method on the solved problem (qp->Hs, ...), warm-started from qp->warm when n_warm > 0.
-   *iter counts its active-set changes against max_iter.  Returns PCS_QP_RC_*. */
-static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter)
+   *iter counts its active-set changes against max_iter; factored: Hs is factorised already (J = L^-T).
+   Returns PCS_QP_RC_*. */
+static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factored)
 {
     pcs_real *x = qp->xs, *d = qp->d, *z = qp->z, *r = qp->r, *u = qp->u;
     const int n = qp->ns;
     int i, j, k;
-    if (cholesky(qp) != 0) {
-        return PCS_QP_RC_NOT_CONVEX;
+    if (!factored) { /* (factored: J = L^-T of this Hs already, by pcs_qp_factor) */
+        if (cholesky(qp) != 0) {
+            return PCS_QP_RC_NOT_CONVEX;
+        }
+        form_j(qp);
     }
-    form_j(qp);
     start_cold(qp);
     for (k = 0; k < n; ++k) {
         if (!isfinite(x[k])) {
@@ -598,8 +601,9 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter)
 
 /* Set up the solved problem: the QP with the variables of qp->fixed (1: at lb, 2: at ub) fixed.  The rows
    are copied only when fixing changes them (a variable fixed inside a row, or the slack moved to another
-   column); with the slack alone fixed, the typical warm start, the QP's own rows are used. */
-static void reduce(pcs_qp_workspace *qp)
+   column); with the slack alone fixed, the typical warm start, the QP's own rows are used.  matrices = false:
+   the vectors only (gs, lbs, ubs, bs), Hs, the rows and lens kept from the last call with the same fixed[]. */
+static void reduce(pcs_qp_workspace *qp, bool matrices)
 {
     const pcs_real *H = qp->H;
     int fx[N] = {0}; /* the fixed variables whose value is not 0 (the others shift nothing) */
@@ -630,11 +634,13 @@ static void reduce(pcs_qp_workspace *qp)
         const pcs_real *hc = H + va * N; /* column va of H (= row va: symmetric) */
         pcs_real *hs = qp->Hs + a * N;
         pcs_real gk = qp->g[va];
-        for (j = 0; j < lim; ++j) {
-            hs[j] = hc[j]; /* the free variables before the first fixed one keep their index */
-        }
-        for (; j < n; ++j) {
-            hs[j] = hc[qp->var[j]];
+        if (matrices) {
+            for (j = 0; j < lim; ++j) {
+                hs[j] = hc[j]; /* the free variables before the first fixed one keep their index */
+            }
+            for (; j < n; ++j) {
+                hs[j] = hc[qp->var[j]];
+            }
         }
         for (j = 0; j < nf; ++j) {
             gk += hc[fx[j]] * qp->xfix[fx[j]];
@@ -649,7 +655,11 @@ static void reduce(pcs_qp_workspace *qp)
     for (r = 0; (r < M1) && !gather; ++r) {
         gather = qp->row_len[r] > first;
     }
-    qp->rows = gather ? qp->Cs : qp->C;
+    if (!matrices) {
+        gather = false; /* the rows (and lens) as the last reduce with matrices left them */
+    } else {
+        qp->rows = gather ? qp->Cs : qp->C;
+    }
     for (r = 0; r < M1; ++r) {
         const pcs_real *c = qp->C + r * N;
         const int len = qp->row_len[r];
@@ -678,7 +688,9 @@ static void reduce(pcs_qp_workspace *qp)
                 cs[n - 1] = c[N - 1];
             }
         }
-        qp->lens[r] = l;
+        if (matrices) {
+            qp->lens[r] = l;
+        }
         qp->bs[r] = (qp->b[r] > -PCS_QP_INF) ? qp->b[r] - shift : qp->b[r]; /* an absent row stays absent */
     }
 }
@@ -776,25 +788,20 @@ static void expand_active(pcs_qp_workspace *qp)
     qp->n_active = m;
 }
 
-int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
+/* qp->fixed from the warm set's simple bounds (the first one of a variable); returns how many. */
+static int fix_warm_bounds(pcs_qp_workspace *qp)
 {
-    int used = 0; /* changes of the reduced passes, at most PCS_QP_REDUCED_MAX_ITER */
-    int iter = 0;
-    int passes = 0;
-    int k, w, rc, freed, n_fix = 0;
+    int k, w, n_fix = 0;
     if (qp->n_warm > N) {
         qp->n_warm = N; /* warm[] holds N entries */
     }
     if (qp->n_warm < 0) {
         qp->n_warm = 0;
     }
-    qp->iterations = 0;
-    qp->warm_used = 0;
-    qp->n_fixed = 0;
     for (k = 0; k < N; ++k) {
         qp->fixed[k] = 0;
     }
-    for (w = 0; w < qp->n_warm; ++w) { /* the warm set's simple bounds, the first one of a variable */
+    for (w = 0; w < qp->n_warm; ++w) {
         const int p = qp->warm[w];
         if ((p >= 0) && (p < 2 * N)) {
             const int v = p % N;
@@ -808,10 +815,44 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
             }
         }
     }
+    return n_fix;
+}
+
+int pcs_qp_factor(pcs_qp_workspace *qp)
+{
+    qp->prefactored = 0;
+    qp->pre_fix = fix_warm_bounds(qp);
+    reduce(qp, true);
+    if (cholesky(qp) != 0) {
+        return -1;
+    }
+    form_j(qp);
+    qp->prefactored = 1;
+    return 0;
+}
+
+int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
+{
+    int used = 0; /* changes of the reduced passes, at most PCS_QP_REDUCED_MAX_ITER */
+    int iter = 0;
+    int passes = 0;
+    int k, rc, freed, n_fix;
+    /* pcs_qp_factor's work, valid for one solve: fixed[], Hs, its rows and J = L^-T */
+    bool factored = qp->prefactored != 0;
+    qp->prefactored = 0;
+    qp->iterations = 0;
+    qp->warm_used = 0;
+    qp->n_fixed = 0;
+    n_fix = factored ? qp->pre_fix : fix_warm_bounds(qp);
     while ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES) && (used < PCS_QP_REDUCED_MAX_ITER)) {
         passes++;
-        reduce(qp);
-        rc = solve_dual(qp, &used, PCS_QP_REDUCED_MAX_ITER);
+        if (factored) {
+            reduce(qp, false);
+        } else {
+            reduce(qp, true);
+        }
+        rc = solve_dual(qp, &used, PCS_QP_REDUCED_MAX_ITER, factored);
+        factored = false;
         if (rc != PCS_QP_RC_OK) {
             break; /* its budget spent, fixing made it infeasible (the slack fixed too) or it broke down */
         }
@@ -826,12 +867,19 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
         n_fix -= freed;
     }
     /* the whole QP, warm-started (bound by bound) from what is left of the warm set */
+    if (passes > 0) {
+        factored = false;
+    }
     for (k = 0; k < N; ++k) {
         qp->fixed[k] = 0;
     }
-    reduce(qp);
+    if (factored) {
+        reduce(qp, false);
+    } else {
+        reduce(qp, true);
+    }
     qp->warm_used = 0;
-    rc = solve_dual(qp, &iter, max_iter);
+    rc = solve_dual(qp, &iter, max_iter, factored);
     qp->iterations = used + iter;
     if (rc == PCS_QP_RC_OK) {
         expand_x(qp);

@@ -160,8 +160,33 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
                 "mcu_us_max": float(counts.max() / MCU_HZ * 1e6),
                 "footprint_bytes": static_footprint(name),
                 "n_steps": int(counts.size),
+                "split": _split_instructions(name, path, iterations),
+                "warm_up": _warm_up_instructions(name, path, iterations),
             }
     return out
+
+
+def _count_stats(counts):
+    w = int(np.argmax(counts))
+    warm = counts[1:] if counts.size > 1 else counts
+    return {"median": int(np.median(counts)), "p99": int(np.percentile(counts, 99)), "max": int(counts.max()),
+            "worst_step": w, "warm_max": int(warm.max()), "warm_worst_step": int(np.argmax(warm)) + (counts.size > 1),
+            "first_step": int(counts[0])}
+
+
+def _split_instructions(name, path, iterations):
+    """Instructions of ``pcs_prepare`` and of ``pcs_feedback`` per replayed step (the split, issue 11 item 2)."""
+    from pcs.eval.replay import callgrind_per_step
+
+    return {phase: _count_stats(callgrind_per_step(name, path, iterations, mode="split", phase=phase))
+            for phase in ("prepare", "feedback")}
+
+
+def _warm_up_instructions(name, path, iterations):
+    """Instructions of ``pcs_step`` per replayed step with ``pcs_warm_up`` before the first (issue 11 item 3)."""
+    from pcs.eval.replay import callgrind_per_step
+
+    return _count_stats(callgrind_per_step(name, path, iterations, mode="warm"))
 
 
 def run_c_timing(backends=("sqp", "sqp-float"), n_steps=240, problem=None, repeats=5, rows=None):
@@ -187,10 +212,13 @@ def run_c_timing(backends=("sqp", "sqp-float"), n_steps=240, problem=None, repea
         write_replay(rows, path)
         for name in backends:
             best, raw = replay_times_ns(name, path, repeats)
+            fb, _ = replay_times_ns(name, path, repeats, mode="split")
             out["backends"][name] = {
                 "median_us": float(np.median(best) / 1e3), "p99_us": float(np.percentile(best, 99) / 1e3),
                 "max_us": float(best.max() / 1e3), "raw_max_us": float(raw.max() / 1e3),
                 "worst_step": int(np.argmax(best)), "n_steps": int(best.size),
+                "feedback_median_us": float(np.median(fb) / 1e3), "feedback_max_us": float(fb.max() / 1e3),
+                "feedback_warm_max_us": float(fb[1:].max() / 1e3) if fb.size > 1 else float(fb.max() / 1e3),
             }
     return out
 
@@ -275,6 +303,10 @@ def format_table(result):
         lines.append(f"{name} (timed in C, per-step min of {result['c_timing']['repeats']} runs): median "
                      f"{b['median_us']:.1f} us, p99 {b['p99_us']:.1f} us, max {b['max_us']:.1f} us "
                      f"(one run's raw max {b['raw_max_us']:.1f} us)")
+        if "feedback_median_us" in b:
+            lines.append(f"{name} pcs_feedback alone (timed in C, same runs' method): median "
+                         f"{b['feedback_median_us']:.1f} us, max {b['feedback_max_us']:.1f} us (warm steps "
+                         f"{b['feedback_warm_max_us']:.1f} us)")
     for name, b in result.get("instructions", {}).get("backends", {}).items():
         fp = b["footprint_bytes"]
         lines.append(f"{name}: instructions/step median {b['median']}, p99 {b['p99']}, max {b['max']} "
@@ -286,6 +318,15 @@ def format_table(result):
                          f"(step {b['warm_worst_step']}), cold first step {b['cold_first_step']}; SQP iterations "
                          f"median/max {b['sqp_iterations_median']:.0f}/{b['sqp_iterations_max']}, QP changes "
                          f"median/max {b['qp_changes_median']:.0f}/{b['qp_changes_max']}")
+        if "split" in b:
+            pr, fb = b["split"]["prepare"], b["split"]["feedback"]
+            lines.append(f"{name}: split, pcs_feedback instructions median {fb['median']}, p99 {fb['p99']}, warm max "
+                         f"{fb['warm_max']} (step {fb['warm_worst_step']}), first step {fb['first_step']}; pcs_prepare "
+                         f"median {pr['median']}, max {pr['max']}")
+        if "warm_up" in b:
+            wu = b["warm_up"]
+            lines.append(f"{name}: after pcs_warm_up, first step {wu['first_step']} instructions (cold: "
+                         f"{b['cold_first_step']}); every step max {wu['max']}")
     cold = result.get("cold", {})
     for name, b in cold.get("backends", {}).items():
         for key in ("cold", "sequence"):

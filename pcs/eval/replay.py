@@ -23,7 +23,7 @@ from pcs.errors import BuildError
 from pcs.paths import build_dir
 from pcs.eval.simple_loop import Scenario, run_simple_loop
 
-__all__ = ["replay_inputs", "record_loop", "record_eco", "calibration_values", "write_replay", "callgrind_per_step", "replay_iterations", "replay_times_ns", "static_footprint", "MCU_HZ"]
+__all__ = ["replay_inputs", "record_loop", "record_eco", "calibration_values", "write_replay", "REPLAY_MODES", "callgrind_per_step", "replay_iterations", "replay_times_ns", "static_footprint", "MCU_HZ"]
 
 #: Clock of the single-issue MCU core used for the time estimate, Hz.
 MCU_HZ = 300e6
@@ -119,12 +119,29 @@ def _replay_exe(backend):
     return exe
 
 
-def callgrind_per_step(backend, replay_file, sqp_iter=None):
-    """Instructions executed inside ``pcs_step`` for every replayed step.
+#: Replay modes of ``pcs_replay.c``: pcs_step; pcs_prepare then pcs_feedback; pcs_warm_up first, then pcs_step.
+REPLAY_MODES = ("step", "split", "warm")
+
+
+def _driver_args(sqp_iter, mode):
+    if mode not in REPLAY_MODES:
+        raise ValueError(f"replay mode {mode!r}: choose one of {', '.join(REPLAY_MODES)}")
+    return [str(float(sqp_iter)) if sqp_iter is not None else "-", mode]
+
+
+def callgrind_per_step(backend, replay_file, sqp_iter=None, mode="step", phase=None):
+    """Instructions executed inside one API call for every replayed step.
 
     Runs the replay driver under ``valgrind --tool=callgrind`` collecting
-    only inside ``pcs_step`` and dumping after each call.  Instruction
-    counts do not depend on machine load.
+    only inside the call and dumping after each one.  Instruction counts do
+    not depend on machine load.
+
+    Parameters
+    ----------
+    mode : {"step", "split", "warm"}
+        How the driver runs each step (``tests/c/pcs_replay.c``).
+    phase : {"prepare", "feedback"}, optional
+        With ``mode="split"``, the call counted (default ``"feedback"``); otherwise ``pcs_step``.
 
     Returns
     -------
@@ -133,14 +150,20 @@ def callgrind_per_step(backend, replay_file, sqp_iter=None):
     """
     if shutil.which("valgrind") is None:
         raise BuildError("valgrind not found (Debian package 'valgrind')")
+    if mode == "split":
+        phase = phase or "feedback"
+        if phase not in ("prepare", "feedback"):
+            raise ValueError(f"phase {phase!r}: choose prepare or feedback")
+        call = f"pcs_{phase}"
+    else:
+        call = "pcs_step"
     exe = _replay_exe(backend)
     with tempfile.TemporaryDirectory(prefix="pcs-cg-") as tmp:
         out = Path(tmp) / "cg.out"
-        step = api_symbol("pcs_step", backend)
+        step = api_symbol(call, backend)
         cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", f"--toggle-collect={step}",
                f"--dump-after={step}", "--dump-instr=no", "--compress-strings=no", str(exe), str(replay_file)]
-        if sqp_iter is not None:
-            cmd.append(str(float(sqp_iter)))
+        cmd += _driver_args(sqp_iter, mode)
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode not in (0, 1):
             raise BuildError(f"callgrind failed: {proc.stderr[-2000:]}")
@@ -152,29 +175,29 @@ def callgrind_per_step(backend, replay_file, sqp_iter=None):
     return np.asarray(counts, dtype=np.int64)
 
 
-def _replay_rows(backend, replay_file, sqp_iter=None):
+def _replay_rows(backend, replay_file, sqp_iter=None, mode="step"):
     """One run of the replay driver: its output rows, split (``k status iterations qp_changes dW T_targ
     DACP1 ns``, tests/c/pcs_replay.c)."""
     exe = _replay_exe(backend)
-    cmd = [str(exe), str(replay_file)] + ([str(float(sqp_iter))] if sqp_iter is not None else [])
+    cmd = [str(exe), str(replay_file)] + _driver_args(sqp_iter, mode)
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode not in (0, 1):
         raise BuildError(f"{exe} failed: {proc.stderr[-2000:]}")
     return [line.split() for line in proc.stdout.splitlines()]
 
 
-def replay_iterations(backend, replay_file, sqp_iter=None):
+def replay_iterations(backend, replay_file, sqp_iter=None, mode="step"):
     """SQP iterations and QP active-set changes of every replayed step (the driver's own counters).
 
     Returns
     -------
     (numpy.ndarray, numpy.ndarray) of int
     """
-    rows = _replay_rows(backend, replay_file, sqp_iter)
+    rows = _replay_rows(backend, replay_file, sqp_iter, mode)
     return (np.asarray([int(r[2]) for r in rows], dtype=np.int64), np.asarray([int(r[3]) for r in rows], dtype=np.int64))
 
 
-def replay_times_ns(backend, replay_file, repeats=5, sqp_iter=None):
+def replay_times_ns(backend, replay_file, repeats=5, sqp_iter=None, mode="step"):
     """Wall time of ``pcs_step`` per replayed step, measured in C.
 
     The replay driver times each call with ``CLOCK_MONOTONIC``; it is run
@@ -187,7 +210,7 @@ def replay_times_ns(backend, replay_file, repeats=5, sqp_iter=None):
     (numpy.ndarray, numpy.ndarray)
         Per step: minimum over repeats, and the raw times of the first run, ns.
     """
-    runs = [[int(r[7]) for r in _replay_rows(backend, replay_file, sqp_iter)] for _ in range(repeats)]
+    runs = [[int(r[7]) for r in _replay_rows(backend, replay_file, sqp_iter, mode)] for _ in range(repeats)]
     arr = np.asarray(runs, dtype=np.int64)
     return arr.min(axis=0), arr[0]
 

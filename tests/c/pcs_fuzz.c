@@ -11,7 +11,9 @@
  * come from a mix of nominal values and adversarial ones (NaN, +-Inf, huge,
  * denormal, -0, just outside the accepted range, random bit patterns),
  * sometimes pcs_init with a random (often inconsistent) calibration, calls
- * with NULL pointers, pcs_reset, forced optimiser failures, pcs_get_stats --
+ * with NULL pointers, pcs_reset, forced optimiser failures, pcs_get_stats,
+ * pcs_warm_up, and the step as pcs_prepare then pcs_feedback (or
+ * pcs_feedback alone, unprepared) --
  * and checks the contract on every output: a status inside the enum, a
  * fallback code inside its enum and consistent with the status, a finite
  * command inside [T_targ_min, T_targ_max], |dW_bl| <= dW_bl_max, W_bl +
@@ -204,7 +206,8 @@ static int check_output(const pcs_calibration *c, const pcs_measurement *m, int 
     if (o->T_evap_targ_C <= 0.0) bad |= 16; /* freeze protection */
     if (o->sensor_fault != 0 && (c->plaus_on < 0.5 || !((status == PCS_STATUS_IMPLAUSIBLE_MEASUREMENT &&
                                                         o->fallback == PCS_FALLBACK_SAFE_RULE) ||
-                                                       status == PCS_STATUS_BAD_PREVIEW))) bad |= 256;
+                                                       status == PCS_STATUS_BAD_PREVIEW ||
+                                                       status == PCS_STATUS_NOT_PREPARED))) bad |= 256;
     if (w_trusted) {
         double w = w_meas + o->dW_bl_kgps;
         int reachable = w_meas >= c->W_bl_min_kgps - c->dW_bl_max_kgps && w_meas <= c->W_bl_max_kgps + c->dW_bl_max_kgps;
@@ -236,7 +239,7 @@ int main(int argc, char **argv)
     pcs_output out;
     pcs_stats st;
     long n = argc > 1 ? atol(argv[1]) : 100000L;
-    long k, steps = 0, inits = 0, inits_rejected = 0, nulls = 0, injected = 0, violations = 0;
+    long k, steps = 0, inits = 0, inits_rejected = 0, nulls = 0, injected = 0, violations = 0, split = 0, warm_ups = 0;
     long by_status[PCS_NSTATUS], by_fallback[4];
     int initialised = 0, i, bad_pct = 10;
     rng_state = 0x9E3779B97F4A7C15ULL ^ (unsigned long long)(argc > 2 ? atol(argv[2]) : 1L);
@@ -346,7 +349,21 @@ int main(int argc, char **argv)
             }
             continue;
         }
-        status = pcs_step(&ws, &m, &pv, &out);
+        if (chance(2)) { /* pcs_warm_up (NULLs now and then): a status, never a crash */
+            int rc = pcs_warm_up(chance(10) ? NULL : &ws, &m, chance(10) ? NULL : &pv);
+            if (rc < 0 || rc >= PCS_NSTATUS) violations++;
+            warm_ups++;
+        }
+        if (chance(40)) { /* the split: pcs_prepare (mostly) then pcs_feedback, with the same checks */
+            if (chance(90)) {
+                int rc = pcs_prepare(chance(1) ? NULL : &ws, chance(1) ? NULL : &pv);
+                if (rc < 0 || rc >= PCS_NSTATUS) violations++;
+            }
+            status = pcs_feedback(&ws, &m, &out);
+            split++;
+        } else {
+            status = pcs_step(&ws, &m, &pv, &out);
+        }
         steps++;
         ref = initialised ? &active : NULL;
         if (ref == NULL) {
@@ -368,8 +385,9 @@ int main(int argc, char **argv)
         if (!isfinite(m.W_bl_kgps) || m.W_bl_kgps < 0.0 || m.W_bl_kgps > 0.5) m.W_bl_kgps = (pcs_real)0.1;
     }
     pcs_free(&ws);
-    printf("fuzz: backend %s real %d inputs %ld steps %ld inits %ld (rejected %ld) null-calls %ld injections %ld",
-           pcs_backend_name(), pcs_sizeof_real() * 8, n, steps, inits, inits_rejected, nulls, injected);
+    printf("fuzz: backend %s real %d inputs %ld steps %ld (split %ld, warm-ups %ld) inits %ld (rejected %ld) "
+           "null-calls %ld injections %ld",
+           pcs_backend_name(), pcs_sizeof_real() * 8, n, steps, split, warm_ups, inits, inits_rejected, nulls, injected);
     printf(" status");
     for (i = 0; i < PCS_NSTATUS; ++i) printf(" %ld", by_status[i]);
     printf(" fallback");

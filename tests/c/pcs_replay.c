@@ -1,7 +1,12 @@
 /*
  * pcs_replay.c - replays recorded controller inputs through pcs_step.
  *
- * Usage: pcs_replay_<backend> FILE [SQP_ITER]
+ * Usage: pcs_replay_<backend> FILE [SQP_ITER|-] [step|split|warm]
+ *
+ * MODE step (the default) calls pcs_step; split calls pcs_prepare(preview)
+ * then pcs_feedback(measurement) (the wall time printed is pcs_feedback's);
+ * warm calls pcs_warm_up on the first step's inputs after every
+ * initialisation, then pcs_step.  SQP_ITER "-" keeps the calibration's K.
  *
  * FILE is text written by Python (pcs.replay): one control step per line,
  *   the measurement fields, then the preview fields (NPREV values each), in the
@@ -39,9 +44,11 @@ int main(int argc, char **argv)
     pcs_output out;
     FILE *fh;
     static char line[16384];
-    int k = 0, bad = 0, need_init = 1;
-    if (argc < 2) {
-        fprintf(stderr, "usage: %s FILE [SQP_ITER]\n", argv[0]);
+    int k = 0, bad = 0, need_init = 1, warm_pending = 0;
+    const char *mode = argc > 3 ? argv[3] : "step";
+    const int set_iter = argc > 2 && strcmp(argv[2], "-") != 0;
+    if (argc < 2 || (strcmp(mode, "step") != 0 && strcmp(mode, "split") != 0 && strcmp(mode, "warm") != 0)) {
+        fprintf(stderr, "usage: %s FILE [SQP_ITER|-] [step|split|warm]\n", argv[0]);
         return 2;
     }
     fh = fopen(argv[1], "r");
@@ -50,7 +57,7 @@ int main(int argc, char **argv)
         return 2;
     }
     pcs_default_calibration(&calib);
-    if (argc > 2) {
+    if (set_iter) {
         calib.sqp_iter = (int32_t)atoi(argv[2]);
     }
     /* optional calibration line: "#calib gamma1..gamma7" */
@@ -77,7 +84,7 @@ int main(int argc, char **argv)
             /* cppcheck-suppress objectIndex */
             PCS_CALIBRATION_FIELDS(PCS_PARSE_FIELD)
 #undef PCS_PARSE_FIELD
-            if (argc > 2) {
+            if (set_iter) {
                 calib.sqp_iter = (int32_t)atoi(argv[2]);
             }
             need_init = 1;
@@ -109,6 +116,7 @@ int main(int argc, char **argv)
                 return 2;
             }
             need_init = 0;
+            warm_pending = strcmp(mode, "warm") == 0;
         }
         /* the measurement, then the previews, field by field in struct order (the field table's) */
 #define PCS_TAKE_MEAS(ctype, name, len)                        \
@@ -125,9 +133,23 @@ int main(int argc, char **argv)
         PCS_PREVIEW_FIELDS(PCS_TAKE_PREVIEW)
 #undef PCS_TAKE_MEAS
 #undef PCS_TAKE_PREVIEW
-        clock_gettime(CLOCK_MONOTONIC, &t0);
-        pcs_step(&ws, &m, &pv, &out);
-        clock_gettime(CLOCK_MONOTONIC, &t1);
+        if (warm_pending) {
+            const int32_t rc = pcs_warm_up(&ws, &m, &pv);
+            if (rc != PCS_STATUS_OK && rc != PCS_STATUS_ACCEPTABLE) {
+                fprintf(stderr, "step %d: pcs_warm_up returned %d\n", k, (int)rc);
+            }
+            warm_pending = 0;
+        }
+        if (strcmp(mode, "split") == 0) {
+            (void)pcs_prepare(&ws, &pv);
+            clock_gettime(CLOCK_MONOTONIC, &t0);
+            pcs_feedback(&ws, &m, &out);
+            clock_gettime(CLOCK_MONOTONIC, &t1);
+        } else {
+            clock_gettime(CLOCK_MONOTONIC, &t0);
+            pcs_step(&ws, &m, &pv, &out);
+            clock_gettime(CLOCK_MONOTONIC, &t1);
+        }
         printf("%d %d %d %d %.17g %.17g %.17g %ld\n", k, out.status, out.iterations, out.qp_iterations, out.dW_bl_kgps,
                out.T_evap_targ_C, out.DACP_pred_W[1],
                (long)((t1.tv_sec - t0.tv_sec) * 1000000000L + (t1.tv_nsec - t0.tv_nsec)));

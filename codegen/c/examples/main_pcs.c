@@ -5,7 +5,10 @@
  * (the next state is the plan's one-step prediction, i.e. the paper's
  * simplified model, Sec. IV-A) with a stepped DACP target, then checks
  * every command against the actuator and rate bounds and that the
- * optimiser succeeded.  Exit code 0 on success.
+ * optimiser succeeded.  Exit code 0 on success.  The first step is solved
+ * ahead of its deadline (pcs_warm_up); the first 20 steps call pcs_step,
+ * the last 20 the same step in its two phases, pcs_prepare (before the
+ * measurement arrives) and pcs_feedback (after).
  */
 #include <math.h>
 #include <stdio.h>
@@ -41,7 +44,19 @@ int main(void)
             preview.beta[i] = 1.0;
             preview.T_evap_max_C[i] = 10.0;
         }
-        rc = pcs_step(&ws, &meas, &preview, &out);
+        if (k == 0) { /* before the first deadline: the first step is then a warm one */
+            rc = pcs_warm_up(&ws, &meas, &preview);
+            if (rc > PCS_STATUS_ACCEPTABLE) {
+                printf("pcs_warm_up: %s\n", pcs_status_message(rc));
+                failures++;
+            }
+        }
+        if (k < 20) {
+            rc = pcs_step(&ws, &meas, &preview, &out);
+        } else {
+            (void)pcs_prepare(&ws, &preview);   /* before the measurement: NOT_PREPARED where it cannot split */
+            rc = pcs_feedback(&ws, &meas, &out); /* when it arrives */
+        }
         if (rc > PCS_STATUS_ACCEPTABLE || !isfinite(out.dW_bl_kgps) || !isfinite(out.T_evap_targ_C) ||
             fabs(out.dW_bl_kgps) > calib.dW_bl_max_kgps + 1e-12 || out.T_evap_targ_C < calib.T_targ_min_C ||
             out.T_evap_targ_C > calib.T_targ_max_C || meas.W_bl_kgps + out.dW_bl_kgps < calib.W_bl_min_kgps - 1e-9 ||

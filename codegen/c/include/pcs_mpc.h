@@ -130,6 +130,9 @@ extern "C" {
 #define pcs_get_calibration pcs_get_calibration_f32
 #define pcs_reset pcs_reset_f32
 #define pcs_step pcs_step_f32
+#define pcs_prepare pcs_prepare_f32
+#define pcs_feedback pcs_feedback_f32
+#define pcs_warm_up pcs_warm_up_f32
 #define pcs_get_stats pcs_get_stats_f32
 #define pcs_free pcs_free_f32
 #define pcs_status_message pcs_status_message_f32
@@ -144,6 +147,9 @@ extern "C" {
 
 /* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
    CMake's package version (find_package(pcs), pkg-config) is read from these lines.
+   3.1.0: pcs_prepare / pcs_feedback (the step split in two phases), pcs_warm_up, status
+   PCS_STATUS_NOT_PREPARED (PCS_NSTATUS 12); PCS_WORKSPACE_BYTES 61,504 (was 54,784): the stored
+   preview, the predicted measurement and the measurement sensitivities.
    3.0.1: PCS_WORKSPACE_BYTES 54,784 (was 39,552): the QP keeps its data apart from the reduced copy it
    solves; callers rebuild (the size is part of the configuration check: a stale header gets BAD_CONFIG).
    3.0.0: the records' physical quantities are pcs_real, float in the -DPCS_FLOAT build (2.x: double
@@ -151,8 +157,8 @@ extern "C" {
    2.0.0: fixed-width integers, int32_t whole-number calibrations, pcs_init_checked and
    PCS_STATUS_BAD_CONFIG, fault injection only with PCS_TEST_HOOKS (1.x: int/long/double). */
 #define PCS_API_VERSION_MAJOR 3
-#define PCS_API_VERSION_MINOR 0
-#define PCS_API_VERSION_PATCH 1
+#define PCS_API_VERSION_MINOR 1
+#define PCS_API_VERSION_PATCH 0
 
 /* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned
    for any member of the controller's internal state.  Declare it (static,
@@ -190,6 +196,37 @@ void pcs_get_calibration(const pcs_workspace *ws, pcs_calibration *calib);
 void pcs_reset(pcs_workspace *ws);
 /* One control step: solve eq. (MPC-PCS) from the shifted previous plan. */
 int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out);
+/* The step in two phases (acados' rti_phase), for the latency between a measurement and its
+   command.  pcs_prepare(ws, preview), called before the measurement arrives (after the last
+   step's command went out), does what needs no measurement: with the sqp backend it shifts the
+   plan, predicts the measurement from the last step (its T_evap and W_bl predictions; T_cab too
+   in the economic mode; the rest held), runs up to K - 1 SQP iterations at that prediction
+   (K = calib.sqp_iter; K = 1: none) and builds the last QP with its sensitivities to the
+   measurement.  pcs_feedback(ws, meas, out) then corrects that QP to first order in the
+   measurement's difference from its prediction, solves it and returns the command, with every
+   check and the fallback chain of pcs_step.  Both take the same inputs as pcs_step; the result
+   is pcs_step's to first order in that difference (exactly its plan when the measurement is the
+   prediction and the iterations converged).  pcs_prepare returns PCS_STATUS_OK (prepared),
+   BAD_PREVIEW (the preview is kept: pcs_feedback falls back and says so), NOT_PREPARED (no
+   earlier measurement to predict from -- the first step after pcs_init, pcs_reset or a bad
+   measurement --, the ipopt and callback backends, which do not split, or a preparation that
+   failed: pcs_feedback then solves the whole step), NULL_ARGUMENT, NOT_INITIALISED or
+   BAD_CONFIG.  A preparation serves one step: pcs_feedback without a pcs_prepare since the last
+   step (a call of pcs_step or pcs_feedback, even one rejected with NULL_ARGUMENT) returns
+   NOT_PREPARED with the fallback command; pcs_step after pcs_prepare solves the whole step itself
+   (starting from the active set the preparation left); a second pcs_prepare replaces the first,
+   a pcs_prepare with a NULL preview discards it.  Statuses as pcs_step's: OK when the feedback's
+   step is below the step tolerance, ACCEPTABLE otherwise (always with K = 1). */
+int32_t pcs_prepare(pcs_workspace *ws, const pcs_preview *preview);
+int32_t pcs_feedback(pcs_workspace *ws, const pcs_measurement *meas, pcs_output *out);
+/* Solve the first step's problem ahead of its deadline, from cold (the plan is discarded as by
+   pcs_reset), with up to PCS_SQP_MAX_ITER SQP iterations instead of calib.sqp_iter, and keep the
+   plan and its active set for the coming step, which is then a warm step (bounded by the warm
+   steps' work).  Returns the solve's status (OK or ACCEPTABLE: warmed up; otherwise the workspace
+   is as after pcs_reset).  No command is sent and no step is counted; like pcs_reset, it restarts
+   the plausibility monitor and sets the previous target (the move penalty's reference) to the
+   middle of its range. */
+int32_t pcs_warm_up(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview);
 /* Copy the counters (zeros for an uninitialised workspace). */
 void pcs_get_stats(const pcs_workspace *ws, pcs_stats *stats);
 /* Release what pcs_init acquired (the Ipopt problem); idempotent. */

@@ -85,6 +85,8 @@ typedef struct pcs_qp_workspace {
     int warm_used;                       /* out: 1 if the warm start was a valid start */
     int n_fixed;                         /* out: variables fixed at a warm bound in the solve that ended */
     int iterations;                      /* out: active-set changes of the last solve */
+    int prefactored;                     /* 1: pcs_qp_factor ran on this H, C, bounds and warm set (one solve) */
+    int pre_fix;                         /* pcs_qp_factor: the warm bounds it fixed */
 } pcs_qp_workspace;
 /* PCS_CDEF_END */
 
@@ -94,5 +96,12 @@ extern const int pcs_g_row_len[PCS_NG];
 /* Solve; a non-empty qp->warm (constraint indices) is tried as the initial
    active set and used if it is a valid start.  Returns PCS_QP_RC_*. */
 int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter);
+
+/* The part of a solve that depends on H, C, the bounds and the warm set only: fix the warm
+   set's bounds, reduce and factorise (J = L^-T).  The next pcs_qp_solve starts from it if
+   only g and b changed in between (the caller's promise; anyone who rewrites H, C, lb, ub
+   or warm[] clears qp->prefactored).  0, or -1 when the reduced Hessian is not positive
+   definite (the solve then finds it again and reports it). */
+int pcs_qp_factor(pcs_qp_workspace *qp);
 
 #endif /* PCS_QP_H */

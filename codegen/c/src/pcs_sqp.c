@@ -115,6 +115,7 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
     const int n = PCS_QP_N, s_ix = PCS_NV;
     int i, j, row = 0;
     pcs_real hmax = (pcs_real)0;
+    qp->prefactored = 0; /* new data: pcs_qp_factor's work no longer fits */
     for (j = 0; j < PCS_NV; ++j) {
         const pcs_real *hj = ws->sqp.H + j * PCS_NV;
         pcs_real *qj = qp->H + j * n;
@@ -226,90 +227,125 @@ static void shift_warm_set(pcs_ws *ws)
     qp->n_warm = m;
 }
 
-int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
+/* Variable scaling and the first QP's warm start: the previous active set shifted like the plan
+   (kept as it is after pcs_warm_up or pcs_prepare, which left it for this step; none on a cold start). */
+static void start_step(pcs_ws *ws)
 {
-    const int K = (int)ws->calib.sqp_iter;
-    int it, j;
-    bool converged = false;
-    pcs_real f = (pcs_real)0;
-    pcs_real step;
-    pcs_real prev_step = (pcs_real)0;
+    int j;
     for (j = 0; j < PCS_NV; ++j) {
         ws->sqp.D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max_kgps : ws->calib.T_targ_max_C - ws->calib.T_targ_min_C);
     }
-    *iterations = 0;
-    if (ws->have_plan != 0) {
+    if (ws->have_plan == 0) {
+        ws->sqp.qp.n_warm = 0; /* cold start: no previous active set */
+    } else if (ws->warm_now == 0) {
         shift_warm_set(ws);
     } else {
-        ws->sqp.qp.n_warm = 0; /* cold start: no previous active set */
+        /* pcs_warm_up's or pcs_prepare's active set: already this step's */
     }
-    for (it = 0; it < K && it < PCS_SQP_MAX_ITER; ++it) {
-        int rc;
-        if (eval_sqp(ws, v) != 0) {
-            return PCS_STATUS_SOLVER_FAILED;
-        }
-        /* NaN/Inf in the QP data would make comparisons false (a constraint
-           silently ignored).  Inputs are validated and |gamma| <= PCS_GAMMA_MAX
-           (pcs_init), so the polynomial model cannot overflow; a non-finite
-           objective is the sign that it did anyway. */
-        if (!isfinite(ws->sqp.f)) {
-            ws->sqp.qp.n_warm = 0;
-            return PCS_STATUS_SOLVER_FAILED;
-        }
-        build_qp(ws, v);
-        rc = pcs_qp_solve(&ws->sqp.qp, PCS_QP_MAX_ITER);
-        ws->qp_iter += ws->sqp.qp.iterations;
-        if (rc == PCS_QP_RC_MAX_ITER) {
-            ws->sqp.qp.n_warm = 0;
-            return PCS_STATUS_MAX_ITER;
-        }
-        if (rc != PCS_QP_RC_OK) {
-            ws->sqp.qp.n_warm = 0;
-            return PCS_STATUS_SOLVER_FAILED;
-        }
-        /* the next QP (next iteration or next step) starts from this active set */
-        for (j = 0; j < ws->sqp.qp.n_active; ++j) {
-            ws->sqp.qp.warm[j] = ws->sqp.qp.active[j];
-        }
-        ws->sqp.qp.n_warm = ws->sqp.qp.n_active;
-        step = (pcs_real)0;
+}
+
+/* Evaluate at v and build the QP there (ws->sqp.qp); 0, or -1 on a failed or non-finite evaluation. */
+static int linearise(pcs_ws *ws, const pcs_real *v)
+{
+    if (eval_sqp(ws, v) != 0) {
+        return -1;
+    }
+    /* NaN/Inf in the QP data would make comparisons false (a constraint
+       silently ignored).  Inputs are validated and |gamma| <= PCS_GAMMA_MAX
+       (pcs_init), so the polynomial model cannot overflow; a non-finite
+       objective is the sign that it did anyway. */
+    if (!isfinite(ws->sqp.f)) {
+        return -1;
+    }
+    build_qp(ws, v);
+    return 0;
+}
+
+/* Solve the QP in ws->sqp.qp; on success its active set becomes the next QP's warm start.
+   Returns a PCS_STATUS_* code (OK on success). */
+static int solve_qp(pcs_ws *ws)
+{
+    int j;
+    const int rc = pcs_qp_solve(&ws->sqp.qp, PCS_QP_MAX_ITER);
+    ws->qp_iter += ws->sqp.qp.iterations;
+    if (rc == PCS_QP_RC_MAX_ITER) {
+        ws->sqp.qp.n_warm = 0;
+        return PCS_STATUS_MAX_ITER;
+    }
+    if (rc != PCS_QP_RC_OK) {
+        ws->sqp.qp.n_warm = 0;
+        return PCS_STATUS_SOLVER_FAILED;
+    }
+    /* the next QP (next iteration or next step) starts from this active set */
+    for (j = 0; j < ws->sqp.qp.n_active; ++j) {
+        ws->sqp.qp.warm[j] = ws->sqp.qp.active[j];
+    }
+    ws->sqp.qp.n_warm = ws->sqp.qp.n_active;
+    return PCS_STATUS_OK;
+}
+
+/* The step of the solved QP from v, with the economic mode's line search; returns |x|_inf. */
+static pcs_real take_step(pcs_ws *ws, pcs_real *v, bool search)
+{
+    /* The paper's problem is a near least-squares one: full steps.  The economic
+       mode's cost is not (the compressor's bilinear term enters the QP by its
+       gradient only): the step is halved, at most PCS_SQP_LS_MAX times, until the
+       merit decreases; the last trial is taken if none does. */
+    pcs_real alpha = (pcs_real)1;
+    pcs_real vt[PCS_NV] = {0}; /* every entry written by the first trial (the loop runs at least once) */
+    const pcs_real phi0 = search ? merit(ws, ws->sqp.f, ws->sqp.g) : (pcs_real)0;
+    pcs_real step = (pcs_real)0;
+    int ls, j;
+    bool done = false;
+    for (j = 0; j < PCS_NV; ++j) {
+        pcs_real a = ws->sqp.qp.x[j] < 0 ? -ws->sqp.qp.x[j] : ws->sqp.qp.x[j];
+        step = a > step ? a : step;
+    }
+    for (ls = 0; (ls <= PCS_SQP_LS_MAX) && !done; ++ls) { /* done at ls == PCS_SQP_LS_MAX at the latest */
+        pcs_real ft = (pcs_real)0;
+        pcs_real gt[PCS_NG];
         for (j = 0; j < PCS_NV; ++j) {
-            pcs_real a = ws->sqp.qp.x[j] < 0 ? -ws->sqp.qp.x[j] : ws->sqp.qp.x[j];
-            step = a > step ? a : step;
+            pcs_real x = v[j] + alpha * ws->sqp.D[j] * ws->sqp.qp.x[j];
+            vt[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
         }
-        {
-            /* The paper's problem is a near least-squares one: full steps.  The economic
-               mode's cost is not (the compressor's bilinear term enters the QP by its
-               gradient only): the step is halved, at most PCS_SQP_LS_MAX times, until the
-               merit decreases; the last trial is taken if none does. */
-            pcs_real alpha = (pcs_real)1;
-            pcs_real vt[PCS_NV];
-            const bool search = ws->calib.economic != 0;
-            const pcs_real phi0 = search ? merit(ws, ws->sqp.f, ws->sqp.g) : (pcs_real)0;
-            int ls;
-            bool done = false;
-            for (ls = 0; (ls <= PCS_SQP_LS_MAX) && !done; ++ls) { /* done at ls == PCS_SQP_LS_MAX at the latest */
-                pcs_real ft = (pcs_real)0;
-                pcs_real gt[PCS_NG];
-                for (j = 0; j < PCS_NV; ++j) {
-                    pcs_real x = v[j] + alpha * ws->sqp.D[j] * ws->sqp.qp.x[j];
-                    vt[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
-                }
-                if (!search || (ls >= PCS_SQP_LS_MAX)) {
-                    done = true; /* full step (paper's mode), or the last trial */
-                } else if ((eval_fg(ws, vt, &ft, gt) == 0) && isfinite(ft) && (merit(ws, ft, gt) <= phi0)) {
-                    done = true; /* the merit decreased */
-                } else {
-                    alpha *= (pcs_real)0.5;
-                }
-            }
-            for (j = 0; j < PCS_NV; ++j) {
-                v[j] = vt[j];
-            }
+        if (!search || (ls >= PCS_SQP_LS_MAX)) {
+            done = true; /* full step (paper's mode), or the last trial */
+        } else if ((eval_fg(ws, vt, &ft, gt) == 0) && isfinite(ft) && (merit(ws, ft, gt) <= phi0)) {
+            done = true; /* the merit decreased */
+        } else {
+            alpha *= (pcs_real)0.5;
         }
+    }
+    for (j = 0; j < PCS_NV; ++j) {
+        v[j] = vt[j];
+    }
+    return step;
+}
+
+/* Up to max_it SQP iterations from v (overwritten).  *iterations: those run; *converged: the
+   last step, or in the paper's mode the next step predicted from the observed contraction, was
+   below the tolerance.  Returns a PCS_STATUS_* code (OK: no failure). */
+static int iterate(pcs_ws *ws, pcs_real *v, int max_it, int *iterations, bool *converged)
+{
+    int it;
+    pcs_real prev_step = (pcs_real)0;
+    *iterations = 0;
+    *converged = false;
+    for (it = 0; it < max_it && it < PCS_SQP_MAX_ITER; ++it) {
+        int rc;
+        pcs_real step;
+        if (linearise(ws, v) != 0) {
+            ws->sqp.qp.n_warm = 0;
+            return PCS_STATUS_SOLVER_FAILED;
+        }
+        rc = solve_qp(ws);
+        if (rc != (int)PCS_STATUS_OK) {
+            return rc;
+        }
+        step = take_step(ws, v, ws->calib.economic != 0);
         *iterations = it + 1;
-        converged = step < (pcs_real)pcs_sqp_step_tol;
-        if (converged) {
+        if (step < (pcs_real)pcs_sqp_step_tol) {
+            *converged = true;
             break; /* K is a cap, not a quota */
         }
         if ((it > 0) && (step < prev_step) && (ws->calib.economic == 0) &&
@@ -318,11 +354,20 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
                so the next step is predicted as step * (step / prev_step); below the tolerance the iteration
                counts as converged and that QP is not solved.  Not in the economic mode, whose line search may
                shorten a step. */
-            converged = true;
+            *converged = true;
             break;
         }
         prev_step = step;
     }
+    return PCS_STATUS_OK;
+}
+
+/* The objective at v and the status of a fresh solution: OK when converged and no state bound
+   needed its slack; ACCEPTABLE when the iteration cap came first, or a state bound is violated by
+   the softened optimum (still a fresh solution). */
+static int finish(pcs_ws *ws, const pcs_real *v, bool converged, pcs_real *cost)
+{
+    pcs_real f = (pcs_real)0;
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
     ws->res[0] = &f;
@@ -330,13 +375,117 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
         return PCS_STATUS_SOLVER_FAILED;
     }
     *cost = f;
-    /* OK: converged -- the last step, or in the paper's mode the next step
-       predicted from the observed contraction, was below the tolerance -- and no
-       state bound needed its slack; ACCEPTABLE: the iteration cap K was reached
-       first, or a state bound is violated by the softened optimum (still a
-       fresh solution). */
     if (!converged || ws->sqp.qp.x[PCS_NV] > (pcs_real)PCS_SQP_SLACK_TOL) {
         return PCS_STATUS_ACCEPTABLE;
     }
     return PCS_STATUS_OK;
+}
+
+static int solve_capped(pcs_ws *ws, pcs_real *v, int max_it, int *iterations, pcs_real *cost)
+{
+    bool converged = false;
+    int rc;
+    start_step(ws);
+    rc = iterate(ws, v, max_it, iterations, &converged);
+    if (rc != (int)PCS_STATUS_OK) {
+        return rc;
+    }
+    return finish(ws, v, converged, cost);
+}
+
+int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
+{
+    return solve_capped(ws, v, (int)ws->calib.sqp_iter, iterations, cost);
+}
+
+int pcs_backend_warm_up(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
+{
+    return solve_capped(ws, v, PCS_SQP_MAX_ITER, iterations, cost);
+}
+
+/*
+ * The prepare/feedback split (acados' rti_phase).  pcs_prepare packs p with the
+ * measurement the last step predicted, runs up to K - 1 SQP iterations from the
+ * shifted plan (K = 1: none, the real-time iteration), and builds the last QP at
+ * the plan they reach, with the sensitivities of its gradient and constraints to
+ * the measured part of p.  pcs_feedback corrects that QP's vectors to first order
+ * in the difference between the measurement and its prediction (H and the
+ * constraint rows stay: the tangential predictor of the real-time iteration),
+ * solves it and takes the full step.
+ */
+int pcs_backend_prepare(pcs_ws *ws, pcs_real *v, int *iterations)
+{
+    const int K = (int)ws->calib.sqp_iter;
+    bool converged = false; /* (the feedback's own step decides its status) */
+    int j, rc;
+    start_step(ws);
+    rc = iterate(ws, v, K - 1, iterations, &converged);
+    if (rc != (int)PCS_STATUS_OK || linearise(ws, v) != 0) {
+        ws->sqp.qp.n_warm = 0;
+        return -1;
+    }
+    ws->arg[0] = v;
+    ws->arg[1] = ws->p;
+    ws->res[0] = ws->sqp.dgrad;
+    ws->res[1] = ws->sqp.dg;
+    if (PCS_FN(ws, sqp_sens)(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) {
+        ws->sqp.qp.n_warm = 0;
+        return -1;
+    }
+    for (j = 0; j < PCS_NPMEAS; ++j) {
+        ws->sqp.p_hat[j] = ws->p[j];
+    }
+    for (j = 0; j < PCS_NV; ++j) {
+        ws->sqp.v_prep[j] = v[j];
+    }
+    (void)pcs_qp_factor(&ws->sqp.qp); /* the feedback changes g and b only; a failure is found again there */
+    return 0;
+}
+
+int pcs_backend_feedback(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
+{
+    pcs_qp_workspace *qp = &ws->sqp.qp;
+    pcs_real dm[PCS_NPMEAS];
+    pcs_real step;
+    int i, k, r, rc;
+    int nz = 0;
+    for (k = 0; k < PCS_NPMEAS; ++k) {
+        dm[k] = ws->p[k] - ws->sqp.p_hat[k];
+        if (!isfinite(dm[k])) {
+            return PCS_STATUS_SOLVER_FAILED; /* cannot happen: both were validated */
+        }
+        nz += (dm[k] != (pcs_real)0) ? 1 : 0;
+    }
+    if (nz > 0) {
+        for (i = 0; i < PCS_NV; ++i) {
+            pcs_real s = (pcs_real)0;
+            for (k = 0; k < PCS_NPMEAS; ++k) {
+                s += ws->sqp.dgrad[i + (PCS_NV * k)] * dm[k];
+            }
+            qp->g[i] += ws->sqp.D[i] * s;
+        }
+        for (r = 0; r < PCS_QP_M1; ++r) {
+            const int g = ws->sqp.row_g[r];
+            if (g >= 0) {
+                pcs_real s = (pcs_real)0;
+                const pcs_real f = ((ws->sqp.row_side[r] == 0) ? PCS_R(1) : PCS_R(-1)) / pcs_g_scale[g];
+                for (k = 0; k < PCS_NPMEAS; ++k) {
+                    s += ws->sqp.dg[g + (PCS_NG * k)] * dm[k];
+                }
+                qp->b[r] -= f * s;
+            }
+        }
+    }
+    for (i = 0; i < PCS_NV; ++i) {
+        v[i] = ws->sqp.v_prep[i];
+    }
+    rc = solve_qp(ws);
+    if (rc != (int)PCS_STATUS_OK) {
+        return rc;
+    }
+    /* the full step (a line search would evaluate at the new p); converged -- status OK -- as in
+       pcs_step: this last step below the tolerance */
+    step = take_step(ws, v, false);
+    *iterations = ws->prep_iter + 1;
+    return finish(ws, v, step < (pcs_real)pcs_sqp_step_tol, cost);
 }

@@ -17,6 +17,10 @@ typedef struct pcs_sqp_workspace {
     int row_of[2 * PCS_NG];          /* QP row of (constraint, side), -1 if none */
     int row_g[PCS_QP_M1];            /* constraint of each QP row */
     int row_side[PCS_QP_M1];         /* side (0 lower, 1 upper) of each QP row */
+    pcs_real dgrad[PCS_NV * PCS_NPMEAS]; /* pcs_prepare: d grad / d p_meas at the prepared plan (column-major) */
+    pcs_real dg[PCS_NG * PCS_NPMEAS];    /* pcs_prepare: d g / d p_meas */
+    pcs_real p_hat[PCS_NPMEAS];          /* pcs_prepare: the measured part of p the prepared QP assumed */
+    pcs_real v_prep[PCS_NV];             /* pcs_prepare: the plan the prepared QP is built at */
     pcs_qp_workspace qp;             /* the QP solver's workspace */
 } pcs_sqp_workspace;
 
