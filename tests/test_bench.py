@@ -100,3 +100,11 @@ def test_bench_paper_scenario_reports_the_worst_step_with_its_counters(built_lib
         assert b["cold_first_step"] > b["median"]  # no plan yet: the most QP work of the loop's quiet start
         assert 1 <= b["worst_step_sqp_iterations"] <= b["sqp_iterations_max"] <= b["sqp_iter"]
         assert 0 <= b["worst_step_qp_changes"] <= b["qp_changes_max"] <= b["sqp_iter"] * 100
+        # the split's phases and the warm-up, counted per call (issue 11 items 2, 3; the float library's
+        # pcs_feedback_f32 and pcs_prepare_f32 are counted too)
+        fb, pr, wu = b["split"]["feedback"], b["split"]["prepare"], b["warm_up"]
+        assert 1_000 < fb["median"] < b["median"] < pr["median"] and fb["median"] <= fb["p99"] <= fb["max"]
+        assert fb["first_step"] > fb["warm_max"]  # nothing to prepare from: the whole cold solve
+        assert wu["first_step"] < b["cold_first_step"]
+        t = r["c_timing"]["backends"][name]
+        assert 0 < t["feedback_median_us"] <= t["feedback_max_us"] and t["feedback_warm_max_us"] <= t["feedback_max_us"]

@@ -313,3 +313,18 @@ def test_warm_up_on_bad_inputs_leaves_a_reset_workspace(built_lib, problem):
         with Controller("sqp", problem) as fresh:
             ref = fresh.step(MEAS, PREVIEW)
         assert res.iterations == ref.iterations and abs(res.dW_bl_kgps - ref.dW_bl_kgps) <= 1e-12
+
+
+def test_the_economic_mode_does_not_split(built_lib, problem):
+    """The economic mode's steps need the line search: pcs_prepare prepares nothing (NOT_PREPARED) and
+    pcs_feedback solves the whole step, with pcs_step's command."""
+    from pcs.hil.eco import eco_calibration
+
+    calib = eco_calibration()
+    with Controller("sqp", problem, calib) as a, Controller("sqp", problem, calib, split=True) as b:
+        for _ in range(3):
+            ra, rb = a.step(MEAS, PREVIEW), b.step(MEAS, PREVIEW)
+            assert b.prepare(PREVIEW) == "NOT_PREPARED"
+            assert rb.dW_bl_kgps == ra.dW_bl_kgps and rb.T_evap_targ_C == ra.T_evap_targ_C
+            b.feedback(MEAS)
+            a.step(MEAS, PREVIEW)

@@ -120,6 +120,28 @@ def test_uninitialised_and_rejected_workspaces_hold(built_lib, backend):
     assert lib.pcs_step(ffi.NULL, m, pv, out) == STATUS_BY_NAME["NULL_ARGUMENT"]
     assert out.fallback == FALLBACK_BY_NAME["HOLD"]
     assert lib.pcs_step(ws, m, pv, ffi.NULL) == STATUS_BY_NAME["NULL_ARGUMENT"]
+    # the split and the warm-up on the same workspace: a status, the hold command, nothing else
+    assert lib.pcs_prepare(ws, pv) == STATUS_BY_NAME["NOT_INITIALISED"]
+    assert lib.pcs_feedback(ws, m, out) == STATUS_BY_NAME["NOT_INITIALISED"]
+    assert out.fallback == FALLBACK_BY_NAME["HOLD"] and out.dW_bl_kgps == 0.0 and out.T_evap_targ_C == 10.0
+    assert lib.pcs_warm_up(ws, m, pv) == STATUS_BY_NAME["NOT_INITIALISED"]
+    for call in (lambda: lib.pcs_prepare(ffi.NULL, pv), lambda: lib.pcs_feedback(ffi.NULL, m, out),
+                 lambda: lib.pcs_feedback(ws, ffi.NULL, out), lambda: lib.pcs_feedback(ws, m, ffi.NULL),
+                 lambda: lib.pcs_warm_up(ffi.NULL, m, pv), lambda: lib.pcs_warm_up(ws, ffi.NULL, pv)):
+        assert call() == STATUS_BY_NAME["NULL_ARGUMENT"]
+    assert init_workspace(ffi, lib, ws, ffi.NULL, backend) == STATUS_BY_NAME["OK"]
+    assert lib.pcs_prepare(ws, ffi.NULL) == STATUS_BY_NAME["NULL_ARGUMENT"]
+    assert lib.pcs_warm_up(ws, m, ffi.NULL) == STATUS_BY_NAME["NULL_ARGUMENT"]
+    m, pv, out = _step_inputs(ffi, lib)
+    assert lib.pcs_feedback(ws, m, out) == STATUS_BY_NAME["NOT_PREPARED"]  # nothing prepared: the fallback
+    assert out.fallback == FALLBACK_BY_NAME["SAFE_RULE"]  # (no plan yet)
+    assert lib.pcs_warm_up(ws, m, pv) == STATUS_BY_NAME["OK"]
+    for args in ((m, ffi.NULL), (ffi.NULL, out)):  # a rejected step uses up the preparation too
+        assert lib.pcs_step(ws, m, pv, out) <= STATUS_BY_NAME["ACCEPTABLE"]  # (a prediction to prepare from)
+        assert lib.pcs_prepare(ws, pv) == STATUS_BY_NAME["OK" if backend != "ipopt" else "NOT_PREPARED"]
+        assert lib.pcs_feedback(ws, *args) == STATUS_BY_NAME["NULL_ARGUMENT"]
+        assert lib.pcs_feedback(ws, m, out) == STATUS_BY_NAME["NOT_PREPARED"]
+        assert out.fallback == FALLBACK_BY_NAME["PLAN"]
     lib.pcs_free(ws)
     lib.pcs_free(ffi.NULL)
 
@@ -809,6 +831,11 @@ def test_a_workspace_of_the_float_library_handed_to_the_double_one_gets_bad_conf
     m, pv, out = _step_inputs(ffi_d, lib_d)
     assert lib_d.pcs_step(ws_d, m, pv, out) == STATUS_BY_NAME["BAD_CONFIG"]
     assert out.status == STATUS_BY_NAME["BAD_CONFIG"] and out.fallback == FALLBACK_BY_NAME["HOLD"]
+    before = bytes(ffi.buffer(ws))
+    assert lib_d.pcs_prepare(ws_d, pv) == STATUS_BY_NAME["BAD_CONFIG"]
+    assert lib_d.pcs_warm_up(ws_d, m, pv) == STATUS_BY_NAME["BAD_CONFIG"]
+    assert bytes(ffi.buffer(ws)) == before  # the other build's storage is not written
+    assert lib_d.pcs_feedback(ws_d, m, out) == STATUS_BY_NAME["BAD_CONFIG"] and out.fallback == FALLBACK_BY_NAME["HOLD"]
     assert out.T_evap_targ_C == 10.0 and math.isfinite(out.dW_bl_kgps)
     stats = ffi_d.new("pcs_stats *")
     lib_d.pcs_get_stats(ws_d, stats)

@@ -308,9 +308,9 @@ def test_split_and_warm_up_agree_with_a_converged_reference_along_both_loops(bui
 def test_feedback_and_the_warmed_up_first_step_stay_within_their_budgets(built_lib, tmp_path, loop, feedback_max,
                                                                          first_after_warm_up):
     """Issue 11 items 2 and 3, counted by callgrind (deterministic): pcs_feedback's worst warm step on the
-    paper loop within the issue's 50,000 instructions (measured 27,148; pcs bench's loop 61,226, above
+    paper loop within the issue's 50,000 instructions (measured 27,146; pcs bench's loop 61,224, above
     it: docs/solver.md), and after pcs_warm_up the first step costs what a warm step costs (measured
-    46,595 against a cold first step's 141,493)."""
+    46,615 against a cold first step's 141,564)."""
     import shutil
 
     from pcs.design.problem import MpcProblem

@@ -243,6 +243,7 @@ static void start_step(pcs_ws *ws)
     } else {
         /* pcs_warm_up's or pcs_prepare's active set: already this step's */
     }
+    ws->warm_now = 1; /* this step's now (until a plan is committed: write_output) */
 }
 
 /* Evaluate at v and build the QP there (ws->sqp.qp); 0, or -1 on a failed or non-finite evaluation. */
@@ -412,13 +413,22 @@ int pcs_backend_warm_up(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost
  * the measured part of p.  pcs_feedback corrects that QP's vectors to first order
  * in the difference between the measurement and its prediction (H and the
  * constraint rows stay: the tangential predictor of the real-time iteration),
- * solves it and takes the full step.
+ * solves it and takes the full step.  The paper's mode only: the economic mode
+ * is not split (pcs_backend_prepare).
  */
 int pcs_backend_prepare(pcs_ws *ws, pcs_real *v, int *iterations)
 {
     const int K = (int)ws->calib.sqp_iter;
     bool converged = false; /* (the feedback's own step decides its status) */
     int j, rc;
+    *iterations = 0;
+    if (ws->calib.economic != 0) {
+        /* The economic mode does not split: its cost is far from least squares (the compressor's bilinear
+           term, the comfort hinge) and its steps need the line search, so one QP from a plan prepared at a
+           predicted measurement is no tangential predictor of its solution (docs/solver.md).  pcs_feedback
+           solves the whole step. */
+        return -1;
+    }
     start_step(ws);
     rc = iterate(ws, v, K - 1, iterations, &converged);
     if (rc != (int)PCS_STATUS_OK || linearise(ws, v) != 0) {
@@ -484,7 +494,7 @@ int pcs_backend_feedback(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cos
     if (rc != (int)PCS_STATUS_OK) {
         return rc;
     }
-    /* the full step (a line search would evaluate at the new p); converged -- status OK -- as in
+    /* the full step (the paper's mode only: see pcs_backend_prepare); converged -- status OK -- as in
        pcs_step: this last step below the tolerance */
     step = take_step(ws, v, false);
     *iterations = ws->prep_iter + 1;

@@ -199,8 +199,8 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
 /* The step in two phases (acados' rti_phase), for the latency between a measurement and its
    command.  pcs_prepare(ws, preview), called before the measurement arrives (after the last
    step's command went out), does what needs no measurement: with the sqp backend it shifts the
-   plan, predicts the measurement from the last step (its T_evap and W_bl predictions; T_cab too
-   in the economic mode; the rest held), runs up to K - 1 SQP iterations at that prediction
+   plan, predicts the measurement from the last step (its T_evap and W_bl predictions, the rest
+   held), runs up to K - 1 SQP iterations at that prediction
    (K = calib.sqp_iter; K = 1: none) and builds the last QP with its sensitivities to the
    measurement.  pcs_feedback(ws, meas, out) then corrects that QP to first order in the
    measurement's difference from its prediction, solves it and returns the command, with every
@@ -209,8 +209,9 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
    prediction and the iterations converged).  pcs_prepare returns PCS_STATUS_OK (prepared),
    BAD_PREVIEW (the preview is kept: pcs_feedback falls back and says so), NOT_PREPARED (no
    earlier measurement to predict from -- the first step after pcs_init, pcs_reset or a bad
-   measurement --, the ipopt and callback backends, which do not split, or a preparation that
-   failed: pcs_feedback then solves the whole step), NULL_ARGUMENT, NOT_INITIALISED or
+   measurement --, the ipopt and callback backends and the economic mode (economic = 1), which do
+   not split, or a preparation that failed: pcs_feedback then solves the whole step),
+   NULL_ARGUMENT, NOT_INITIALISED or
    BAD_CONFIG.  A preparation serves one step: pcs_feedback without a pcs_prepare since the last
    step (a call of pcs_step or pcs_feedback, even one rejected with NULL_ARGUMENT) returns
    NOT_PREPARED with the fallback command; pcs_step after pcs_prepare solves the whole step itself

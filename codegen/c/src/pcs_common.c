@@ -586,14 +586,13 @@ static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const 
     int implausible = 0;
     int predicted;
     pcs_measurement mu; /* the measurement as used: implausible readings replaced by their substitutes */
-    if (out == NULL) {
-        return PCS_STATUS_NULL_ARGUMENT;
-    }
-    if (ws == NULL || meas == NULL || (preview == NULL && phase == PHASE_STEP)) {
+    if (out == NULL || ws == NULL || meas == NULL || (preview == NULL && phase == PHASE_STEP)) {
         if ((ws != NULL) && (ws_state(ws) == 0)) {
             PCS_WS(ws)->prepared = 0; /* a step was due: the preparation is used up, as by any step */
         }
-        hold_output(ws, meas, PCS_STATUS_NULL_ARGUMENT, out);
+        if (out != NULL) {
+            hold_output(ws, meas, PCS_STATUS_NULL_ARGUMENT, out);
+        }
         return PCS_STATUS_NULL_ARGUMENT;
     }
     w = PCS_WS(ws);
@@ -677,15 +676,12 @@ static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const 
     monitor_remember(w, (status != (int)PCS_STATUS_BAD_MEASUREMENT) ? 1 : 0, ((valid != 0) && (predicted != 0)) ? 1 : 0,
                      out);
     /* pcs_prepare's starting point for the next step: this measurement as used, with the model's
-       one-step predictions of what the controller moves (T_evap, W_bl; T_cab in the economic mode) */
+       one-step predictions of what the controller moves (T_evap, W_bl) */
     w->have_meas_hat = 0;
     if ((valid != 0) && (predicted != 0)) {
         w->meas_hat = mu;
         w->meas_hat.T_evap_C = out->T_evap_pred_C[1];
         w->meas_hat.W_bl_kgps = out->W_bl_pred_kgps[1];
-        if (w->calib.economic != 0) {
-            w->meas_hat.T_cab_C = out->T_cab_pred_C[1];
-        }
         w->have_meas_hat = 1;
     }
     return status;
@@ -726,8 +722,7 @@ int32_t pcs_prepare(pcs_workspace *ws, const pcs_preview *preview)
     }
     shifted_plan(w, v);
     pcs_pack_step(w->p, &w->meas_hat, preview, w->T_targ_prev_C);
-    status = pcs_backend_prepare(w, v, &iterations);
-    w->warm_now = 1; /* the backend's warm start has moved to this step (or was dropped) */
+    status = pcs_backend_prepare(w, v, &iterations); /* (sets warm_now when it moves the warm start) */
     w->prep_iter = iterations;
     if (status != 0) {
         return PCS_STATUS_NOT_PREPARED; /* no split, or the preparation failed: pcs_feedback solves */
