@@ -319,7 +319,8 @@ class Controller:
         :meth:`step` runs the step in its two phases, ``pcs_prepare`` then ``pcs_feedback``
         (:meth:`prepare`, :meth:`feedback`), instead of ``pcs_step``: the same inputs, the
         prepared solve corrected for the measurement's difference from its prediction
-        (docs/solver.md, "Prepare and feedback").
+        (docs/solver.md, "Prepare and feedback"); ``StepResult.solve_time_s`` is then the time
+        of ``pcs_feedback``, the latency from measurement to command.
 
     Raises
     ------
@@ -566,6 +567,7 @@ class Controller:
 
     def reset(self):
         """Forget the previous plan (next step cold-starts)."""
+        self._prepare_problems = []
         self.lib.pcs_reset(self.ws)
 
     def stats(self):

@@ -62,7 +62,7 @@ class Nlp:
         the constraints' first derivatives with respect to the measurement
         part of p (its first ``n_meas`` entries; dense, column-major, one
         column per measured value), for the feedback phase of the
-        prepare/feedback split.
+        prepare/feedback split (the paper's rendering only).
     """
 
     v: ca.SX
@@ -74,7 +74,7 @@ class Nlp:
 
 #: The per-step functions generated twice: the paper's (economic = 0) and the economic mode's,
 #: ``eco_<name>`` (CasADi name ``pcs_eco_<name>``); the C picks by the calibration.
-VARIANT_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "predict", "sqp_eval", "sqp_sens")
+VARIANT_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "predict", "sqp_eval")
 
 
 def build_nlp(problem):
@@ -198,7 +198,8 @@ def _build(problem, economic):
 
     # Sensitivities to the measurement (the first n_meas entries of p): the feedback phase of
     # the prepare/feedback split corrects the QP prepared at a predicted measurement to first
-    # order (the real-time iteration's tangential predictor; docs/solver.md).
+    # order (the real-time iteration's tangential predictor; docs/solver.md).  The paper's
+    # rendering only: the economic mode does not split (not in VARIANT_FUNCS).
     n_meas = sum(k for name, (off, k) in problem.param_offsets.items() if F.field(name).role == F.MEASUREMENT)
     pm = p[:n_meas]
     d_grad = ca.jacobian(grad, pm)

@@ -23,9 +23,10 @@ STATUSES = (
     (10, "BAD_CONFIG", "the caller's header or the workspace belongs to another build of the controller (API "
                        "version, problem, precision or workspace size; see pcs_config_tag): nothing written to "
                        "the workspace, safe hold command"),
-    (11, "NOT_PREPARED", "no prepared solve: from pcs_prepare, nothing could be prepared (no earlier measurement "
-                         "to predict from, or the backend does not split) and pcs_feedback will solve the whole "
-                         "step; from pcs_feedback, no pcs_prepare since the last step (fallback, see out->fallback)"),
+    (11, "NOT_PREPARED", "no prepared solve: from pcs_prepare, nothing could be prepared (no prediction to start "
+                         "from, a backend or economic mode that does not split, or a failed preparation) and "
+                         "pcs_feedback will solve the whole step; from pcs_feedback, no pcs_prepare since the last "
+                         "step (fallback, see out->fallback)"),
 )
 
 STATUS_BY_NAME = {name: code for code, name, _ in STATUSES}

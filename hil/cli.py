@@ -294,7 +294,8 @@ def register(sub):
                    help="run the PCS controllers as this exported FMU (`pcs export-fmu`) through FMPy instead of "
                         "the --backend library")
     p.add_argument("--split", action="store_true",
-                   help="run each PCS step in its two phases, pcs_prepare then pcs_feedback (docs/solver.md)")
+                   help="run each PCS step in its two phases, pcs_prepare then pcs_feedback (docs/solver.md); "
+                        "the solve times reported are pcs_feedback's")
     p.add_argument("--out", default=None, help="output folder (default out/simulate-CYCLE)")
     add_force_argument(p)
     from pcs.design.presets import preset_names

@@ -248,10 +248,12 @@ def test_feedback_without_prepare_falls_back_and_says_so(built_lib, problem, bac
         assert res.status == STATUS_BY_NAME["NOT_PREPARED"] and res.fallback == FALLBACK_PLAN
         assert "pcs_prepare" in res.message
         assert_command_in_bounds(res, c.calib, MEAS["W_bl_kgps"])
-        c.prepare(PREVIEW)
+        assert c.prepare(PREVIEW) == "NOT_PREPARED"  # the unprepared step made no prediction to start from
+        assert c.feedback(MEAS).fallback == 0  # the whole step
+        assert c.prepare(PREVIEW) == ("NOT_PREPARED" if backend == "ipopt" else "OK")
         assert c.feedback(MEAS).fallback == 0
         res = c.feedback(MEAS)  # the preparation was used up
-        assert res.status == STATUS_BY_NAME["NOT_PREPARED"]
+        assert res.status == STATUS_BY_NAME["NOT_PREPARED"] and res.fallback == FALLBACK_PLAN
 
 
 def test_a_bad_preview_given_to_prepare_is_reported_by_both_phases(built_lib, problem):

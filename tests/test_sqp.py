@@ -221,7 +221,7 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
 @pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 218_000, 90_000), ("bench", 275_000, 90_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 209,988 / 85,453 on the paper loop and 264,243 / 85,191
+    within the budgets of docs/solver.md (measured 211,149 / 86,057 on the paper loop and 266,036 / 85,795
     on pcs bench's loop, worst / median, with the compilers of Debian 12); the paper loop's worst step
     below acados SQP-RTI + DAQP's 218,525 on the same loop (the solver issue's figure)."""
     import shutil
@@ -300,7 +300,14 @@ def test_split_and_warm_up_agree_with_a_converged_reference_along_both_loops(bui
             proc = subprocess.run([str(build_dir() / "tests" / "c" / lib), str(path), "-", mode], capture_output=True,
                                   text=True)
             assert proc.returncode == 0, (lib, path.name, proc.stderr[-2000:])
-            assert len(proc.stdout.splitlines()) == n
+            rows = [line.split() for line in proc.stdout.splitlines()]
+            assert len(rows) == n
+            if mode == "split":  # really split: every step but the first (nothing to predict from) was prepared
+                prepared = [int(r[8]) for r in rows]
+                assert prepared[0] == STATUS_BY_NAME["NOT_PREPARED"] and set(prepared[1:]) == {STATUS_BY_NAME["OK"]}
+            else:  # warmed up: the first step is a warm one (no more SQP iterations than the warm steps need)
+                assert int(rows[0][2]) <= int(max(int(r[2]) for r in rows[1:])), rows[0]
+            assert "pcs_warm_up returned" not in proc.stderr
 
 
 @pytest.mark.parametrize("loop, feedback_max, first_after_warm_up", [("paper", 50_000, 60_000),
@@ -344,7 +351,8 @@ def test_feedback_corrects_the_prepared_solve_for_the_measurement(built_lib, pro
         for k in range(6):
             pv = dict(PREVIEW, P_targ_W=[2000.0 + 50 * k] * 11)
             a, b, c = full.step(meas, pv), split.step(meas, pv), blind.step(meas, pv)
-            predicted = dict(meas, T_evap_C=float(a.T_evap_pred_C[1]), W_bl_kgps=float(a.W_bl_pred_kgps[1]))
+            # what the split controllers predict for the next step (the blind one is fed exactly that)
+            predicted = dict(meas, T_evap_C=float(c.T_evap_pred_C[1]), W_bl_kgps=float(c.W_bl_pred_kgps[1]))
             meas = dict(predicted, T_evap_C=predicted["T_evap_C"] + 0.4, W_bl_kgps=predicted["W_bl_kgps"] + 0.003,
                         T_cab_C=meas["T_cab_C"] + 1.0)
         pv = dict(PREVIEW, P_targ_W=[2300.0] * 11)

@@ -39,8 +39,8 @@ typedef double pcs_real;
 #define PCS_NSTATUS 12 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
-#define PCS_WORKSPACE_BYTES 61504 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 12309340 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_WORKSPACE_BYTES 61376 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_HEADER_TAG 8957786 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -57,7 +57,7 @@ enum pcs_status {
     PCS_STATUS_NULL_ARGUMENT = 8, /* a required pointer argument is NULL */
     PCS_STATUS_IMPLAUSIBLE_MEASUREMENT = 9, /* a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values */
     PCS_STATUS_BAD_CONFIG = 10, /* the caller's header or the workspace belongs to another build of the controller (API version, problem, precision or workspace size; see pcs_config_tag): nothing written to the workspace, safe hold command */
-    PCS_STATUS_NOT_PREPARED = 11 /* no prepared solve: from pcs_prepare, nothing could be prepared (no earlier measurement to predict from, or the backend does not split) and pcs_feedback will solve the whole step; from pcs_feedback, no pcs_prepare since the last step (fallback, see out->fallback) */
+    PCS_STATUS_NOT_PREPARED = 11 /* no prepared solve: from pcs_prepare, nothing could be prepared (no prediction to start from, a backend or economic mode that does not split, or a failed preparation) and pcs_feedback will solve the whole step; from pcs_feedback, no pcs_prepare since the last step (fallback, see out->fallback) */
 };
 
 /*

@@ -149,7 +149,7 @@ extern "C" {
 /* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
    CMake's package version (find_package(pcs), pkg-config) is read from these lines.
    3.1.0: pcs_prepare / pcs_feedback (the step split in two phases), pcs_warm_up, status
-   PCS_STATUS_NOT_PREPARED (PCS_NSTATUS 12); PCS_WORKSPACE_BYTES 61,504 (was 54,784): the stored
+   PCS_STATUS_NOT_PREPARED (PCS_NSTATUS 12); PCS_WORKSPACE_BYTES 61,376 (was 54,784): the stored
    preview, the predicted measurement and the measurement sensitivities.
    3.0.1: PCS_WORKSPACE_BYTES 54,784 (was 39,552): the QP keeps its data apart from the reduced copy it
    solves; callers rebuild (the size is part of the configuration check: a stale header gets BAD_CONFIG).
@@ -206,26 +206,30 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
    measurement.  pcs_feedback(ws, meas, out) then corrects that QP to first order in the
    measurement's difference from its prediction, solves it and returns the command, with every
    check and the fallback chain of pcs_step.  Both take the same inputs as pcs_step; the result
-   is pcs_step's to first order in that difference (exactly its plan when the measurement is the
-   prediction and the iterations converged).  pcs_prepare returns PCS_STATUS_OK (prepared),
+   is pcs_step's to first order in that difference (with the measurement equal to its
+   prediction, the feedback is one more SQP iteration from the prepared plan).  pcs_prepare
+   returns PCS_STATUS_OK (prepared),
    BAD_PREVIEW (the preview is kept: pcs_feedback falls back and says so), NOT_PREPARED (no
-   earlier measurement to predict from -- the first step after pcs_init, pcs_reset or a bad
-   measurement --, the ipopt and callback backends and the economic mode (economic = 1), which do
-   not split, or a preparation that failed: pcs_feedback then solves the whole step),
+   prediction to start from -- after pcs_init, pcs_reset, a failed pcs_warm_up, or a step without
+   valid inputs: a bad measurement or preview, an unprepared pcs_feedback --, the ipopt and
+   callback backends and the economic mode (economic = 1), which do not split, or a preparation
+   that failed: pcs_feedback then solves the whole step),
    NULL_ARGUMENT, NOT_INITIALISED or
    BAD_CONFIG.  A preparation serves one step: pcs_feedback without a pcs_prepare since the last
    step (a call of pcs_step or pcs_feedback, even one rejected with NULL_ARGUMENT) returns
    NOT_PREPARED with the fallback command; pcs_step after pcs_prepare solves the whole step itself
    (starting from the active set the preparation left); a second pcs_prepare replaces the first,
-   a pcs_prepare with a NULL preview discards it.  Statuses as pcs_step's: OK when the feedback's
-   step is below the step tolerance, ACCEPTABLE otherwise (always with K = 1). */
+   a pcs_prepare with a NULL preview discards it, and so do pcs_reset and pcs_warm_up.  Statuses
+   as pcs_step's: OK when the feedback's step is below the step tolerance (and no state bound
+   needs its slack), ACCEPTABLE otherwise. */
 int32_t pcs_prepare(pcs_workspace *ws, const pcs_preview *preview);
 int32_t pcs_feedback(pcs_workspace *ws, const pcs_measurement *meas, pcs_output *out);
 /* Solve the first step's problem ahead of its deadline, from cold (the plan is discarded as by
    pcs_reset), with up to PCS_SQP_MAX_ITER SQP iterations instead of calib.sqp_iter, and keep the
    plan and its active set for the coming step, which is then a warm step (bounded by the warm
-   steps' work).  Returns the solve's status (OK or ACCEPTABLE: warmed up; otherwise the workspace
-   is as after pcs_reset).  No command is sent and no step is counted; like pcs_reset, it restarts
+   steps' work).  Returns the solve's status (OK or ACCEPTABLE: warmed up; BAD_MEASUREMENT,
+   BAD_PREVIEW or a failed solve: the workspace is as after pcs_reset; NULL_ARGUMENT,
+   NOT_INITIALISED, BAD_CONFIG: untouched).  No command is sent and no step is counted; like pcs_reset, it restarts
    the plausibility monitor and sets the previous target (the move penalty's reference) to the
    middle of its range. */
 int32_t pcs_warm_up(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview);

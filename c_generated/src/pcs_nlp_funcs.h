@@ -306,24 +306,6 @@ int pcs_eco_sqp_eval_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_i
 #define pcs_eco_sqp_eval_SZ_RES 5
 #define pcs_eco_sqp_eval_SZ_IW 0
 #define pcs_eco_sqp_eval_SZ_W 0
-int pcs_eco_sqp_sens(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int pcs_eco_sqp_sens_checkout(void);
-void pcs_eco_sqp_sens_release(int mem);
-void pcs_eco_sqp_sens_incref(void);
-void pcs_eco_sqp_sens_decref(void);
-casadi_int pcs_eco_sqp_sens_n_in(void);
-casadi_int pcs_eco_sqp_sens_n_out(void);
-casadi_real pcs_eco_sqp_sens_default_in(casadi_int i);
-const char* pcs_eco_sqp_sens_name_in(casadi_int i);
-const char* pcs_eco_sqp_sens_name_out(casadi_int i);
-const casadi_int* pcs_eco_sqp_sens_sparsity_in(casadi_int i);
-const casadi_int* pcs_eco_sqp_sens_sparsity_out(casadi_int i);
-int pcs_eco_sqp_sens_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int pcs_eco_sqp_sens_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define pcs_eco_sqp_sens_SZ_ARG 2
-#define pcs_eco_sqp_sens_SZ_RES 2
-#define pcs_eco_sqp_sens_SZ_IW 0
-#define pcs_eco_sqp_sens_SZ_W 0
 void pcs_nlp_funcs_casadi_version(int* major, int* minor, int* patch);
 int pcs_nlp_funcs_casadi_int_size(void);
 int pcs_nlp_funcs_casadi_real_size(void);

@@ -31,7 +31,7 @@ extern "C" {
 #define PCS_SZ_ARG 4 /* CasADi work size (arg) */
 #define PCS_SZ_RES 6 /* CasADi work size (res) */
 #define PCS_SZ_IW 1 /* CasADi work size (iw) */
-#define PCS_SZ_W 836 /* CasADi work size (w) */
+#define PCS_SZ_W 823 /* CasADi work size (w) */
 
 #define PCS_P_T_EVAP_C 0 /* parameter offset of T_evap_C (1) */
 #define PCS_P_W_BL_KGPS 1 /* parameter offset of W_bl_kgps (1) */

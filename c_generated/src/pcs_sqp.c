@@ -439,7 +439,7 @@ int pcs_backend_prepare(pcs_ws *ws, pcs_real *v, int *iterations)
     ws->arg[1] = ws->p;
     ws->res[0] = ws->sqp.dgrad;
     ws->res[1] = ws->sqp.dg;
-    if (PCS_FN(ws, sqp_sens)(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) {
+    if (pcs_sqp_sens(ws->arg, ws->res, ws->iw, ws->w, 0) != 0) { /* (the paper's rendering: economic is 0 here) */
         ws->sqp.qp.n_warm = 0;
         return -1;
     }

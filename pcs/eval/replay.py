@@ -198,7 +198,7 @@ def replay_iterations(backend, replay_file, sqp_iter=None, mode="step"):
 
 
 def replay_times_ns(backend, replay_file, repeats=5, sqp_iter=None, mode="step"):
-    """Wall time of ``pcs_step`` per replayed step, measured in C.
+    """Wall time of ``pcs_step`` (``mode="split"``: of ``pcs_feedback``) per replayed step, measured in C.
 
     The replay driver times each call with ``CLOCK_MONOTONIC``; it is run
     ``repeats`` times and the per-step minimum is kept, which removes the

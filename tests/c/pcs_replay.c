@@ -14,8 +14,9 @@
  * Lines starting with '#' are comments, except "#calib g1 .. g7", which
  * sets gamma, and "#calfull v...", the whole calibration in struct order (the
  * economic mode's replay); both re-initialise the controller before the next data line.  For each step it prints
- *   k status iterations qp_iterations dW_bl T_evap_targ DACP_pred[1] ns
- * where ns is the wall time of pcs_step (CLOCK_MONOTONIC).  With expected
+ *   k status iterations qp_iterations dW_bl T_evap_targ DACP_pred[1] ns prepare
+ * where ns is the wall time of pcs_step (CLOCK_MONOTONIC) and prepare the
+ * status pcs_prepare returned (split mode; -1 otherwise).  With expected
  * values present it checks |dW_bl - e| <= 1e-3 * (2 dW_bl_max) and
  * |DACP_pred[1] - e| <= 1 W and exits 1 on any mismatch or any command
  * outside its bounds.  Used by `pcs bench --instructions` (callgrind,
@@ -44,7 +45,7 @@ int main(int argc, char **argv)
     pcs_output out;
     FILE *fh;
     static char line[16384];
-    int k = 0, bad = 0, need_init = 1, warm_pending = 0;
+    int k = 0, bad = 0, need_init = 1, warm_pending = 0, prep = -1;
     const char *mode = argc > 3 ? argv[3] : "step";
     const int set_iter = argc > 2 && strcmp(argv[2], "-") != 0;
     if (argc < 2 || (strcmp(mode, "step") != 0 && strcmp(mode, "split") != 0 && strcmp(mode, "warm") != 0)) {
@@ -140,8 +141,9 @@ int main(int argc, char **argv)
             }
             warm_pending = 0;
         }
+        prep = -1;
         if (strcmp(mode, "split") == 0) {
-            (void)pcs_prepare(&ws, &pv);
+            prep = (int)pcs_prepare(&ws, &pv);
             clock_gettime(CLOCK_MONOTONIC, &t0);
             pcs_feedback(&ws, &m, &out);
             clock_gettime(CLOCK_MONOTONIC, &t1);
@@ -150,9 +152,9 @@ int main(int argc, char **argv)
             pcs_step(&ws, &m, &pv, &out);
             clock_gettime(CLOCK_MONOTONIC, &t1);
         }
-        printf("%d %d %d %d %.17g %.17g %.17g %ld\n", k, out.status, out.iterations, out.qp_iterations, out.dW_bl_kgps,
+        printf("%d %d %d %d %.17g %.17g %.17g %ld %d\n", k, out.status, out.iterations, out.qp_iterations, out.dW_bl_kgps,
                out.T_evap_targ_C, out.DACP_pred_W[1],
-               (long)((t1.tv_sec - t0.tv_sec) * 1000000000L + (t1.tv_nsec - t0.tv_nsec)));
+               (long)((t1.tv_sec - t0.tv_sec) * 1000000000L + (t1.tv_nsec - t0.tv_nsec)), prep);
         if (!isfinite(out.dW_bl_kgps) || fabs(out.dW_bl_kgps) > calib.dW_bl_max_kgps || out.T_evap_targ_C < calib.T_targ_min_C ||
             out.T_evap_targ_C > calib.T_targ_max_C) {
             bad++;
