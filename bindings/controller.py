@@ -442,7 +442,8 @@ class Controller:
             self.prepare(preview)
             return self.feedback(meas)
         self._prepare_problems = []  # a step uses up a preparation
-        problems = self._fill_preview(preview) + self._fill_meas(meas)
+        problems = self._fill_preview(preview)
+        self._fill_meas(meas)
         return self._call(lambda: self.lib.pcs_step(self.ws, self.meas, self.preview, self.out), problems)
 
     def prepare(self, preview):
@@ -478,8 +479,9 @@ class Controller:
             As :meth:`step`; ``NOT_PREPARED`` with a fallback command without a :meth:`prepare`
             since the last step.
         """
-        problems = list(getattr(self, "_prepare_problems", [])) + self._fill_meas(meas)
+        problems = list(getattr(self, "_prepare_problems", []))
         self._prepare_problems = []
+        self._fill_meas(meas)
         return self._call(lambda: self.lib.pcs_feedback(self.ws, self.meas, self.out), problems)
 
     def warm_up(self, meas, preview):
@@ -493,12 +495,7 @@ class Controller:
         self._prepare_problems = []
         self._fill_preview(preview)
         self._fill_meas(meas)
-        if self._solver is not None:
-            self._solver.last_error = None
-        rc = self.lib.pcs_warm_up(self.ws, self.meas, self.preview)
-        error = self._solver.last_error if self._solver is not None else None
-        if isinstance(error, (KeyboardInterrupt, SystemExit)):
-            raise error  # the C has finished its warm-up; the interrupt goes on
+        rc, _, _ = self._run(lambda: self.lib.pcs_warm_up(self.ws, self.meas, self.preview))
         return STATUS_NAMES.get(rc, str(rc))
 
     def _fill_preview(self, preview):
@@ -523,18 +520,22 @@ class Controller:
         m = _as_mapping(meas, self._meas_names, "measurement", self.N)
         for name in self._meas_names:
             setattr(self.meas, name, _as_float(m[name]))
-        return []
 
-    def _call(self, run, problems):
-        ffi, out = self.ffi, self.out
+    def _run(self, run):
+        """Run one C call; returns (its result, its wall time s, the Python optimiser's error or None)."""
         if self._solver is not None:
             self._solver.last_error = None
         t0 = time.perf_counter()
-        run()
+        rc = run()
         dt = time.perf_counter() - t0
         error = self._solver.last_error if self._solver is not None else None
         if isinstance(error, (KeyboardInterrupt, SystemExit)):
-            raise error  # the C shell has finished its step; the interrupt goes on
+            raise error  # the C call has finished; the interrupt goes on
+        return rc, dt, error
+
+    def _call(self, run, problems):
+        ffi, out = self.ffi, self.out
+        _, dt, error = self._run(run)
         values = {}
         for name, n in self._outputs:
             if n is None:

@@ -110,10 +110,10 @@ def workspace_bytes(problem, sizes):
     n_prev = sum(F.length(f, problem.N) for f in F.of_role(F.PREVIEW))
     n_pm = sum(k for name, (off, k) in problem.param_offsets.items() if F.field(name).role == F.MEASUREMENT)
     eights += n_meas + n_prev + (nv + ng + 1) * n_pm + nv  # prepare/feedback: meas_hat, preview; sensitivities, p_hat, v_prep
-    fours += 7                                             # plan_now, warm_now, prepared, prep_iter, have_meas_hat; QP prefactored, pre_fix
+    fours += 8                                             # plan_now, warm_now, prepared, prep_iter, iter_cap, have_meas_hat; QP prefactored, pre_fix
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
     fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged
-    members = 26 + 10 + 21 + 6 + 11 + 3 + 13
+    members = 26 + 10 + 21 + 6 + 11 + 3 + 14
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 

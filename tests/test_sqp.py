@@ -221,7 +221,7 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
 @pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 218_000, 90_000), ("bench", 275_000, 90_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 211,149 / 86,057 on the paper loop and 266,036 / 85,795
+    within the budgets of docs/solver.md (measured 211,153 / 86,061 on the paper loop and 266,040 / 85,799
     on pcs bench's loop, worst / median, with the compilers of Debian 12); the paper loop's worst step
     below acados SQP-RTI + DAQP's 218,525 on the same loop (the solver issue's figure)."""
     import shutil
@@ -317,7 +317,7 @@ def test_feedback_and_the_warmed_up_first_step_stay_within_their_budgets(built_l
     """Issue 11 items 2 and 3, counted by callgrind (deterministic): pcs_feedback's worst warm step on the
     paper loop within the issue's 50,000 instructions (measured 27,146; pcs bench's loop 61,224, above
     it: docs/solver.md), and after pcs_warm_up the first step costs what a warm step costs (measured
-    46,615 against a cold first step's 141,564)."""
+    45,990 against a cold first step's 141,588)."""
     import shutil
 
     from pcs.design.problem import MpcProblem

@@ -77,9 +77,3 @@ int pcs_backend_feedback(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cos
 {
     return pcs_backend_solve(ws, v, iterations, cost); /* not reached: pcs_backend_prepare never succeeds */
 }
-
-/* pcs_warm_up: the same solve (its iteration cap does not depend on the calibration). */
-int pcs_backend_warm_up(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
-{
-    return pcs_backend_solve(ws, v, iterations, cost);
-}

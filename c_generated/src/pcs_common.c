@@ -766,7 +766,9 @@ int32_t pcs_warm_up(pcs_workspace *ws, const pcs_measurement *meas, const pcs_pr
     }
     cold_guess(w, v);
     pcs_pack_step(w->p, meas, preview, w->T_targ_prev_C);
-    status = pcs_backend_warm_up(w, v, &iterations, &cost);
+    w->iter_cap = PCS_SQP_MAX_ITER; /* no deadline: iterate to convergence */
+    status = pcs_backend_solve(w, v, &iterations, &cost);
+    w->iter_cap = 0;
     if ((status <= (int)PCS_STATUS_ACCEPTABLE) && (plan_ok(w, v, cost) == 0)) {
         status = PCS_STATUS_SOLVER_FAILED;
     }

@@ -41,6 +41,7 @@ typedef struct pcs_ws {
     int warm_now;                      /* 1: the backend's warm-start memory already belongs to the coming step */
     int prepared;                      /* pcs_prepare: 0 none; 1 preview stored; 2 stored and the backend prepared */
     int prep_iter;                     /* pcs_prepare: optimiser iterations it ran */
+    int iter_cap;                      /* > 0: the optimiser's iteration cap instead of the calibration's (pcs_warm_up) */
     int have_meas_hat;                 /* 1: meas_hat holds a predicted measurement to prepare from */
     pcs_measurement meas_hat;          /* the next measurement as predicted by the last step (pcs_prepare) */
     pcs_preview prep_pv;               /* the preview pcs_prepare was given (used by pcs_feedback) */
@@ -116,15 +117,14 @@ int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w
  *   pcs_backend_feedback: the feedback phase after a successful prepare,
  *                       with w->p packed from the measurement; the solution
  *                       in v; returns a PCS_STATUS_* code.
- *   pcs_backend_warm_up: like pcs_backend_solve with the iteration cap
- *                       PCS_SQP_MAX_ITER instead of the calibration's
- *                       (pcs_warm_up: no deadline).
+ *   pcs_backend_solve honours w->iter_cap when it is > 0 (pcs_warm_up:
+ *                       PCS_SQP_MAX_ITER instead of the calibration's K; a
+ *                       backend whose cap does not come from K ignores it).
  */
 int pcs_backend_init(pcs_ws *w);
 int pcs_backend_solve(pcs_ws *w, pcs_real *v, int *iterations, pcs_real *cost);
 int pcs_backend_prepare(pcs_ws *w, pcs_real *v, int *iterations);
 int pcs_backend_feedback(pcs_ws *w, pcs_real *v, int *iterations, pcs_real *cost);
-int pcs_backend_warm_up(pcs_ws *w, pcs_real *v, int *iterations, pcs_real *cost);
 void pcs_backend_forget(pcs_ws *w);
 void pcs_backend_free(pcs_ws *w);
 extern const char pcs_backend_id[];

@@ -649,15 +649,11 @@ static void reduce(pcs_qp_workspace *qp, bool matrices)
         qp->lbs[a] = qp->lb[va];
         qp->ubs[a] = qp->ub[va];
     }
-    if ((qp->slack_free != 0) && (n < N)) {
-        gather = true; /* the slack's column moves to n - 1 */
-    }
-    for (r = 0; (r < M1) && !gather; ++r) {
-        gather = qp->row_len[r] > first;
-    }
-    if (!matrices) {
-        gather = false; /* the rows (and lens) as the last reduce with matrices left them */
-    } else {
+    if (matrices) { /* (otherwise the rows and lens stay as the last reduce with matrices left them) */
+        gather = (qp->slack_free != 0) && (n < N); /* the slack's column moves to n - 1 */
+        for (r = 0; (r < M1) && !gather; ++r) {
+            gather = qp->row_len[r] > first;
+        }
         qp->rows = gather ? qp->Cs : qp->C;
     }
     for (r = 0; r < M1; ++r) {

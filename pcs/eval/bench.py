@@ -18,6 +18,7 @@ import platform
 import numpy as np
 
 from pcs.bindings.controller import BACKENDS, Controller, library_path
+from pcs.eval.replay import callgrind_per_step
 from pcs.eval.simple_loop import Scenario, run_simple_loop
 
 __all__ = ["run_bench", "record_reference", "run_instructions", "run_c_timing", "available_backends", "format_table"]
@@ -129,7 +130,7 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
     from pathlib import Path
 
     from pcs.design.problem import MpcProblem
-    from pcs.eval.replay import MCU_HZ, callgrind_per_step, replay_iterations, static_footprint, write_replay
+    from pcs.eval.replay import MCU_HZ, replay_iterations, static_footprint, write_replay
 
     problem = problem or MpcProblem()
     rows = rows or record_reference(n_steps, problem)
@@ -145,15 +146,12 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
         for name in backends:
             counts = callgrind_per_step(name, path, iterations)
             its, qps = replay_iterations(name, path, iterations)
-            progress.update(1)
-            w = int(np.argmax(counts))
-            warm = counts[1:] if counts.size > 1 else counts
+            stats = _count_stats(counts)
+            w = stats["worst_step"]
             out["backends"][name] = {
-                "sqp_iter": iterations,
-                "median": int(np.median(counts)), "p99": int(np.percentile(counts, 99)), "max": int(counts.max()),
-                "worst_step": w, "worst_step_sqp_iterations": int(its[w]), "worst_step_qp_changes": int(qps[w]),
-                "warm_max": int(warm.max()), "warm_worst_step": int(np.argmax(warm)) + (counts.size > 1),
-                "cold_first_step": int(counts[0]),
+                "sqp_iter": iterations, **stats,
+                "worst_step_sqp_iterations": int(its[w]), "worst_step_qp_changes": int(qps[w]),
+                "cold_first_step": stats["first_step"],
                 "sqp_iterations_median": float(np.median(its)), "sqp_iterations_max": int(its.max()),
                 "qp_changes_median": float(np.median(qps)), "qp_changes_max": int(qps.max()),
                 "mcu_us_median": float(np.median(counts) / MCU_HZ * 1e6),
@@ -163,10 +161,12 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
                 "split": _split_instructions(name, path, iterations),
                 "warm_up": _warm_up_instructions(name, path, iterations),
             }
+            progress.update(1)
     return out
 
 
 def _count_stats(counts):
+    """Median, p99, max, the worst step, the warm steps' (k >= 1) max and its step, the first step."""
     w = int(np.argmax(counts))
     warm = counts[1:] if counts.size > 1 else counts
     return {"median": int(np.median(counts)), "p99": int(np.percentile(counts, 99)), "max": int(counts.max()),
@@ -176,16 +176,12 @@ def _count_stats(counts):
 
 def _split_instructions(name, path, iterations):
     """Instructions of ``pcs_prepare`` and of ``pcs_feedback`` per replayed step (the split, issue 11 item 2)."""
-    from pcs.eval.replay import callgrind_per_step
-
     return {phase: _count_stats(callgrind_per_step(name, path, iterations, mode="split", phase=phase))
             for phase in ("prepare", "feedback")}
 
 
 def _warm_up_instructions(name, path, iterations):
     """Instructions of ``pcs_step`` per replayed step with ``pcs_warm_up`` before the first (issue 11 item 3)."""
-    from pcs.eval.replay import callgrind_per_step
-
     return _count_stats(callgrind_per_step(name, path, iterations, mode="warm"))
 
 
@@ -245,7 +241,7 @@ def run_cold(backends=("sqp", "sqp-float"), n_cases=1000, seed=7, problem=None, 
     from pcs.design.problem import MpcProblem
     from pcs.design.status import STATUSES
     from pcs.eval.agreement import random_in_range_cases
-    from pcs.eval.replay import _replay_rows, callgrind_per_step, replay_inputs, write_replay
+    from pcs.eval.replay import _replay_rows, replay_inputs, write_replay
 
     problem = problem or MpcProblem()
     cal = problem.calibration()

@@ -382,8 +382,10 @@ static int finish(pcs_ws *ws, const pcs_real *v, bool converged, pcs_real *cost)
     return PCS_STATUS_OK;
 }
 
-static int solve_capped(pcs_ws *ws, pcs_real *v, int max_it, int *iterations, pcs_real *cost)
+int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
 {
+    /* K = the calibration's sqp_iter; pcs_warm_up raises the cap (ws->iter_cap, no deadline) */
+    const int max_it = (ws->iter_cap > 0) ? ws->iter_cap : (int)ws->calib.sqp_iter;
     bool converged = false;
     int rc;
     start_step(ws);
@@ -392,16 +394,6 @@ static int solve_capped(pcs_ws *ws, pcs_real *v, int max_it, int *iterations, pc
         return rc;
     }
     return finish(ws, v, converged, cost);
-}
-
-int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
-{
-    return solve_capped(ws, v, (int)ws->calib.sqp_iter, iterations, cost);
-}
-
-int pcs_backend_warm_up(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
-{
-    return solve_capped(ws, v, PCS_SQP_MAX_ITER, iterations, cost);
 }
 
 /*
