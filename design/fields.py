@@ -321,6 +321,9 @@ FIELDS = (
          ctype="int32_t"),
     _out("iterations", "-", "optimiser iterations this step (SQP: iterations run, <= K)", ctype="int32_t"),
     _out("qp_iterations", "-", "QP active-set changes this step (sqp backend)", ctype="int32_t"),
+    _out("work_units", "-", "work units the optimiser paid this step, about 100 instructions each (sqp backend: "
+         "the work bound, at most PCS_SQP_WORK_CALL per call, a prepared step's two calls together; 0 otherwise)",
+         ctype="int32_t"),
     _out("cost_W", "W", "objective at the solution (with move penalties and kappa_T)"),
     _out("paper_cost_W", "W", "the paper's objective along the returned plan"),
     _out("dW_plan_kgps", "kg/s", "planned dW_bl(0..N_p-1)", length="NP"),

@@ -27,6 +27,8 @@ STATUSES = (
                          "from, a backend or economic mode that does not split, or a failed preparation) and "
                          "pcs_feedback will solve the whole step; from pcs_feedback, no pcs_prepare since the last "
                          "step (fallback, see out->fallback)"),
+    (12, "WORK_BOUND", "the call's work bound (PCS_SQP_WORK_CALL units, sqp backend) ran out before one SQP "
+                       "iteration was complete; fallback (see out->fallback)"),
 )
 
 STATUS_BY_NAME = {name: code for code, name, _ in STATUSES}

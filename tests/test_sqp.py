@@ -102,7 +102,10 @@ def test_state_constraints_are_soft(sqp):
     assert res.status == STATUS_BY_NAME["ACCEPTABLE"]  # a fresh solution with a softened state bound
     assert res.T_evap_targ_C == pytest.approx(2.0)  # coldest target: pull the coil down
     _assert_in_bounds(res, sqp.calib, MEAS["W_bl_kgps"])
-    assert sqp.step(MEAS, PREVIEW).status in (0, 1)
+    # the next step starts from a plan made for a coil 35 K warmer: its first QP needs more than the call's
+    # work bound (WORK_BOUND: the shifted plan, in bounds); the step after it solves
+    statuses = [sqp.step(MEAS, PREVIEW).status for _ in range(3)]
+    assert set(statuses) <= {0, 1, STATUS_BY_NAME["WORK_BOUND"]} and statuses[-1] in (0, 1), statuses
 
 
 def test_c_replay_matches_reference(built_lib, problem, tmp_path):
@@ -166,9 +169,10 @@ def test_numeric_strings_are_bad_inputs(sqp):
 def test_sqp_float_does_not_fail_where_double_solves_on_random_in_range_cold_steps(built_lib, problem):
     """Issue 14, item 6: on cold steps drawn over every input's whole range, the float library used to
     report SOLVER_FAILED on ~20 % (its QP took true steps along a new constraint, |J2' n|^2 of 1e-7..1e-6,
-    for dependent ones).  Now it fails on none, and falls back (the QP change cap, MAX_ITER) no more often
-    than the double library and on at most 1 % of them; where both solve they agree within dW 1e-4 x range
-    and DACP 1 W."""
+    for dependent ones).  Now it fails on none; it falls back for its own reasons (the QP change cap,
+    MAX_ITER) on at most 1 % of them; the work bound's fallbacks (WORK_BOUND: the first QP from cold
+    needs more changes than one call's units pay for, the same rule in both libraries) are no more
+    frequent than the double library's; where both solve they agree within dW 1e-4 x range and DACP 1 W."""
     from pcs.design.status import STATUS_BY_NAME
     from pcs.eval.agreement import random_in_range_cases
 
@@ -183,8 +187,11 @@ def test_sqp_float_does_not_fail_where_double_solves_on_random_in_range_cold_ste
             out[backend] = rows
     st = {b: np.array([r.status for r in rows]) for b, rows in out.items()}
     assert np.sum(st["sqp-float"] == STATUS_BY_NAME["SOLVER_FAILED"]) == 0
-    fb = {b: float(np.mean(s > STATUS_BY_NAME["ACCEPTABLE"])) for b, s in st.items()}
+    bound = STATUS_BY_NAME["WORK_BOUND"]
+    fb = {b: float(np.mean((s > STATUS_BY_NAME["ACCEPTABLE"]) & (s != bound))) for b, s in st.items()}
+    wb = {b: float(np.mean(s == bound)) for b, s in st.items()}
     assert fb["sqp-float"] <= fb["sqp"] + 0.01 and fb["sqp-float"] <= 0.01, fb  # issue 14, item 6: <= 1 %
+    assert 0 < wb["sqp-float"] <= wb["sqp"] + 0.01 and wb["sqp"] < 0.3, wb
     both = (st["sqp"] <= 1) & (st["sqp-float"] <= 1)
     dw = np.abs([a.dW_bl_kgps - b.dW_bl_kgps for a, b in zip(out["sqp"], out["sqp-float"])])[both]
     dacp = np.abs([a.DACP_pred_W[1] - b.DACP_pred_W[1] for a, b in zip(out["sqp"], out["sqp-float"])])[both]

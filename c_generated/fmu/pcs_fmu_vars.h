@@ -6,8 +6,8 @@
 
 #include "pcs_mpc.h"
 
-#define PCS_FMU_GUID "{80af919d-e6e5-d7cf-4def-3b38f31972d0}"
-#define PCS_FMU_NVARS 211
+#define PCS_FMU_GUID "{1e91be4c-a32e-181a-3a25-254d56be76a2}"
+#define PCS_FMU_NVARS 212
 
 enum { PCS_FMU_CALIBRATION, PCS_FMU_MEASUREMENT, PCS_FMU_PREVIEW, PCS_FMU_OUTPUT };
 enum { PCS_FMU_PARAMETER, PCS_FMU_INPUT, PCS_FMU_OUTPUT_VAR };
@@ -157,83 +157,84 @@ static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, sensor_fault)}, /* 131: sensor_fault */
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, iterations)}, /* 132: iterations */
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, qp_iterations)}, /* 133: qp_iterations */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, cost_W)}, /* 134: cost_W */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, paper_cost_W)}, /* 135: paper_cost_W */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(pcs_real)}, /* 136: dW_plan_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(pcs_real)}, /* 137: dW_plan_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(pcs_real)}, /* 138: dW_plan_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(pcs_real)}, /* 139: dW_plan_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(pcs_real)}, /* 140: dW_plan_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(pcs_real)}, /* 141: dW_plan_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(pcs_real)}, /* 142: dW_plan_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(pcs_real)}, /* 143: dW_plan_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(pcs_real)}, /* 144: dW_plan_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(pcs_real)}, /* 145: dW_plan_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(pcs_real)}, /* 146: T_evap_targ_plan_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(pcs_real)}, /* 147: T_evap_targ_plan_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(pcs_real)}, /* 148: T_evap_targ_plan_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(pcs_real)}, /* 149: T_evap_targ_plan_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(pcs_real)}, /* 150: T_evap_targ_plan_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(pcs_real)}, /* 151: T_evap_targ_plan_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(pcs_real)}, /* 152: T_evap_targ_plan_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(pcs_real)}, /* 153: T_evap_targ_plan_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(pcs_real)}, /* 154: T_evap_targ_plan_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(pcs_real)}, /* 155: T_evap_targ_plan_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(pcs_real)}, /* 156: T_evap_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(pcs_real)}, /* 157: T_evap_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(pcs_real)}, /* 158: T_evap_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(pcs_real)}, /* 159: T_evap_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(pcs_real)}, /* 160: T_evap_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(pcs_real)}, /* 161: T_evap_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(pcs_real)}, /* 162: T_evap_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(pcs_real)}, /* 163: T_evap_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(pcs_real)}, /* 164: T_evap_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(pcs_real)}, /* 165: T_evap_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(pcs_real)}, /* 166: T_evap_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(pcs_real)}, /* 167: W_bl_pred_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(pcs_real)}, /* 168: W_bl_pred_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(pcs_real)}, /* 169: W_bl_pred_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(pcs_real)}, /* 170: W_bl_pred_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(pcs_real)}, /* 171: W_bl_pred_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(pcs_real)}, /* 172: W_bl_pred_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(pcs_real)}, /* 173: W_bl_pred_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(pcs_real)}, /* 174: W_bl_pred_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(pcs_real)}, /* 175: W_bl_pred_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(pcs_real)}, /* 176: W_bl_pred_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(pcs_real)}, /* 177: W_bl_pred_kgps[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(pcs_real)}, /* 178: DACP_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(pcs_real)}, /* 179: DACP_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(pcs_real)}, /* 180: DACP_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(pcs_real)}, /* 181: DACP_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(pcs_real)}, /* 182: DACP_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(pcs_real)}, /* 183: DACP_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(pcs_real)}, /* 184: DACP_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(pcs_real)}, /* 185: DACP_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(pcs_real)}, /* 186: DACP_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(pcs_real)}, /* 187: DACP_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(pcs_real)}, /* 188: DACP_pred_W[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(pcs_real)}, /* 189: T_cab_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(pcs_real)}, /* 190: T_cab_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(pcs_real)}, /* 191: T_cab_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(pcs_real)}, /* 192: T_cab_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(pcs_real)}, /* 193: T_cab_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(pcs_real)}, /* 194: T_cab_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(pcs_real)}, /* 195: T_cab_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(pcs_real)}, /* 196: T_cab_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(pcs_real)}, /* 197: T_cab_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(pcs_real)}, /* 198: T_cab_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(pcs_real)}, /* 199: T_cab_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(pcs_real)}, /* 200: P_elec_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(pcs_real)}, /* 201: P_elec_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(pcs_real)}, /* 202: P_elec_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(pcs_real)}, /* 203: P_elec_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(pcs_real)}, /* 204: P_elec_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(pcs_real)}, /* 205: P_elec_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(pcs_real)}, /* 206: P_elec_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(pcs_real)}, /* 207: P_elec_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(pcs_real)}, /* 208: P_elec_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(pcs_real)}, /* 209: P_elec_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(pcs_real)}, /* 210: P_elec_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, work_units)}, /* 134: work_units */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, cost_W)}, /* 135: cost_W */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, paper_cost_W)}, /* 136: paper_cost_W */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(pcs_real)}, /* 137: dW_plan_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(pcs_real)}, /* 138: dW_plan_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(pcs_real)}, /* 139: dW_plan_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(pcs_real)}, /* 140: dW_plan_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(pcs_real)}, /* 141: dW_plan_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(pcs_real)}, /* 142: dW_plan_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(pcs_real)}, /* 143: dW_plan_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(pcs_real)}, /* 144: dW_plan_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(pcs_real)}, /* 145: dW_plan_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(pcs_real)}, /* 146: dW_plan_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(pcs_real)}, /* 147: T_evap_targ_plan_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(pcs_real)}, /* 148: T_evap_targ_plan_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(pcs_real)}, /* 149: T_evap_targ_plan_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(pcs_real)}, /* 150: T_evap_targ_plan_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(pcs_real)}, /* 151: T_evap_targ_plan_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(pcs_real)}, /* 152: T_evap_targ_plan_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(pcs_real)}, /* 153: T_evap_targ_plan_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(pcs_real)}, /* 154: T_evap_targ_plan_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(pcs_real)}, /* 155: T_evap_targ_plan_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(pcs_real)}, /* 156: T_evap_targ_plan_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(pcs_real)}, /* 157: T_evap_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(pcs_real)}, /* 158: T_evap_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(pcs_real)}, /* 159: T_evap_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(pcs_real)}, /* 160: T_evap_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(pcs_real)}, /* 161: T_evap_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(pcs_real)}, /* 162: T_evap_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(pcs_real)}, /* 163: T_evap_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(pcs_real)}, /* 164: T_evap_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(pcs_real)}, /* 165: T_evap_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(pcs_real)}, /* 166: T_evap_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(pcs_real)}, /* 167: T_evap_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(pcs_real)}, /* 168: W_bl_pred_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(pcs_real)}, /* 169: W_bl_pred_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(pcs_real)}, /* 170: W_bl_pred_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(pcs_real)}, /* 171: W_bl_pred_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(pcs_real)}, /* 172: W_bl_pred_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(pcs_real)}, /* 173: W_bl_pred_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(pcs_real)}, /* 174: W_bl_pred_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(pcs_real)}, /* 175: W_bl_pred_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(pcs_real)}, /* 176: W_bl_pred_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(pcs_real)}, /* 177: W_bl_pred_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(pcs_real)}, /* 178: W_bl_pred_kgps[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(pcs_real)}, /* 179: DACP_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(pcs_real)}, /* 180: DACP_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(pcs_real)}, /* 181: DACP_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(pcs_real)}, /* 182: DACP_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(pcs_real)}, /* 183: DACP_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(pcs_real)}, /* 184: DACP_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(pcs_real)}, /* 185: DACP_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(pcs_real)}, /* 186: DACP_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(pcs_real)}, /* 187: DACP_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(pcs_real)}, /* 188: DACP_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(pcs_real)}, /* 189: DACP_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(pcs_real)}, /* 190: T_cab_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(pcs_real)}, /* 191: T_cab_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(pcs_real)}, /* 192: T_cab_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(pcs_real)}, /* 193: T_cab_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(pcs_real)}, /* 194: T_cab_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(pcs_real)}, /* 195: T_cab_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(pcs_real)}, /* 196: T_cab_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(pcs_real)}, /* 197: T_cab_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(pcs_real)}, /* 198: T_cab_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(pcs_real)}, /* 199: T_cab_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(pcs_real)}, /* 200: T_cab_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(pcs_real)}, /* 201: P_elec_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(pcs_real)}, /* 202: P_elec_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(pcs_real)}, /* 203: P_elec_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(pcs_real)}, /* 204: P_elec_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(pcs_real)}, /* 205: P_elec_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(pcs_real)}, /* 206: P_elec_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(pcs_real)}, /* 207: P_elec_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(pcs_real)}, /* 208: P_elec_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(pcs_real)}, /* 209: P_elec_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(pcs_real)}, /* 210: P_elec_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(pcs_real)}, /* 211: P_elec_pred_W[10] */
 };
 
 /* The start values of modelDescription.xml: inputs, and the outputs before the first sample (hold). */
@@ -285,6 +286,7 @@ static void pcs_fmu_start_values(pcs_measurement *m, pcs_preview *pv, pcs_output
     out->sensor_fault = 0;
     out->iterations = 0;
     out->qp_iterations = 0;
+    out->work_units = 0;
     out->cost_W = (pcs_real)0.0;
     out->paper_cost_W = (pcs_real)0.0;
     out->dW_plan_kgps[0] = (pcs_real)0.0;

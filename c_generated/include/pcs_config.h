@@ -36,11 +36,11 @@ typedef double pcs_real;
 #define PCS_NPOWA 6 /* inverse-COP map coefficients (economic mode) */
 #define PCS_NPOWD 4 /* front-end fan map coefficients (economic mode) */
 #define PCS_NCALIB 39 /* calibration fields */
-#define PCS_NSTATUS 12 /* status codes */
+#define PCS_NSTATUS 13 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
 #define PCS_WORKSPACE_BYTES 61376 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 8957786 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_HEADER_TAG 5657134 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -57,7 +57,8 @@ enum pcs_status {
     PCS_STATUS_NULL_ARGUMENT = 8, /* a required pointer argument is NULL */
     PCS_STATUS_IMPLAUSIBLE_MEASUREMENT = 9, /* a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values */
     PCS_STATUS_BAD_CONFIG = 10, /* the caller's header or the workspace belongs to another build of the controller (API version, problem, precision or workspace size; see pcs_config_tag): nothing written to the workspace, safe hold command */
-    PCS_STATUS_NOT_PREPARED = 11 /* no prepared solve: from pcs_prepare, nothing could be prepared (no prediction to start from, a backend or economic mode that does not split, or a failed preparation) and pcs_feedback will solve the whole step; from pcs_feedback, no pcs_prepare since the last step (fallback, see out->fallback) */
+    PCS_STATUS_NOT_PREPARED = 11, /* no prepared solve: from pcs_prepare, nothing could be prepared (no prediction to start from, a backend or economic mode that does not split, or a failed preparation) and pcs_feedback will solve the whole step; from pcs_feedback, no pcs_prepare since the last step (fallback, see out->fallback) */
+    PCS_STATUS_WORK_BOUND = 12 /* the call's work bound (PCS_SQP_WORK_CALL units, sqp backend) ran out before one SQP iteration was complete; fallback (see out->fallback) */
 };
 
 /*
@@ -217,6 +218,7 @@ typedef struct pcs_output {
     int32_t sensor_fault; /* PCS_SENSOR_* bits: the plausibility checks that hold a channel implausible (0: none) */
     int32_t iterations; /* optimiser iterations this step (SQP: iterations run, <= K) */
     int32_t qp_iterations; /* QP active-set changes this step (sqp backend) */
+    int32_t work_units; /* work units the optimiser paid this step, about 100 instructions each (sqp backend: the work bound, at most PCS_SQP_WORK_CALL per call, a prepared step's two calls together; 0 otherwise) */
     pcs_real cost_W; /* objective at the solution (with move penalties and kappa_T) [W] */
     pcs_real paper_cost_W; /* the paper's objective along the returned plan [W] */
     pcs_real dW_plan_kgps[PCS_NP]; /* planned dW_bl(0..N_p-1) [kg/s] */
@@ -241,7 +243,7 @@ typedef struct pcs_stats {
 } pcs_stats;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "55feefb19b19f502ecc30045c50d15043d35a918f70a2b9fc09e834c4e5d8209" /* SHA-256 of the problem description */
+#define PCS_DIGEST "1d4f837cbab9acb27e449a0f77723204e48ec9e096dc8b30747febf3e8eb9966" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */
@@ -357,6 +359,7 @@ typedef struct pcs_stats {
     X(int32_t, sensor_fault, 1) \
     X(int32_t, iterations, 1) \
     X(int32_t, qp_iterations, 1) \
+    X(int32_t, work_units, 1) \
     X(pcs_real, cost_W, 1) \
     X(pcs_real, paper_cost_W, 1) \
     X(pcs_real, dW_plan_kgps, PCS_NP) \

@@ -58,6 +58,14 @@
  *   - it returns a PCS_STATUS_* code (also in out->status), never crashes,
  *     never loops without bound (every loop has a fixed cap), never reads or
  *     writes outside its arguments and the workspace, never allocates (sqp);
+ *   - work bound (sqp backend): every pcs_step, pcs_prepare and pcs_feedback
+ *     call pays for each evaluation, QP pass and active-set change before it
+ *     runs, from a budget of work units (about 100 instructions each): 4,500
+ *     in the paper's mode, at most 500,000 instructions per call with the
+ *     shell, and 20,000 in the economic mode (out->work_units: what the step
+ *     paid).  A call whose units run out keeps the plan of the SQP iterations
+ *     it completed (ACCEPTABLE) or, before the first, falls back with status
+ *     WORK_BOUND.  pcs_warm_up has no deadline and no such bound;
  *   - the command is finite, T_targ_min_C <= T_evap_targ_C <= T_targ_max_C
  *     and |dW_bl_kgps| <= dW_bl_max_kgps; when the measured W_bl_kgps is
  *     finite and inside its physical range, W_bl_kgps + dW_bl_kgps is moved
@@ -158,7 +166,7 @@ extern "C" {
    2.0.0: fixed-width integers, int32_t whole-number calibrations, pcs_init_checked and
    PCS_STATUS_BAD_CONFIG, fault injection only with PCS_TEST_HOOKS (1.x: int/long/double). */
 #define PCS_API_VERSION_MAJOR 3
-#define PCS_API_VERSION_MINOR 1
+#define PCS_API_VERSION_MINOR 2
 #define PCS_API_VERSION_PATCH 0
 
 /* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned
@@ -226,8 +234,8 @@ int32_t pcs_prepare(pcs_workspace *ws, const pcs_preview *preview);
 int32_t pcs_feedback(pcs_workspace *ws, const pcs_measurement *meas, pcs_output *out);
 /* Solve the first step's problem ahead of its deadline, from cold (the plan is discarded as by
    pcs_reset), with up to PCS_SQP_MAX_ITER SQP iterations instead of calib.sqp_iter, and keep the
-   plan and its active set for the coming step, which is then a warm step (bounded by the warm
-   steps' work).  Returns the solve's status (OK or ACCEPTABLE: warmed up; BAD_MEASUREMENT,
+   plan and its active set for the coming step, which is then a warm step.  Not under the work
+   bound of the steps (no deadline): at most PCS_SQP_MAX_ITER SQP iterations of full QPs.  Returns the solve's status (OK or ACCEPTABLE: warmed up; BAD_MEASUREMENT,
    BAD_PREVIEW or a failed solve: the workspace is as after pcs_reset; NULL_ARGUMENT,
    NOT_INITIALISED, BAD_CONFIG: untouched).  No command is sent and no step is counted; like pcs_reset, it restarts
    the plausibility monitor and sets the previous target (the move penalty's reference) to the

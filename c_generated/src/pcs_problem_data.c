@@ -92,7 +92,8 @@ const char *const pcs_status_messages[PCS_NSTATUS] = {
     "a required pointer argument is NULL",
     "a measurement failed its plausibility check (jump, frozen, or far from the model's prediction; see out->sensor_fault); safe rule on substitute values",
     "the caller's header or the workspace belongs to another build of the controller (API version, problem, precision or workspace size; see pcs_config_tag): nothing written to the workspace, safe hold command",
-    "no prepared solve: from pcs_prepare, nothing could be prepared (no prediction to start from, a backend or economic mode that does not split, or a failed preparation) and pcs_feedback will solve the whole step; from pcs_feedback, no pcs_prepare since the last step (fallback, see out->fallback)"
+    "no prepared solve: from pcs_prepare, nothing could be prepared (no prediction to start from, a backend or economic mode that does not split, or a failed preparation) and pcs_feedback will solve the whole step; from pcs_feedback, no pcs_prepare since the last step (fallback, see out->fallback)",
+    "the call's work bound (PCS_SQP_WORK_CALL units, sqp backend) ran out before one SQP iteration was complete; fallback (see out->fallback)"
 };
 
 const double pcs_ipopt_tol = 1e-08;

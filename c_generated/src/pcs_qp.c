@@ -827,12 +827,39 @@ int pcs_qp_factor(pcs_qp_workspace *qp)
     return 0;
 }
 
+/* The most changes pcs_qp_solve's work covers (a larger max_iter is this: no int overflow). */
+#define PCS_QP_MAX_ITER_ANY 100000
+
+/* Changes one pass can pay for with work units left, or -1 when not even the pass itself. */
+static int affordable(int work)
+{
+    return (work < PCS_QP_WORK_PASS) ? -1 : (work - PCS_QP_WORK_PASS) / PCS_QP_WORK_CHANGE;
+}
+
+/* Charge a pass and its changes; never below 0 (a warm start stopped by its cap counts one change
+   it did not make). */
+static void charge(int *work, int changes)
+{
+    const int w = *work - (PCS_QP_WORK_PASS + (changes * PCS_QP_WORK_CHANGE));
+    *work = (w > 0) ? w : 0;
+}
+
 int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
+{
+    /* enough for every pass and change the caps allow (and the change each pass's warm start may count
+       without making it) */
+    const int cap = ((max_iter > 0) && (max_iter < PCS_QP_MAX_ITER_ANY)) ? max_iter : PCS_QP_MAX_ITER_ANY;
+    int work = ((PCS_QP_REDUCED_MAX_PASSES + 1) * (PCS_QP_WORK_PASS + PCS_QP_WORK_CHANGE)) +
+               ((PCS_QP_REDUCED_MAX_ITER + cap) * PCS_QP_WORK_CHANGE);
+    return pcs_qp_solve_work(qp, max_iter, &work);
+}
+
+int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work)
 {
     int used = 0; /* changes of the reduced passes, at most PCS_QP_REDUCED_MAX_ITER */
     int iter = 0;
     int passes = 0;
-    int k, rc, freed, n_fix;
+    int k, rc, freed, n_fix, pay;
     /* pcs_qp_factor's work, valid for one solve: fixed[], Hs, its rows and J = L^-T */
     bool factored = qp->prefactored != 0;
     qp->prefactored = 0;
@@ -840,14 +867,20 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
     qp->warm_used = 0;
     qp->n_fixed = 0;
     n_fix = factored ? qp->pre_fix : fix_warm_bounds(qp);
-    while ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES) && (used < PCS_QP_REDUCED_MAX_ITER)) {
+    /* (a pass the units cannot pay for is not started; the whole QP below cannot pay either) */
+    while ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES) && (used < PCS_QP_REDUCED_MAX_ITER) &&
+           (affordable(*work) >= 0)) {
+        const int before = used;
+        pay = used + affordable(*work);
+        pay = (pay < PCS_QP_REDUCED_MAX_ITER) ? pay : PCS_QP_REDUCED_MAX_ITER;
         passes++;
         if (factored) {
             reduce(qp, false);
         } else {
             reduce(qp, true);
         }
-        rc = solve_dual(qp, &used, PCS_QP_REDUCED_MAX_ITER, factored);
+        rc = solve_dual(qp, &used, pay, factored);
+        charge(work, used - before);
         factored = false;
         if (rc != PCS_QP_RC_OK) {
             break; /* its budget spent, fixing made it infeasible (the slack fixed too) or it broke down */
@@ -863,6 +896,11 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
         n_fix -= freed;
     }
     /* the whole QP, warm-started (bound by bound) from what is left of the warm set */
+    pay = affordable(*work);
+    if (pay < 0) {
+        qp->iterations = used;
+        return PCS_QP_RC_NO_WORK; /* not even the pass */
+    }
     if (passes > 0) {
         factored = false;
     }
@@ -875,11 +913,16 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
         reduce(qp, true);
     }
     qp->warm_used = 0;
-    rc = solve_dual(qp, &iter, max_iter, factored);
+    rc = solve_dual(qp, &iter, (pay < max_iter) ? pay : max_iter, factored);
+    charge(work, iter);
     qp->iterations = used + iter;
     if (rc == PCS_QP_RC_OK) {
         expand_x(qp);
         expand_active(qp);
+    } else if ((rc == PCS_QP_RC_MAX_ITER) && (pay < max_iter)) {
+        rc = PCS_QP_RC_NO_WORK; /* the budget, not the changes cap, stopped it */
+    } else {
+        /* MAX_ITER (the cap), INFEASIBLE or NOT_CONVEX as solve_dual found */
     }
     return rc;
 }

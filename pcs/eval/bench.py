@@ -20,6 +20,7 @@ import numpy as np
 from pcs.bindings.controller import BACKENDS, Controller, library_path
 from pcs.eval.replay import callgrind_per_step
 from pcs.eval.simple_loop import Scenario, run_simple_loop
+from pcs.eval.worst_case import format_search, search_worst_case
 
 __all__ = ["run_bench", "record_reference", "run_instructions", "run_c_timing", "available_backends", "format_table"]
 
@@ -274,6 +275,8 @@ def run_cold(backends=("sqp", "sqp-float"), n_cases=1000, seed=7, problem=None, 
                                      "worst": [{"case": int(i), "instructions": int(counts[i]),
                                                 "iterations": int(runs[name][i, 2]),
                                                 "qp_changes": int(runs[name][i, 3])} for i in worst]}
+                # the work bound per call: random and mutated in-range inputs against it (pcs.eval.worst_case)
+                b["search"] = search_worst_case(name, n_random=500, rounds=3, n_mutate=300, seed=seed, problem=problem)
             out["backends"][name] = b
     if "sqp" in runs and "sqp-float" in runs:
         d, f = runs["sqp"], runs["sqp-float"]
@@ -328,11 +331,14 @@ def format_table(result):
         for key in ("cold", "sequence"):
             c = b[key]
             lines.append(f"{name} {cold['n_cases']} in-range {key} steps: fallback {100 * c['fallback_frac']:.1f} % "
-                         f"(SOLVER_FAILED {c['solver_failed']}, MAX_ITER {c['status_count']['MAX_ITER']})")
+                         f"(SOLVER_FAILED {c['solver_failed']}, MAX_ITER {c['status_count']['MAX_ITER']}, "
+                         f"WORK_BOUND {c['status_count'].get('WORK_BOUND', 0)})")
         if "instructions" in b:
             i = b["instructions"]
             lines.append(f"{name} cold in-range: instructions/step median {i['median']}, p99 {i['p99']}, max {i['max']} "
                          f"(QP changes max {i['qp_changes_max']})")
+        if "search" in b:
+            lines.append(format_search(b["search"]))
     if "agreement" in cold:
         a = cold["agreement"]
         lines.append(f"sqp-float vs sqp where both solve ({a['both_solved']}): {100 * a['frac_within']:.1f} % within "

@@ -14,9 +14,10 @@
  * Lines starting with '#' are comments, except "#calib g1 .. g7", which
  * sets gamma, and "#calfull v...", the whole calibration in struct order (the
  * economic mode's replay); both re-initialise the controller before the next data line.  For each step it prints
- *   k status iterations qp_iterations dW_bl T_evap_targ DACP_pred[1] ns prepare
- * where ns is the wall time of pcs_step (CLOCK_MONOTONIC) and prepare the
- * status pcs_prepare returned (split mode; -1 otherwise).  With expected
+ *   k status iterations qp_iterations dW_bl T_evap_targ DACP_pred[1] ns prepare work_units
+ * where ns is the wall time of pcs_step (CLOCK_MONOTONIC), prepare the
+ * status pcs_prepare returned (split mode; -1 otherwise) and work_units the
+ * output's (the work bound's units the step paid).  With expected
  * values present it checks |dW_bl - e| <= 1e-3 * (2 dW_bl_max) and
  * |DACP_pred[1] - e| <= 1 W and exits 1 on any mismatch or any command
  * outside its bounds.  Used by `pcs bench --instructions` (callgrind,
@@ -152,9 +153,9 @@ int main(int argc, char **argv)
             pcs_step(&ws, &m, &pv, &out);
             clock_gettime(CLOCK_MONOTONIC, &t1);
         }
-        printf("%d %d %d %d %.17g %.17g %.17g %ld %d\n", k, out.status, out.iterations, out.qp_iterations, out.dW_bl_kgps,
-               out.T_evap_targ_C, out.DACP_pred_W[1],
-               (long)((t1.tv_sec - t0.tv_sec) * 1000000000L + (t1.tv_nsec - t0.tv_nsec)), prep);
+        printf("%d %d %d %d %.17g %.17g %.17g %ld %d %d\n", k, out.status, out.iterations, out.qp_iterations,
+               out.dW_bl_kgps, out.T_evap_targ_C, out.DACP_pred_W[1],
+               (long)((t1.tv_sec - t0.tv_sec) * 1000000000L + (t1.tv_nsec - t0.tv_nsec)), prep, out.work_units);
         if (!isfinite(out.dW_bl_kgps) || fabs(out.dW_bl_kgps) > calib.dW_bl_max_kgps || out.T_evap_targ_C < calib.T_targ_min_C ||
             out.T_evap_targ_C > calib.T_targ_max_C) {
             bad++;

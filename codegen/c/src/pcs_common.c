@@ -178,6 +178,7 @@ static void reset_plan(pcs_ws *w)
     (void)memset(w->plan, 0, sizeof(w->plan));
     monitor_restart(&w->mon);
     w->qp_iter = 0;
+    w->work_used = 0;
     w->plan_now = 0;
     w->warm_now = 0;
     w->prepared = 0;
@@ -342,6 +343,7 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
     out->fallback = fallback;
     out->iterations = iterations;
     out->qp_iterations = w->qp_iter;
+    out->work_units = w->work_used;
     out->cost_W = isfinite(cost) ? cost : PCS_R(0);
     (void)memset(out->T_evap_pred_C, 0, sizeof(out->T_evap_pred_C));
     (void)memset(out->W_bl_pred_kgps, 0, sizeof(out->W_bl_pred_kgps));
@@ -603,7 +605,8 @@ static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const 
     }
     w->stats.n_steps++;
     if (phase == PHASE_STEP || w->prepared != 2) {
-        w->qp_iter = 0; /* (a prepared step counts pcs_prepare's QP changes too) */
+        w->qp_iter = 0; /* (a prepared step counts pcs_prepare's QP changes and work too) */
+        w->work_used = 0;
     }
     shifted_plan(w, v);
     mu = *meas;
@@ -714,6 +717,7 @@ int32_t pcs_prepare(pcs_workspace *ws, const pcs_preview *preview)
     w->prepared = 1; /* pcs_feedback will use this preview */
     w->prep_iter = 0;
     w->qp_iter = 0;
+    w->work_used = 0;
     if (!pcs_preview_ok(preview, &w->calib)) {
         return PCS_STATUS_BAD_PREVIEW; /* pcs_feedback reports it again, with its fallback */
     }
@@ -775,6 +779,7 @@ int32_t pcs_warm_up(pcs_workspace *ws, const pcs_measurement *meas, const pcs_pr
         status = PCS_STATUS_SOLVER_FAILED;
     }
     w->qp_iter = 0;
+    w->work_used = 0;
     if (status > (int)PCS_STATUS_ACCEPTABLE) {
         pcs_backend_forget(w);
         return status; /* the workspace stays as after pcs_reset */

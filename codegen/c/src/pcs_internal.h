@@ -36,6 +36,7 @@ typedef struct pcs_ws {
     int solver_iter;                   /* backend's iteration counter */
     int backend_warm;                  /* Ipopt: 1 when lam_g, z_l, z_u hold the last solve's multipliers */
     int qp_iter;                       /* QP iterations this step */
+    int work_used;                     /* work units the optimiser paid this step (sqp backend: the work bound) */
     int plan_now;                      /* 1: plan[] is for the coming step (pcs_warm_up), not shifted again */
     int warm_now;                      /* 1: the backend's warm-start memory already belongs to the coming step */
     int prepared;                      /* pcs_prepare: 0 none; 1 preview stored; 2 stored and the backend prepared */

@@ -29,6 +29,7 @@
 #define PCS_QP_RC_MAX_ITER 1
 #define PCS_QP_RC_INFEASIBLE 2
 #define PCS_QP_RC_NOT_CONVEX 3
+#define PCS_QP_RC_NO_WORK 4 /* pcs_qp_solve_work: its work budget ran out (a cap, like MAX_ITER) */
 
 /* The passes on the reduced QP (the warm set's bounds fixed) in one solve: at most PCS_QP_REDUCED_MAX_PASSES
    of them, spending at most PCS_QP_REDUCED_MAX_ITER changes together, before the whole QP is solved with its
@@ -36,6 +37,13 @@
    PCS_QP_REDUCED_MAX_PASSES + 1 factorisations. */
 #define PCS_QP_REDUCED_MAX_ITER 12
 #define PCS_QP_REDUCED_MAX_PASSES 3
+
+/* Work units (one unit: about 100 instructions) that pcs_qp_solve_work charges: per pass of the dual
+   method (reduce, factorise, form J = L^-T, start) and per active-set change.  Each is an upper estimate of
+   its callgrind cost on this problem's sizes, so the units charged bound the work done (docs/reliability.md,
+   "The work bound per call"). */
+#define PCS_QP_WORK_PASS 130
+#define PCS_QP_WORK_CHANGE 64
 
 /* A bound with |value| >= PCS_QP_INF is absent. */
 #define PCS_QP_INF ((pcs_real)1e19)
@@ -96,6 +104,11 @@ extern const int pcs_g_row_len[PCS_NG];
 /* Solve; a non-empty qp->warm (constraint indices) is tried as the initial
    active set and used if it is a valid start.  Returns PCS_QP_RC_*. */
 int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter);
+
+/* pcs_qp_solve within a work budget: *work (units, PCS_QP_WORK_*) is what is left, and each pass and
+   each change is charged to it before it runs.  A pass or change it cannot pay for is not started: the
+   solve returns PCS_QP_RC_NO_WORK.  *work is never driven below 0. */
+int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work);
 
 /* The part of a solve that depends on H, C, the bounds and the warm set only: fix the warm
    set's bounds, reduce and factorise (J = L^-T).  The next pcs_qp_solve starts from it if

@@ -28,8 +28,33 @@
 #include "pcs_internal.h"
 #include "pcs_nlp_funcs.h"
 
-/* Most halvings of the economic mode's line search. */
+/*
+ * The work bound per call.  Every pcs_step, pcs_prepare and pcs_feedback gets PCS_SQP_WORK_CALL work
+ * units (one unit: about 100 instructions) for its optimiser, and every piece of work is paid for
+ * before it starts: PCS_SQP_WORK_EVAL per evaluation of the generated functions with the QP built from
+ * it (an SQP iteration's linearisation, pcs_prepare's sensitivities), PCS_QP_WORK_PASS per pass of the
+ * dual method and PCS_QP_WORK_CHANGE per active-set change (pcs_qp.h).  Each price is an upper estimate
+ * of its callgrind cost, so the instructions of a call stay below the units it pays plus the shell's fixed
+ * part (checks, packing, output) whatever the inputs.  When the units run out the iteration stops: after
+ * at least one completed SQP iteration the plan it reached is the result (status ACCEPTABLE, like the
+ * iteration cap K), before that the step falls back (status WORK_BOUND).  pcs_warm_up is not bounded (no deadline).
+ * docs/reliability.md, "The work bound per call", has the prices' measurements and the search for a
+ * worse input.
+ */
+#define PCS_SQP_WORK_CALL 4500
+#define PCS_SQP_WORK_EVAL 400
+/* The economic mode's own bound: its model is larger and its steps need a line search (each trial one
+   evaluation, PCS_SQP_WORK_EVAL); the paper's 500,000 instructions would cut its steps short. */
+#define PCS_SQP_WORK_CALL_ECO 20000
+/* pcs_warm_up: more than the caps allow (PCS_SQP_MAX_ITER iterations of full QPs) */
+#define PCS_SQP_WORK_UNBOUNDED 1000000000
+
+/* Most halvings of the economic mode's line search, and the last trial's step 2^-PCS_SQP_LS_MAX. */
 #define PCS_SQP_LS_MAX 6
+#define PCS_SQP_LS_LAST PCS_R(0.015625)
+#if PCS_SQP_LS_MAX != 6
+#error "PCS_SQP_LS_LAST is 2^-6: change both"
+#endif
 
 /* Relative Levenberg damping of the scaled Hessian (see build_qp). */
 #ifdef PCS_FLOAT
@@ -243,6 +268,27 @@ static void start_step(pcs_ws *ws)
         /* pcs_warm_up's or pcs_prepare's active set: already this step's */
     }
     ws->warm_now = 1; /* this step's now (until a plan is committed: write_output) */
+    if (ws->iter_cap > 0) {
+        ws->sqp.work = PCS_SQP_WORK_UNBOUNDED;
+    } else if (ws->calib.economic != 0) {
+        ws->sqp.work = PCS_SQP_WORK_CALL_ECO;
+    } else {
+        ws->sqp.work = PCS_SQP_WORK_CALL;
+    }
+}
+
+/* solve_qp and iterate: the call's work units ran out (not a PCS_STATUS_* code). */
+#define PCS_SQP_NO_WORK (-2)
+
+/* Pay for one evaluation with the QP built from it: true if the call's units allow it. */
+static bool pay_eval(pcs_ws *ws)
+{
+    const bool can = ws->sqp.work >= (PCS_SQP_WORK_EVAL + PCS_QP_WORK_PASS); /* (and the QP's first pass) */
+    if (can) {
+        ws->sqp.work -= PCS_SQP_WORK_EVAL;
+        ws->work_used += PCS_SQP_WORK_EVAL;
+    }
+    return can;
 }
 
 /* Evaluate at v and build the QP there (ws->sqp.qp); 0, or -1 on a failed or non-finite evaluation. */
@@ -267,8 +313,13 @@ static int linearise(pcs_ws *ws, const pcs_real *v)
 static int solve_qp(pcs_ws *ws)
 {
     int j;
-    const int rc = pcs_qp_solve(&ws->sqp.qp, PCS_QP_MAX_ITER);
+    const int before = ws->sqp.work;
+    const int rc = pcs_qp_solve_work(&ws->sqp.qp, PCS_QP_MAX_ITER, &ws->sqp.work);
     ws->qp_iter += ws->sqp.qp.iterations;
+    ws->work_used += before - ws->sqp.work;
+    if (rc == PCS_QP_RC_NO_WORK) {
+        return PCS_SQP_NO_WORK; /* the warm set stays: the last solved QP's */
+    }
     if (rc == PCS_QP_RC_MAX_ITER) {
         ws->sqp.qp.n_warm = 0;
         return PCS_STATUS_MAX_ITER;
@@ -298,6 +349,7 @@ static pcs_real take_step(pcs_ws *ws, pcs_real *v, bool search)
     pcs_real step = (pcs_real)0;
     int ls, j;
     bool done = false;
+    bool last = false;
     for (j = 0; j < PCS_NV; ++j) {
         pcs_real a = ws->sqp.qp.x[j] < 0 ? -ws->sqp.qp.x[j] : ws->sqp.qp.x[j];
         step = a > step ? a : step;
@@ -309,12 +361,21 @@ static pcs_real take_step(pcs_ws *ws, pcs_real *v, bool search)
             pcs_real x = v[j] + alpha * ws->sqp.D[j] * ws->sqp.qp.x[j];
             vt[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
         }
-        if (!search || (ls >= PCS_SQP_LS_MAX)) {
+        if (!search || (ls >= PCS_SQP_LS_MAX) || last) {
             done = true; /* full step (paper's mode), or the last trial */
-        } else if ((eval_fg(ws, vt, &ft, gt) == 0) && isfinite(ft) && (merit(ws, ft, gt) <= phi0)) {
-            done = true; /* the merit decreased */
+        } else if (ws->sqp.work < PCS_SQP_WORK_EVAL) {
+            /* no units for a trial (the work bound): the last trial's step, untested, as when no trial
+               decreased the merit */
+            alpha = PCS_SQP_LS_LAST;
+            last = true;
         } else {
-            alpha *= (pcs_real)0.5;
+            ws->sqp.work -= PCS_SQP_WORK_EVAL;
+            ws->work_used += PCS_SQP_WORK_EVAL;
+            if ((eval_fg(ws, vt, &ft, gt) == 0) && isfinite(ft) && (merit(ws, ft, gt) <= phi0)) {
+                done = true; /* the merit decreased */
+            } else {
+                alpha *= (pcs_real)0.5;
+            }
         }
     }
     for (j = 0; j < PCS_NV; ++j) {
@@ -335,11 +396,18 @@ static int iterate(pcs_ws *ws, pcs_real *v, int max_it, int *iterations, bool *c
     for (it = 0; it < max_it && it < PCS_SQP_MAX_ITER; ++it) {
         int rc;
         pcs_real step;
-        if (linearise(ws, v) != 0) {
+        if (!pay_eval(ws)) {
+            rc = PCS_SQP_NO_WORK;
+        } else if (linearise(ws, v) != 0) {
             ws->sqp.qp.n_warm = 0;
             return PCS_STATUS_SOLVER_FAILED;
+        } else {
+            rc = solve_qp(ws);
         }
-        rc = solve_qp(ws);
+        if (rc == PCS_SQP_NO_WORK) {
+            /* the call's work bound: the plan of the iterations completed (v), not converged */
+            return (it > 0) ? (int)PCS_STATUS_OK : (int)PCS_STATUS_WORK_BOUND;
+        }
         if (rc != (int)PCS_STATUS_OK) {
             return rc;
         }
@@ -407,6 +475,9 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
  * solves it and takes the full step.  The paper's mode only: the economic mode
  * is not split (pcs_backend_prepare).
  */
+/* pcs_prepare's last linearisation, the sensitivities and pcs_qp_factor, in work units */
+#define PREP_RESERVE ((2 * PCS_SQP_WORK_EVAL) + PCS_QP_WORK_PASS)
+
 int pcs_backend_prepare(pcs_ws *ws, pcs_real *v, int *iterations)
 {
     const int K = (int)ws->calib.sqp_iter;
@@ -421,11 +492,17 @@ int pcs_backend_prepare(pcs_ws *ws, pcs_real *v, int *iterations)
         return -1;
     }
     start_step(ws);
+    /* the units of the last linearisation, its sensitivities and the factorisation kept back from the
+       iterations (a preparation that cannot pay for them is no preparation: pcs_feedback solves) */
+    ws->sqp.work -= PREP_RESERVE;
     rc = iterate(ws, v, K - 1, iterations, &converged);
-    if (rc != (int)PCS_STATUS_OK || linearise(ws, v) != 0) {
+    ws->sqp.work += PREP_RESERVE;
+    if ((rc != (int)PCS_STATUS_OK) || (linearise(ws, v) != 0)) {
         ws->sqp.qp.n_warm = 0;
         return -1;
     }
+    ws->sqp.work -= PREP_RESERVE;
+    ws->work_used += PREP_RESERVE;
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
     ws->res[0] = ws->sqp.dgrad;
@@ -481,7 +558,11 @@ int pcs_backend_feedback(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cos
     for (i = 0; i < PCS_NV; ++i) {
         v[i] = ws->sqp.v_prep[i];
     }
+    ws->sqp.work = PCS_SQP_WORK_CALL; /* this call's own units (the QP's data came from pcs_prepare's) */
     rc = solve_qp(ws);
+    if (rc == PCS_SQP_NO_WORK) {
+        return PCS_STATUS_WORK_BOUND; /* this QP alone needed more than the call's units */
+    }
     if (rc != (int)PCS_STATUS_OK) {
         return rc;
     }

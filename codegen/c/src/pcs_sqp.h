@@ -21,6 +21,7 @@ typedef struct pcs_sqp_workspace {
     pcs_real dg[PCS_NG * PCS_NPMEAS];    /* pcs_prepare: d g / d p_meas */
     pcs_real p_hat[PCS_NPMEAS];          /* pcs_prepare: the measured part of p the prepared QP assumed */
     pcs_real v_prep[PCS_NV];             /* pcs_prepare: the plan the prepared QP is built at */
+    int work;                        /* work units left in this call (PCS_SQP_WORK_CALL, pcs_sqp.c) */
     pcs_qp_workspace qp;             /* the QP solver's workspace */
 } pcs_sqp_workspace;
 
