@@ -155,6 +155,9 @@ extern "C" {
 
 /* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
    CMake's package version (find_package(pcs), pkg-config) is read from these lines.
+   3.2.0: the work bound per call (sqp backend: PCS_SQP_WORK_CALL units of ~100 instructions), status
+   PCS_STATUS_WORK_BOUND (PCS_NSTATUS 13), pcs_output.work_units (after qp_iterations: the record grows,
+   so callers rebuild; a stale header gets BAD_CONFIG from its header tag).
    3.1.0: pcs_prepare / pcs_feedback (the step split in two phases), pcs_warm_up, status
    PCS_STATUS_NOT_PREPARED (PCS_NSTATUS 12); PCS_WORKSPACE_BYTES 61,376 (was 54,784): the stored
    preview, the predicted measurement and the measurement sensitivities.
