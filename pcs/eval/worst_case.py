@@ -86,7 +86,8 @@ def search_worst_case(backend="sqp", n_random=500, rounds=3, n_mutate=200, seed=
     dict
         ``max_instructions`` (over every counted call), ``median_instructions``, ``n_calls``,
         ``worst`` (the costliest pair's inputs, instructions, statuses and work units),
-        ``status_count`` (per status code over every call), ``fallback_frac`` (cold and warm steps),
+        ``status_count`` (per status code over every call), ``fallback_frac`` (cold and warm steps of
+        the random pairs),
         ``max_units`` (work units paid) and ``history`` (the maximum after each batch).
     """
     from pcs.design.problem import MpcProblem
@@ -123,7 +124,9 @@ def search_worst_case(backend="sqp", n_random=500, rounds=3, n_mutate=200, seed=
         "max_instructions": int(cost.max()), "median_instructions": int(np.median(cost)),
         "max_units": int(units.max()),
         "status_count": {n: int(np.sum(flat == c)) for c, n, _ in STATUSES if np.any(flat == c)},
-        "fallback_frac": {"cold": float(np.mean(status[:, 0] > 1)), "warm": float(np.mean(status[:, 1] > 1))},
+        # over the random pairs only (the mutants are drawn towards the costliest inputs)
+        "fallback_frac": {"cold": float(np.mean(status[:n_random, 0] > 1)),
+                          "warm": float(np.mean(status[:n_random, 1] > 1))},
         "worst": {"instructions": [int(x) for x in cost[w]], "status": [int(x) for x in status[w]],
                   "units": [int(x) for x in units[w]], "inputs": [list(p) for p in pairs[w]]},
         "history": history,
@@ -135,5 +138,5 @@ def format_search(res):
     fb = res["fallback_frac"]
     return (f"{res['backend']}: worst-case search over {res['n_calls']} calls: most instructions in one call "
             f"{res['max_instructions']:,} (median {res['median_instructions']:,}), most work units "
-            f"{res['max_units']}; fallback cold {100 * fb['cold']:.1f} %, warm from an unrelated plan "
+            f"{res['max_units']}; fallback of the random pairs: cold {100 * fb['cold']:.1f} %, warm from an unrelated plan "
             f"{100 * fb['warm']:.1f} %; by round {res['history']}")
