@@ -413,9 +413,10 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
         if (p < 0 || qp->is_active[p] || !present(qp, p)) {
             continue;
         }
-        if (++(*iter) > max_iter) {
-            return -1;
+        if (*iter >= max_iter) {
+            return -1; /* (the change is not made, so not counted) */
         }
+        ++(*iter);
         jt_normal(qp, p, qp->d);
         directions(qp);
         zn = normal_dot(qp, p, z);
@@ -835,20 +836,17 @@ static int affordable(int work)
     return (work < PCS_QP_WORK_PASS) ? -1 : (work - PCS_QP_WORK_PASS) / PCS_QP_WORK_CHANGE;
 }
 
-/* Charge a pass and its changes; never below 0 (a warm start stopped by its cap counts one change
-   it did not make). */
+/* Charge a pass and its changes (at most what affordable() allowed: *work stays >= 0). */
 static void charge(int *work, int changes)
 {
-    const int w = *work - (PCS_QP_WORK_PASS + (changes * PCS_QP_WORK_CHANGE));
-    *work = (w > 0) ? w : 0;
+    *work -= PCS_QP_WORK_PASS + (changes * PCS_QP_WORK_CHANGE);
 }
 
 int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
 {
-    /* enough for every pass and change the caps allow (and the change each pass's warm start may count
-       without making it) */
+    /* enough for every pass and change the caps allow */
     const int cap = ((max_iter > 0) && (max_iter < PCS_QP_MAX_ITER_ANY)) ? max_iter : PCS_QP_MAX_ITER_ANY;
-    int work = ((PCS_QP_REDUCED_MAX_PASSES + 1) * (PCS_QP_WORK_PASS + PCS_QP_WORK_CHANGE)) +
+    int work = ((PCS_QP_REDUCED_MAX_PASSES + 1) * PCS_QP_WORK_PASS) +
                ((PCS_QP_REDUCED_MAX_ITER + cap) * PCS_QP_WORK_CHANGE);
     return pcs_qp_solve_work(qp, max_iter, &work);
 }

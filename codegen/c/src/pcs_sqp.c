@@ -280,13 +280,19 @@ static void start_step(pcs_ws *ws)
 /* solve_qp and iterate: the call's work units ran out (not a PCS_STATUS_* code). */
 #define PCS_SQP_NO_WORK (-2)
 
+/* Spend units of the call's budget (the caller checked that they are left). */
+static void spend(pcs_ws *ws, int units)
+{
+    ws->sqp.work -= units;
+    ws->work_used += units;
+}
+
 /* Pay for one evaluation with the QP built from it: true if the call's units allow it. */
 static bool pay_eval(pcs_ws *ws)
 {
     const bool can = ws->sqp.work >= (PCS_SQP_WORK_EVAL + PCS_QP_WORK_PASS); /* (and the QP's first pass) */
     if (can) {
-        ws->sqp.work -= PCS_SQP_WORK_EVAL;
-        ws->work_used += PCS_SQP_WORK_EVAL;
+        spend(ws, PCS_SQP_WORK_EVAL);
     }
     return can;
 }
@@ -369,8 +375,7 @@ static pcs_real take_step(pcs_ws *ws, pcs_real *v, bool search)
             alpha = PCS_SQP_LS_LAST;
             last = true;
         } else {
-            ws->sqp.work -= PCS_SQP_WORK_EVAL;
-            ws->work_used += PCS_SQP_WORK_EVAL;
+            spend(ws, PCS_SQP_WORK_EVAL);
             if ((eval_fg(ws, vt, &ft, gt) == 0) && isfinite(ft) && (merit(ws, ft, gt) <= phi0)) {
                 done = true; /* the merit decreased */
             } else {
@@ -492,17 +497,14 @@ int pcs_backend_prepare(pcs_ws *ws, pcs_real *v, int *iterations)
         return -1;
     }
     start_step(ws);
-    /* the units of the last linearisation, its sensitivities and the factorisation kept back from the
-       iterations (a preparation that cannot pay for them is no preparation: pcs_feedback solves) */
-    ws->sqp.work -= PREP_RESERVE;
+    /* the last linearisation, its sensitivities and the factorisation, paid before the iterations
+       (PCS_SQP_WORK_CALL > PREP_RESERVE) */
+    spend(ws, PREP_RESERVE);
     rc = iterate(ws, v, K - 1, iterations, &converged);
-    ws->sqp.work += PREP_RESERVE;
     if ((rc != (int)PCS_STATUS_OK) || (linearise(ws, v) != 0)) {
         ws->sqp.qp.n_warm = 0;
         return -1;
     }
-    ws->sqp.work -= PREP_RESERVE;
-    ws->work_used += PREP_RESERVE;
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
     ws->res[0] = ws->sqp.dgrad;
