@@ -3,7 +3,6 @@
 import subprocess
 import sys
 
-from pcs.codegen.export import check, generate
 from pcs.design.problem import MpcProblem
 from pcs.errors import BuildError
 from pcs.log import get, shown
@@ -24,6 +23,8 @@ def default_problem():
 
 
 def cmd_codegen(args):
+    from pcs.codegen.export import check, generate  # here, not at the top: every `pcs` command would import CasADi
+
     problem = default_problem()
     log.info("rendering the problem with CasADi %s's code generator%s ...", __import__("casadi").__version__,
              " (check only)" if args.check else "")

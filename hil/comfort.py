@@ -136,6 +136,9 @@ def _delta_mrt(model, solar_Wm2):
 def comfort_series(ts, conditions, model=DEFAULT_COMFORT, every=10):
     """Comfort time series of one run, at every ``every``-th plant step.
 
+    Computed in the helper process of :mod:`pcs.isolate` (pythermalcomfort's
+    imports stay out of this process); only the decimated inputs are sent.
+
     Parameters
     ----------
     ts : dict of numpy.ndarray
@@ -154,24 +157,34 @@ def comfort_series(ts, conditions, model=DEFAULT_COMFORT, every=10):
         ``v_air_ms``, ``RH_cab_pct``, ``T_dew_cab_C``, ``T_glass_C``,
         ``fog_margin_K``, ``PMV_valid`` and ``SET_valid`` (bool).
     """
-    from pcs.paths import setup_caches
+    from pcs.isolate import call
 
-    setup_caches()
-    n = len(range(0, len(ts["t_s"]), every))
-    blocks = [_comfort_block(ts, conditions, model, slice(a * every, min(a + _BLOCK, n) * every, every))
-              for a in range(0, n, _BLOCK)]
-    if not blocks:
-        blocks = [_comfort_block(ts, conditions, model, slice(0, 0))]
-    return {key: np.concatenate([b[key] for b in blocks]) for key in blocks[0]}
+    cols = {key: np.array(ts[key][::every], dtype=float) for key in _SERIES_INPUTS}
+    return call(_comfort_series_here, cols, float(conditions.get("solar_Wm2", 0.0)), model, _BLOCK)
 
+
+#: The plant-rate series :func:`comfort_series` reads.
+_SERIES_INPUTS = ("t_s", "T_cab_C", "T_int_C", "RH_cab", "T_amb_C", "speed_kmh")
 
 #: Samples of one pythermalcomfort call: its models' working arrays grow with the call, so a long run is
 #: evaluated a block at a time (the results are the same; memory does not grow with the run).
 _BLOCK = 4096
 
 
-def _comfort_block(ts, conditions, model, sl):
-    """:func:`comfort_series` on the plant steps ``sl``."""
+def _comfort_series_here(cols, solar_Wm2, model, block):
+    """:func:`comfort_series` on its decimated inputs ``cols``, in this process, ``block`` samples per call."""
+    from pcs.paths import setup_caches
+
+    setup_caches()
+    n = cols["t_s"].size
+    blocks = [_comfort_block(cols, solar_Wm2, model, slice(a, min(a + block, n))) for a in range(0, n, block)]
+    if not blocks:
+        blocks = [_comfort_block(cols, solar_Wm2, model, slice(0, 0))]
+    return {key: np.concatenate([b[key] for b in blocks]) for key in blocks[0]}
+
+
+def _comfort_block(ts, solar_Wm2, model, sl):
+    """:func:`comfort_series` on the samples ``sl`` of its inputs."""
     from pythermalcomfort.models import pmv_ppd_iso, set_tmp
     from pythermalcomfort.clothing import clo_dynamic_iso
     from pythermalcomfort.environment import v_relative
@@ -179,7 +192,7 @@ def _comfort_block(ts, conditions, model, sl):
     tdb = np.asarray(ts["T_cab_C"][sl], dtype=float)
     rh = np.clip(np.asarray(ts["RH_cab"][sl], dtype=float) * 100.0, 0.5, 100.0)
     v_air = np.full(tdb.shape, model.v_air_ms)
-    tr = np.asarray(ts["T_int_C"][sl], dtype=float) + _delta_mrt(model, float(conditions.get("solar_Wm2", 0.0)))
+    tr = np.asarray(ts["T_int_C"][sl], dtype=float) + _delta_mrt(model, solar_Wm2)
     vr = v_relative(v_air, model.met)
     clo_d = clo_dynamic_iso(model.clo, model.met, v_air)
     pmv = pmv_ppd_iso(tdb=tdb, tr=tr, vr=vr, rh=rh, met=model.met, clo=clo_d, limit_inputs=False,
@@ -193,8 +206,7 @@ def _comfort_block(ts, conditions, model, sl):
     set_ok = (tdb >= 10.0) & (tdb <= 40.0) & (tr >= 10.0) & (tr <= 40.0)
     w = np.asarray([w_from_rh(t, max(r / 100.0, 1e-4)) for t, r in zip(tdb, rh)])
     T_dew = np.asarray([t_dew(x) for x in w])
-    T_glass = glass_temperature_C(tdb, ts["T_amb_C"][sl], ts["speed_kmh"][sl], float(conditions.get("solar_Wm2", 0.0)),
-                                  model)
+    T_glass = glass_temperature_C(tdb, ts["T_amb_C"][sl], ts["speed_kmh"][sl], solar_Wm2, model)
     return {"t_s": np.asarray(ts["t_s"][sl], dtype=float), "PMV": pmv_v, "PPD_pct": np.asarray(pmv.ppd, dtype=float),
             "SET_C": np.asarray(st.set, dtype=float), "T_r_C": tr, "v_air_ms": v_air, "RH_cab_pct": rh,
             "T_dew_cab_C": T_dew, "T_glass_C": T_glass, "fog_margin_K": T_glass - T_dew,
@@ -220,12 +232,19 @@ def set_sensitivities(T_cab_C, T_int_C, w_kgkg, solar_Wm2, model=DEFAULT_COMFORT
     (SET_C, s_Tcab, s_Tint, s_w_K_gkg) : numpy.ndarray
         SET (degC) and K of SET per K of cabin air, per K of interior mass and per g/kg.
     """
+    from pcs.isolate import call
+
+    tc, ti, w = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (T_cab_C, T_int_C, w_kgkg))
+    return call(_set_sensitivities_here, tc, ti, w, float(solar_Wm2), model, dT_K, dw_kgkg)
+
+
+def _set_sensitivities_here(tc, ti, w, solar_Wm2, model, dT_K, dw_kgkg):
+    """:func:`set_sensitivities` in this process."""
     from pcs.paths import setup_caches
 
     setup_caches()
     from pythermalcomfort.models import set_tmp
 
-    tc, ti, w = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (T_cab_C, T_int_C, w_kgkg))
     n = tc.size
     tdb = np.concatenate([tc, tc + dT_K, tc, tc])
     tr = np.concatenate([ti, ti, ti + dT_K, ti]) + _delta_mrt(model, float(solar_Wm2))

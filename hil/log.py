@@ -12,7 +12,11 @@ import numpy as np
 
 from pcs.design import fields as F
 
-__all__ = ["ControlLog", "EXTRAS"]
+__all__ = ["ControlLog", "EXTRAS", "IN_MEMORY_MAX_STEPS"]
+
+#: Control steps up to which :meth:`ControlLog.arrays` gives arrays in memory (1 h at the 3 s period, as
+#: :data:`pcs.plant.run.SERIES_IN_MEMORY_MAX_STEPS` for the plant's series).
+IN_MEMORY_MAX_STEPS = 1200
 
 #: The adapter's own signals (not crossing the controller's interface), with units in the names.
 EXTRAS = {
@@ -69,10 +73,39 @@ class ControlLog:
         row.update(extras)
         if self.n_steps and set(row) != set(self._cols):
             raise KeyError(f"ControlLog.record: step {self.n_steps} has other signals than step 0")
+        k = self.n_steps
         for key, val in row.items():
-            self._cols.setdefault(key, []).append(val)
+            v = np.asarray(val)
+            buf = self._cols.get(key)
+            if (buf is None or k == buf.shape[0] or buf.shape[1:] != v.shape
+                    or (v.dtype != buf.dtype and np.result_type(buf.dtype, v.dtype) != buf.dtype)):
+                buf = self._grow(key, buf, v, k)
+            buf[k] = v
         self.n_steps += 1
 
+    def _grow(self, key, buf, v, k):
+        """The buffer of ``key``, with room for step ``k`` and the dtype and shape of both (numpy's promotion,
+        as one array of every step's values would have): one array per signal, not an object per step, so a
+        10-hour run's log costs its values' bytes."""
+        if buf is not None and buf.shape[1:] != v.shape:
+            raise ValueError(f"ControlLog.record: {key!r} has shape {v.shape} at step {k}, {buf.shape[1:]} before")
+        dtype = v.dtype if buf is None else np.result_type(buf.dtype, v.dtype)
+        cap = max(64, 2 * k) if buf is None or k == buf.shape[0] else buf.shape[0]
+        new = np.empty((cap,) + v.shape, dtype=dtype)
+        if buf is not None:
+            new[:k] = buf[:k]
+        self._cols[key] = new
+        return new
+
     def arrays(self):
-        """``{name: numpy array}`` of every recorded signal."""
-        return {key: np.asarray(val) for key, val in self._cols.items()}
+        """``{name: numpy array}`` of every recorded signal (copies: the log may go on recording).
+
+        A log longer than :data:`IN_MEMORY_MAX_STEPS` steps is handed over as a read-only
+        :class:`pcs.plant.series.SeriesStore` on disk (a 10-hour run's PCS log is about 14 MB).
+        """
+        cols = {key: buf[:self.n_steps] for key, buf in self._cols.items()}
+        if self.n_steps > IN_MEMORY_MAX_STEPS:
+            from pcs.plant.series import SeriesStore
+
+            return SeriesStore.of(cols)
+        return {key: v.copy() for key, v in cols.items()}

@@ -220,7 +220,12 @@ def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None, comfort
                   preview_horizon=ctl.stride * problem.N + 1, duration_s=config.duration_s)
     if isinstance(ctl, MpcAdapter):
         ctl.ctrl.close()
-    return {"ts": r["ts"], "ctrl": ctl.log.arrays(), "totals": r["totals"], "name": name}
+    out = {"ts": r["ts"], "ctrl": ctl.log.arrays(), "totals": r["totals"], "name": name}
+    del ctl, r
+    from pcs.memory import release_freed_heap
+
+    release_freed_heap()  # the run's working buffers (pcs.memory)
+    return out
 
 
 def run_hil(cycle, controllers=PAPER_CONTROLLERS, config=None, progress=None):

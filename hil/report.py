@@ -201,12 +201,31 @@ def summarize(result, calib):
     }
 
 
-def _zoh(ctrl_values, n, stride):
-    """Control-step values held over the plant steps."""
-    v = np.repeat(np.asarray(ctrl_values, dtype=float), stride)
-    if v.size < n:
-        v = np.concatenate([v, np.full(n - v.size, v[-1])])
-    return v[:n]
+def _held(values, stride):
+    """A column of control-step ``values`` held over the plant steps (zero-order hold, the last value held
+    past the end): ``f(a, b)`` gives rows a..b-1."""
+    v = np.asarray(values, dtype=float)
+
+    def rows(a, b):
+        return v[np.minimum(np.arange(a, b) // stride, v.size - 1)]
+
+    return rows
+
+
+def _signal(ts, key):
+    """A plant-rate column of ``ts``: ``f(a, b)`` gives rows a..b-1 (read a block at a time, so a series kept
+    on disk is never mapped whole)."""
+    def rows(a, b):
+        return np.array(ts[key][a:b], dtype=float)
+
+    return rows
+
+
+def _p_all(ts):
+    def rows(a, b):
+        return (np.array(ts["P_comp_W"][a:b], dtype=float) + ts["P_EDF_W"][a:b]) + ts["P_blower_W"][a:b]
+
+    return rows
 
 
 #: The control log's signals in ``timeseries.csv`` (log name, preview stage or None), as
@@ -224,7 +243,11 @@ _COMFORT_COLUMNS = ("PMV", "PPD_pct", "SET_C", "T_r_C", "T_dew_cab_C", "T_glass_
 
 
 def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
-    """Columns of ``timeseries.csv``: list of (header, array), one row per plant step.
+    """Columns of ``timeseries.csv``: ``(n, [(header, rows), ...])``, one row per plant step.
+
+    ``rows(a, b)`` gives a column's rows a..b-1 as a float array: the writers
+    fetch a block of rows at a time, so that no column is held whole (a long
+    run's series stay on disk, :class:`pcs.plant.series.SeriesStore`).
 
     One convention for every CSV the project writes: a column is named ``name_unit`` by the field
     table's names (``T_cab_C``, ``P_comp_W``, ``W_bl_kgps``; ``RH_cab`` and ``PMV`` are fractions or
@@ -235,30 +258,32 @@ def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
     bench = runs["benchmark"]["ts"]
     n = len(bench["t_s"])
     stride = int(round(result["config"].problem.Ts_s / dt_s))
-    cols = [("t_s", bench["t_s"]), ("speed_kmh", bench["speed_kmh"]),
-            ("P_DACP_targ_W", _zoh(result["p_targ_3s_W"], n, stride))]
+    cols = [("t_s", _signal(bench, "t_s")), ("speed_kmh", _signal(bench, "speed_kmh")),
+            ("P_DACP_targ_W", _held(result["p_targ_3s_W"], stride))]
     for name in result["controllers"]:
         ts = runs[name]["ts"]
-        for key, arr in ts.items():
+        for key in ts:
             if key in ("t_s", "speed_kmh", "Q_aux_W"):
                 continue
-            cols.append((f"{name}.{key}", arr))
-        cols.append((f"{name}.P_all_W", ts["P_comp_W"] + ts["P_EDF_W"] + ts["P_blower_W"]))
+            cols.append((f"{name}.{key}", _signal(ts, key)))
+        cols.append((f"{name}.P_all_W", _p_all(ts)))
         cs = comfort_of(result)[name]
         every = int(round((cs["t_s"][1] - cs["t_s"][0]) / dt_s)) if cs["t_s"].size > 1 else 1
         for key in _COMFORT_COLUMNS:
-            cols.append((f"{name}.comfort.{key}", _zoh(cs[key], n, every)))
+            cols.append((f"{name}.comfort.{key}", _held(cs[key], every)))
         c = runs[name]["ctrl"]
         for key, stage in _CTRL_COLUMNS:
             if key in c and len(c[key]):
                 label = key if stage is None else f"{key}.stage{stage}"
                 vals = c[key] if stage is None else c[key][:, stage]
-                cols.append((f"{name}.ctrl.{label}", _zoh(vals, n, stride)))
-    return cols
+                cols.append((f"{name}.ctrl.{label}", _held(vals, stride)))
+    return n, cols
 
 
 #: Rows of ``timeseries.csv`` formatted at a time.
 _CSV_ROWS = 4096
+#: Rows of the MDF4 and Parquet files written at a time (a Parquet row group each).
+_BINARY_ROWS = 65536
 
 
 #: ``--format`` of the HIL time series: file name of each.
@@ -284,16 +309,23 @@ def write_timeseries(result, path, fmt="csv"):
         CSV; MDF4 (asammdf: one channel group, master ``t_s``, each channel with its unit), the format
         measurement tools in the field read; or Parquet (pyarrow), one float64 column each.
     """
-    cols = timeseries_columns(result)
-    arrays = [np.asarray(a, dtype=float) for _, a in cols]
+    n, cols = timeseries_columns(result)
     names = [h for h, _ in cols]
+
+    def blocks(rows):
+        for i in range(0, n, rows):   # a block of rows at a time: memory does not grow with the run
+            yield [c(i, min(i + rows, n)) for _, c in cols]
+
     if fmt == "mdf":
         from asammdf import MDF, Signal
 
-        t = arrays[0]
         mdf = MDF(version="4.10")
-        mdf.append([Signal(a, t, name=h, unit=_unit_of(h)) for h, a in zip(names[1:], arrays[1:])],
-                   comment="pcs simulate: HIL time series")
+        for i, arrays in enumerate(blocks(_BINARY_ROWS)):
+            if i == 0:
+                mdf.append([Signal(a, arrays[0], name=h, unit=_unit_of(h)) for h, a in zip(names[1:], arrays[1:])],
+                           comment="pcs simulate: HIL time series")
+            else:
+                mdf.extend(0, [(a, None) for a in arrays])
         mdf.save(path, overwrite=True)
         mdf.close()
         return
@@ -301,16 +333,17 @@ def write_timeseries(result, path, fmt="csv"):
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        pq.write_table(pa.table(dict(zip(names, arrays))), path)
+        schema = pa.schema([(h, pa.float64()) for h in names])
+        with pq.ParquetWriter(path, schema) as writer:
+            for arrays in blocks(_BINARY_ROWS):
+                writer.write_table(pa.table(dict(zip(names, arrays)), schema=schema))
         return
     if fmt != "csv":
         raise ValueError(f"write_timeseries: unknown format {fmt!r}; choose from {', '.join(TIMESERIES_FILES)}")
-    header = ",".join(names)
-    n = len(arrays[0]) if arrays else 0
     with open(path, "w", encoding="utf-8") as fh:
-        fh.write(header + "\n")
-        for i in range(0, n, _CSV_ROWS):   # a block of rows at a time: memory does not grow with the run
-            np.savetxt(fh, np.column_stack([a[i:i + _CSV_ROWS] for a in arrays]), delimiter=",", fmt="%.7g")
+        fh.write(",".join(names) + "\n")
+        for arrays in blocks(_CSV_ROWS):
+            np.savetxt(fh, np.column_stack(arrays), delimiter=",", fmt="%.7g")
 
 
 def _plt():
@@ -331,11 +364,17 @@ def _save(plt, fig, title, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    import gc
+
+    from pcs.memory import release_freed_heap
+
+    gc.collect()  # a figure is a web of reference cycles: free it now, not at the collector's next pass
+    release_freed_heap()  # and give its buffers back (pcs.memory)
 
 
 #: Most points per plant-rate line in a figure; longer runs are thinned by a whole stride (SC03's 6000
 #: plant steps are drawn whole), so a 10-hour run's figures cost what a 1-hour run's do.
-_PLOT_POINTS = 12000
+_PLOT_POINTS = 6000
 
 
 def write_figures(result, out_dir, calib):
@@ -344,7 +383,8 @@ def write_figures(result, out_dir, calib):
     full = result["runs"]
     names = result["controllers"]
     k = max(1, -(-len(full["benchmark"]["ts"]["t_s"]) // _PLOT_POINTS))
-    runs = {n: dict(r, ts={key: a[::k] for key, a in r["ts"].items()}) for n, r in full.items()}  # views
+    # thinned copies: a series kept on disk is read once here and not held mapped while the figures draw
+    runs = {n: dict(r, ts={key: np.array(r["ts"][key][::k]) for key in r["ts"]}) for n, r in full.items()}
     bt = runs["benchmark"]["ts"]
     t = bt["t_s"]
     files = {}
@@ -428,8 +468,9 @@ def write_figures(result, out_dir, calib):
         ax[2].plot(t, ts["T_cab_C"], color=col, lw=0.9)
         ax[2].plot(t, ts["T_discharge_C"], color=col, lw=0.6, ls="--")
         fts = full[name]["ts"]  # the energies sum every plant step, then are thinned
-        ax[3].plot(t, (np.cumsum(fts["P_comp_W"] + fts["P_EDF_W"]) * dt / 1e3)[::k], color=col, lw=1.0)
-        ax[3].plot(t, (np.cumsum(fts["P_comp_W"] + fts["P_EDF_W"] + fts["P_blower_W"]) * dt / 1e3)[::k],
+        # thinned copies: a line would otherwise keep the whole plant-rate sum alive
+        ax[3].plot(t, np.array((np.cumsum(fts["P_comp_W"] + fts["P_EDF_W"]) * dt / 1e3)[::k]), color=col, lw=1.0)
+        ax[3].plot(t, np.array((np.cumsum(fts["P_comp_W"] + fts["P_EDF_W"] + fts["P_blower_W"]) * dt / 1e3)[::k]),
                    color=col, lw=0.8, ls="--")
     ax[0].set_ylabel("P_comp [kW]")
     ax[0].legend(fontsize=7, title="colour: controller (all panels)", title_fontsize=7)
@@ -462,7 +503,9 @@ def write_figures(result, out_dir, calib):
     comfort = comfort_of(result)
     fig, ax = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
     for name in names:
-        cs, ts, col = comfort[name], runs[name]["ts"], _COLORS[name]
+        kc = max(1, -(-comfort[name]["t_s"].size // _PLOT_POINTS))  # thinned as the plant-rate lines
+        cs = {key: v[::kc] for key, v in comfort[name].items()}
+        ts, col = runs[name]["ts"], _COLORS[name]
         ax[0].plot(t, ts["T_cab_C"], color=col, lw=0.9, label=_LABELS[name])
         ax[0].plot(cs["t_s"], cs["T_dew_cab_C"], color=col, lw=0.7, ls="--")
         ax[1].plot(t, ts["RH_cab"] * 100.0, color=col, lw=0.9)

@@ -25,6 +25,8 @@ from pcs.paths import cache_dir
 __all__ = ["Refrigerant", "CycleState", "setup_coolprop"]
 
 _SETUP = {"done": False}
+#: (backend, fluid) whose tables this process has loaded.
+_LOADED = set()
 
 
 def setup_coolprop():
@@ -104,6 +106,11 @@ class Refrigerant:
                 log.info("CoolProp tables for %s built in %.1f s", params.fluid, time.perf_counter() - t0)
         if not hasattr(self, "AS"):
             self.AS = CP.AbstractState(backend, params.fluid)
+        if (backend, params.fluid) not in _LOADED:
+            _LOADED.add((backend, params.fluid))
+            from pcs.memory import release_freed_heap
+
+            release_freed_heap()  # the table loader's buffers (pcs.memory)
         self._QT = CP.QT_INPUTS
         self._PS = CP.PSmass_INPUTS
         self.T_e = 278.0

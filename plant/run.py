@@ -15,8 +15,9 @@ import numpy as np
 
 from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS, SC03_SOAK
 from pcs.plant.plant import Conditions, Measurement, Plant
+from pcs.plant.series import SeriesStore
 
-__all__ = ["Preview", "run_cycle", "energy_totals", "e_all_kJ", "MEASUREMENT_FIELDS"]
+__all__ = ["Preview", "run_cycle", "energy_totals", "e_all_kJ", "MEASUREMENT_FIELDS", "SERIES_IN_MEMORY_MAX_STEPS"]
 
 
 def e_all_kJ(e):
@@ -26,6 +27,14 @@ def e_all_kJ(e):
 #: Names of the :class:`Measurement` fields, in order (the time-series keys).
 MEASUREMENT_FIELDS = tuple(f.name for f in fields(Measurement))
 _GETTER = operator.attrgetter(*MEASUREMENT_FIELDS)
+#: The commands recorded beside the measurements (held between control steps), and the test rig's heater.
+_COMMAND_FIELDS = ("T_evap_targ_cmd_C", "W_bl_cmd_kgps", "Q_aux_W")
+
+#: Plant steps up to which a run's series are kept in memory (1 h at the 0.1 s step); a longer run keeps
+#: them in a :class:`pcs.plant.series.SeriesStore` on disk, so its memory does not grow with its length.
+SERIES_IN_MEMORY_MAX_STEPS = 36000
+#: Plant steps written to the store at a time.
+_DISK_BLOCK = 4096
 
 
 @dataclass(frozen=True)
@@ -108,7 +117,9 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
     Returns
     -------
     dict
-        ``ts``: dict of numpy arrays, one per :class:`Measurement` field
+        ``ts``: a mapping of numpy arrays, one per :class:`Measurement` field
+        (a dict; above :data:`SERIES_IN_MEMORY_MAX_STEPS` steps a read-only
+        :class:`~pcs.plant.series.SeriesStore` on disk)
         (plus ``T_evap_targ_cmd_C``, ``W_bl_cmd_kgps``, ``Q_aux_W``);
         ``totals``: :func:`energy_totals`; ``plant``: the plant at the end;
         ``cycle``: the cycle's name.
@@ -126,14 +137,14 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
     c_dt = getattr(controller, "dt_s", dt) or dt
     stride = max(1, int(round(c_dt / dt)))
     span = stride * preview_horizon
-    speeds_list = speeds.tolist()
     C = Conditions(0.0, cond["T_amb_C"], cond["RH_amb"], cond["solar_Wm2"], 0.0)
-    # one preallocated row per plant step (8 bytes per field): no Python object is kept per step, so a
-    # 10-hour cycle's series take 360 000 x 17 doubles, not 360 000 Measurement objects
-    arr = np.empty((len(MEASUREMENT_FIELDS), n))  # one contiguous row per field: the series are views of it
-    cmd_targ = np.empty(n)
-    cmd_w = np.empty(n)
-    q_aux = np.zeros(n)
+    # one preallocated column per plant step (8 bytes per signal): no Python object is kept per step; a run
+    # longer than SERIES_IN_MEMORY_MAX_STEPS writes its series to disk a block at a time (pcs.plant.series)
+    names = MEASUREMENT_FIELDS + _COMMAND_FIELDS
+    nm = len(MEASUREMENT_FIELDS)
+    store = SeriesStore(names, n) if n > SERIES_IN_MEMORY_MAX_STEPS else None
+    width = _DISK_BLOCK if store is not None else n
+    arr = np.zeros((len(names), width))  # one contiguous row per signal: in memory, the series are views of it
     # the first measurement: a zero-length look at the soak state
     from pcs.plant.plant import PlantCommand
     cmd = PlantCommand(3.0, params.W_bl_min_kgps if plant is None else plant.p.W_bl_min_kgps)
@@ -142,10 +153,13 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
     from pcs.progress import bar
 
     progress = bar(f"{cycle.name}, {T:.0f} s of plant time", n, unit="plant step")
+    j = 0
     for i in range(n):
         if i % 1000 == 999:
             progress.update(1000)
-        C.speed_kmh = speeds_list[i]
+        if i % _DISK_BLOCK == 0:  # Python floats a block at a time (a 10-hour list of them is 11 MB)
+            speeds_list = speeds[i:i + _DISK_BLOCK].tolist()
+        C.speed_kmh = speeds_list[i % _DISK_BLOCK]
         if m is None:
             m = _initial_measurement(plant, C)
         if i % stride == 0:
@@ -154,17 +168,21 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
         if aux_heater is not None:
             q = aux_heater(m)
             C.Q_cabin_aux_W = q
-            q_aux[i] = q
+            arr[nm + 2, j] = q
         m = step(cmd, C)
-        arr[:, i] = _GETTER(m)
-        cmd_targ[i] = cmd.T_evap_targ_C
-        cmd_w[i] = cmd.W_bl_cmd_kgps
+        arr[:nm, j] = _GETTER(m)
+        arr[nm, j] = cmd.T_evap_targ_C
+        arr[nm + 1, j] = cmd.W_bl_cmd_kgps
+        j += 1
+        if j == width and store is not None:
+            store.write_block(i + 1 - j, arr)
+            arr[nm + 2] = 0.0
+            j = 0
+    if store is not None and j:
+        store.write_block(n - j, arr[:, :j])
     progress.update(n % 1000)
     progress.close()
-    ts = {name: arr[j] for j, name in enumerate(MEASUREMENT_FIELDS)}
-    ts["T_evap_targ_cmd_C"] = cmd_targ
-    ts["W_bl_cmd_kgps"] = cmd_w
-    ts["Q_aux_W"] = q_aux
+    ts = store if store is not None else {name: arr[k] for k, name in enumerate(names)}
     return {"ts": ts, "totals": energy_totals(ts, dt), "plant": plant, "cycle": cycle.name}
 
 

@@ -6,6 +6,8 @@ once ``libpcs_sqp.so`` is built).
 """
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -399,3 +401,80 @@ def test_timeseries_as_csv_mdf4_and_parquet_agree(built_lib, tmp_path):
             np.testing.assert_allclose(sig.samples, csv[col], rtol=1e-6, atol=1e-9)
             np.testing.assert_allclose(table.column(col).to_numpy(), csv[col], rtol=1e-6, atol=1e-9)
         assert mdf.get("pcs-const.T_cab_C").unit == "degC" and mdf.get("benchmark.P_comp_W").unit == "W"
+
+
+def test_a_long_run_on_disk_gives_the_results_in_memory(built_lib, tmp_path, monkeypatch):
+    """Issue 14, item 5: a run whose series and control log are kept on disk (the path of a run longer than
+    an hour, forced here on 60 s) gives the summary and the time-series file of the same run in memory,
+    written in small blocks (CSV, MDF4, Parquet) or in one: every value equal but the measured solve times."""
+    import pyarrow.parquet as pq
+    from asammdf import MDF
+
+    import pcs.hil.log as L
+    import pcs.hil.report as R
+    import pcs.plant.run as PR
+    from pcs.plant.series import SeriesStore
+
+    cfg = HilConfig(backend=BACKEND, duration_s=60.0)
+    cyc = load_cycle("sc03")
+    mem = run_hil(cyc, ["pcs-const"], cfg)
+    monkeypatch.setattr(PR, "SERIES_IN_MEMORY_MAX_STEPS", 0)
+    monkeypatch.setattr(L, "IN_MEMORY_MAX_STEPS", 0)
+    disk = run_hil(cyc, ["pcs-const"], cfg)
+    assert isinstance(disk["runs"]["pcs-const"]["ts"], SeriesStore)
+    assert isinstance(disk["runs"]["pcs-const"]["ctrl"], SeriesStore)
+    assert disk["runs"]["pcs-const"]["ctrl"]["status"].dtype == mem["runs"]["pcs-const"]["ctrl"]["status"].dtype
+    calib = cfg.calibration()
+    s_mem, s_disk = R.summarize(mem, calib), R.summarize(disk, calib)
+    timed = ("solve_us_median", "solve_us_max", "solve_us_p99")
+    for name in s_mem["controllers"]:
+        a, b = s_mem["controllers"][name], s_disk["controllers"][name]
+        assert {k: v for k, v in a.items() if k not in timed} == {k: v for k, v in b.items() if k not in timed}
+    for fmt, file in R.TIMESERIES_FILES.items():
+        R.write_timeseries(mem, tmp_path / f"mem-{file}", fmt)
+    monkeypatch.setattr(R, "_CSV_ROWS", 97)
+    monkeypatch.setattr(R, "_BINARY_ROWS", 101)
+    for fmt, file in R.TIMESERIES_FILES.items():
+        R.write_timeseries(disk, tmp_path / f"disk-{file}", fmt)
+    a, b = _csv(tmp_path / "mem-timeseries.csv"), _csv(tmp_path / "disk-timeseries.csv")
+    assert list(a) == list(b) and len(a["t_s"]) == 600
+    for col in a:
+        if not col.endswith("solve_time_s"):
+            np.testing.assert_array_equal(a[col], b[col], err_msg=col)
+    pa, pb = pq.read_table(tmp_path / "mem-timeseries.parquet"), pq.read_table(tmp_path / "disk-timeseries.parquet")
+    assert pa.column_names == pb.column_names and pb.num_rows == 600
+    with MDF(tmp_path / "mem-timeseries.mf4") as ma, MDF(tmp_path / "disk-timeseries.mf4") as mb:
+        for col in pa.column_names[1:]:
+            if not col.endswith("solve_time_s"):
+                np.testing.assert_array_equal(pa.column(col).to_numpy(), pb.column(col).to_numpy(), err_msg=col)
+                sa, sb = ma.get(col), mb.get(col)
+                np.testing.assert_array_equal(sa.samples, sb.samples, err_msg=col)
+                np.testing.assert_array_equal(sa.timestamps, sb.timestamps, err_msg=col)
+    assert R.write_figures(disk, tmp_path, calib)
+
+
+_RSS_PROBE = """
+import resource, subprocess, sys
+r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL)
+print(r.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+"""
+
+
+def test_a_two_hour_run_stays_under_300_mb_in_every_process(built_lib, tmp_path):
+    """Issue 14, item 5: ``pcs simulate`` on two hours of SC03 (twice the in-memory limit of the series, so
+    they stream to disk) peaks under 300 MB in each of its processes (the largest of the command and its
+    comfort helper, as the kernel's ``ru_maxrss`` of the children reports it).  Before the streaming, one
+    hour took 429 MB; docs/reliability.md has the 10-hour figures."""
+    d = np.loadtxt(Path(__file__).parents[1] / "plant" / "cycles" / "sc03.csv", delimiter=",", skiprows=1)
+    t = np.concatenate([d[:, 0]] + [d[1:, 0] + k * d[-1, 0] for k in range(1, 12)])
+    v = np.concatenate([d[:, 1]] + [d[1:, 1]] * 11)
+    cyc = tmp_path / "sc03x12.csv"
+    np.savetxt(cyc, np.c_[t, v], delimiter=",", header="time_s,speed_kmh", comments="", fmt="%g")
+    pcs = Path(sys.executable).with_name("pcs")
+    r = subprocess.run([sys.executable, "-c", _RSS_PROBE, str(pcs), "simulate", "--cycle", str(cyc), "--controllers",
+                        "benchmark,pcs-const", "--backend", BACKEND, "--out", str(tmp_path / "out"), "--quiet"],
+                       capture_output=True, text=True, timeout=600)
+    rc, kb = (int(x) for x in r.stdout.split())
+    assert rc == 0, r.stderr[-2000:]
+    assert kb < 300 * 1024, f"peak RSS {kb / 1024:.0f} MB"
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["duration_s"] == pytest.approx(12 * d[-1, 0], abs=1.0)
