@@ -282,8 +282,9 @@ def timeseries_columns(result, dt_s=DEFAULT_PARAMS.dt_s):
 
 #: Rows of ``timeseries.csv`` formatted at a time.
 _CSV_ROWS = 4096
-#: Rows of the MDF4 and Parquet files written at a time (a Parquet row group each).
-_BINARY_ROWS = 65536
+#: Rows of the MDF4 and Parquet files written at a time (a Parquet row group each): 8192 rows of the
+#: default run's 137 columns are 9 MB, and asammdf and pyarrow copy a block once or twice.
+_BINARY_ROWS = 8192
 
 
 #: ``--format`` of the HIL time series: file name of each.

@@ -44,13 +44,16 @@ def in_process():
 
 
 def _send(fh, obj):
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    _send_bytes(fh, pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def _send_bytes(fh, data):
     fh.write(_HEADER.pack(len(data)))
     fh.write(data)
     fh.flush()
 
 
-def _receive(fh):
+def _receive_bytes(fh):
     head = fh.read(_HEADER.size)
     if len(head) < _HEADER.size:
         raise EOFError
@@ -58,19 +61,27 @@ def _receive(fh):
     data = fh.read(size)
     if len(data) < size:
         raise EOFError
-    return pickle.loads(data)
+    return data
+
+
+def _receive(fh):
+    return pickle.loads(_receive_bytes(fh))
 
 
 def _start():
     """Start the helper (under ``_LOCK``)."""
     down_r, down_w = os.pipe()  # caller -> helper
     up_r, up_w = os.pipe()      # helper -> caller
-    code = ("import json, os, sys; sys.path[:] = json.loads(os.environ.pop('PCS_ISOLATE_PATH')); "
-            f"from pcs.isolate import _serve; _serve({down_r}, {up_w})")
-    env = dict(os.environ, PCS_ISOLATE_PATH=json.dumps([p for p in sys.path]))
     try:
+        code = ("import json, os, sys; sys.path[:] = json.loads(os.environ.pop('PCS_ISOLATE_PATH')); "
+                f"from pcs.isolate import _serve; _serve({down_r}, {up_w})")
+        env = dict(os.environ, PCS_ISOLATE_PATH=json.dumps([str(p) for p in sys.path]))
         proc = subprocess.Popen([sys.executable, "-c", code], pass_fds=(down_r, up_w), env=env,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, close_fds=True)
+    except (OSError, ValueError, TypeError) as exc:
+        for fd in (down_w, up_r):
+            os.close(fd)
+        raise PcsError(f"could not start the helper process ({sys.executable}): {exc}") from None
     finally:
         os.close(down_r)
         os.close(up_w)
@@ -95,26 +106,28 @@ def call(func, *args, **kwargs):
     if in_process():
         return func(*args, **kwargs)
     name = f"{func.__module__}.{func.__qualname__}"
+    # pickled before the helper is touched: an argument that does not pickle raises here, the helper unharmed
+    request = pickle.dumps((func.__module__, func.__qualname__, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
     with _LOCK:
         if _STATE["proc"] is None or _STATE["pid"] != os.getpid():  # a forked child starts its own helper
             _start()
         try:
-            _send(_STATE["to"], (func.__module__, func.__qualname__, args, kwargs))
+            _send_bytes(_STATE["to"], request)
             ok, value = _receive(_STATE["back"])
         except (EOFError, BrokenPipeError, OSError):
             _stop()
             raise PcsError(f"the helper process running {name} died (out of memory, or killed); run again, "
                            "or set PCS_ISOLATE=0 to run it in this process") from None
         except BaseException:  # interrupted mid-call: the pipe's next message would be this call's reply
-            _stop()
+            _stop(kill=True)
             raise
     if not ok:
         raise value
     return value
 
 
-def _stop():
-    """Close the pipes and wait for the helper (under ``_LOCK``)."""
+def _stop(kill=False):
+    """Close the pipes and wait for the helper, or kill it at once (under ``_LOCK``)."""
     proc, to, back = _STATE["proc"], _STATE["to"], _STATE["back"]
     _STATE.update(proc=None, to=None, back=None)
     if proc is None or _STATE["pid"] != os.getpid():
@@ -124,6 +137,8 @@ def _stop():
             fh.close()
         except OSError:
             pass
+    if kill:
+        proc.kill()
     try:
         proc.wait(timeout=10)
     except subprocess.TimeoutExpired:
@@ -137,28 +152,64 @@ def shutdown():
         _stop()
 
 
+def _portable(exc):
+    """``exc`` if it comes back whole through pickle, else a :class:`PcsError` with its type and text (an
+    exception whose ``__init__`` takes other arguments than its ``args`` does not)."""
+    try:
+        back = pickle.loads(pickle.dumps(exc, protocol=pickle.HIGHEST_PROTOCOL))
+        if type(back) is type(exc) and str(back) == str(exc):
+            return exc
+    except Exception:  # noqa: BLE001 - any failure to round-trip is answered the same way
+        pass
+    return PcsError(f"{type(exc).__name__}: {exc}")
+
+
 def _serve(fd_in, fd_out):
-    """The helper's loop: one call per message until the caller closes the pipe."""
+    """The helper's loop: one call per message until the caller closes the pipe.
+
+    Ctrl-C on the terminal reaches the caller, which decides; the helper ignores it.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     down = os.fdopen(fd_in, "rb")
     up = os.fdopen(fd_out, "wb")
     while True:
         try:
-            module, qualname, args, kwargs = _receive(down)
+            data = _receive_bytes(down)
         except EOFError:
             return
+        module = qualname = "?"
         try:
+            module, qualname, args, kwargs = pickle.loads(data)
             func = importlib.import_module(module)
             for part in qualname.split("."):
                 func = getattr(func, part)
             reply = (True, func(*args, **kwargs))
         except BaseException as exc:  # noqa: BLE001 - handed back to the caller, who raises it
-            reply = (False, exc)
+            reply = (False, _portable(exc))
         try:
             _send(up, reply)
-        except (pickle.PicklingError, TypeError, AttributeError):
-            _send(up, (False, PcsError(f"{module}.{qualname}: {reply[1]!r} (not picklable)")))
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:  # a result that does not pickle
+            _send(up, (False, PcsError(f"{module}.{qualname}: its result does not pickle ({exc})")))
         except BrokenPipeError:
             return
 
 
+def _after_fork_in_child():
+    """A forked child starts its own helper: a fresh lock (the parent's may be held by a thread the child
+    does not have) and its copies of the parent's pipes closed (so that the parent's helper still sees the
+    end of its pipe when the parent exits)."""
+    global _LOCK
+    _LOCK = threading.Lock()
+    for fh in (_STATE["to"], _STATE["back"]):
+        if fh is not None:
+            try:
+                fh.close()
+            except OSError:
+                pass
+    _STATE.update(proc=None, pid=None, to=None, back=None)
+
+
 atexit.register(shutdown)
+os.register_at_fork(after_in_child=_after_fork_in_child)

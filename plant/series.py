@@ -73,12 +73,26 @@ class SeriesStore(MutableMapping):
         n = {v.shape[0] for v in arrays.values()}
         if len(n) > 1:
             raise ValueError(f"SeriesStore.of: the arrays have {len(n)} different lengths")
-        store = cls(arrays, n.pop() if n else 0, {k: (v.dtype, v.shape[1:]) for k, v in arrays.items()})
-        fd = store._fh.fileno()
+        # arrays of Python objects (a field a backend left None) have no bytes to store: they stay in memory
+        on_disk = {k: v for k, v in arrays.items() if not v.dtype.hasobject}
+        store = cls(on_disk, n.pop() if n else 0, {k: (v.dtype, v.shape[1:]) for k, v in on_disk.items()})
+        for k, v in on_disk.items():
+            store._write(v.tobytes(), store._col[k][0])
         for k, v in arrays.items():
-            if v.size:
-                os.pwrite(fd, v.tobytes(), store._col[k][0])
+            if v.dtype.hasobject:
+                store[k] = v
         return store
+
+    def _write(self, data, offset):
+        """All of ``data`` at ``offset`` (``os.pwrite`` may write less than asked: a full disk raises)."""
+        fd = self._fh.fileno()
+        view = memoryview(data)
+        while view:
+            done = os.pwrite(fd, view, offset)
+            if done <= 0:
+                raise OSError(f"SeriesStore: nothing written at byte {offset} of the series file (disk full?)")
+            view = view[done:]
+            offset += done
 
     def write_block(self, start, block):
         """Write steps ``start .. start + block.shape[1] - 1`` of every signal from ``block`` (rows: signals;
@@ -87,12 +101,11 @@ class SeriesStore(MutableMapping):
         if block.shape[0] != len(self.names) or start < 0 or start + block.shape[1] > self.n:
             raise ValueError(f"SeriesStore.write_block: block {block.shape} at step {start} does not fit "
                              f"{len(self.names)} signals x {self.n} steps")
-        fd = self._fh.fileno()
         for j, name in enumerate(self.names):
             offset, dtype, shape = self._col[name]
             if dtype != np.float64 or shape:
                 raise ValueError(f"SeriesStore.write_block: {name!r} is not a float64 scalar signal")
-            os.pwrite(fd, block[j].tobytes(), offset + start * 8)
+            self._write(block[j].tobytes(), offset + start * 8)
 
     def __getitem__(self, name):
         if name in self._extra:

@@ -73,3 +73,41 @@ def test_pcs_isolate_0_runs_in_the_callers_process(tmp_path):
                        env=dict(os.environ, PCS_ISOLATE="0"))
     assert r.returncode == 0, r.stderr[-2000:]
     assert "here True True" in r.stderr, r.stderr[-2000:]
+
+
+def test_the_helper_survives_what_a_caller_can_throw_at_it():
+    """Review of issue 14 item 5: an exception that does not rebuild from pickle comes back as a PcsError
+    with its text, Ctrl-C meant for the terminal's process group leaves the helper running, an argument
+    that does not pickle is refused here, and none of them costs the helper (the same process after)."""
+    import signal
+
+    from pcs.plant.cycles import load_cycle
+
+    assert isolate.call(divmod, 9, 4) == (2, 1)
+    pid = isolate._STATE["proc"].pid
+    with pytest.raises(PcsError, match="nonexistent"):
+        isolate.call(load_cycle, "/nonexistent/cycle.csv")
+    os.kill(pid, signal.SIGINT)
+    with pytest.raises(Exception):
+        isolate.call(divmod, lambda: 0, 1)
+    assert isolate.call(divmod, 9, 4) == (2, 1)
+    assert isolate._STATE["proc"].pid == pid and isolate._STATE["proc"].poll() is None
+
+
+def test_a_forked_child_gets_its_own_helper():
+    assert isolate.call(divmod, 5, 2) == (2, 1)
+    parent_helper = isolate._STATE["proc"].pid
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: its own helper, not the parent's
+        try:
+            ok = isolate.call(divmod, 7, 2) == (3, 1) and isolate._STATE["proc"].pid != parent_helper
+            isolate.shutdown()
+            os.write(w, b"1" if ok else b"0")
+        finally:
+            os._exit(0)
+    os.close(w)
+    assert os.read(r, 1) == b"1"
+    os.waitpid(pid, 0)
+    os.close(r)
+    assert isolate.call(divmod, 5, 2) == (2, 1) and isolate._STATE["proc"].pid == parent_helper

@@ -66,3 +66,15 @@ def test_a_run_on_disk_equals_the_run_in_memory(monkeypatch):
     for key in mem["ts"]:
         np.testing.assert_array_equal(disk["ts"][key], mem["ts"][key], err_msg=key)
     assert disk["totals"] == mem["totals"]
+
+
+def test_of_keeps_object_arrays_in_memory_and_every_dtype_and_shape_on_disk():
+    arrays = {"status": np.arange(5, dtype=np.int64), "plan": np.arange(15.0).reshape(5, 3),
+              "ok": np.array([True, False, True, True, False]), "unset": np.array([None] * 5, dtype=object)}
+    s = SeriesStore.of(arrays)
+    assert set(s) == set(arrays) and s["unset"] is arrays["unset"]
+    for key, v in arrays.items():
+        np.testing.assert_array_equal(s[key], v)
+        assert s[key].dtype == v.dtype and s[key].shape == v.shape
+    with pytest.raises(ValueError, match="lengths"):
+        SeriesStore.of({"a": np.zeros(3), "b": np.zeros(4)})

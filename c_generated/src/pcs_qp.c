@@ -398,9 +398,12 @@ static int solved_index(const pcs_qp_workspace *qp, int p)
 /* Warm start: make the constraints of qp->warm active one by one (each a
    Goldfarb-Idnani full step, whatever the sign of its multiplier), giving
    the minimiser on that set with its multipliers.  It is a valid start
-   (an "S-pair") only if every multiplier is >= 0; otherwise return -1 and
-   the caller starts cold.  Skips absent or dependent constraints and the
-   bounds of fixed variables. */
+   (an "S-pair") only if every multiplier is >= 0, so the constraints whose
+   multiplier is negative are then dropped again, one change each, the most
+   negative first (each drop can move the others' multipliers).  Returns -1
+   (the caller starts cold) only when max_iter changes are spent or a step
+   is not finite.  Skips absent or dependent constraints and the bounds of
+   fixed variables. */
 static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
 {
     pcs_real *x = qp->xs, *z = qp->z, *r = qp->r, *u = qp->u;
@@ -437,14 +440,44 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
         u[q] = t;
         add_constraint(qp, p);
     }
-    for (j = 0; j < qp->n_active; ++j) {
-        const pcs_real a = PCS_FABS(u[j]);
-        umax = a > umax ? a : umax;
-    }
-    for (j = 0; j < qp->n_active; ++j) {
-        if (u[j] < (-QP_FEAS_TOL * ((pcs_real)1 + umax))) {
+    /* a multiplier below zero: drop that constraint and move to the minimiser on the smaller set, the
+       full step of adding it run backwards (x -= u_l z, u += u_l r with z, r of the smaller set), the most
+       negative first, until every multiplier is >= 0: an S-pair without starting cold */
+    for (;;) {
+        int l = -1;
+        pcs_real most = (pcs_real)0;
+        umax = (pcs_real)0;
+        for (j = 0; j < qp->n_active; ++j) {
+            const pcs_real a = PCS_FABS(u[j]);
+            umax = a > umax ? a : umax;
+        }
+        for (j = 0; j < qp->n_active; ++j) {
+            if ((u[j] < (-QP_FEAS_TOL * ((pcs_real)1 + umax))) && (u[j] < most)) {
+                most = u[j];
+                l = j;
+            }
+        }
+        if (l < 0) {
+            break;
+        }
+        if (*iter >= max_iter) {
             return -1;
         }
+        ++(*iter);
+        {
+            const int p = qp->active[l];
+            drop_constraint(qp, l);
+            jt_normal(qp, p, qp->d);
+            directions(qp);
+            for (k = 0; k < n; ++k) {
+                x[k] -= most * z[k];
+            }
+            for (j = 0; j < qp->n_active; ++j) {
+                u[j] += most * r[j];
+            }
+        }
+    }
+    for (j = 0; j < qp->n_active; ++j) {
         if (u[j] < 0) {
             u[j] = 0;
         }

@@ -90,7 +90,7 @@ def record_eco(cycle="sc03", duration_s=None, backend="sqp"):
 
     cfg = HilConfig(backend=backend, duration_s=duration_s)
     r = run_hil(load_cycle(cycle), ["benchmark", "pcs-eco"], cfg)
-    c = r["runs"]["pcs-eco"]["ctrl"]
+    c = {k: np.asarray(v) for k, v in r["runs"]["pcs-eco"]["ctrl"].items()}  # one mapping per signal, not per step
     rows = [("#calfull", tuple(calibration_values(cfg.calibration(eco=True))))]
     for k in range(len(c["t_s"])):
         m = [float(c[n][k]) for n in F.names(F.MEASUREMENT)]
