@@ -321,6 +321,10 @@ def test_warm_coil_extension_saves_energy_and_keeps_cooling(built_lib):
     assert abs(e["pcs-warm"]["E_DACE_kJ"] / e["benchmark"]["E_DACE_kJ"] - 1) < 0.03
     te = r["runs"]["pcs-warm"]["ts"]["T_evap_C"]
     assert te[-1000:].mean() > r["runs"]["pcs-const"]["ts"]["T_evap_C"][-1000:].mean()  # the coil is warmer
+    if backend == "sqp":  # the pull-down's steps at 96-105 s ran out of work units (status 12) until the QP's
+        # warm start dropped its negative multipliers' constraints in place instead of starting cold
+        st = r["runs"]["pcs-warm"]["ctrl"]["status"]
+        assert not np.any(st == 12), np.flatnonzero(st == 12)
 
 
 def _axes_report(fig):
