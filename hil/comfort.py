@@ -177,14 +177,15 @@ def _comfort_series_here(cols, solar_Wm2, model, block):
 
     setup_caches()
     n = cols["t_s"].size
-    blocks = [_comfort_block(cols, solar_Wm2, model, slice(a, min(a + block, n))) for a in range(0, n, block)]
+    dmrt = _delta_mrt(model, solar_Wm2)  # one SolarCal call for the whole run
+    blocks = [_comfort_block(cols, solar_Wm2, dmrt, model, slice(a, min(a + block, n))) for a in range(0, n, block)]
     if not blocks:
-        blocks = [_comfort_block(cols, solar_Wm2, model, slice(0, 0))]
+        blocks = [_comfort_block(cols, solar_Wm2, dmrt, model, slice(0, 0))]
     return {key: np.concatenate([b[key] for b in blocks]) for key in blocks[0]}
 
 
-def _comfort_block(ts, solar_Wm2, model, sl):
-    """:func:`comfort_series` on the samples ``sl`` of its inputs."""
+def _comfort_block(ts, solar_Wm2, dmrt_K, model, sl):
+    """:func:`comfort_series` on the samples ``sl`` of its inputs (``dmrt_K``: :func:`_delta_mrt`)."""
     from pythermalcomfort.models import pmv_ppd_iso, set_tmp
     from pythermalcomfort.clothing import clo_dynamic_iso
     from pythermalcomfort.environment import v_relative
@@ -192,7 +193,7 @@ def _comfort_block(ts, solar_Wm2, model, sl):
     tdb = np.asarray(ts["T_cab_C"][sl], dtype=float)
     rh = np.clip(np.asarray(ts["RH_cab"][sl], dtype=float) * 100.0, 0.5, 100.0)
     v_air = np.full(tdb.shape, model.v_air_ms)
-    tr = np.asarray(ts["T_int_C"][sl], dtype=float) + _delta_mrt(model, solar_Wm2)
+    tr = np.asarray(ts["T_int_C"][sl], dtype=float) + dmrt_K
     vr = v_relative(v_air, model.met)
     clo_d = clo_dynamic_iso(model.clo, model.met, v_air)
     pmv = pmv_ppd_iso(tdb=tdb, tr=tr, vr=vr, rh=rh, met=model.met, clo=clo_d, limit_inputs=False,

@@ -222,6 +222,7 @@ def _signal(ts, key):
 
 
 def _p_all(ts):
+    """The column of every electric load (compressor + front-end fan + blower), W, as :func:`_signal`."""
     def rows(a, b):
         return (np.array(ts["P_comp_W"][a:b], dtype=float) + ts["P_EDF_W"][a:b]) + ts["P_blower_W"][a:b]
 

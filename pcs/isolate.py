@@ -33,7 +33,7 @@ from pcs.errors import PcsError
 
 __all__ = ["call", "shutdown", "in_process"]
 
-_STATE = {"proc": None, "pid": None, "to": None, "back": None}
+_STATE = {"proc": None, "to": None, "back": None}
 _LOCK = threading.Lock()
 _HEADER = struct.Struct("<Q")
 
@@ -85,7 +85,7 @@ def _start():
     finally:
         os.close(down_r)
         os.close(up_w)
-    _STATE.update(proc=proc, pid=os.getpid(), to=os.fdopen(down_w, "wb"), back=os.fdopen(up_r, "rb"))
+    _STATE.update(proc=proc, to=os.fdopen(down_w, "wb"), back=os.fdopen(up_r, "rb"))
 
 
 def call(func, *args, **kwargs):
@@ -109,7 +109,7 @@ def call(func, *args, **kwargs):
     # pickled before the helper is touched: an argument that does not pickle raises here, the helper unharmed
     request = pickle.dumps((func.__module__, func.__qualname__, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
     with _LOCK:
-        if _STATE["proc"] is None or _STATE["pid"] != os.getpid():  # a forked child starts its own helper
+        if _STATE["proc"] is None:  # (a forked child starts its own: _after_fork_in_child)
             _start()
         try:
             _send_bytes(_STATE["to"], request)
@@ -126,17 +126,23 @@ def call(func, *args, **kwargs):
     return value
 
 
+def _close_pipes():
+    """Close this process's ends of the pipes (under ``_LOCK``)."""
+    for fh in (_STATE["to"], _STATE["back"]):
+        if fh is not None:
+            try:
+                fh.close()
+            except OSError:
+                pass
+    _STATE.update(to=None, back=None)
+
+
 def _stop(kill=False):
     """Close the pipes and wait for the helper, or kill it at once (under ``_LOCK``)."""
-    proc, to, back = _STATE["proc"], _STATE["to"], _STATE["back"]
-    _STATE.update(proc=None, to=None, back=None)
-    if proc is None or _STATE["pid"] != os.getpid():
+    proc, _STATE["proc"] = _STATE["proc"], None
+    _close_pipes()
+    if proc is None:
         return
-    for fh in (to, back):
-        try:
-            fh.close()
-        except OSError:
-            pass
     if kill:
         proc.kill()
     try:
@@ -202,13 +208,8 @@ def _after_fork_in_child():
     end of its pipe when the parent exits)."""
     global _LOCK
     _LOCK = threading.Lock()
-    for fh in (_STATE["to"], _STATE["back"]):
-        if fh is not None:
-            try:
-                fh.close()
-            except OSError:
-                pass
-    _STATE.update(proc=None, pid=None, to=None, back=None)
+    _close_pipes()
+    _STATE["proc"] = None
 
 
 atexit.register(shutdown)

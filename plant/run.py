@@ -143,8 +143,8 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
     names = MEASUREMENT_FIELDS + _COMMAND_FIELDS
     nm = len(MEASUREMENT_FIELDS)
     store = SeriesStore(names, n) if n > SERIES_IN_MEMORY_MAX_STEPS else None
-    width = _DISK_BLOCK if store is not None else n
-    arr = np.zeros((len(names), width))  # one contiguous row per signal: in memory, the series are views of it
+    width = _DISK_BLOCK if store is not None else max(n, 1)
+    arr = np.zeros((len(names), min(width, n)))  # one contiguous row per signal: in memory, the series are its views
     # the first measurement: a zero-length look at the soak state
     from pcs.plant.plant import PlantCommand
     cmd = PlantCommand(3.0, params.W_bl_min_kgps if plant is None else plant.p.W_bl_min_kgps)
@@ -153,33 +153,29 @@ def run_cycle(controller, cycle, params=DEFAULT_PARAMS, soak=SC03_SOAK, conditio
     from pcs.progress import bar
 
     progress = bar(f"{cycle.name}, {T:.0f} s of plant time", n, unit="plant step")
-    j = 0
-    for i in range(n):
-        if i % 1000 == 999:
-            progress.update(1000)
-        if i % _DISK_BLOCK == 0:  # Python floats a block at a time (a 10-hour list of them is 11 MB)
-            speeds_list = speeds[i:i + _DISK_BLOCK].tolist()
-        C.speed_kmh = speeds_list[i % _DISK_BLOCK]
-        if m is None:
-            m = _initial_measurement(plant, C)
-        if i % stride == 0:
-            pv = Preview(i * dt, stride * dt, speeds[i:i + span:stride])
-            cmd = controller.step(m, pv)
-        if aux_heater is not None:
-            q = aux_heater(m)
-            C.Q_cabin_aux_W = q
-            arr[nm + 2, j] = q
-        m = step(cmd, C)
-        arr[:nm, j] = _GETTER(m)
-        arr[nm, j] = cmd.T_evap_targ_C
-        arr[nm + 1, j] = cmd.W_bl_cmd_kgps
-        j += 1
-        if j == width and store is not None:
-            store.write_block(i + 1 - j, arr)
-            arr[nm + 2] = 0.0
-            j = 0
-    if store is not None and j:
-        store.write_block(n - j, arr[:, :j])
+    for start in range(0, n, width):  # one block of steps (in memory: the whole run), then it goes to the store
+        block = arr[:, :min(width, n - start)]
+        block[nm + 2] = 0.0  # the heater's column (not written without a heater)
+        for j, speed in enumerate(speeds[start:start + width].tolist()):  # Python floats a block at a time
+            i = start + j
+            if i % 1000 == 999:
+                progress.update(1000)
+            C.speed_kmh = speed
+            if m is None:
+                m = _initial_measurement(plant, C)
+            if i % stride == 0:
+                pv = Preview(i * dt, stride * dt, speeds[i:i + span:stride])
+                cmd = controller.step(m, pv)
+            if aux_heater is not None:
+                q = aux_heater(m)
+                C.Q_cabin_aux_W = q
+                block[nm + 2, j] = q
+            m = step(cmd, C)
+            block[:nm, j] = _GETTER(m)
+            block[nm, j] = cmd.T_evap_targ_C
+            block[nm + 1, j] = cmd.W_bl_cmd_kgps
+        if store is not None:
+            store.write_block(start, block)
     progress.update(n % 1000)
     progress.close()
     ts = store if store is not None else {name: arr[k] for k, name in enumerate(names)}

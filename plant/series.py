@@ -45,13 +45,13 @@ class SeriesStore(MutableMapping):
     """
 
     def __init__(self, names, n, layout=None):
-        self.names = tuple(names)
         self.n = int(n)
-        # (offset in bytes, dtype, shape of one step) per signal: float64 scalars unless ``layout`` says
+        # (offset in bytes, dtype, shape of one step) per signal, in the file's order: float64 scalars unless
+        # ``layout`` says
         layout = layout or {}
         self._col = {}
         offset = 0
-        for name in self.names:
+        for name in names:
             dtype, shape = layout.get(name, (np.float64, ()))
             dtype = np.dtype(dtype)
             self._col[name] = (offset, dtype, tuple(shape))
@@ -98,11 +98,10 @@ class SeriesStore(MutableMapping):
         """Write steps ``start .. start + block.shape[1] - 1`` of every signal from ``block`` (rows: signals;
         float64 scalar signals only)."""
         block = np.ascontiguousarray(block, dtype=np.float64)
-        if block.shape[0] != len(self.names) or start < 0 or start + block.shape[1] > self.n:
+        if block.shape[0] != len(self._col) or start < 0 or start + block.shape[1] > self.n:
             raise ValueError(f"SeriesStore.write_block: block {block.shape} at step {start} does not fit "
-                             f"{len(self.names)} signals x {self.n} steps")
-        for j, name in enumerate(self.names):
-            offset, dtype, shape = self._col[name]
+                             f"{len(self._col)} signals x {self.n} steps")
+        for j, (name, (offset, dtype, shape)) in enumerate(self._col.items()):
             if dtype != np.float64 or shape:
                 raise ValueError(f"SeriesStore.write_block: {name!r} is not a float64 scalar signal")
             self._write(block[j].tobytes(), offset + start * 8)
@@ -124,11 +123,11 @@ class SeriesStore(MutableMapping):
         del self._extra[name]
 
     def __iter__(self):
-        yield from self.names
-        yield from (k for k in self._extra if k not in self._col)
+        yield from self._col
+        yield from self._extra  # (never a recorded signal's name: __setitem__)
 
     def __len__(self):
-        return len(self.names) + len(self._extra)
+        return len(self._col) + len(self._extra)
 
     def __contains__(self, name):
         return name in self._col or name in self._extra
