@@ -59,6 +59,7 @@ HANDWRITTEN_DIR = Path(__file__).resolve().parent / "c"
 RUNTIME_SOURCES = (
     "include/pcs_mpc.h",
     "src/pcs_internal.h", "src/pcs_real.h", "src/pcs_qp.h", "src/pcs_sqp.h", "src/pcs_ipopt_compat.h",
+    "src/pcs_kkt.h", "src/pcs_kkt.c",
     "src/pcs_common.c", "src/pcs_sqp.c", "src/pcs_qp.c", "src/pcs_ipopt.c",
     "examples/main_pcs.c",
     "fmu/pcs_fmi2.h", "fmu/pcs_fmu.c",

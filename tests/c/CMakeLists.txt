@@ -28,3 +28,9 @@ foreach(lib pcs_sqp pcs_sqp_float pcs_ipopt)
     target_link_libraries(${lib}_noalloc PRIVATE ${lib} m)
   endif()
 endforeach()
+# pcs_kkt_check: the Ipopt backend's dense LDL' (c_generated/src/pcs_kkt.c) on matrices from stdin
+# (tests/test_kkt.py); it needs no Ipopt.
+add_executable(pcs_kkt_check pcs_kkt_check.c "${PROJECT_SOURCE_DIR}/c_generated/src/pcs_kkt.c")
+target_include_directories(pcs_kkt_check PRIVATE "${PROJECT_SOURCE_DIR}/c_generated/src")
+target_compile_options(pcs_kkt_check PRIVATE ${PCS_WARNINGS})
+target_link_libraries(pcs_kkt_check PRIVATE m)

@@ -15,6 +15,17 @@
  * lock: workspaces in several threads are safe and their solves run one at a
  * time (pcs_mpc.h says so).  This lock is the backend's only state outside the
  * caller's workspace.
+ *
+ * Linear solver (issue 11, item 4): with PCS_IPOPT_DENSE_KKT (CMake's
+ * PCS_IPOPT_LINEAR_SOLVER=dense, the default where Ipopt's linear-solver
+ * loader has LSL_setMA27, as Debian's 3.11 has) Ipopt factorises its KKT
+ * systems with pcs_kkt.c's dense Bunch-Kaufman LDL', handed to Ipopt through
+ * the loader's MA27 entry points (linear_solver "ma27"; HSL's MA27 itself is
+ * neither used nor needed).  On these 80-row systems Debian's MUMPS costs
+ * ~1.6 M instructions a factorisation and solve, much of it set-up; the
+ * dense LDL' ~0.2 M (docs/solver.md).  PCS_IPOPT_LINEAR_SOLVER=mumps keeps
+ * Ipopt's MUMPS.  The registration is process-wide: it also serves any other
+ * user of the same libipopt in the process that asks for ma27.
  */
 #include <math.h>
 #include <pthread.h>
@@ -23,6 +34,11 @@
 #include "pcs_internal.h"
 #include "pcs_ipopt_compat.h"
 #include "pcs_nlp_funcs.h"
+#ifdef PCS_IPOPT_DENSE_KKT
+#include <HSLLoader.h>
+
+#include "pcs_kkt.h"
+#endif
 
 /* Warm start (issue 11, item 4): the barrier parameter and the bound push of a warm-started solve. */
 #ifndef PCS_IPOPT_WARM_MU
@@ -153,6 +169,114 @@ static pcs_ipbool intermediate(pcs_ipindex alg_mod, pcs_ipindex iter_count, pcs_
     return PCS_IP_TRUE;
 }
 
+#ifdef PCS_IPOPT_DENSE_KKT
+/*
+ * pcs_kkt.c behind Ipopt's MA27 calls (the argument lists of HSLLoader.h's ma27ad_t ... ma27id_t).  The
+ * arrays are Ipopt's, sized from what the analysis returns:
+ *   IKEEP (3n ints): the order, its inverse, scratch;
+ *   A (LA reals):    the NZ values, then the dense factor (n*n);
+ *   IW (LIW ints):   NZ, the pivot record (n), the order (n) -- what the solve needs, as it gets no IKEEP.
+ * MA27's INFO(1) codes: 0 fine, 3 singular (INFO(2) the rank), -3/-4 IW/A too small (INFO(2) the size
+ * needed), -1 a value not finite; INFO(5)/INFO(6) the reals/ints needed, INFO(15) the negative eigenvalues.
+ */
+static void kkt_clear_info(ipfint *info)
+{
+    int i;
+    for (i = 0; i < 20; ++i) {
+        info[i] = 0;
+    }
+}
+
+static void kkt_init(ipfint *icntl, double *cntl)
+{
+    int i;
+    for (i = 0; i < 30; ++i) {
+        icntl[i] = 0;
+    }
+    for (i = 0; i < 5; ++i) {
+        cntl[i] = 0.0;
+    }
+}
+
+static void kkt_analyse(ipfint *N, ipfint *NZ, const ipfint *IRN, const ipfint *ICN, ipfint *IW, ipfint *LIW,
+                        ipfint *IKEEP, ipfint *IW1, ipfint *NSTEPS, ipfint *IFLAG, ipfint *ICNTL, double *CNTL,
+                        ipfint *INFO, double *OPS)
+{
+    const int n = *N;
+    int bad;
+    (void)IW;
+    (void)LIW;
+    (void)IW1;
+    (void)IFLAG;
+    (void)ICNTL;
+    (void)CNTL;
+    kkt_clear_info(INFO);
+    bad = pcs_kkt_order(n, *NZ, IRN, ICN, IKEEP, IKEEP + n, IKEEP + 2 * n);
+    if (bad != 0) {
+        INFO[0] = 1; /* MA27's "an index out of range" (a warning there; Ipopt stops on any nonzero) */
+        INFO[1] = bad;
+        return;
+    }
+    INFO[4] = *NZ + n * n;
+    INFO[5] = 2 * n + 1;
+    *NSTEPS = 1;
+    *OPS = (double)n * (double)n * (double)n / 3.0;
+}
+
+static void kkt_factor(ipfint *N, ipfint *NZ, const ipfint *IRN, const ipfint *ICN, double *A, ipfint *LA,
+                       ipfint *IW, ipfint *LIW, ipfint *IKEEP, ipfint *NSTEPS, ipfint *MAXFRT, ipfint *IW1,
+                       ipfint *ICNTL, double *CNTL, ipfint *INFO)
+{
+    const int n = *N, nz = *NZ;
+    int neg = 0, zero = 0, k;
+    (void)NSTEPS;
+    (void)IW1;
+    (void)ICNTL;
+    (void)CNTL;
+    kkt_clear_info(INFO);
+    if (*LA < nz + n * n) {
+        INFO[0] = -4;
+        INFO[1] = nz + n * n;
+        return;
+    }
+    if (*LIW < 2 * n + 1) {
+        INFO[0] = -3;
+        INFO[1] = 2 * n + 1;
+        return;
+    }
+    if (pcs_kkt_factor(n, nz, IRN, ICN, A, IKEEP + n, A + nz, IW + 1, &neg, &zero) != 0) {
+        INFO[0] = -1;
+        return;
+    }
+    IW[0] = nz;
+    for (k = 0; k < n; ++k) {
+        IW[1 + n + k] = IKEEP[k];
+    }
+    *MAXFRT = n;
+    INFO[14] = neg;
+    INFO[8] = n * n;
+    INFO[9] = 2 * n + 1;
+    if (zero > 0) {
+        INFO[0] = 3;
+        INFO[1] = n - zero;
+    }
+}
+
+static void kkt_solve(ipfint *N, double *A, ipfint *LA, ipfint *IW, ipfint *LIW, double *W, ipfint *MAXFRT,
+                      double *RHS, ipfint *IW1, ipfint *NSTEPS, ipfint *ICNTL, double *CNTL)
+{
+    const int n = *N;
+    (void)LA;
+    (void)LIW;
+    (void)MAXFRT;
+    (void)IW1;
+    (void)NSTEPS;
+    (void)ICNTL;
+    (void)CNTL;
+    pcs_kkt_solve(n, A + IW[0], IW + 1, IW + 1 + n, RHS, W);
+}
+#endif
+
 int pcs_backend_init(pcs_ws *ws)
 {
     IpoptProblem prob;
@@ -182,6 +306,10 @@ int pcs_backend_init(pcs_ws *ws)
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_slack_bound_push"), PCS_IPOPT_WARM_PUSH);
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_slack_bound_frac"), PCS_IPOPT_WARM_PUSH);
     AddIpoptNumOption(prob, PCS_IPOPT_OPTION_NAME("warm_start_mult_bound_push"), PCS_IPOPT_WARM_PUSH);
+#ifdef PCS_IPOPT_DENSE_KKT
+    LSL_setMA27(kkt_analyse, kkt_factor, kkt_solve, kkt_init);
+    AddIpoptStrOption(prob, PCS_IPOPT_OPTION_NAME("linear_solver"), PCS_IPOPT_OPTION_NAME("ma27"));
+#endif
     SetIntermediateCallback(prob, intermediate);
     (void)pthread_mutex_unlock(&pcs_ipopt_lock);
     return 0;
