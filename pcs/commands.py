@@ -99,7 +99,9 @@ def cmd_bench(args):
     result["scenario"] = {"name": args.scenario, "n_steps": steps, "calib": dict(scenario.calib),
                           "plant_conditions": dict(scenario.plant_conditions)}
     sqp = [b for b in (backends or ("sqp", "sqp-float")) if b.startswith("sqp") and library_path(b).exists()]
-    rows = record_reference(steps, problem, scenario) if sqp else None  # one recording for both replays
+    # the compiled Ipopt under callgrind only when asked for by name (--backends ...,ipopt): ~1 min more
+    ipopt = bool(args.instructions and backends and "ipopt" in backends and library_path("ipopt").exists())
+    rows = record_reference(steps, problem, scenario) if (sqp or ipopt) else None  # one recording, every replay
     if sqp:
         result["c_timing"] = run_c_timing(sqp, n_steps=steps, problem=problem, rows=rows)
         ref = result["backends"].get("casadi")
@@ -107,8 +109,13 @@ def cmd_bench(args):
             result["ratios_reference_over_c_timing"] = {
                 name: {"median": ref["median_us"] / b["median_us"], "worst": ref["max_us"] / b["max_us"]}
                 for name, b in result["c_timing"]["backends"].items()}
-    if args.instructions:
+    if args.instructions and sqp:
         result["instructions"] = run_instructions(sqp, n_steps=steps, problem=problem, rows=rows)
+    if ipopt:
+        from pcs.eval.bench import run_ipopt_instructions
+
+        log.info("instructions of the compiled Ipopt under callgrind (%d steps) ...", steps)
+        result["instructions_ipopt"] = run_ipopt_instructions(rows)
     if args.cold and sqp:
         from pcs.eval.bench import run_cold
 

@@ -108,3 +108,22 @@ def test_bench_paper_scenario_reports_the_worst_step_with_its_counters(built_lib
         assert wu["first_step"] < b["cold_first_step"]
         t = r["c_timing"]["backends"][name]
         assert 0 < t["feedback_median_us"] <= t["feedback_max_us"] and t["feedback_warm_max_us"] <= t["feedback_max_us"]
+
+
+def test_bench_counts_the_compiled_ipopt_when_asked_for(built_lib, tmp_path):
+    """``pcs bench --backends ipopt --instructions``: the compiled Ipopt's instructions per step under
+    callgrind, its worst step's interior-point iterations and the KKT solver of the build (issue 11 item 5)."""
+    import shutil
+
+    from pcs.cli import main
+
+    if not shutil.which("valgrind"):
+        pytest.skip("valgrind not installed")
+    assert main(["bench", "--backends", "ipopt", "--no-peer", "--steps", "60", "--instructions",
+                 "--out", str(tmp_path)]) == 0
+    r = json.loads((tmp_path / "bench.json").read_text())
+    ip = r["instructions_ipopt"]
+    assert ip["n_steps"] == 60 and 1_000_000 < ip["median"] <= ip["p99"] <= ip["max"]
+    assert ip["linear_solver"] in ("dense", "mumps")
+    assert 1 <= ip["worst_step_iterations"] <= ip["iterations_max"] and ip["iterations_median"] <= ip["iterations_max"]
+    assert "instructions" not in r  # no SQP library asked for

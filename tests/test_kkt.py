@@ -59,9 +59,14 @@ def _run(exe, cases):
     lines = proc.stdout.splitlines()
     out = []
     for k in range(len(cases)):
-        rc, neg, zero = (int(t) for t in lines[2 * k].split())
-        out.append((rc, neg, zero, np.array([float(t) for t in lines[2 * k + 1].split()])))
+        rc, neg, zero = (int(t) for t in lines[4 * k].split())
+        out.append((rc, neg, zero, np.array([float(t) for t in lines[4 * k + 1].split()])))
+        _run.pivots.append((np.array([int(t) for t in lines[4 * k + 2].split()]),
+                            np.array([int(t) for t in lines[4 * k + 3].split()])))
     return out
+
+
+_run.pivots = []  # (perm, ipiv) of every matrix run, in order
 
 
 def _kkt(rng, nx=20, nd=30, slack_scale=1.0, delta=0.0, spread=4.0):
@@ -80,6 +85,13 @@ def _kkt(rng, nx=20, nd=30, slack_scale=1.0, delta=0.0, spread=4.0):
     K[nx:nx + nd, nx + nd:] = -np.eye(nd)
     K[nx + nd:, nx + nd:] = -delta * np.eye(nd)
     return K
+
+
+def _dense_build():
+    """Whether this build's Ipopt backend has the dense KKT solver (CMake's cached choice)."""
+    from pcs.paths import build_dir
+
+    return "PCS_IPOPT_KKT:INTERNAL=dense" in (build_dir() / "CMakeCache.txt").read_text()
 
 
 def _inertia(A):
@@ -149,10 +161,74 @@ def test_ipopt_backend_is_built_with_the_dense_kkt_solver(built_lib):
     """The default build links pcs_kkt.c into libpcs_ipopt (Debian's Ipopt 3.11 has LSL_setMA27)."""
     from pcs.paths import build_dir
 
-    cache = (build_dir() / "CMakeCache.txt").read_text()
-    if "PCS_IPOPT_HAVE_LSL_SETMA27:INTERNAL=1" not in cache:
-        pytest.skip("this Ipopt has no LSL_setMA27: the backend uses MUMPS")
+    if not _dense_build():
+        pytest.skip("this build's Ipopt backend uses MUMPS (PCS_IPOPT_LINEAR_SOLVER=mumps, or no LSL_setMA27)")
     lib = build_dir() / "c_generated" / "libpcs_ipopt.so"
     syms = subprocess.run(["nm", "-D", "--defined-only", str(lib)], capture_output=True, text=True, check=True).stdout
     objs = subprocess.run(["nm", str(lib)], capture_output=True, text=True, check=True).stdout
     assert "pcs_kkt_factor" in syms + objs
+
+
+def test_ipopt_backend_instructions_and_iterations_on_the_replayed_loop(built_lib, problem, tmp_path):
+    """Deterministic guard of issue 11 item 4 (no timing): the reference's first 60 closed-loop steps replayed
+    through pcs_ipopt_replay (which also checks each command against the reference's).  Measured: median
+    6.53 M instructions per step with the dense KKT solver, 17.56 M with MUMPS; 7 / 35 interior-point
+    iterations (median / max) with either."""
+    from pcs.bindings import Controller
+    from pcs.eval.replay import callgrind_per_step, record_loop, replay_iterations, write_replay
+
+    from pcs.paths import build_dir
+
+    if not _dense_build():
+        pytest.skip("this build's Ipopt backend uses MUMPS (PCS_IPOPT_LINEAR_SOLVER=mumps, or no LSL_setMA27)")
+    with Controller("casadi", problem) as ref:
+        rows = record_loop(ref, 60)
+    path = tmp_path / "loop60.txt"
+    write_replay(rows, path)
+    exe = build_dir() / "tests" / "c" / "pcs_ipopt_replay"
+    proc = subprocess.run([str(exe), str(path)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]  # 1: a command outside the reference's tolerances
+    its, _ = replay_iterations("ipopt", path)
+    assert np.median(its) <= 8 and its.max() <= 40
+    counts = callgrind_per_step("ipopt", path)
+    assert len(counts) == 60
+    assert np.median(counts) < 10_000_000            # MUMPS: 17.6 M
+
+
+def test_pivot_choices_are_lapack_dsytrf_s(check_exe):
+    """The same Bunch-Kaufman pivots as LAPACK's DSYTRF (scipy) on the matrix in pcs_kkt's order: the pivot
+    rule itself, not only the results, is LAPACK's (n <= 13: DSYTRF's unblocked path)."""
+    from scipy.linalg import lapack
+
+    rng = np.random.default_rng(6)
+    mats = []
+    for _ in range(300):
+        n = int(rng.integers(1, 14))
+        M = rng.standard_normal((n, n)) * 10.0 ** rng.uniform(-3, 3)
+        A = M + M.T
+        A[rng.random((n, n)) < 0.3] = 0.0
+        A = np.tril(A) + np.tril(A, -1).T
+        np.fill_diagonal(A, np.where(rng.random(n) < 0.4, 0.0, np.diag(A)))
+        mats.append(A)
+    cases = [(A.shape[0], *_triplets(A, rng, split_diagonal=False), np.ones(A.shape[0])) for A in mats]
+    _run.pivots.clear()
+    results = _run(check_exe, cases)
+    for A, (rc, neg, zero, x), (perm, ipiv) in zip(mats, results, _run.pivots):
+        assert rc == 0
+        Ap = A[np.ix_(perm, perm)]
+        _, ipiv_lapack, info = lapack.dsytrf(Ap, lower=1)
+        assert info >= 0
+        np.testing.assert_array_equal(ipiv, ipiv_lapack)
+
+
+def test_extreme_scales_give_the_right_inertia_or_an_error(check_exe):
+    """A 2x2 block whose determinant underflows still counts one negative eigenvalue; an elimination that
+    overflows (finite entries at the top of the range) reports -1 instead of a factor."""
+    rng = np.random.default_rng(7)
+    tiny = np.array([[0.0, 1e-170], [1e-170, 0.0]])
+    huge = np.array([[1e308, 1e308, 1e308], [1e308, -1e308, -1e308], [1e308, -1e308, -1e308]])
+    (rc, neg, zero, x), (rc2, _, _, _) = _run(check_exe, [(2, *_triplets(tiny, rng, False), [1e-170, 2e-170]),
+                                                          (3, *_triplets(huge, rng, False), [1.0, 1.0, 1.0])])
+    assert (rc, neg, zero) == (0, 1, 0)
+    np.testing.assert_allclose(x, [2.0, 1.0])
+    assert rc2 == -1

@@ -318,13 +318,14 @@ def test_split_and_warm_up_agree_with_a_converged_reference_along_both_loops(bui
 
 
 @pytest.mark.parametrize("loop, feedback_max, first_after_warm_up", [("paper", 50_000, 60_000),
-                                                                     ("bench", 65_000, 60_000)])
+                                                                     ("bench", 50_000, 60_000)])
 def test_feedback_and_the_warmed_up_first_step_stay_within_their_budgets(built_lib, tmp_path, loop, feedback_max,
                                                                          first_after_warm_up):
-    """Issue 11 items 2 and 3, counted by callgrind (deterministic): pcs_feedback's worst warm step on the
-    paper loop within the issue's 50,000 instructions (measured 27,146; pcs bench's loop 61,224, above
-    it: docs/solver.md), and after pcs_warm_up the first step costs what a warm step costs (measured
-    45,990 against a cold first step's 141,588)."""
+    """Issue 11 items 2 and 3, counted by callgrind (deterministic): pcs_feedback's worst warm step within
+    the issue's 50,000 instructions on both loops, in both libraries (measured: paper loop 23,512, bench
+    loop 33,944, float 39,785 at its step 50; the bench loop's was 61,258 before the feedback's QP solved
+    its rows to 1e-6: docs/solver.md), and after pcs_warm_up the first step costs what a warm step costs
+    (measured 46,055 against a cold first step's 141,803)."""
     import shutil
 
     from pcs.design.problem import MpcProblem
@@ -340,6 +341,8 @@ def test_feedback_and_the_warmed_up_first_step_stay_within_their_budgets(built_l
         write_replay(record_reference(240, MpcProblem()), path)
     fb = callgrind_per_step("sqp", path, mode="split", phase="feedback")
     assert fb[1:].max() <= feedback_max, int(fb[1:].max())
+    fb_float = callgrind_per_step("sqp-float", path, mode="split", phase="feedback")
+    assert fb_float[1:].max() <= feedback_max, int(fb_float[1:].max())
     step = callgrind_per_step("sqp", path)
     warm = callgrind_per_step("sqp", path, mode="warm")
     assert warm[0] <= first_after_warm_up and warm[0] < step[0] / 2, (int(warm[0]), int(step[0]))
@@ -370,3 +373,4 @@ def test_feedback_corrects_the_prepared_solve_for_the_measurement(built_lib, pro
         assert err <= 1e-3 * rng and abs(a.DACP_pred_W[1] - b.DACP_pred_W[1]) <= 1.0, (err, a.DACP_pred_W[1],
                                                                                        b.DACP_pred_W[1])
         assert err <= 0.1 * err_blind, (err, err_blind)
+

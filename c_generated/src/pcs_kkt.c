@@ -149,6 +149,9 @@ int pcs_kkt_factor(int n, int nz, const int *irn, const int *jcn, const double *
                 imax = i;
             }
         }
+        if (!isfinite(absakk) || !isfinite(colmax)) {
+            return -1; /* the elimination overflowed (finite entries near the range's end): no factor */
+        }
         if (absakk == 0.0 && colmax == 0.0) { /* a zero column: a zero eigenvalue, nothing to eliminate */
             ipiv[k] = k + 1;
             ++*zero;
@@ -164,6 +167,9 @@ int pcs_kkt_factor(int n, int nz, const int *irn, const int *jcn, const double *
             }
             for (j = imax + 1; j < n; ++j) {
                 rowmax = fmax(rowmax, fabs(F(j, imax)));
+            }
+            if (!isfinite(rowmax) || !isfinite(F(imax, imax))) {
+                return -1;
             }
             if (absakk >= PCS_KKT_ALPHA * colmax * (colmax / rowmax)) {
                 kp = k;
@@ -188,18 +194,11 @@ int pcs_kkt_factor(int n, int nz, const int *irn, const int *jcn, const double *
             }
             update_1x1(n, f, k);
         } else {
-            const double p = F(k, k), q = F(k + 1, k), r = F(k + 1, k + 1);
-            const double det = p * r - q * q; /* < 0 for every Bunch-Kaufman 2x2 block, up to rounding */
+            /* A Bunch-Kaufman 2x2 block has |a_kk| < alpha^2 |a_rk|^2 / |a_rr| .. so a negative determinant:
+               one positive and one negative eigenvalue (computing the determinant could underflow to 0). */
             ipiv[k] = -(kp + 1);
             ipiv[k + 1] = -(kp + 1);
-            if (det < 0.0) {
-                ++*neg;
-            } else if (det == 0.0) {
-                ++*zero;
-                *neg += (p + r < 0.0) ? 1 : 0;
-            } else {
-                *neg += (p + r < 0.0) ? 2 : 0;
-            }
+            ++*neg;
             update_2x2(n, f, k);
         }
         k += kstep;

@@ -25,13 +25,17 @@
    allowed): increasing count of off-diagonal entries, ties in index order.  perm[p] is the row eliminated
    p-th, iperm its inverse; deg (n ints) is scratch.  Returns 0, or k + 1 for the first triplet k whose
    index is outside 1..n. */
+/* The largest order the dense factor serves (its n * n reals: 32 MB); larger systems are refused. */
+#define PCS_KKT_MAX_N 2000
+
 int pcs_kkt_order(int n, int nz, const int *irn, const int *jcn, int *perm, int *iperm, int *deg);
 
 /* Assemble the triplets' values (summed where they repeat) into the dense lower triangle of the permuted
    matrix, column-major in f (n*n), and factorise it in place: P A P' = L D L' with D of 1x1 and 2x2
    blocks, ipiv as LAPACK's DSYTRF (1-based: > 0 a 1x1 block and the row it was swapped with, < 0 both
    rows of a 2x2 block).  *neg and *zero receive the counts of negative and zero eigenvalues of D (and so
-   of A).  Returns 0, or -1 when a value is not finite (nothing is factorised). */
+   of A).  Returns 0, or -1 when a value is not finite or the elimination overflows (no usable factor).
+   n * n must fit an int (the caller checks: PCS_KKT_MAX_N). */
 int pcs_kkt_factor(int n, int nz, const int *irn, const int *jcn, const double *a, const int *iperm, double *f,
                    int *ipiv, int *neg, int *zero);
 

@@ -22,7 +22,7 @@ from pcs.eval.replay import callgrind_per_step
 from pcs.eval.simple_loop import Scenario, run_simple_loop
 from pcs.eval.worst_case import format_search, search_worst_case
 
-__all__ = ["run_bench", "record_reference", "run_instructions", "run_c_timing", "available_backends", "format_table"]
+__all__ = ["run_ipopt_instructions", "ipopt_linear_solver", "run_bench", "record_reference", "run_instructions", "run_c_timing", "available_backends", "format_table"]
 
 #: The Python reference backend: the denominator of the ratios.
 REFERENCE = "casadi"
@@ -175,6 +175,41 @@ def _count_stats(counts):
             "first_step": int(counts[0])}
 
 
+def ipopt_linear_solver():
+    """The Ipopt backend's KKT solver in this build: ``"dense"`` (pcs_kkt.c) or ``"mumps"`` (CMake's cache)."""
+    from pcs.paths import build_dir
+
+    cache = build_dir() / "CMakeCache.txt"
+    text = cache.read_text() if cache.exists() else ""
+    return "dense" if "PCS_IPOPT_KKT:INTERNAL=dense" in text else "mumps"
+
+
+def run_ipopt_instructions(rows):
+    """Instructions per ``pcs_step`` of the compiled Ipopt backend under callgrind, and its interior-point
+    iterations, on the reference's recorded closed loop (issue 11 items 4 and 5).
+
+    Returns
+    -------
+    dict
+        ``median``, ``p99``, ``max``, ``worst_step`` (and the other :func:`_count_stats` keys),
+        ``worst_step_iterations``, ``iterations_median``/``iterations_max``, ``linear_solver``, ``n_steps``.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from pcs.eval.replay import replay_iterations, write_replay
+
+    with tempfile.TemporaryDirectory(prefix="pcs-replay-") as tmp:
+        path = Path(tmp) / "replay.txt"
+        write_replay(rows, path)
+        counts = callgrind_per_step("ipopt", path)
+        its, _ = replay_iterations("ipopt", path)
+    stats = _count_stats(counts)
+    return {**stats, "worst_step_iterations": int(its[stats["worst_step"]]),
+            "iterations_median": float(np.median(its)), "iterations_max": int(its.max()),
+            "linear_solver": ipopt_linear_solver(), "n_steps": int(counts.size)}
+
+
 def _split_instructions(name, path, iterations):
     """Instructions of ``pcs_prepare`` and of ``pcs_feedback`` per replayed step (the split, issue 11 item 2)."""
     return {phase: _count_stats(callgrind_per_step(name, path, iterations, mode="split", phase=phase))
@@ -306,6 +341,12 @@ def format_table(result):
             lines.append(f"{name} pcs_feedback alone (timed in C, same runs' method): median "
                          f"{b['feedback_median_us']:.1f} us, max {b['feedback_max_us']:.1f} us (warm steps "
                          f"{b['feedback_warm_max_us']:.1f} us)")
+    ip = result.get("instructions_ipopt")
+    if ip:
+        lines.append(f"ipopt ({ip['linear_solver']} KKT solver): instructions/step median {ip['median']}, p99 "
+                     f"{ip['p99']}, max {ip['max']} (step {ip['worst_step']}, {ip['worst_step_iterations']} "
+                     f"interior-point iterations); iterations median/max {ip['iterations_median']:g}/"
+                     f"{ip['iterations_max']}")
     for name, b in result.get("instructions", {}).get("backends", {}).items():
         fp = b["footprint_bytes"]
         lines.append(f"{name}: instructions/step median {b['median']}, p99 {b['p99']}, max {b['max']} "

@@ -6,8 +6,9 @@
  *   n nz
  *   nz lines "i j value" (1-based, either triangle, repeats summed)
  *   n right-hand-side values
- * Output per matrix: "rc neg zero" then the n solution values on one line
- * (rc: pcs_kkt_order's, then pcs_kkt_factor's return code; no solve unless both are 0).
+ * Output per matrix, four lines: "rc neg zero"; the n solution values; the order perm (0-based); the
+ * pivot record ipiv (LAPACK's convention, 1-based) -- rc: pcs_kkt_order's, then pcs_kkt_factor's return
+ * code; no solve unless both are 0.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -60,6 +61,14 @@ int main(void)
         }
         for (k = 0; k < n; ++k) {
             printf("%s%.17g", k ? " " : "", rc == 0 ? b[k] : 0.0);
+        }
+        printf("\n");
+        for (k = 0; k < n; ++k) {
+            printf("%s%d", k ? " " : "", rc == 0 ? perm[k] : 0);
+        }
+        printf("\n");
+        for (k = 0; k < n; ++k) {
+            printf("%s%d", k ? " " : "", rc == 0 ? ipiv[k] : 0);
         }
         printf("\n");
         free(irn); free(jcn); free(a); free(perm); free(iperm); free(deg); free(ipiv); free(f); free(b); free(w);

@@ -25,7 +25,8 @@
  * ~1.6 M instructions a factorisation and solve, much of it set-up; the
  * dense LDL' ~0.2 M (docs/solver.md).  PCS_IPOPT_LINEAR_SOLVER=mumps keeps
  * Ipopt's MUMPS.  The registration is process-wide: it also serves any other
- * user of the same libipopt in the process that asks for ma27.
+ * user of the same libipopt in the process that asks for ma27 (systems above
+ * PCS_KKT_MAX_N rows are refused with MA27's error code, not served).
  */
 #include <math.h>
 #include <pthread.h>
@@ -36,6 +37,7 @@
 #include "pcs_nlp_funcs.h"
 #ifdef PCS_IPOPT_DENSE_KKT
 #include <HSLLoader.h>
+#include <limits.h>
 
 #include "pcs_kkt.h"
 #endif
@@ -211,6 +213,12 @@ static void kkt_analyse(ipfint *N, ipfint *NZ, const ipfint *IRN, const ipfint *
     (void)ICNTL;
     (void)CNTL;
     kkt_clear_info(INFO);
+    if ((n < 1) || (n > PCS_KKT_MAX_N) || (*NZ < 0) || (*NZ > INT_MAX - (n * n))) {
+        INFO[0] = -1; /* MA27's "N out of range": Ipopt stops with an error (a system too large to serve
+                         densely, from another user of this libipopt that asked for ma27) */
+        INFO[1] = n;
+        return;
+    }
     bad = pcs_kkt_order(n, *NZ, IRN, ICN, IKEEP, IKEEP + n, IKEEP + 2 * n);
     if (bad != 0) {
         INFO[0] = 1; /* MA27's "an index out of range" (a warning there; Ipopt stops on any nonzero) */
@@ -234,6 +242,11 @@ static void kkt_factor(ipfint *N, ipfint *NZ, const ipfint *IRN, const ipfint *I
     (void)ICNTL;
     (void)CNTL;
     kkt_clear_info(INFO);
+    if ((n < 1) || (n > PCS_KKT_MAX_N) || (nz < 0) || (nz > INT_MAX - (n * n))) {
+        INFO[0] = -1;
+        INFO[1] = n;
+        return;
+    }
     if (*LA < nz + n * n) {
         INFO[0] = -4;
         INFO[1] = nz + n * n;

@@ -485,9 +485,10 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
 }
 
 /* The dual method on the solved problem (qp->Hs, ...), warm-started from qp->warm when n_warm > 0.
-   *iter counts its active-set changes against max_iter; factored: Hs is factorised already (J = L^-T).
+   *iter counts its active-set changes against max_iter; factored: Hs is factorised already (J = L^-T);
+   row_tol (>= QP_FEAS_TOL): how far a general row may be violated before it is added (bounds: QP_FEAS_TOL).
    Returns PCS_QP_RC_*. */
-static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factored)
+static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factored, pcs_real row_tol)
 {
     pcs_real *x = qp->xs, *d = qp->d, *z = qp->z, *r = qp->r, *u = qp->u;
     const int n = qp->ns;
@@ -525,6 +526,7 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factor
         /* Step 1: the most violated constraint (rows are scaled to one unit). */
         int p = -1;
         pcs_real worst = -QP_FEAS_TOL;
+        pcs_real rw;
         pcs_real sp;
         pcs_real u_plus = (pcs_real)0;
         for (i = 0; i < n; ++i) { /* bounds: absent ones are +-PCS_QP_INF, never violated */
@@ -539,7 +541,9 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factor
             }
         }
         /* rows: slack()'s row case written out here, the QP's innermost loop (through a static inline helper
-           the worst step took 0.6 % more instructions); absent rows have b = -PCS_QP_INF */
+           the worst step took 0.6 % more instructions); absent rows have b = -PCS_QP_INF.  A row is taken
+           if it is below both the worst bound and -row_tol (with row_tol = QP_FEAS_TOL: the worst bound). */
+        rw = (worst < -row_tol) ? worst : -row_tol;
         for (i = 0; i < M1; ++i) {
             const pcs_real *c = qp->rows + i * N;
             const int len = qp->lens[i];
@@ -556,7 +560,8 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factor
                 s0 += c[k] * x[k];
             }
             s0 = (s0 + s1) - qp->bs[i];
-            if (s0 < worst) {
+            if (s0 < rw) {
+                rw = s0;
                 worst = s0;
                 p = 2 * n + i;
             }
@@ -886,6 +891,12 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
 
 int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work)
 {
+    return pcs_qp_solve_tol(qp, max_iter, work, (pcs_real)QP_FEAS_TOL);
+}
+
+int pcs_qp_solve_tol(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real row_tol)
+{
+    const pcs_real tol = (row_tol > (pcs_real)QP_FEAS_TOL) ? row_tol : (pcs_real)QP_FEAS_TOL; /* (NaN: the QP's) */
     int used = 0; /* changes of the reduced passes, at most PCS_QP_REDUCED_MAX_ITER */
     int iter = 0;
     int passes = 0;
@@ -909,7 +920,7 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work)
         } else {
             reduce(qp, true);
         }
-        rc = solve_dual(qp, &used, pay, factored);
+        rc = solve_dual(qp, &used, pay, factored, tol);
         charge(work, used - before);
         factored = false;
         if (rc != PCS_QP_RC_OK) {
@@ -943,7 +954,7 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work)
         reduce(qp, true);
     }
     qp->warm_used = 0;
-    rc = solve_dual(qp, &iter, (pay < max_iter) ? pay : max_iter, factored);
+    rc = solve_dual(qp, &iter, (pay < max_iter) ? pay : max_iter, factored, tol);
     charge(work, iter);
     qp->iterations = used + iter;
     if (rc == PCS_QP_RC_OK) {
