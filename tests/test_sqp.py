@@ -322,10 +322,10 @@ def test_split_and_warm_up_agree_with_a_converged_reference_along_both_loops(bui
 def test_feedback_and_the_warmed_up_first_step_stay_within_their_budgets(built_lib, tmp_path, loop, feedback_max,
                                                                          first_after_warm_up):
     """Issue 11 items 2 and 3, counted by callgrind (deterministic): pcs_feedback's worst warm step within
-    the issue's 50,000 instructions on both loops, in both libraries (measured: paper loop 23,512, bench
-    loop 33,944, float 39,785 at its step 50; the bench loop's was 61,258 before the feedback's QP solved
+    the issue's 50,000 instructions on both loops, in both libraries (measured: paper loop 23,516, bench
+    loop 33,948, float 39,785 at its step 50; the bench loop's was 61,258 before the feedback's QP solved
     its rows to 1e-6: docs/solver.md), and after pcs_warm_up the first step costs what a warm step costs
-    (measured 46,055 against a cold first step's 141,803)."""
+    (measured 46,063 against a cold first step's 142,455)."""
     import shutil
 
     from pcs.design.problem import MpcProblem

@@ -113,8 +113,9 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work);
 
 /* pcs_qp_solve_work with the general rows solved to the feasibility tolerance row_tol (in the rows' scaled
    units) instead of the QP's own (1e-9 in double, 1e-5 in single precision; a smaller row_tol, or NaN,
-   means the QP's own).  The simple bounds and the multipliers keep the QP's tolerance.  pcs_feedback
-   uses it: its QP is a first-order correction, whose own error is far above 1e-9. */
+   means the QP's own; a larger one than 1e-3 is taken as 1e-3).  The simple bounds and the multipliers
+   keep the QP's tolerance.  pcs_feedback uses it: its QP is a first-order correction, whose own error is
+   far above 1e-9. */
 int pcs_qp_solve_tol(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real row_tol);
 
 /* The part of a solve that depends on H, C, the bounds and the warm set only: fix the warm

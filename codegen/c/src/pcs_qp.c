@@ -38,6 +38,8 @@
 #define QP_EPS 1e-12
 #define QP_FEAS_TOL 1e-9
 #endif
+/* pcs_qp_solve_tol: the largest row tolerance it accepts, in a row's scaled unit */
+#define QP_ROW_TOL_MAX 1e-3
 
 /* Column-major access with leading dimension N (every matrix, whatever ns). */
 #define AT(A, row, col) ((A)[(col) * N + (row)])
@@ -896,7 +898,10 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work)
 
 int pcs_qp_solve_tol(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real row_tol)
 {
-    const pcs_real tol = (row_tol > (pcs_real)QP_FEAS_TOL) ? row_tol : (pcs_real)QP_FEAS_TOL; /* (NaN: the QP's) */
+    /* row_tol within [QP_FEAS_TOL, QP_ROW_TOL_MAX] (NaN: the QP's own): a larger one would switch rows off */
+    const pcs_real tol = (row_tol > (pcs_real)QP_FEAS_TOL)
+                             ? ((row_tol < (pcs_real)QP_ROW_TOL_MAX) ? row_tol : (pcs_real)QP_ROW_TOL_MAX)
+                             : (pcs_real)QP_FEAS_TOL;
     int used = 0; /* changes of the reduced passes, at most PCS_QP_REDUCED_MAX_ITER */
     int iter = 0;
     int passes = 0;

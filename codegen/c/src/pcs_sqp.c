@@ -314,14 +314,15 @@ static int linearise(pcs_ws *ws, const pcs_real *v)
     return 0;
 }
 
-/* Solve the QP in ws->sqp.qp; on success its active set becomes the next QP's warm start.
+/* Solve the QP in ws->sqp.qp, its general rows to the feasibility tolerance row_tol (0: the QP's own, every
+   QP but the feedback's); on success its active set becomes the next QP's warm start.
    Returns a PCS_STATUS_* code (OK on success). */
 static int solve_qp_tol(pcs_ws *ws, pcs_real row_tol)
 {
     int j;
     const int before = ws->sqp.work;
-    const int rc = (row_tol > (pcs_real)0) ? pcs_qp_solve_tol(&ws->sqp.qp, PCS_QP_MAX_ITER, &ws->sqp.work, row_tol)
-                                           : pcs_qp_solve_work(&ws->sqp.qp, PCS_QP_MAX_ITER, &ws->sqp.work);
+    const int rc = (row_tol > PCS_R(0)) ? pcs_qp_solve_tol(&ws->sqp.qp, PCS_QP_MAX_ITER, &ws->sqp.work, row_tol)
+                                        : pcs_qp_solve_work(&ws->sqp.qp, PCS_QP_MAX_ITER, &ws->sqp.work);
     ws->qp_iter += ws->sqp.qp.iterations;
     ws->work_used += before - ws->sqp.work;
     if (rc == PCS_QP_RC_NO_WORK) {
@@ -346,7 +347,7 @@ static int solve_qp_tol(pcs_ws *ws, pcs_real row_tol)
 /* solve_qp_tol at the QP's own feasibility tolerance (every QP but the feedback's) */
 static int solve_qp(pcs_ws *ws)
 {
-    return solve_qp_tol(ws, (pcs_real)0);
+    return solve_qp_tol(ws, PCS_R(0));
 }
 
 /* The step of the solved QP from v, with the economic mode's line search; returns |x|_inf. */
@@ -487,15 +488,22 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
  * solves it and takes the full step.  The paper's mode only: the economic mode
  * is not split (pcs_backend_prepare).
  */
-/* The feedback's QP solves its rows (the blower flow and coil temperature limits, scaled to 0.01 kg/s and
-   1 K) to 1e-6 of a unit, not to the QP's 1e-9: it is the first-order correction of the prepared QP, whose
-   own error (second order in the measurement's surprise) is far larger.  The rows that plan and coil ride
-   along at several stages are otherwise re-added and dropped in turn for violations of 1e-6 .. 1e-10
-   (pcs bench's loop, step 206: 9 changes, 61k instructions; docs/solver.md).  The final clip keeps every
-   command in its bounds either way. */
+/* The feedback's QP solves its rows (the soft state rows: blower flow and coil temperature along the
+   horizon, scaled to 0.01 kg/s and 1 K) to 1e-6 of a unit, not to the QP's 1e-9: it is the first-order
+   correction of the prepared QP, whose own error (second order in the measurement's surprise) is far
+   larger.  The rows that plan and coil ride along at several stages are otherwise re-added and dropped in
+   turn for violations of 1e-6 .. 1e-10 (pcs bench's loop, step 206: 9 changes, 61k instructions;
+   docs/solver.md).  The actuator and rate limits are simple bounds and keep the QP's tolerance; the final
+   clip keeps every command in its bounds either way.  Single precision solves every QP to 1e-5 already,
+   so there the feedback's rows are solved as any QP's. */
 #ifndef PCS_SQP_FEEDBACK_ROW_TOL
+#ifdef PCS_FLOAT
+#define PCS_SQP_FEEDBACK_ROW_TOL 1e-5f
+#else
 #define PCS_SQP_FEEDBACK_ROW_TOL 1e-6
 #endif
+#endif
+/* (at most 1e-3 of a row unit: pcs_qp_solve_tol clamps a larger value to that) */
 
 /* pcs_prepare's last linearisation, the sensitivities and pcs_qp_factor, in work units */
 #define PREP_RESERVE ((2 * PCS_SQP_WORK_EVAL) + PCS_QP_WORK_PASS)
@@ -578,7 +586,7 @@ int pcs_backend_feedback(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cos
         v[i] = ws->sqp.v_prep[i];
     }
     ws->sqp.work = PCS_SQP_WORK_CALL; /* this call's own units (the QP's data came from pcs_prepare's) */
-    rc = solve_qp_tol(ws, (pcs_real)PCS_SQP_FEEDBACK_ROW_TOL);
+    rc = solve_qp_tol(ws, PCS_R(PCS_SQP_FEEDBACK_ROW_TOL));
     if (rc == PCS_SQP_NO_WORK) {
         return PCS_STATUS_WORK_BOUND; /* this QP alone needed more than the call's units */
     }
