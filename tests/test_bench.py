@@ -126,4 +126,5 @@ def test_bench_counts_the_compiled_ipopt_when_asked_for(built_lib, tmp_path):
     assert ip["n_steps"] == 60 and 1_000_000 < ip["median"] <= ip["p99"] <= ip["max"]
     assert ip["linear_solver"] in ("dense", "mumps")
     assert 1 <= ip["worst_step_iterations"] <= ip["iterations_max"] and ip["iterations_median"] <= ip["iterations_max"]
+    assert 0 < ip["c_median_us"] <= ip["c_p99_us"] <= ip["c_max_us"]
     assert "instructions" not in r  # no SQP library asked for

@@ -192,21 +192,27 @@ def run_ipopt_instructions(rows):
     -------
     dict
         ``median``, ``p99``, ``max``, ``worst_step`` (and the other :func:`_count_stats` keys),
-        ``worst_step_iterations``, ``iterations_median``/``iterations_max``, ``linear_solver``, ``n_steps``.
+        ``worst_step_iterations``, ``iterations_median``/``iterations_max``, ``c_median_us``/``c_p99_us``/
+        ``c_max_us`` (timed in C by the replay driver, per-step minimum of ``c_repeats`` runs),
+        ``linear_solver``, ``n_steps``.
     """
     import tempfile
     from pathlib import Path
 
-    from pcs.eval.replay import replay_iterations, write_replay
+    from pcs.eval.replay import replay_iterations, replay_times_ns, write_replay
 
     with tempfile.TemporaryDirectory(prefix="pcs-replay-") as tmp:
         path = Path(tmp) / "replay.txt"
         write_replay(rows, path)
         counts = callgrind_per_step("ipopt", path)
         its, _ = replay_iterations("ipopt", path)
+        best, _ = replay_times_ns("ipopt", path, repeats=3)
     stats = _count_stats(counts)
+    us = best / 1e3
     return {**stats, "worst_step_iterations": int(its[stats["worst_step"]]),
             "iterations_median": float(np.median(its)), "iterations_max": int(its.max()),
+            "c_median_us": float(np.median(us)), "c_p99_us": float(np.percentile(us, 99)),
+            "c_max_us": float(us.max()), "c_repeats": 3,
             "linear_solver": ipopt_linear_solver(), "n_steps": int(counts.size)}
 
 
@@ -346,7 +352,8 @@ def format_table(result):
         lines.append(f"ipopt ({ip['linear_solver']} KKT solver): instructions/step median {ip['median']}, p99 "
                      f"{ip['p99']}, max {ip['max']} (step {ip['worst_step']}, {ip['worst_step_iterations']} "
                      f"interior-point iterations); iterations median/max {ip['iterations_median']:g}/"
-                     f"{ip['iterations_max']}")
+                     f"{ip['iterations_max']}; timed in C (per-step min of {ip['c_repeats']} runs): median "
+                     f"{ip['c_median_us']:.0f} us, p99 {ip['c_p99_us']:.0f} us, max {ip['c_max_us']:.0f} us")
     for name, b in result.get("instructions", {}).get("backends", {}).items():
         fp = b["footprint_bytes"]
         lines.append(f"{name}: instructions/step median {b['median']}, p99 {b['p99']}, max {b['max']} "
