@@ -47,8 +47,8 @@ def _triplets(A, rng, split_diagonal=True):
     return rows, vals
 
 
-def _run(exe, cases):
-    """cases: [(n, rows, vals, rhs)] -> [(rc, neg, zero, x)]."""
+def _exec(exe, cases):
+    """cases: [(n, rows, vals, rhs)] -> [(rc, neg, zero, x, perm, ipiv)], one run of pcs_kkt_check."""
     text = []
     for n, rows, vals, rhs in cases:
         text.append(f"{n} {len(rows)}")
@@ -60,13 +60,16 @@ def _run(exe, cases):
     out = []
     for k in range(len(cases)):
         rc, neg, zero = (int(t) for t in lines[4 * k].split())
-        out.append((rc, neg, zero, np.array([float(t) for t in lines[4 * k + 1].split()])))
-        _run.pivots.append((np.array([int(t) for t in lines[4 * k + 2].split()]),
-                            np.array([int(t) for t in lines[4 * k + 3].split()])))
+        x, perm, ipiv = (np.array([float(t) for t in lines[4 * k + 1].split()]),
+                         np.array([int(t) for t in lines[4 * k + 2].split()]),
+                         np.array([int(t) for t in lines[4 * k + 3].split()]))
+        out.append((rc, neg, zero, x, perm, ipiv))
     return out
 
 
-_run.pivots = []  # (perm, ipiv) of every matrix run, in order
+def _run(exe, cases):
+    """cases: [(n, rows, vals, rhs)] -> [(rc, neg, zero, x)]."""
+    return [r[:4] for r in _exec(exe, cases)]
 
 
 def _kkt(rng, nx=20, nd=30, slack_scale=1.0, delta=0.0, spread=4.0):
@@ -88,10 +91,10 @@ def _kkt(rng, nx=20, nd=30, slack_scale=1.0, delta=0.0, spread=4.0):
 
 
 def _dense_build():
-    """Whether this build's Ipopt backend has the dense KKT solver (CMake's cached choice)."""
-    from pcs.paths import build_dir
+    """Whether this build's Ipopt backend has the dense KKT solver."""
+    from pcs.eval.bench import ipopt_linear_solver
 
-    return "PCS_IPOPT_KKT:INTERNAL=dense" in (build_dir() / "CMakeCache.txt").read_text()
+    return ipopt_linear_solver() == "dense"
 
 
 def _inertia(A):
@@ -175,8 +178,7 @@ def test_ipopt_backend_instructions_and_iterations_on_the_replayed_loop(built_li
     6.53 M instructions per step with the dense KKT solver, 17.56 M with MUMPS; 7 / 35 interior-point
     iterations (median / max) with either."""
     from pcs.bindings import Controller
-    from pcs.eval.replay import callgrind_per_step, record_loop, replay_iterations, write_replay
-
+    from pcs.eval.replay import callgrind_per_step, record_loop, write_replay
     from pcs.paths import build_dir
 
     if not _dense_build():
@@ -188,7 +190,7 @@ def test_ipopt_backend_instructions_and_iterations_on_the_replayed_loop(built_li
     exe = build_dir() / "tests" / "c" / "pcs_ipopt_replay"
     proc = subprocess.run([str(exe), str(path)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]  # 1: a command outside the reference's tolerances
-    its, _ = replay_iterations("ipopt", path)
+    its = np.array([int(line.split()[2]) for line in proc.stdout.splitlines()])  # k status iterations ...
     assert np.median(its) <= 8 and its.max() <= 40
     counts = callgrind_per_step("ipopt", path)
     assert len(counts) == 60
@@ -211,9 +213,7 @@ def test_pivot_choices_are_lapack_dsytrf_s(check_exe):
         np.fill_diagonal(A, np.where(rng.random(n) < 0.4, 0.0, np.diag(A)))
         mats.append(A)
     cases = [(A.shape[0], *_triplets(A, rng, split_diagonal=False), np.ones(A.shape[0])) for A in mats]
-    _run.pivots.clear()
-    results = _run(check_exe, cases)
-    for A, (rc, neg, zero, x), (perm, ipiv) in zip(mats, results, _run.pivots):
+    for A, (rc, neg, zero, x, perm, ipiv) in zip(mats, _exec(check_exe, cases)):
         assert rc == 0
         Ap = A[np.ix_(perm, perm)]
         _, ipiv_lapack, info = lapack.dsytrf(Ap, lower=1)

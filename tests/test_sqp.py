@@ -325,7 +325,7 @@ def test_feedback_and_the_warmed_up_first_step_stay_within_their_budgets(built_l
     the issue's 50,000 instructions on both loops, in both libraries (measured: paper loop 23,516, bench
     loop 33,948, float 39,785 at its step 50; the bench loop's was 61,258 before the feedback's QP solved
     its rows to 1e-6: docs/solver.md), and after pcs_warm_up the first step costs what a warm step costs
-    (measured 46,063 against a cold first step's 142,455)."""
+    (measured 46,061 against a cold first step's 141,818)."""
     import shutil
 
     from pcs.design.problem import MpcProblem

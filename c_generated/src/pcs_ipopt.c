@@ -190,6 +190,19 @@ static void kkt_clear_info(ipfint *info)
     }
 }
 
+/* Whether an order-n system with nz triplets fits the dense factor (its n * n reals after the values, int
+   sizes); if not, INFO says so in MA27's "N out of range" (Ipopt stops with an error: a system too large to
+   serve densely, from another user of this libipopt that asked for ma27). */
+static int kkt_size_ok(int n, int nz, ipfint *info)
+{
+    if ((n < 1) || (n > PCS_KKT_MAX_N) || (nz < 0) || (nz > INT_MAX - (n * n))) {
+        info[0] = -1;
+        info[1] = n;
+        return 0;
+    }
+    return 1;
+}
+
 static void kkt_init(ipfint *icntl, double *cntl)
 {
     int i;
@@ -214,10 +227,7 @@ static void kkt_analyse(ipfint *N, ipfint *NZ, const ipfint *IRN, const ipfint *
     (void)ICNTL;
     (void)CNTL;
     kkt_clear_info(INFO);
-    if ((n < 1) || (n > PCS_KKT_MAX_N) || (*NZ < 0) || (*NZ > INT_MAX - (n * n))) {
-        INFO[0] = -1; /* MA27's "N out of range": Ipopt stops with an error (a system too large to serve
-                         densely, from another user of this libipopt that asked for ma27) */
-        INFO[1] = n;
+    if (!kkt_size_ok(n, *NZ, INFO)) {
         return;
     }
     bad = pcs_kkt_order(n, *NZ, IRN, ICN, IKEEP, IKEEP + n, IKEEP + 2 * n);
@@ -243,9 +253,7 @@ static void kkt_factor(ipfint *N, ipfint *NZ, const ipfint *IRN, const ipfint *I
     (void)ICNTL;
     (void)CNTL;
     kkt_clear_info(INFO);
-    if ((n < 1) || (n > PCS_KKT_MAX_N) || (nz < 0) || (nz > INT_MAX - (n * n))) {
-        INFO[0] = -1;
-        INFO[1] = n;
+    if (!kkt_size_ok(n, nz, INFO)) {
         return;
     }
     if (*LA < nz + n * n) {

@@ -108,15 +108,12 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter);
 
 /* pcs_qp_solve within a work budget: *work (units, PCS_QP_WORK_*) is what is left, and each pass and
    each change is charged to it before it runs.  A pass or change it cannot pay for is not started: the
-   solve returns PCS_QP_RC_NO_WORK.  *work is never driven below 0. */
-int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work);
-
-/* pcs_qp_solve_work with the general rows solved to the feasibility tolerance row_tol (in the rows' scaled
-   units) instead of the QP's own (1e-9 in double, 1e-5 in single precision; a smaller row_tol, or NaN,
-   means the QP's own; a larger one than 1e-3 is taken as 1e-3).  The simple bounds and the multipliers
-   keep the QP's tolerance.  pcs_feedback uses it: its QP is a first-order correction, whose own error is
-   far above 1e-9. */
-int pcs_qp_solve_tol(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real row_tol);
+   solve returns PCS_QP_RC_NO_WORK.  *work is never driven below 0.
+   row_tol: the feasibility tolerance of the general rows (in the rows' scaled units); 0, anything below the
+   QP's own (1e-9 in double, 1e-5 in single precision) or NaN means the QP's own, above 1e-3 it is taken as
+   1e-3.  The simple bounds and the multipliers keep the QP's tolerance.  pcs_feedback passes 1e-6: its QP
+   is a first-order correction, whose own error is far above 1e-9. */
+int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real row_tol);
 
 /* The part of a solve that depends on H, C, the bounds and the warm set only: fix the warm
    set's bounds, reduce and factorise (J = L^-T).  The next pcs_qp_solve starts from it if

@@ -322,8 +322,7 @@ static int solve_qp_tol(pcs_ws *ws, pcs_real row_tol)
 {
     int j;
     const int before = ws->sqp.work;
-    const int rc = (row_tol > PCS_R(0)) ? pcs_qp_solve_tol(&ws->sqp.qp, PCS_QP_MAX_ITER, &ws->sqp.work, row_tol)
-                                        : pcs_qp_solve_work(&ws->sqp.qp, PCS_QP_MAX_ITER, &ws->sqp.work);
+    const int rc = pcs_qp_solve_work(&ws->sqp.qp, PCS_QP_MAX_ITER, &ws->sqp.work, row_tol);
     ws->qp_iter += ws->sqp.qp.iterations;
     ws->work_used += before - ws->sqp.work;
     if (rc == PCS_QP_RC_NO_WORK) {
@@ -504,7 +503,7 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
 #define PCS_SQP_FEEDBACK_ROW_TOL 1e-6
 #endif
 #endif
-/* (at most 1e-3 of a row unit: pcs_qp_solve_tol clamps a larger value to that) */
+/* (at most 1e-3 of a row unit: pcs_qp_solve_work clamps a larger value to that) */
 
 /* pcs_prepare's last linearisation, the sensitivities and pcs_qp_factor, in work units */
 #define PREP_RESERVE ((2 * PCS_SQP_WORK_EVAL) + PCS_QP_WORK_PASS)

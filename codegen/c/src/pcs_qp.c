@@ -38,7 +38,7 @@
 #define QP_EPS 1e-12
 #define QP_FEAS_TOL 1e-9
 #endif
-/* pcs_qp_solve_tol: the largest row tolerance it accepts, in a row's scaled unit */
+/* pcs_qp_solve_work: the largest row tolerance it accepts, in a row's scaled unit */
 #define QP_ROW_TOL_MAX 1e-3
 
 /* Column-major access with leading dimension N (every matrix, whatever ns). */
@@ -888,15 +888,10 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter)
     const int cap = ((max_iter > 0) && (max_iter < PCS_QP_MAX_ITER_ANY)) ? max_iter : PCS_QP_MAX_ITER_ANY;
     int work = ((PCS_QP_REDUCED_MAX_PASSES + 1) * PCS_QP_WORK_PASS) +
                ((PCS_QP_REDUCED_MAX_ITER + cap) * PCS_QP_WORK_CHANGE);
-    return pcs_qp_solve_work(qp, max_iter, &work);
+    return pcs_qp_solve_work(qp, max_iter, &work, (pcs_real)0);
 }
 
-int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work)
-{
-    return pcs_qp_solve_tol(qp, max_iter, work, (pcs_real)QP_FEAS_TOL);
-}
-
-int pcs_qp_solve_tol(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real row_tol)
+int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real row_tol)
 {
     /* row_tol within [QP_FEAS_TOL, QP_ROW_TOL_MAX] (NaN: the QP's own): a larger one would switch rows off */
     const pcs_real tol = (row_tol > (pcs_real)QP_FEAS_TOL)
