@@ -54,7 +54,7 @@ class Nlp:
     functions : dict of str -> ca.Function
         ``nlp_f(v,p)->f``, ``nlp_grad_f(v,p)->(f,grad)``, ``nlp_g(v,p)->g``,
         ``nlp_jac_g(v,p)->(g,jac)``, ``nlp_hess_l(v,p,sigma,lam)->tril(H)``,
-        ``predict(v,p)->(T_evap, W_bl, DACP, paper_cost)``,
+        ``predict(v,p)->(T_evap, W_bl, DACP, paper_cost, T_cab, P_elec, P_EDF)``,
         ``nlp_bounds(p)->(lbv, ubv, lbg, ubg)``,
         ``sqp_eval(v,p)->(f, grad, H_gn, g, jac_g_T)`` (dense, column-major;
         the Jacobian transposed so each constraint's row is contiguous),
@@ -134,6 +134,7 @@ def _build(problem, economic):
         t_cab, p_dacp, p_elec, comfort, edf_cbrt = _economic(q, t_evap, w_bl, gamma, n, problem.Ts_s)
     else:
         t_cab = [q["T_cab_C"]] * (n + 1)  # held over the horizon (the paper)
+        edf_cbrt = [0] * (n + 1)  # the front-end fan is not priced
         p_dacp = [model.dacp(gamma, t_evap[i], w_bl[i], t_cab[i], q["c_p_J_kgK"]) for i in range(n + 1)]
         p_elec = [model.p_comp(p_dacp[i], q["COP"]) for i in range(n + 1)]  # the paper's eq. (4)
     paper_cost = 0
@@ -231,8 +232,8 @@ def _build(problem, economic):
         "predict": ca.Function(
             pre + "predict", [v, p],
             [ca.vertcat(*t_evap), ca.vertcat(*w_bl), ca.vertcat(*p_dacp), paper_cost, ca.vertcat(*t_cab),
-             ca.vertcat(*p_elec)],
-            ["v", "p"], ["T_evap", "W_bl", "DACP", "paper_cost", "T_cab", "P_elec"], opt,
+             ca.vertcat(*p_elec), ca.SX(ca.vertcat(*edf_cbrt)) ** 3],
+            ["v", "p"], ["T_evap", "W_bl", "DACP", "paper_cost", "T_cab", "P_elec", "P_EDF"], opt,
         ),
     }
     return Nlp(v=v, p=p, f=f, g=g, functions=fn)

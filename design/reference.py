@@ -116,7 +116,7 @@ class ReferenceSolver:
         if v0 is None:
             v0 = self.initial_guess(T_targ_prev_C)
         v, status, iterations, cost = self.solve_packed(p, v0)
-        t_evap, w_bl, p_dacp, paper_cost, t_cab, p_elec = self.predict(v, p)
+        t_evap, w_bl, p_dacp, paper_cost, t_cab, p_elec, _ = self.predict(v, p)
         return {
             "v": v,
             "cost_W": cost,

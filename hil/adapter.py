@@ -142,7 +142,9 @@ class MpcAdapter:
         if getattr(res, "sensor_fault", 0) & _W_BL_BITS and res.W_bl_pred_kgps[0] > 0.0:
             w_used = float(res.W_bl_pred_kgps[0])
         w_cmd = w_used + res.dW_bl_kgps
-        self.cmd = PlantCommand(res.T_evap_targ_C, w_cmd)
+        # the fan duty request (pcs-eco with edf_request = 1); 0 leaves the vehicle's own fan map
+        u_req = float(getattr(res, "u_fan_req", 0.0))
+        self.cmd = PlantCommand(res.T_evap_targ_C, w_cmd, u_req if u_req > 0.0 else None)
         self.log.record(t_s, meas=meas, preview=preview, result=res, W_bl_cmd_kgps=w_cmd, T_dew_cab_C=T_dew,
                         speed_kmh=speeds[0], speed_preview_kmh=speeds, DACP_bias_W=bias,
                         P_targ_bench_W=self.previews.target(k)[0], moisture_source_kgps=G,

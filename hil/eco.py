@@ -49,8 +49,9 @@ __all__ = ["ECO_CALIB", "LEVERS", "eco_calibration", "EcoInputs", "comfort_refer
 
 #: Calibration overrides of ``pcs-eco`` (on top of the HIL's): the economic cost, a DACP tracking weight
 #: 1e4 times below the paper's (it only regularises: 2.5 W of cost at 0.5 kW off the benchmark's DACP) and
-#: no warm-coil incentive (the power model prices the coil temperature itself).
-ECO_CALIB = {"economic": 1.0, "alpha_W_kW2": 10.0, "kappa_T_W_K": 0.0, "rho_SET_W_K2": 1e5, "rho_dT_W": 300.0, "rho_dW_W": 300.0}
+#: no warm-coil incentive (the power model prices the coil temperature itself), and the front-end fan's duty
+#: requested at the priced fan map's (the duty of least compressor + fan power, identified with it).
+ECO_CALIB = {"economic": 1.0, "edf_request": 1.0, "alpha_W_kW2": 10.0, "kappa_T_W_K": 0.0, "rho_SET_W_K2": 1e5, "rho_dT_W": 300.0, "rho_dW_W": 300.0}
 
 
 def eco_calibration(cabin=None, moisture=None, power=None):
@@ -170,7 +171,9 @@ LEVERS = (
     ("no speed preview (speed held)", {}, "held"),
     ("coil fixed at 3 degC", {"T_targ_max_C": 3.01}, None),
     ("blower power unpriced", {"k_bl_W_kgps3": 0.0}, None),
-    ("front-end fan unpriced", {"power_d": [0.0, 0.0, 0.0, 0.0], "P_EDF_min_cbrt": 0.0}, None),
+    ("front-end fan unpriced (and not requested)", {"power_d": [0.0, 0.0, 0.0, 0.0], "P_EDF_min_cbrt": 0.0,
+                                                 "edf_request": 0.0}, None),
+    ("fan duty not requested (the vehicle's map)", {"edf_request": 0.0}, None),
     ("latent heat unpriced", {"moisture": [0.0, -0.402385, 4.511816]}, None),
 )
 

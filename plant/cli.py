@@ -164,7 +164,7 @@ def _identify_moisture(args):
     return 0
 
 
-def _identify_model(args, name, identify, write, preset):
+def _identify_model(args, name, identify, write, preset, extra=None):
     """Shared part of ``pcs identify --power`` / ``--cabin``: run (progress per run), write
     ``out/identify-NAME/NAME.json`` and, with ``--write-preset``, the preset; returns (out, result)."""
     from pcs.log import get
@@ -176,6 +176,8 @@ def _identify_model(args, name, identify, write, preset):
     data = {"model": r["model"].to_dict(), "validation": r["validation"], "ident_fit": r["ident_fit"],
             "settings": r["settings"]}
     _dump(out / f"{name}.json", data)
+    if extra is not None:
+        extra(out)
     if args.write_preset:
         write(r, preset)
         print(f"wrote preset design/presets/{name}.json")
@@ -185,18 +187,53 @@ def _identify_model(args, name, identify, write, preset):
 
 def _identify_power(args):
     """``pcs identify --power``: the electric-power model of pcs-eco (design/power.py) -> power.json, figure."""
-    from pcs.design.power import POWER_PRESET
-    from pcs.plant.identify import identify_power, power_predictions, write_power_preset
+    import functools
 
-    out, r = _identify_model(args, "power", identify_power, write_power_preset, POWER_PRESET)
+    from pcs.design.power import POWER_PRESET
     from pcs.log import get
+    from pcs.plant.identify import edf_study, identify_power, power_predictions, write_power_preset
+
+    # The front-end fan's duty first: pcs-eco requests the duty of least compressor + fan power, so the power
+    # model is identified with the plant's fan following that map (docs/design.md "pcs-eco").
+    log = get("plant.identify")
+    say = lambda i, n, label: log.info("--power: fan duty study, run %d/%d (%s)", i, n, label)  # noqa: E731
+    study = edf_study(progress=say)
+    plt = _plt()
+
+    def write_study(out):
+        pts = study["points"]
+        _dump(out / "edf.json", {"map": study["map"].to_dict(), "worth": study["worth"],
+                                 "worth_all": study["worth_all"],
+                                 "points": {k: v.tolist() for k, v in pts.items()}})
+        fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+        u_map = study["map"].duty(pts["Q_coil_W"], pts["T_amb_C"], pts["speed_kmh"])
+        ax[0].plot(pts["u_opt"], u_map, ".", label="pcs-eco's map")
+        ax[0].plot(pts["u_opt"], pts["u_map"], "x", ms=4, label="plant's head-pressure map")
+        ax[0].plot([0.3, 1.0], [0.3, 1.0], "k--", lw=1)
+        ax[0].set_xlabel("duty of least compressor + fan power [-]")
+        ax[0].set_ylabel("duty [-]")
+        ax[0].legend(fontsize=8)
+        labels = [f"{w['speed_kmh']:g} km/h\n{w['T_amb_C']:g} °C" for w in study["worth"]]
+        x = np.arange(len(labels))
+        ax[1].bar(x - 0.2, [w["opt_vs_plant_pct"] for w in study["worth"]], 0.4, label="optimal duty")
+        ax[1].bar(x + 0.2, [w["map_vs_plant_pct"] for w in study["worth"]], 0.4, label="pcs-eco's map")
+        ax[1].set_xticks(x)
+        ax[1].set_xticklabels(labels, fontsize=7)
+        ax[1].set_ylabel("compressor + fan power vs the plant's map [%]")
+        ax[1].legend(fontsize=8)
+        fig.suptitle("Front-end fan duty study (steady points on the plant)")
+        fig.tight_layout()
+        _savefig(fig, out / "fig_edf_duty.png")
+
+    out, r = _identify_model(args, "power", functools.partial(identify_power, edf_map=study["map"]),
+                             write_power_preset, POWER_PRESET, extra=write_study)
+    print(json.dumps({"edf_map": study["map"].to_dict(), "edf_worth_all": study["worth_all"]}))
     from pcs.plant.identify import power_steady_points, steady_compressor_rms
 
     get("plant.identify").info("--power: steady-state check of the compressor map's structure (192 points) ...")
     steady = steady_compressor_rms(power_steady_points(), r["model"].k_bl)
     _dump(out / "steady.json", steady)
     print(json.dumps({"steady_compressor_rms_W": steady}))
-    plt = _plt()
     fig, ax = plt.subplots(1, 3, figsize=(12, 4))
     g, preds = power_predictions(r["model"], r["valid_samples"])
     for a, (k, pred) in zip(ax, preds.items()):

@@ -22,6 +22,7 @@ from the first sample, :func:`pcs.design.model.simulate`) for the figure.
 """
 
 import json
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,7 +35,9 @@ from pcs.plant.run import run_cycle
 
 __all__ = ["Multisine", "CabinHeater", "excite", "samples", "fit", "metrics", "identify", "write_preset",
            "TS_S", "IDENT_SOAK", "power_samples", "fit_power", "power_predictions", "power_r2", "identify_power", "write_power_preset",
-           "power_steady_points", "steady_compressor_rms",
+           "power_steady_points", "steady_compressor_rms", "EdfMap", "edf_duty_points", "fit_edf_map",
+           "EDF_DUTIES", "edf_map_power", "duty_power", "edf_study",
+           "EDF_STUDY_COILS_C", "EDF_STUDY_FLOWS_KGPS",
            "POWER_RUNS_IDENT", "POWER_RUNS_VALID", "cabin_samples", "fit_cabin", "cabin_validation", "identify_cabin",
            "write_cabin_preset", "CABIN_RUNS_IDENT", "CABIN_RUNS_VALID"]
 
@@ -60,13 +63,17 @@ class Multisine:
         Sines per input.
     period_range_s : (float, float)
         Range of the random periods, s.
+    edf_map : EdfMap, optional
+        Request the front-end fan's duty from this map at the measured coil load (None: the plant's
+        head-pressure map).
     """
 
     dt_s = TS_S
 
     def __init__(self, seed, W_mean_kgps=0.09, W_amp_kgps=0.03, T_mean_C=7.0, T_amp_C=4.5,
-                 n_sines=3, period_range_s=(90.0, 600.0)):
+                 n_sines=3, period_range_s=(90.0, 600.0), edf_map=None):
         rng = np.random.default_rng(seed)
+        self.edf_map = edf_map
         self._w = self._make(rng, W_mean_kgps, W_amp_kgps, n_sines, period_range_s)
         self._t = self._make(rng, T_mean_C, T_amp_C, n_sines, period_range_s)
         self.k = 0
@@ -88,7 +95,11 @@ class Multisine:
         """Command for the next 3 s (kg/s, degC), ignoring the measurement."""
         t = self.k * self.dt_s
         self.k += 1
-        return PlantCommand(self._eval(self._t, t), self._eval(self._w, t))
+        u = None
+        if self.edf_map is not None:
+            m = measurement
+            u = self.edf_map.duty(m.DACP_W + m.Q_latent_W + m.P_blower_W, m.T_amb_C, m.speed_kmh)
+        return PlantCommand(self._eval(self._t, t), self._eval(self._w, t), u)
 
 
 class CabinHeater:
@@ -502,7 +513,7 @@ def power_r2(model, s):
 
 
 def identify_power(params=DEFAULT_PARAMS, runs_ident=POWER_RUNS_IDENT, runs_valid=POWER_RUNS_VALID,
-                   duration_s=None, progress=None):
+                   duration_s=None, progress=None, edf_map=None):
     """Identify the electric-power model on the plant: multisine coil target and blower over drive cycles.
 
     Parameters
@@ -515,6 +526,9 @@ def identify_power(params=DEFAULT_PARAMS, runs_ident=POWER_RUNS_IDENT, runs_vali
         Cut every run to this many seconds (tests).
     progress : callable, optional
         ``progress(i, n, label)`` after each run.
+    edf_map : EdfMap, optional
+        The front-end fan duty the runs request (pcs-eco's, :func:`fit_edf_map`); None: the plant's own
+        head-pressure map.
 
     Returns
     -------
@@ -529,7 +543,7 @@ def identify_power(params=DEFAULT_PARAMS, runs_ident=POWER_RUNS_IDENT, runs_vali
     got = []
     for i, (cyc, T_amb, rh, seed) in enumerate(all_runs):
         cond = {"T_amb_C": T_amb, "RH_amb": rh, "solar_Wm2": 850.0}
-        r = run_cycle(Multisine(seed, T_mean_C=6.5, T_amp_C=4.0, W_mean_kgps=0.10, W_amp_kgps=0.05),
+        r = run_cycle(Multisine(seed, T_mean_C=6.5, T_amp_C=4.0, W_mean_kgps=0.10, W_amp_kgps=0.05, edf_map=edf_map),
                       load_cycle(cyc), params=params, conditions=cond, duration_s=duration_s)
         got.append(power_samples(r, params))
         if progress is not None:
@@ -540,7 +554,8 @@ def identify_power(params=DEFAULT_PARAMS, runs_ident=POWER_RUNS_IDENT, runs_vali
     return {"model": m, "validation": power_r2(m, s_va), "ident_fit": power_r2(m, s_id), "valid_samples": s_va,
             "settings": {"runs_ident": [list(r) for r in runs_ident], "runs_valid": [list(r) for r in runs_valid],
                          "duration_s": duration_s, "solar_Wm2": 850.0, "window_s": 3.0, "skip_s": 60.0,
-                         "excitation": "multisine T_evap,targ 6.5 +/- 4 degC, W_bl 0.10 +/- 0.05 kg/s"}}
+                         "excitation": "multisine T_evap,targ 6.5 +/- 4 degC, W_bl 0.10 +/- 0.05 kg/s",
+                         "edf_map": None if edf_map is None else edf_map.to_dict()}}
 
 
 def power_steady_points(params=DEFAULT_PARAMS, hold_s=90.0, average_s=30.0):
@@ -600,6 +615,219 @@ def steady_compressor_rms(s, k_bl):
     out["n_points"] = int(on.sum())
     return out
 
+
+#: Front-end fan duties of the duty study (the fan's minimum, 0.33, to full).
+EDF_DUTIES = (0.33, 0.40, 0.48, 0.57, 0.67, 0.80, 1.0)
+
+
+@dataclass(frozen=True)
+class EdfMap:
+    """A front-end fan duty map, ``u = min(1, smax(u_min, e0 + e1*Q_coil/kW + e2*T_amb + e3*v/(100 km/h)))``.
+
+    Attributes
+    ----------
+    e : tuple of float
+        ``e0`` [-], ``e1`` [1/kW], ``e2`` [1/K], ``e3`` [per 100 km/h].
+    u_min : float
+        The fan's minimum duty, 0..1.
+    """
+
+    e: tuple
+    u_min: float
+
+    def duty(self, Q_coil_W, T_amb_C, speed_kmh):
+        """Duty (0..1) at a coil load (W), ambient (degC) and vehicle speed (km/h); floats or arrays."""
+        from pcs.design.power import smax
+
+        e0, e1, e2, e3 = self.e
+        x = e0 + e1 * Q_coil_W / 1000.0 + e2 * T_amb_C + e3 * speed_kmh / 100.0
+        return np.minimum(smax(self.u_min, x), 1.0) if isinstance(x, np.ndarray) else min(smax(self.u_min, x), 1.0)
+
+    def to_dict(self):
+        """The coefficients as a JSON-ready dict."""
+        return {"e": [float(x) for x in self.e], "u_min": float(self.u_min)}
+
+
+def edf_duty_points(params=DEFAULT_PARAMS, speeds_kmh=(0.0, 40.0, 90.0),
+                    climates=((25.0, 0.5, 25.0), (30.0, 0.7, 27.0), (35.0, 0.4, 29.0), (43.0, 0.2, 31.0)),
+                    coils_C=(3.0, 5.0, 7.0, 9.0), flows_kgps=(0.06, 0.09, 0.12, 0.15), duties=EDF_DUTIES,
+                    settle_s=150.0, hold_s=80.0, average_s=30.0, progress=None):
+    """The plant's compressor + front-end fan power against the fan's duty, at steady operating points.
+
+    Each operating point (coil target x blower flow, at a speed and a climate, the cabin held near the
+    climate's comfort by a heater) is first held ``settle_s`` under the plant's own head-pressure fan map,
+    then at each duty of ``duties`` for ``hold_s``; every level is averaged over its last ``average_s``.
+    This is the dynamometer test a calibration engineer runs to find the duty that costs least.
+
+    Parameters
+    ----------
+    params : PlantParams
+        Plant parameters.
+    speeds_kmh, climates, coils_C, flows_kgps, duties : sequences
+        The grid: speeds (km/h), climates (T_amb degC, RH 0..1, cabin degC), coil targets (degC), blower
+        flows (kg/s) and fan duties (0..1).
+    settle_s, hold_s, average_s : float
+        Hold of the first level, of each duty, and the averaging window, s.
+    progress : callable, optional
+        ``progress(i, n, label)`` after each (speed, climate) run.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        Per operating point: ``T_amb_C``, ``speed_kmh``, ``T_evap_C``, ``W_bl_kgps``, ``Q_coil_W`` (DACP +
+        latent + blower, under the plant's map), ``u_map`` and ``P_map_W`` (the plant's own duty and its
+        compressor + fan power), ``P_W`` (points x duties), ``u_opt`` and ``P_opt_W`` (the least power on
+        the point's cubic curve of power against duty, :func:`duty_power`); and ``duties``.
+    """
+    import itertools
+
+    pts = list(itertools.product(coils_C, flows_kgps))
+    nd = len(duties)
+    per = settle_s + nd * hold_s
+    dt = params.dt_s
+    keys = ("T_amb_C", "speed_kmh", "T_evap_C", "W_bl_kgps", "Q_coil_W", "u_map", "P_map_W", "P_W")
+    out = {k: [] for k in keys}
+
+    class _Schedule:
+        def __init__(self, order):
+            self.order = order
+
+        def step(self, m, pv):
+            j = min(int(m.t_s // per), len(self.order) - 1)
+            T, W = self.order[j]
+            r = m.t_s - j * per - settle_s
+            return PlantCommand(T, W, None if r < 0.0 else duties[min(int(r // hold_s), nd - 1)])
+
+    runs = list(itertools.product(speeds_kmh, climates))
+    for i, (v, (T_amb, rh, T_cab)) in enumerate(runs):
+        order = [pts[j] for j in np.random.default_rng(int(v + T_amb)).permutation(len(pts))]
+        heater = CabinHeater(T_set_C=T_cab, swing_K=0.0, dt_s=dt)
+        soak = SoakState(T_cab_C=T_cab, T_int_C=T_cab + 3.0, T_evap_C=8.0, T_cond_C=T_amb + 10.0, RH_cab=0.4)
+        dur = per * len(order)
+        ts = run_cycle(_Schedule(order), constant_cycle(v, dur), params=params, soak=soak,
+                       conditions={"T_amb_C": T_amb, "RH_amb": rh, "solar_Wm2": 850.0}, aux_heater=heater,
+                       duration_s=dur)["ts"]
+        P = np.asarray(ts["P_comp_W"]) + np.asarray(ts["P_EDF_W"])
+        Q = np.asarray(ts["DACP_W"]) + np.asarray(ts["Q_latent_W"]) + np.asarray(ts["P_blower_W"])
+        u = np.asarray(ts["u_fan"])
+        n_avg = int(round(average_s / dt))
+        for j, (T, W) in enumerate(order):
+            end = int(round((j * per + settle_s) / dt))
+            win = slice(end - n_avg, end)
+            out["T_amb_C"].append(T_amb)
+            out["speed_kmh"].append(v)
+            out["T_evap_C"].append(float(np.mean(ts["T_evap_C"][win])))
+            out["W_bl_kgps"].append(float(np.mean(ts["W_bl_kgps"][win])))
+            out["Q_coil_W"].append(float(np.mean(Q[win])))
+            out["u_map"].append(float(np.mean(u[win])))
+            out["P_map_W"].append(float(np.mean(P[win])))
+            row = []
+            for k in range(nd):
+                end = int(round((j * per + settle_s + (k + 1) * hold_s) / dt))
+                row.append(float(np.mean(P[end - n_avg:end])))
+            out["P_W"].append(row)
+        if progress is not None:
+            progress(i + 1, len(runs), f"{v:g} km/h, {T_amb:g} degC")
+    res = {k: np.asarray(x) for k, x in out.items()}
+    res["duties"] = np.asarray(duties)
+    res["u_opt"], res["P_opt_W"] = _curve_min(res["duties"], res["P_W"])
+    return res
+
+
+def _duty_curve(u, row):
+    """The cubic least-squares curve of power against duty through one point's measured levels (so the plant's
+    duty, the map's and the optimum are all read from the same smooth curve, not from a chord)."""
+    return np.polyfit(u, row, 3)
+
+
+def duty_power(pts, u):
+    """Compressor + fan power of each point of :func:`edf_duty_points` at duties ``u`` (one per point), W, read
+    from that point's cubic curve over the duty grid (``u`` clipped to the grid)."""
+    d = pts["duties"]
+    return np.asarray([float(np.polyval(_duty_curve(d, row), np.clip(x, d[0], d[-1])))
+                       for x, row in zip(u, pts["P_W"])])
+
+
+def _curve_min(u, P):
+    """Per row of ``P`` (power at duties ``u``): the duty of least power on its cubic curve and that power."""
+    fine = np.linspace(u[0], u[-1], 201)
+    u_opt, p_opt = [], []
+    for row in P:
+        y = np.polyval(_duty_curve(u, row), fine)
+        k = int(np.argmin(y))
+        u_opt.append(float(fine[k]))
+        p_opt.append(float(y[k]))
+    return np.asarray(u_opt), np.asarray(p_opt)
+
+
+def fit_edf_map(pts, u_min=None):
+    """Least squares of an :class:`EdfMap` on the optimal duties of :func:`edf_duty_points`.
+
+    The floor is the fan's minimum duty (the study's lowest duty unless given); points whose optimum is at full
+    duty (the plant's high-pressure protection, or a fan that cannot cool enough) are left out of the fit.
+    """
+    from scipy.optimize import least_squares
+
+    from pcs.design.power import smax
+
+    lo = float(pts["duties"][0]) if u_min is None else float(u_min)
+    keep = pts["u_opt"] < 0.999
+    X = np.column_stack([np.ones(keep.sum()), pts["Q_coil_W"][keep] / 1000.0, pts["T_amb_C"][keep],
+                         pts["speed_kmh"][keep] / 100.0])
+    y = pts["u_opt"][keep]
+    e0 = np.linalg.lstsq(X, y, rcond=None)[0]
+    sol = least_squares(lambda e: smax(lo, X @ e) - y, e0)
+    return EdfMap(tuple(float(x) for x in sol.x), lo)
+
+
+def edf_map_power(edf_map, pts):
+    """The compressor + fan power of each point of :func:`edf_duty_points` at the map's duty, W."""
+    return duty_power(pts, edf_map.duty(pts["Q_coil_W"], pts["T_amb_C"], pts["speed_kmh"]))
+
+#: The duty study's grid of operating points for ``pcs identify --power`` (coil target degC, blower kg/s).
+EDF_STUDY_COILS_C, EDF_STUDY_FLOWS_KGPS = (3.0, 6.0, 9.0), (0.06, 0.10, 0.14)
+
+
+def edf_study(params=DEFAULT_PARAMS, progress=None, **grid):
+    """The front-end fan duty study: :func:`edf_duty_points`, the duty map fitted on its optima
+    (:func:`fit_edf_map`) and what each is worth against the plant's own head-pressure map.
+
+    Parameters
+    ----------
+    params : PlantParams
+        Plant parameters.
+    progress : callable, optional
+        ``progress(i, n, label)`` after each run.
+    **grid
+        Keyword arguments of :func:`edf_duty_points` (default: :data:`EDF_STUDY_COILS_C` x
+        :data:`EDF_STUDY_FLOWS_KGPS` at 0, 40, 90 km/h in four climates).
+
+    Returns
+    -------
+    dict
+        ``points`` (:func:`edf_duty_points`), ``map`` (:class:`EdfMap`), ``worth`` (one row per speed and
+        climate: mean compressor + fan power change at the optimal duty and at the map's, against the
+        plant's duty, %) and ``worth_all`` (the same over every point, energy-weighted).
+    """
+    grid.setdefault("coils_C", EDF_STUDY_COILS_C)
+    grid.setdefault("flows_kgps", EDF_STUDY_FLOWS_KGPS)
+    pts = edf_duty_points(params, progress=progress, **grid)
+    m = fit_edf_map(pts)
+    p_plant = duty_power(pts, pts["u_map"])
+    p_map = edf_map_power(m, pts)
+    rows = []
+    for v in sorted(set(pts["speed_kmh"].tolist())):
+        for T in sorted(set(pts["T_amb_C"].tolist())):
+            s = (pts["speed_kmh"] == v) & (pts["T_amb_C"] == T)
+            rows.append({"speed_kmh": v, "T_amb_C": T, "n_points": int(s.sum()),
+                         "u_plant": float(pts["u_map"][s].mean()), "u_opt": float(pts["u_opt"][s].mean()),
+                         "u_map": float(m.duty(pts["Q_coil_W"][s], pts["T_amb_C"][s], pts["speed_kmh"][s]).mean()),
+                         "opt_vs_plant_pct": float(100.0 * (pts["P_opt_W"][s].sum() / p_plant[s].sum() - 1.0)),
+                         "map_vs_plant_pct": float(100.0 * (p_map[s].sum() / p_plant[s].sum() - 1.0))})
+    worth_all = {"opt_vs_plant_pct": float(100.0 * (pts["P_opt_W"].sum() / p_plant.sum() - 1.0)),
+                 "map_vs_plant_pct": float(100.0 * (p_map.sum() / p_plant.sum() - 1.0)),
+                 "n_points": int(len(p_plant))}
+    return {"points": pts, "map": m, "worth": rows, "worth_all": worth_all}
 
 def _write_identified(result, path, source):
     """Write an identified model with its provenance and validation (``model``, ``validation``, ``ident_fit``,

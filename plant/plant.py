@@ -51,10 +51,15 @@ class PlantCommand:
         Evaporator wall temperature target, degC (clipped to 1..15 degC).
     W_bl_cmd_kgps : float
         Blower air flow command, kg/s (clipped to 0.03..0.15 kg/s).
+    u_fan_req : float or None
+        Front-end fan (EDF) duty request, 0..1 (clipped to the fan's minimum duty .. 1), or None (the default)
+        for the plant's own head-pressure map.  As in a vehicle, the powertrain keeps its high-pressure
+        protection: above ``p_fan_hi_MPa_g`` the fan runs at full duty whatever the request.
     """
 
     T_evap_targ_C: float
     W_bl_cmd_kgps: float
+    u_fan_req: float | None = None
 
 
 @dataclass(slots=True)
@@ -306,7 +311,12 @@ class Plant:
             x = 0.0
         elif x > 1.0:
             x = 1.0
-        u_cmd = p.u_fan_min + (1.0 - p.u_fan_min) * x - p.fan_speed_relief_per_kmh * cond.speed_kmh
+        if cmd.u_fan_req is None:
+            u_cmd = p.u_fan_min + (1.0 - p.u_fan_min) * x - p.fan_speed_relief_per_kmh * cond.speed_kmh
+        else:
+            u_cmd = 1.0 if x >= 1.0 else cmd.u_fan_req
+            if u_cmd != u_cmd:
+                raise ValueError("PlantCommand.u_fan_req is NaN (give a duty 0..1, or None for the plant's map)")
         if u_cmd < p.u_fan_min:
             u_cmd = p.u_fan_min
         elif u_cmd > 1.0:

@@ -74,6 +74,35 @@ def test_the_paper_calibration_ignores_the_economic_inputs(built_lib):
     assert rc.status <= 1 and abs(rc.T_evap_targ_C - ra.T_evap_targ_C) + abs(rc.dW_bl_kgps - ra.dW_bl_kgps) > 1e-3
 
 
+def test_the_fan_duty_request_is_the_priced_fan_map_at_the_first_predicted_stage(built_lib):
+    """u_fan_req = cbrt(P_EDF(stage 1) / P_EDF_max_W) of the returned plan, P_EDF by the CasADi reference's
+    own prediction (to 1e-9); 0 (no request) in the paper's mode, with edf_request = 0 and on a held step."""
+    from pcs.bindings.controller import Controller
+    from pcs.design.nlp import build_nlp
+
+    meas = {"T_evap_C": 8.0, "W_bl_kgps": 0.1, "T_cab_C": 30.0, "T_amb_C": 35.0, "COP": 2.0, "T_int_C": 40.0,
+            "q_cab_K": 0.08, "q_int_K": 0.02, "w_cab_kgkg": 0.012, "m_src_kgps": 1e-4, "SET_C": 33.0,
+            "s_Tcab": 0.3, "s_Tint": 0.4, "s_w_K_gkg": 0.3}
+    prev = {"P_targ_W": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max_C": [10.0] * 11,
+            "speed_preview_kmh": list(np.linspace(0, 80, 11)), "SET_max_C": [32.0] * 11}
+    problem = MpcProblem()
+    calib = {**problem.calibration(), **eco_calibration()}
+    assert calib["edf_request"] == 1.0
+    r = Controller("sqp", problem, calib).step(meas, prev)
+    assert r.status <= 1, r.message
+    v = np.ravel(np.column_stack([r.dW_plan_kgps, r.T_evap_targ_plan_C]))
+    p = F.pack_params(problem.N, calib, meas, {k: np.asarray(x, dtype=float) for k, x in prev.items()},
+                      {"T_targ_prev_C": 0.5 * (calib["T_targ_min_C"] + calib["T_targ_max_C"])})
+    p_edf = np.asarray(build_nlp(problem).functions["eco_predict"](v, p)[6]).ravel()
+    assert r.u_fan_req == pytest.approx(np.cbrt(p_edf[1] / calib["P_EDF_max_W"]), abs=1e-9)
+    assert 0.3 < r.u_fan_req < 1.0
+    assert Controller("sqp", problem, {**calib, "edf_request": 0.0}).step(meas, prev).u_fan_req == 0.0
+    assert Controller("sqp", problem, {**calib, "economic": 0.0}).step(meas, prev).u_fan_req == 0.0
+    held = Controller("sqp", problem, calib).step({**meas, "T_evap_C": float("nan")}, prev)
+    assert held.status != 0 and held.u_fan_req == 0.0
+    assert Controller("ipopt", problem, calib).step(meas, prev).u_fan_req == pytest.approx(r.u_fan_req, abs=1e-3)
+
+
 def test_eco_calibration_is_the_identified_models():
     from pcs.design.cabin import load_cabin
     from pcs.design.power import load_power
@@ -100,7 +129,12 @@ def test_sqp_agrees_with_the_reference_along_the_eco_loop(loop, built_lib):
         want = ref.solve(meas, prev, T_targ_prev_C=mid)
         if want["status"] != 0:
             continue
-        got = Controller("sqp", cfg.problem, calib).step(meas, prev)  # cold, as the reference
+        # From the reference's start: pcs_warm_up (unbounded, 20 iterations), then the step (K = 20). A cold
+        # step alone is cut short by the economic mode's work bound per call at pull-down steps (measured
+        # with the fan-request power model: k = 15 stops after 10 iterations at +0.55 % of the optimum).
+        ctl = Controller("sqp", cfg.problem, calib)
+        assert ctl.warm_up(meas, prev) in ("OK", "ACCEPTABLE")
+        got = ctl.step(meas, prev)
         assert got.status <= 1, got.message
         assert got.cost_W == pytest.approx(want["cost_W"], rel=1e-4)
         assert abs(got.dW_bl_kgps - want["v"][0]) <= 1e-3 * 2 * calib["dW_bl_max_kgps"]

@@ -148,3 +148,30 @@ def test_run_cycle_memory_per_plant_step_is_its_series_only():
     per_step = (peak(300.0) - peak(60.0)) / 2400
     series_bytes = 8 * (len(MEASUREMENT_FIELDS) + 3)
     assert per_step < 1.5 * series_bytes, f"{per_step:.0f} B per plant step, the series take {series_bytes}"
+
+
+def test_the_fan_follows_a_duty_request_inside_its_range_and_keeps_its_high_pressure_protection():
+    soak = SoakState(T_cab_C=28.0, T_int_C=28.0, T_evap_C=5.0, T_cond_C=45.0, RH_cab=0.3)
+    p = DEFAULT_PARAMS
+    got = {}
+    for req in (None, 0.1, 0.5, 0.9, 2.0):
+        pl = Plant(soak=soak)
+        for _ in range(600):
+            pl.T_cab = 28.0
+            m = pl.step(PlantCommand(5.0, 0.10, req), Conditions(40.0, 30.0))
+        got[req] = m
+    assert got[0.5].u_fan == pytest.approx(0.5, abs=1e-6) and got[0.9].u_fan == pytest.approx(0.9, abs=1e-6)
+    assert got[0.1].u_fan == pytest.approx(p.u_fan_min, abs=1e-6)       # clipped to the fan's minimum
+    assert got[2.0].u_fan == pytest.approx(1.0, abs=1e-6)
+    assert got[None].u_fan != pytest.approx(0.5, abs=1e-3)             # the plant's own map otherwise
+    # more fan: lower head pressure, more fan power (P = P_max u^3)
+    assert got[0.9].p_high_MPa_g < got[0.5].p_high_MPa_g
+    assert got[0.9].P_EDF_W == pytest.approx(p.P_EDF_max_W * 0.9 ** 3, rel=1e-6)
+    # above the map's full-fan head pressure the request is overridden (a hot, still condenser)
+    pl = Plant(soak=SoakState(T_cab_C=45.0, T_int_C=50.0, T_evap_C=10.0, T_cond_C=70.0, RH_cab=0.3))
+    m = None
+    for _ in range(300):
+        m = pl.step(PlantCommand(2.0, 0.15, p.u_fan_min), Conditions(0.0, 48.0))
+    assert m.p_high_MPa_g > p.p_fan_hi_MPa_g and m.u_fan > 0.99
+    with pytest.raises(ValueError, match="u_fan_req is NaN"):
+        Plant(soak=soak).step(PlantCommand(5.0, 0.1, float("nan")), Conditions(40.0, 30.0))

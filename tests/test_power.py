@@ -118,3 +118,39 @@ def test_identified_models_are_not_listed_as_gamma_presets():
 
     names = preset_names()
     assert "plant" in names and not {"power", "cabin", "moisture"} & set(names)
+
+
+def test_the_fan_duty_study_finds_the_duty_of_least_power_on_the_plant():
+    """A hot highway point: the plant's head-pressure map runs the fan far harder than pays (measured in the
+    full study: duty 0.76 against an optimum of 0.45, 6.8 % of compressor + fan power at 90 km/h, 43 degC)."""
+    from pcs.plant.identify import duty_power, edf_duty_points
+
+    pts = edf_duty_points(speeds_kmh=(90.0,), climates=((43.0, 0.2, 31.0),), coils_C=(3.0,), flows_kgps=(0.09,),
+                          duties=(0.33, 0.45, 0.6, 0.8, 1.0), hold_s=60.0)
+    assert pts["P_W"].shape == (1, 5) and pts["u_opt"].shape == (1,)
+    row = pts["P_W"][0]
+    assert row[-1] > row.min() + 100.0                         # full fan costs more than it saves
+    assert 0.33 <= pts["u_opt"][0] < pts["u_map"][0] - 0.15    # the plant's map runs the fan too hard
+    assert pts["P_opt_W"][0] < duty_power(pts, pts["u_map"])[0] * 0.97
+    assert pts["P_opt_W"][0] <= row.min() + 1e-9
+
+
+def test_the_duty_map_fit_recovers_a_known_map_with_its_floor():
+    from pcs.plant.identify import EdfMap, _curve_min, fit_edf_map
+
+    true = EdfMap((0.1, 0.2, 0.004, -0.3), 0.33)
+    rng = np.random.default_rng(3)
+    n = 60
+    q, t, v = rng.uniform(1000, 4000, n), rng.uniform(25, 43, n), rng.choice([0.0, 40.0, 90.0], n)
+    duties = np.asarray((0.33, 0.40, 0.48, 0.57, 0.67, 0.80, 1.0))
+    u_star = true.duty(q, t, v)
+    P = 1000.0 + 800.0 * (duties[None, :] - u_star[:, None]) ** 2      # least power at the true duty
+    u_opt, p_opt = _curve_min(duties, P)
+    assert np.max(np.abs(u_opt - u_star)) < 0.005 and np.max(np.abs(p_opt - 1000.0)) < 0.1
+    got = fit_edf_map({"duties": duties, "u_opt": u_opt, "Q_coil_W": q, "T_amb_C": t, "speed_kmh": v})
+    assert got.u_min == 0.33
+    assert np.max(np.abs(got.duty(q, t, v) - u_star)) < 0.01
+    assert true.duty(0.0, 0.0, 500.0) == pytest.approx(0.33, abs=1e-3)   # the floor
+    assert true.duty(1e5, 40.0, 0.0) == 1.0                                # full duty at most
+    d = true.to_dict()
+    assert EdfMap(tuple(d["e"]), d["u_min"]) == true                        # round trip through JSON's lists

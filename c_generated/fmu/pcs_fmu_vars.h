@@ -6,8 +6,8 @@
 
 #include "pcs_mpc.h"
 
-#define PCS_FMU_GUID "{1e91be4c-a32e-181a-3a25-254d56be76a2}"
-#define PCS_FMU_NVARS 212
+#define PCS_FMU_GUID "{84dd870f-27e6-da76-bda2-289dba968136}"
+#define PCS_FMU_NVARS 215
 
 enum { PCS_FMU_CALIBRATION, PCS_FMU_MEASUREMENT, PCS_FMU_PREVIEW, PCS_FMU_OUTPUT };
 enum { PCS_FMU_PARAMETER, PCS_FMU_INPUT, PCS_FMU_OUTPUT_VAR };
@@ -64,177 +64,180 @@ static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 3u * sizeof(pcs_real)}, /* 38: power_d[3] */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, P_EDF_min_cbrt)}, /* 39: P_EDF_min_cbrt */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, k_bl_W_kgps3)}, /* 40: k_bl_W_kgps3 */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, rho_SET_W_K2)}, /* 41: rho_SET_W_K2 */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_on)}, /* 42: plaus_on */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_T_evap_K)}, /* 43: plaus_jump_T_evap_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_T_cab_K)}, /* 44: plaus_jump_T_cab_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_W_bl_kgps)}, /* 45: plaus_jump_W_bl_kgps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_T_evap_K)}, /* 46: plaus_tol_T_evap_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_T_cab_K)}, /* 47: plaus_tol_T_cab_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_W_bl_kgps)}, /* 48: plaus_tol_W_bl_kgps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_T_evap_K)}, /* 49: plaus_frozen_T_evap_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_T_cab_K)}, /* 50: plaus_frozen_T_cab_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_W_bl_kgps)}, /* 51: plaus_frozen_W_bl_kgps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_T_evap_K)}, /* 52: plaus_motion_T_evap_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_T_cab_K)}, /* 53: plaus_motion_T_cab_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_W_bl_kgps)}, /* 54: plaus_motion_W_bl_kgps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_frozen_steps)}, /* 55: plaus_frozen_steps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_heal_steps)}, /* 56: plaus_heal_steps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_heal_max_steps)}, /* 57: plaus_heal_max_steps */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_evap_C)}, /* 58: T_evap_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, W_bl_kgps)}, /* 59: W_bl_kgps */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_cab_C)}, /* 60: T_cab_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_amb_C)}, /* 61: T_amb_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, COP)}, /* 62: COP */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_int_C)}, /* 63: T_int_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, q_cab_K)}, /* 64: q_cab_K */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, q_int_K)}, /* 65: q_int_K */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, w_cab_kgkg)}, /* 66: w_cab_kgkg */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, m_src_kgps)}, /* 67: m_src_kgps */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, SET_C)}, /* 68: SET_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tcab)}, /* 69: s_Tcab */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tint)}, /* 70: s_Tint */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_w_K_gkg)}, /* 71: s_w_K_gkg */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 0u * sizeof(pcs_real)}, /* 72: P_targ_W[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 1u * sizeof(pcs_real)}, /* 73: P_targ_W[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 2u * sizeof(pcs_real)}, /* 74: P_targ_W[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 3u * sizeof(pcs_real)}, /* 75: P_targ_W[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 4u * sizeof(pcs_real)}, /* 76: P_targ_W[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 5u * sizeof(pcs_real)}, /* 77: P_targ_W[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 6u * sizeof(pcs_real)}, /* 78: P_targ_W[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 7u * sizeof(pcs_real)}, /* 79: P_targ_W[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 8u * sizeof(pcs_real)}, /* 80: P_targ_W[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 9u * sizeof(pcs_real)}, /* 81: P_targ_W[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 10u * sizeof(pcs_real)}, /* 82: P_targ_W[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 0u * sizeof(pcs_real)}, /* 83: beta[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 1u * sizeof(pcs_real)}, /* 84: beta[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 2u * sizeof(pcs_real)}, /* 85: beta[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 3u * sizeof(pcs_real)}, /* 86: beta[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 4u * sizeof(pcs_real)}, /* 87: beta[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 5u * sizeof(pcs_real)}, /* 88: beta[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 6u * sizeof(pcs_real)}, /* 89: beta[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 7u * sizeof(pcs_real)}, /* 90: beta[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 8u * sizeof(pcs_real)}, /* 91: beta[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 9u * sizeof(pcs_real)}, /* 92: beta[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 10u * sizeof(pcs_real)}, /* 93: beta[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 0u * sizeof(pcs_real)}, /* 94: T_evap_max_C[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 1u * sizeof(pcs_real)}, /* 95: T_evap_max_C[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 2u * sizeof(pcs_real)}, /* 96: T_evap_max_C[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 3u * sizeof(pcs_real)}, /* 97: T_evap_max_C[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 4u * sizeof(pcs_real)}, /* 98: T_evap_max_C[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 5u * sizeof(pcs_real)}, /* 99: T_evap_max_C[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 6u * sizeof(pcs_real)}, /* 100: T_evap_max_C[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 7u * sizeof(pcs_real)}, /* 101: T_evap_max_C[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 8u * sizeof(pcs_real)}, /* 102: T_evap_max_C[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 9u * sizeof(pcs_real)}, /* 103: T_evap_max_C[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 10u * sizeof(pcs_real)}, /* 104: T_evap_max_C[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 0u * sizeof(pcs_real)}, /* 105: speed_preview_kmh[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 1u * sizeof(pcs_real)}, /* 106: speed_preview_kmh[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 2u * sizeof(pcs_real)}, /* 107: speed_preview_kmh[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 3u * sizeof(pcs_real)}, /* 108: speed_preview_kmh[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 4u * sizeof(pcs_real)}, /* 109: speed_preview_kmh[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 5u * sizeof(pcs_real)}, /* 110: speed_preview_kmh[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 6u * sizeof(pcs_real)}, /* 111: speed_preview_kmh[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 7u * sizeof(pcs_real)}, /* 112: speed_preview_kmh[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 8u * sizeof(pcs_real)}, /* 113: speed_preview_kmh[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 9u * sizeof(pcs_real)}, /* 114: speed_preview_kmh[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 10u * sizeof(pcs_real)}, /* 115: speed_preview_kmh[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 0u * sizeof(pcs_real)}, /* 116: SET_max_C[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 1u * sizeof(pcs_real)}, /* 117: SET_max_C[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 2u * sizeof(pcs_real)}, /* 118: SET_max_C[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 3u * sizeof(pcs_real)}, /* 119: SET_max_C[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 4u * sizeof(pcs_real)}, /* 120: SET_max_C[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 5u * sizeof(pcs_real)}, /* 121: SET_max_C[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 6u * sizeof(pcs_real)}, /* 122: SET_max_C[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 7u * sizeof(pcs_real)}, /* 123: SET_max_C[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 8u * sizeof(pcs_real)}, /* 124: SET_max_C[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 9u * sizeof(pcs_real)}, /* 125: SET_max_C[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 10u * sizeof(pcs_real)}, /* 126: SET_max_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_bl_kgps)}, /* 127: dW_bl_kgps */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_C)}, /* 128: T_evap_targ_C */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, status)}, /* 129: status */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, fallback)}, /* 130: fallback */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, sensor_fault)}, /* 131: sensor_fault */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, iterations)}, /* 132: iterations */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, qp_iterations)}, /* 133: qp_iterations */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, work_units)}, /* 134: work_units */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, cost_W)}, /* 135: cost_W */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, paper_cost_W)}, /* 136: paper_cost_W */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(pcs_real)}, /* 137: dW_plan_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(pcs_real)}, /* 138: dW_plan_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(pcs_real)}, /* 139: dW_plan_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(pcs_real)}, /* 140: dW_plan_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(pcs_real)}, /* 141: dW_plan_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(pcs_real)}, /* 142: dW_plan_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(pcs_real)}, /* 143: dW_plan_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(pcs_real)}, /* 144: dW_plan_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(pcs_real)}, /* 145: dW_plan_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(pcs_real)}, /* 146: dW_plan_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(pcs_real)}, /* 147: T_evap_targ_plan_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(pcs_real)}, /* 148: T_evap_targ_plan_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(pcs_real)}, /* 149: T_evap_targ_plan_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(pcs_real)}, /* 150: T_evap_targ_plan_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(pcs_real)}, /* 151: T_evap_targ_plan_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(pcs_real)}, /* 152: T_evap_targ_plan_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(pcs_real)}, /* 153: T_evap_targ_plan_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(pcs_real)}, /* 154: T_evap_targ_plan_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(pcs_real)}, /* 155: T_evap_targ_plan_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(pcs_real)}, /* 156: T_evap_targ_plan_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(pcs_real)}, /* 157: T_evap_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(pcs_real)}, /* 158: T_evap_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(pcs_real)}, /* 159: T_evap_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(pcs_real)}, /* 160: T_evap_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(pcs_real)}, /* 161: T_evap_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(pcs_real)}, /* 162: T_evap_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(pcs_real)}, /* 163: T_evap_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(pcs_real)}, /* 164: T_evap_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(pcs_real)}, /* 165: T_evap_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(pcs_real)}, /* 166: T_evap_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(pcs_real)}, /* 167: T_evap_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(pcs_real)}, /* 168: W_bl_pred_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(pcs_real)}, /* 169: W_bl_pred_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(pcs_real)}, /* 170: W_bl_pred_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(pcs_real)}, /* 171: W_bl_pred_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(pcs_real)}, /* 172: W_bl_pred_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(pcs_real)}, /* 173: W_bl_pred_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(pcs_real)}, /* 174: W_bl_pred_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(pcs_real)}, /* 175: W_bl_pred_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(pcs_real)}, /* 176: W_bl_pred_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(pcs_real)}, /* 177: W_bl_pred_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(pcs_real)}, /* 178: W_bl_pred_kgps[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(pcs_real)}, /* 179: DACP_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(pcs_real)}, /* 180: DACP_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(pcs_real)}, /* 181: DACP_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(pcs_real)}, /* 182: DACP_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(pcs_real)}, /* 183: DACP_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(pcs_real)}, /* 184: DACP_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(pcs_real)}, /* 185: DACP_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(pcs_real)}, /* 186: DACP_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(pcs_real)}, /* 187: DACP_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(pcs_real)}, /* 188: DACP_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(pcs_real)}, /* 189: DACP_pred_W[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(pcs_real)}, /* 190: T_cab_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(pcs_real)}, /* 191: T_cab_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(pcs_real)}, /* 192: T_cab_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(pcs_real)}, /* 193: T_cab_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(pcs_real)}, /* 194: T_cab_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(pcs_real)}, /* 195: T_cab_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(pcs_real)}, /* 196: T_cab_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(pcs_real)}, /* 197: T_cab_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(pcs_real)}, /* 198: T_cab_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(pcs_real)}, /* 199: T_cab_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(pcs_real)}, /* 200: T_cab_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(pcs_real)}, /* 201: P_elec_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(pcs_real)}, /* 202: P_elec_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(pcs_real)}, /* 203: P_elec_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(pcs_real)}, /* 204: P_elec_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(pcs_real)}, /* 205: P_elec_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(pcs_real)}, /* 206: P_elec_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(pcs_real)}, /* 207: P_elec_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(pcs_real)}, /* 208: P_elec_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(pcs_real)}, /* 209: P_elec_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(pcs_real)}, /* 210: P_elec_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(pcs_real)}, /* 211: P_elec_pred_W[10] */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, edf_request)}, /* 41: edf_request */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, P_EDF_max_W)}, /* 42: P_EDF_max_W */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, rho_SET_W_K2)}, /* 43: rho_SET_W_K2 */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_on)}, /* 44: plaus_on */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_T_evap_K)}, /* 45: plaus_jump_T_evap_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_T_cab_K)}, /* 46: plaus_jump_T_cab_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_W_bl_kgps)}, /* 47: plaus_jump_W_bl_kgps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_T_evap_K)}, /* 48: plaus_tol_T_evap_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_T_cab_K)}, /* 49: plaus_tol_T_cab_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_W_bl_kgps)}, /* 50: plaus_tol_W_bl_kgps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_T_evap_K)}, /* 51: plaus_frozen_T_evap_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_T_cab_K)}, /* 52: plaus_frozen_T_cab_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_W_bl_kgps)}, /* 53: plaus_frozen_W_bl_kgps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_T_evap_K)}, /* 54: plaus_motion_T_evap_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_T_cab_K)}, /* 55: plaus_motion_T_cab_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_W_bl_kgps)}, /* 56: plaus_motion_W_bl_kgps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_frozen_steps)}, /* 57: plaus_frozen_steps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_heal_steps)}, /* 58: plaus_heal_steps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_heal_max_steps)}, /* 59: plaus_heal_max_steps */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_evap_C)}, /* 60: T_evap_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, W_bl_kgps)}, /* 61: W_bl_kgps */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_cab_C)}, /* 62: T_cab_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_amb_C)}, /* 63: T_amb_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, COP)}, /* 64: COP */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_int_C)}, /* 65: T_int_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, q_cab_K)}, /* 66: q_cab_K */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, q_int_K)}, /* 67: q_int_K */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, w_cab_kgkg)}, /* 68: w_cab_kgkg */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, m_src_kgps)}, /* 69: m_src_kgps */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, SET_C)}, /* 70: SET_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tcab)}, /* 71: s_Tcab */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tint)}, /* 72: s_Tint */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_w_K_gkg)}, /* 73: s_w_K_gkg */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 0u * sizeof(pcs_real)}, /* 74: P_targ_W[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 1u * sizeof(pcs_real)}, /* 75: P_targ_W[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 2u * sizeof(pcs_real)}, /* 76: P_targ_W[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 3u * sizeof(pcs_real)}, /* 77: P_targ_W[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 4u * sizeof(pcs_real)}, /* 78: P_targ_W[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 5u * sizeof(pcs_real)}, /* 79: P_targ_W[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 6u * sizeof(pcs_real)}, /* 80: P_targ_W[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 7u * sizeof(pcs_real)}, /* 81: P_targ_W[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 8u * sizeof(pcs_real)}, /* 82: P_targ_W[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 9u * sizeof(pcs_real)}, /* 83: P_targ_W[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 10u * sizeof(pcs_real)}, /* 84: P_targ_W[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 0u * sizeof(pcs_real)}, /* 85: beta[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 1u * sizeof(pcs_real)}, /* 86: beta[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 2u * sizeof(pcs_real)}, /* 87: beta[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 3u * sizeof(pcs_real)}, /* 88: beta[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 4u * sizeof(pcs_real)}, /* 89: beta[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 5u * sizeof(pcs_real)}, /* 90: beta[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 6u * sizeof(pcs_real)}, /* 91: beta[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 7u * sizeof(pcs_real)}, /* 92: beta[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 8u * sizeof(pcs_real)}, /* 93: beta[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 9u * sizeof(pcs_real)}, /* 94: beta[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 10u * sizeof(pcs_real)}, /* 95: beta[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 0u * sizeof(pcs_real)}, /* 96: T_evap_max_C[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 1u * sizeof(pcs_real)}, /* 97: T_evap_max_C[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 2u * sizeof(pcs_real)}, /* 98: T_evap_max_C[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 3u * sizeof(pcs_real)}, /* 99: T_evap_max_C[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 4u * sizeof(pcs_real)}, /* 100: T_evap_max_C[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 5u * sizeof(pcs_real)}, /* 101: T_evap_max_C[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 6u * sizeof(pcs_real)}, /* 102: T_evap_max_C[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 7u * sizeof(pcs_real)}, /* 103: T_evap_max_C[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 8u * sizeof(pcs_real)}, /* 104: T_evap_max_C[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 9u * sizeof(pcs_real)}, /* 105: T_evap_max_C[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 10u * sizeof(pcs_real)}, /* 106: T_evap_max_C[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 0u * sizeof(pcs_real)}, /* 107: speed_preview_kmh[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 1u * sizeof(pcs_real)}, /* 108: speed_preview_kmh[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 2u * sizeof(pcs_real)}, /* 109: speed_preview_kmh[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 3u * sizeof(pcs_real)}, /* 110: speed_preview_kmh[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 4u * sizeof(pcs_real)}, /* 111: speed_preview_kmh[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 5u * sizeof(pcs_real)}, /* 112: speed_preview_kmh[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 6u * sizeof(pcs_real)}, /* 113: speed_preview_kmh[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 7u * sizeof(pcs_real)}, /* 114: speed_preview_kmh[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 8u * sizeof(pcs_real)}, /* 115: speed_preview_kmh[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 9u * sizeof(pcs_real)}, /* 116: speed_preview_kmh[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 10u * sizeof(pcs_real)}, /* 117: speed_preview_kmh[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 0u * sizeof(pcs_real)}, /* 118: SET_max_C[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 1u * sizeof(pcs_real)}, /* 119: SET_max_C[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 2u * sizeof(pcs_real)}, /* 120: SET_max_C[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 3u * sizeof(pcs_real)}, /* 121: SET_max_C[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 4u * sizeof(pcs_real)}, /* 122: SET_max_C[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 5u * sizeof(pcs_real)}, /* 123: SET_max_C[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 6u * sizeof(pcs_real)}, /* 124: SET_max_C[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 7u * sizeof(pcs_real)}, /* 125: SET_max_C[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 8u * sizeof(pcs_real)}, /* 126: SET_max_C[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 9u * sizeof(pcs_real)}, /* 127: SET_max_C[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 10u * sizeof(pcs_real)}, /* 128: SET_max_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_bl_kgps)}, /* 129: dW_bl_kgps */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_C)}, /* 130: T_evap_targ_C */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, u_fan_req)}, /* 131: u_fan_req */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, status)}, /* 132: status */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, fallback)}, /* 133: fallback */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, sensor_fault)}, /* 134: sensor_fault */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, iterations)}, /* 135: iterations */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, qp_iterations)}, /* 136: qp_iterations */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, work_units)}, /* 137: work_units */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, cost_W)}, /* 138: cost_W */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, paper_cost_W)}, /* 139: paper_cost_W */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(pcs_real)}, /* 140: dW_plan_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(pcs_real)}, /* 141: dW_plan_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(pcs_real)}, /* 142: dW_plan_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(pcs_real)}, /* 143: dW_plan_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(pcs_real)}, /* 144: dW_plan_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(pcs_real)}, /* 145: dW_plan_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(pcs_real)}, /* 146: dW_plan_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(pcs_real)}, /* 147: dW_plan_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(pcs_real)}, /* 148: dW_plan_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(pcs_real)}, /* 149: dW_plan_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(pcs_real)}, /* 150: T_evap_targ_plan_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(pcs_real)}, /* 151: T_evap_targ_plan_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(pcs_real)}, /* 152: T_evap_targ_plan_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(pcs_real)}, /* 153: T_evap_targ_plan_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(pcs_real)}, /* 154: T_evap_targ_plan_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(pcs_real)}, /* 155: T_evap_targ_plan_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(pcs_real)}, /* 156: T_evap_targ_plan_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(pcs_real)}, /* 157: T_evap_targ_plan_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(pcs_real)}, /* 158: T_evap_targ_plan_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(pcs_real)}, /* 159: T_evap_targ_plan_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(pcs_real)}, /* 160: T_evap_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(pcs_real)}, /* 161: T_evap_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(pcs_real)}, /* 162: T_evap_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(pcs_real)}, /* 163: T_evap_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(pcs_real)}, /* 164: T_evap_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(pcs_real)}, /* 165: T_evap_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(pcs_real)}, /* 166: T_evap_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(pcs_real)}, /* 167: T_evap_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(pcs_real)}, /* 168: T_evap_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(pcs_real)}, /* 169: T_evap_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(pcs_real)}, /* 170: T_evap_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(pcs_real)}, /* 171: W_bl_pred_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(pcs_real)}, /* 172: W_bl_pred_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(pcs_real)}, /* 173: W_bl_pred_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(pcs_real)}, /* 174: W_bl_pred_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(pcs_real)}, /* 175: W_bl_pred_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(pcs_real)}, /* 176: W_bl_pred_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(pcs_real)}, /* 177: W_bl_pred_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(pcs_real)}, /* 178: W_bl_pred_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(pcs_real)}, /* 179: W_bl_pred_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(pcs_real)}, /* 180: W_bl_pred_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(pcs_real)}, /* 181: W_bl_pred_kgps[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(pcs_real)}, /* 182: DACP_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(pcs_real)}, /* 183: DACP_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(pcs_real)}, /* 184: DACP_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(pcs_real)}, /* 185: DACP_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(pcs_real)}, /* 186: DACP_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(pcs_real)}, /* 187: DACP_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(pcs_real)}, /* 188: DACP_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(pcs_real)}, /* 189: DACP_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(pcs_real)}, /* 190: DACP_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(pcs_real)}, /* 191: DACP_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(pcs_real)}, /* 192: DACP_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(pcs_real)}, /* 193: T_cab_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(pcs_real)}, /* 194: T_cab_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(pcs_real)}, /* 195: T_cab_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(pcs_real)}, /* 196: T_cab_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(pcs_real)}, /* 197: T_cab_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(pcs_real)}, /* 198: T_cab_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(pcs_real)}, /* 199: T_cab_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(pcs_real)}, /* 200: T_cab_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(pcs_real)}, /* 201: T_cab_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(pcs_real)}, /* 202: T_cab_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(pcs_real)}, /* 203: T_cab_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(pcs_real)}, /* 204: P_elec_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(pcs_real)}, /* 205: P_elec_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(pcs_real)}, /* 206: P_elec_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(pcs_real)}, /* 207: P_elec_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(pcs_real)}, /* 208: P_elec_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(pcs_real)}, /* 209: P_elec_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(pcs_real)}, /* 210: P_elec_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(pcs_real)}, /* 211: P_elec_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(pcs_real)}, /* 212: P_elec_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(pcs_real)}, /* 213: P_elec_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(pcs_real)}, /* 214: P_elec_pred_W[10] */
 };
 
 /* The start values of modelDescription.xml: inputs, and the outputs before the first sample (hold). */
@@ -281,6 +284,7 @@ static void pcs_fmu_start_values(pcs_measurement *m, pcs_preview *pv, pcs_output
     pv->T_evap_max_C[10] = (pcs_real)0.0;
     out->dW_bl_kgps = (pcs_real)0.0;
     out->T_evap_targ_C = (pcs_real)10.0;
+    out->u_fan_req = (pcs_real)0.0;
     out->status = 6;
     out->fallback = 3;
     out->sensor_fault = 0;

@@ -27,10 +27,12 @@ const pcs_calibration pcs_calibration_default = {
     0 /* economic */,
     {(pcs_real)0.011372, (pcs_real)0.016254, (pcs_real)0.148203, (pcs_real)0.003666} /* cabin */,
     {(pcs_real)0.925073, (pcs_real)-0.402385, (pcs_real)4.511816} /* moisture */,
-    {(pcs_real)-0.129907, (pcs_real)-0.012895, (pcs_real)0.011312, (pcs_real)-0.002201, (pcs_real)-0.037666, (pcs_real)0.082418} /* power_a */,
-    {(pcs_real)-2.263564, (pcs_real)0.950906, (pcs_real)0.15603, (pcs_real)-0.873063} /* power_d */,
-    (pcs_real)3.385826 /* P_EDF_min_cbrt */,
+    {(pcs_real)-0.155759, (pcs_real)-0.015295, (pcs_real)0.013679, (pcs_real)0.0114, (pcs_real)-0.048979, (pcs_real)0.071008} /* power_a */,
+    {(pcs_real)-0.199328, (pcs_real)1.660019, (pcs_real)0.038294, (pcs_real)-2.127995} /* power_d */,
+    (pcs_real)2.553635 /* P_EDF_min_cbrt */,
     (pcs_real)74076.09 /* k_bl_W_kgps3 */,
+    0 /* edf_request */,
+    (pcs_real)450.0 /* P_EDF_max_W */,
     (pcs_real)0.0 /* rho_SET_W_K2 */,
     0 /* plaus_on */,
     (pcs_real)20.0 /* plaus_jump_T_evap_K */,
@@ -73,6 +75,8 @@ static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
     "power_d",
     "P_EDF_min_cbrt",
     "k_bl_W_kgps3",
+    "edf_request",
+    "P_EDF_max_W",
     "rho_SET_W_K2",
     "plaus_on",
     "plaus_jump_T_evap_K",
@@ -190,6 +194,12 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     if (!finite_abs(c->k_bl_W_kgps3, (pcs_real)1000000000.0)) {
         return PCS_CALIB_K_BL_W_KGPS3;
     }
+    if (c->edf_request > 1000000000 || c->edf_request < -1000000000) {
+        return PCS_CALIB_EDF_REQUEST;
+    }
+    if (!finite_abs(c->P_EDF_max_W, (pcs_real)1000000000.0)) {
+        return PCS_CALIB_P_EDF_MAX_W;
+    }
     if (!finite_abs(c->rho_SET_W_K2, (pcs_real)1000000000.0)) {
         return PCS_CALIB_RHO_SET_W_K2;
     }
@@ -304,6 +314,15 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     }
     if (!(c->k_bl_W_kgps3 >= (pcs_real)0.0)) {
         return PCS_CALIB_K_BL_W_KGPS3;
+    }
+    if (!(c->edf_request >= 0)) {
+        return PCS_CALIB_EDF_REQUEST;
+    }
+    if (!(c->edf_request <= 1)) {
+        return PCS_CALIB_EDF_REQUEST;
+    }
+    if (!(c->P_EDF_max_W > (pcs_real)0.0)) {
+        return PCS_CALIB_P_EDF_MAX_W;
     }
     if (!(c->rho_SET_W_K2 >= (pcs_real)0.0)) {
         return PCS_CALIB_RHO_SET_W_K2;

@@ -8877,7 +8877,7 @@ CASADI_SYMBOL_EXPORT int pcs_nlp_bounds_work_bytes(casadi_int *sz_arg, casadi_in
   return 0;
 }
 
-/* pcs_predict:(v[20],p[109])->(T_evap[11],W_bl[11],DACP[11],paper_cost,T_cab[11],P_elec[11]) */
+/* pcs_predict:(v[20],p[109])->(T_evap[11],W_bl[11],DACP[11],paper_cost,T_cab[11],P_elec[11],P_EDF[11]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -9269,6 +9269,18 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[5]!=0) res[5][8]=a18;
   if (res[5]!=0) res[5][9]=a20;
   if (res[5]!=0) res[5][10]=a04;
+  a04=(casadi_real)0.;
+  if (res[6]!=0) res[6][0]=a04;
+  if (res[6]!=0) res[6][1]=a04;
+  if (res[6]!=0) res[6][2]=a04;
+  if (res[6]!=0) res[6][3]=a04;
+  if (res[6]!=0) res[6][4]=a04;
+  if (res[6]!=0) res[6][5]=a04;
+  if (res[6]!=0) res[6][6]=a04;
+  if (res[6]!=0) res[6][7]=a04;
+  if (res[6]!=0) res[6][8]=a04;
+  if (res[6]!=0) res[6][9]=a04;
+  if (res[6]!=0) res[6][10]=a04;
   return 0;
 }
 
@@ -9291,7 +9303,7 @@ CASADI_SYMBOL_EXPORT void pcs_predict_decref(void) {
 
 CASADI_SYMBOL_EXPORT casadi_int pcs_predict_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int pcs_predict_n_out(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int pcs_predict_n_out(void) { return 7;}
 
 CASADI_SYMBOL_EXPORT casadi_real pcs_predict_default_in(casadi_int i) {
   switch (i) {
@@ -9315,6 +9327,7 @@ CASADI_SYMBOL_EXPORT const char* pcs_predict_name_out(casadi_int i) {
     case 3: return "paper_cost";
     case 4: return "T_cab";
     case 5: return "P_elec";
+    case 6: return "P_EDF";
     default: return 0;
   }
 }
@@ -9335,13 +9348,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* pcs_predict_sparsity_out(casadi_int i) {
     case 3: return casadi_s2;
     case 4: return casadi_s6;
     case 5: return casadi_s6;
+    case 6: return casadi_s6;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int pcs_predict_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 6;
+  if (sz_res) *sz_res = 7;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
@@ -9349,7 +9363,7 @@ CASADI_SYMBOL_EXPORT int pcs_predict_work(casadi_int *sz_arg, casadi_int* sz_res
 
 CASADI_SYMBOL_EXPORT int pcs_predict_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 6*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 7*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
@@ -59154,14 +59168,14 @@ CASADI_SYMBOL_EXPORT int pcs_eco_nlp_hess_l_work_bytes(casadi_int *sz_arg, casad
   return 0;
 }
 
-/* pcs_eco_predict:(v[20],p[109])->(T_evap[11],W_bl[11],DACP[11],paper_cost,T_cab[11],P_elec[11]) */
+/* pcs_eco_predict:(v[20],p[109])->(T_evap[11],W_bl[11],DACP[11],paper_cost,T_cab[11],P_elec[11],P_EDF[11]) */
 static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
-  casadi_real a60, a61, a62, a63, a64, a65, a66, a67;
+  casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68;
   a00=arg[1]? arg[1][0] : 0;
   if (res[0]!=0) res[0][0]=a00;
   a01=arg[1]? arg[1][70] : 0;
@@ -59808,27 +59822,27 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a07=(a49-a07);
   a00=(a00*a07);
   a07=(casadi_real)3.;
-  a57=arg[1]? arg[1][9] : 0;
-  a51=(a57-a51);
+  a26=arg[1]? arg[1][9] : 0;
+  a51=(a26-a51);
   a51=(a07*a51);
-  a26=arg[1]? arg[1][95] : 0;
-  a51=(a51/a26);
+  a66=arg[1]? arg[1][95] : 0;
+  a51=(a51/a66);
   a41=(a41+a51);
   a51=casadi_fmax(a02,a06);
   a51=casadi_fmin(a51,a03);
-  a66=(a30*a51);
+  a67=(a30*a51);
   a51=(a51+a34);
-  a66=(a66/a51);
-  a66=PCS_MATH(exp)(a66);
-  a51=(a37*a66);
-  a66=(a31*a66);
-  a66=(a33-a66);
-  a51=(a51/a66);
+  a67=(a67/a51);
+  a67=PCS_MATH(exp)(a67);
+  a51=(a37*a67);
+  a67=(a31*a67);
+  a67=(a33-a67);
+  a51=(a51/a67);
   a51=(a41-a51);
-  a66=casadi_sq(a51);
-  a66=(a66+a47);
-  a66=PCS_MATH(sqrt)(a66);
-  a51=(a51+a66);
+  a67=casadi_sq(a51);
+  a67=(a67+a47);
+  a67=PCS_MATH(sqrt)(a67);
+  a51=(a51+a67);
   a51=(a29*a51);
   a00=(a00*a51);
   a51=(a27*a02);
@@ -59843,15 +59857,15 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a02=(a39+a02);
   a02=(a02+a55);
   a51=arg[1]? arg[1][49] : 0;
-  a66=(a51/a58);
-  a67=(a56*a66);
-  a02=(a02+a67);
-  a67=(a60*a66);
-  a67=(a67*a66);
-  a02=(a02+a67);
-  a67=(a61*a36);
-  a67=(a67/a35);
-  a02=(a02+a67);
+  a67=(a51/a58);
+  a68=(a56*a67);
+  a02=(a02+a68);
+  a68=(a60*a67);
+  a68=(a68*a67);
+  a02=(a02+a68);
+  a68=(a61*a36);
+  a68=(a68/a35);
+  a02=(a02+a68);
   a02=(a36*a02);
   a36=(a63*a36);
   a36=(a36/a35);
@@ -59885,9 +59899,9 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a08=PCS_MATH(exp)(a08);
   a08=(a49-a08);
   a02=(a02*a08);
-  a00=(a57-a00);
+  a00=(a26-a00);
   a00=(a07*a00);
-  a00=(a00/a26);
+  a00=(a00/a66);
   a41=(a41+a00);
   a00=casadi_fmax(a09,a06);
   a00=casadi_fmin(a00,a03);
@@ -59919,14 +59933,14 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a09=(a09+a55);
   a00=arg[1]? arg[1][50] : 0;
   a08=(a00/a58);
-  a51=(a56*a08);
-  a09=(a09+a51);
-  a51=(a60*a08);
-  a51=(a51*a08);
-  a09=(a09+a51);
-  a51=(a61*a40);
-  a51=(a51/a35);
-  a09=(a09+a51);
+  a36=(a56*a08);
+  a09=(a09+a36);
+  a36=(a60*a08);
+  a36=(a36*a08);
+  a09=(a09+a36);
+  a36=(a61*a40);
+  a36=(a36/a35);
+  a09=(a09+a36);
   a09=(a40*a09);
   a40=(a63*a40);
   a40=(a40/a35);
@@ -59960,9 +59974,9 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a11=PCS_MATH(exp)(a11);
   a11=(a49-a11);
   a09=(a09*a11);
-  a02=(a57-a02);
+  a02=(a26-a02);
   a02=(a07*a02);
-  a02=(a02/a26);
+  a02=(a02/a66);
   a41=(a41+a02);
   a02=casadi_fmax(a10,a06);
   a02=casadi_fmin(a02,a03);
@@ -59994,14 +60008,14 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a10=(a10+a55);
   a02=arg[1]? arg[1][51] : 0;
   a11=(a02/a58);
-  a00=(a56*a11);
-  a10=(a10+a00);
-  a00=(a60*a11);
-  a00=(a00*a11);
-  a10=(a10+a00);
-  a00=(a61*a42);
-  a00=(a00/a35);
-  a10=(a10+a00);
+  a40=(a56*a11);
+  a10=(a10+a40);
+  a40=(a60*a11);
+  a40=(a40*a11);
+  a10=(a10+a40);
+  a40=(a61*a42);
+  a40=(a40/a35);
+  a10=(a10+a40);
   a10=(a42*a10);
   a42=(a63*a42);
   a42=(a42/a35);
@@ -60035,9 +60049,9 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a13=PCS_MATH(exp)(a13);
   a13=(a49-a13);
   a10=(a10*a13);
-  a09=(a57-a09);
+  a09=(a26-a09);
   a09=(a07*a09);
-  a09=(a09/a26);
+  a09=(a09/a66);
   a41=(a41+a09);
   a09=casadi_fmax(a12,a06);
   a09=casadi_fmin(a09,a03);
@@ -60069,14 +60083,14 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a12=(a12+a55);
   a09=arg[1]? arg[1][52] : 0;
   a13=(a09/a58);
-  a02=(a56*a13);
-  a12=(a12+a02);
-  a02=(a60*a13);
-  a02=(a02*a13);
-  a12=(a12+a02);
-  a02=(a61*a44);
-  a02=(a02/a35);
-  a12=(a12+a02);
+  a42=(a56*a13);
+  a12=(a12+a42);
+  a42=(a60*a13);
+  a42=(a42*a13);
+  a12=(a12+a42);
+  a42=(a61*a44);
+  a42=(a42/a35);
+  a12=(a12+a42);
   a12=(a44*a12);
   a44=(a63*a44);
   a44=(a44/a35);
@@ -60110,9 +60124,9 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a15=PCS_MATH(exp)(a15);
   a15=(a49-a15);
   a12=(a12*a15);
-  a10=(a57-a10);
+  a10=(a26-a10);
   a10=(a07*a10);
-  a10=(a10/a26);
+  a10=(a10/a66);
   a41=(a41+a10);
   a10=casadi_fmax(a14,a06);
   a10=casadi_fmin(a10,a03);
@@ -60144,14 +60158,14 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a14=(a14+a55);
   a10=arg[1]? arg[1][53] : 0;
   a15=(a10/a58);
-  a09=(a56*a15);
-  a14=(a14+a09);
-  a09=(a60*a15);
-  a09=(a09*a15);
-  a14=(a14+a09);
-  a09=(a61*a46);
-  a09=(a09/a35);
-  a14=(a14+a09);
+  a44=(a56*a15);
+  a14=(a14+a44);
+  a44=(a60*a15);
+  a44=(a44*a15);
+  a14=(a14+a44);
+  a44=(a61*a46);
+  a44=(a44/a35);
+  a14=(a14+a44);
   a14=(a46*a14);
   a46=(a63*a46);
   a46=(a46/a35);
@@ -60185,9 +60199,9 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a17=PCS_MATH(exp)(a17);
   a17=(a49-a17);
   a14=(a14*a17);
-  a12=(a57-a12);
+  a12=(a26-a12);
   a12=(a07*a12);
-  a12=(a12/a26);
+  a12=(a12/a66);
   a41=(a41+a12);
   a12=casadi_fmax(a16,a06);
   a12=casadi_fmin(a12,a03);
@@ -60219,14 +60233,14 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a16=(a16+a55);
   a12=arg[1]? arg[1][54] : 0;
   a17=(a12/a58);
-  a10=(a56*a17);
-  a16=(a16+a10);
-  a10=(a60*a17);
-  a10=(a10*a17);
-  a16=(a16+a10);
-  a10=(a61*a48);
-  a10=(a10/a35);
-  a16=(a16+a10);
+  a46=(a56*a17);
+  a16=(a16+a46);
+  a46=(a60*a17);
+  a46=(a46*a17);
+  a16=(a16+a46);
+  a46=(a61*a48);
+  a46=(a46/a35);
+  a16=(a16+a46);
   a16=(a48*a16);
   a48=(a63*a48);
   a48=(a48/a35);
@@ -60260,9 +60274,9 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a19=PCS_MATH(exp)(a19);
   a19=(a49-a19);
   a16=(a16*a19);
-  a14=(a57-a14);
+  a14=(a26-a14);
   a14=(a07*a14);
-  a14=(a14/a26);
+  a14=(a14/a66);
   a41=(a41+a14);
   a14=casadi_fmax(a18,a06);
   a14=casadi_fmin(a14,a03);
@@ -60294,14 +60308,14 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a18=(a18+a55);
   a14=arg[1]? arg[1][55] : 0;
   a19=(a14/a58);
-  a12=(a56*a19);
-  a18=(a18+a12);
-  a12=(a60*a19);
-  a12=(a12*a19);
-  a18=(a18+a12);
-  a12=(a61*a50);
-  a12=(a12/a35);
-  a18=(a18+a12);
+  a48=(a56*a19);
+  a18=(a18+a48);
+  a48=(a60*a19);
+  a48=(a48*a19);
+  a18=(a18+a48);
+  a48=(a61*a50);
+  a48=(a48/a35);
+  a18=(a18+a48);
   a18=(a50*a18);
   a50=(a63*a50);
   a50=(a50/a35);
@@ -60335,9 +60349,9 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a21=PCS_MATH(exp)(a21);
   a21=(a49-a21);
   a18=(a18*a21);
-  a16=(a57-a16);
+  a16=(a26-a16);
   a16=(a07*a16);
-  a16=(a16/a26);
+  a16=(a16/a66);
   a41=(a41+a16);
   a16=casadi_fmax(a20,a06);
   a16=casadi_fmin(a16,a03);
@@ -60369,14 +60383,14 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a20=(a20+a55);
   a16=arg[1]? arg[1][56] : 0;
   a21=(a16/a58);
-  a14=(a56*a21);
-  a20=(a20+a14);
-  a14=(a60*a21);
-  a14=(a14*a21);
-  a20=(a20+a14);
-  a14=(a61*a52);
-  a14=(a14/a35);
-  a20=(a20+a14);
+  a50=(a56*a21);
+  a20=(a20+a50);
+  a50=(a60*a21);
+  a50=(a50*a21);
+  a20=(a20+a50);
+  a50=(a61*a52);
+  a50=(a50/a35);
+  a20=(a20+a50);
   a20=(a52*a20);
   a52=(a63*a52);
   a52=(a52/a35);
@@ -60410,9 +60424,9 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a23=PCS_MATH(exp)(a23);
   a23=(a49-a23);
   a20=(a20*a23);
-  a18=(a57-a18);
+  a18=(a26-a18);
   a18=(a07*a18);
-  a18=(a18/a26);
+  a18=(a18/a66);
   a41=(a41+a18);
   a18=casadi_fmax(a22,a06);
   a18=casadi_fmin(a18,a03);
@@ -60444,14 +60458,14 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a22=(a22+a55);
   a18=arg[1]? arg[1][57] : 0;
   a23=(a18/a58);
-  a16=(a56*a23);
-  a22=(a22+a16);
-  a16=(a60*a23);
-  a16=(a16*a23);
-  a22=(a22+a16);
-  a16=(a61*a54);
-  a16=(a16/a35);
-  a22=(a22+a16);
+  a52=(a56*a23);
+  a22=(a22+a52);
+  a52=(a60*a23);
+  a52=(a52*a23);
+  a22=(a22+a52);
+  a52=(a61*a54);
+  a52=(a52/a35);
+  a22=(a22+a52);
   a22=(a54*a22);
   a54=(a63*a54);
   a54=(a54/a35);
@@ -60485,9 +60499,9 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a45=PCS_MATH(exp)(a45);
   a49=(a49-a45);
   a22=(a22*a49);
-  a57=(a57-a20);
-  a07=(a07*a57);
-  a07=(a07/a26);
+  a26=(a26-a20);
+  a07=(a07*a26);
+  a07=(a07/a66);
   a41=(a41+a07);
   a06=casadi_fmax(a01,a06);
   a06=casadi_fmin(a06,a03);
@@ -60547,6 +60561,51 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a39=(a39+a29);
   a39=(a39+a32);
   if (res[5]!=0) res[5][10]=a39;
+  a39=(casadi_real)3.3333333333333331e-01;
+  a57=PCS_MATH(pow)(a57,a39);
+  a32=casadi_sq(a57);
+  a57=(a57*a32);
+  if (res[6]!=0) res[6][0]=a57;
+  a51=PCS_MATH(pow)(a51,a39);
+  a57=casadi_sq(a51);
+  a51=(a51*a57);
+  if (res[6]!=0) res[6][1]=a51;
+  a00=PCS_MATH(pow)(a00,a39);
+  a51=casadi_sq(a00);
+  a00=(a00*a51);
+  if (res[6]!=0) res[6][2]=a00;
+  a02=PCS_MATH(pow)(a02,a39);
+  a00=casadi_sq(a02);
+  a02=(a02*a00);
+  if (res[6]!=0) res[6][3]=a02;
+  a09=PCS_MATH(pow)(a09,a39);
+  a02=casadi_sq(a09);
+  a09=(a09*a02);
+  if (res[6]!=0) res[6][4]=a09;
+  a10=PCS_MATH(pow)(a10,a39);
+  a09=casadi_sq(a10);
+  a10=(a10*a09);
+  if (res[6]!=0) res[6][5]=a10;
+  a12=PCS_MATH(pow)(a12,a39);
+  a10=casadi_sq(a12);
+  a12=(a12*a10);
+  if (res[6]!=0) res[6][6]=a12;
+  a14=PCS_MATH(pow)(a14,a39);
+  a12=casadi_sq(a14);
+  a14=(a14*a12);
+  if (res[6]!=0) res[6][7]=a14;
+  a16=PCS_MATH(pow)(a16,a39);
+  a14=casadi_sq(a16);
+  a16=(a16*a14);
+  if (res[6]!=0) res[6][8]=a16;
+  a18=PCS_MATH(pow)(a18,a39);
+  a16=casadi_sq(a18);
+  a18=(a18*a16);
+  if (res[6]!=0) res[6][9]=a18;
+  a29=PCS_MATH(pow)(a29,a39);
+  a39=casadi_sq(a29);
+  a29=(a29*a39);
+  if (res[6]!=0) res[6][10]=a29;
   return 0;
 }
 
@@ -60569,7 +60628,7 @@ CASADI_SYMBOL_EXPORT void pcs_eco_predict_decref(void) {
 
 CASADI_SYMBOL_EXPORT casadi_int pcs_eco_predict_n_in(void) { return 2;}
 
-CASADI_SYMBOL_EXPORT casadi_int pcs_eco_predict_n_out(void) { return 6;}
+CASADI_SYMBOL_EXPORT casadi_int pcs_eco_predict_n_out(void) { return 7;}
 
 CASADI_SYMBOL_EXPORT casadi_real pcs_eco_predict_default_in(casadi_int i) {
   switch (i) {
@@ -60593,6 +60652,7 @@ CASADI_SYMBOL_EXPORT const char* pcs_eco_predict_name_out(casadi_int i) {
     case 3: return "paper_cost";
     case 4: return "T_cab";
     case 5: return "P_elec";
+    case 6: return "P_EDF";
     default: return 0;
   }
 }
@@ -60613,13 +60673,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* pcs_eco_predict_sparsity_out(casadi_int i
     case 3: return casadi_s2;
     case 4: return casadi_s6;
     case 5: return casadi_s6;
+    case 6: return casadi_s6;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_predict_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 6;
+  if (sz_res) *sz_res = 7;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
   return 0;
@@ -60627,7 +60688,7 @@ CASADI_SYMBOL_EXPORT int pcs_eco_predict_work(casadi_int *sz_arg, casadi_int* sz
 
 CASADI_SYMBOL_EXPORT int pcs_eco_predict_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 6*sizeof(casadi_real*);
+  if (sz_res) *sz_res = 7*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

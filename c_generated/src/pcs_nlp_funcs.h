@@ -141,7 +141,7 @@ const casadi_int* pcs_predict_sparsity_out(casadi_int i);
 int pcs_predict_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int pcs_predict_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define pcs_predict_SZ_ARG 2
-#define pcs_predict_SZ_RES 6
+#define pcs_predict_SZ_RES 7
 #define pcs_predict_SZ_IW 0
 #define pcs_predict_SZ_W 0
 int pcs_sqp_eval(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -285,7 +285,7 @@ const casadi_int* pcs_eco_predict_sparsity_out(casadi_int i);
 int pcs_eco_predict_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int pcs_eco_predict_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define pcs_eco_predict_SZ_ARG 2
-#define pcs_eco_predict_SZ_RES 6
+#define pcs_eco_predict_SZ_RES 7
 #define pcs_eco_predict_SZ_IW 0
 #define pcs_eco_predict_SZ_W 0
 int pcs_eco_sqp_eval(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);

@@ -29,7 +29,7 @@ extern "C" {
 #define PCS_SR_W_HI_KGPS 4 /* index of W_hi_kgps in pcs_safe_rule (design/status.py) */
 #define PCS_SR_T_EVAP_TARG_C 5 /* index of T_evap_targ_C in pcs_safe_rule (design/status.py) */
 #define PCS_SZ_ARG 4 /* CasADi work size (arg) */
-#define PCS_SZ_RES 6 /* CasADi work size (res) */
+#define PCS_SZ_RES 7 /* CasADi work size (res) */
 #define PCS_SZ_IW 1 /* CasADi work size (iw) */
 #define PCS_SZ_W 823 /* CasADi work size (w) */
 

@@ -176,6 +176,8 @@ static void random_calibration(pcs_calibration *c)
             c->alpha_W_kW2 = 10.0;
             c->rho_SET_W_K2 = chance(70) ? (pcs_real)1e5 : uniform_r(0.0, 1e6);
             c->rho_dT_W = c->rho_dW_W = uniform_r(0.0, 1000.0);
+            c->edf_request = chance(80) ? 1 : 0;            /* the fan duty request */
+            c->P_EDF_max_W = uniform_r(100.0, 1000.0);
         }
         return;
     }
@@ -227,6 +229,9 @@ static int check_output(const pcs_calibration *c, const pcs_measurement *m, int 
             !isfinite(o->T_cab_pred_C[i]) || !isfinite(o->P_elec_pred_W[i])) bad |= 128;
     }
     if (!isfinite(o->cost_W) || !isfinite(o->paper_cost_W)) bad |= 128;
+    /* the fan duty request: finite, 0..1, and none unless the economic mode asks for it */
+    if (!isfinite(o->u_fan_req) || o->u_fan_req < 0.0 || o->u_fan_req > 1.0) bad |= 512;
+    if (o->u_fan_req != 0.0 && (c->economic == 0 || c->edf_request == 0 || status > PCS_STATUS_ACCEPTABLE)) bad |= 512;
     return bad;
 }
 

@@ -155,6 +155,8 @@ extern "C" {
 
 /* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
    CMake's package version (find_package(pcs), pkg-config) is read from these lines.
+   3.3.0: the front-end fan duty request pcs_output.u_fan_req (after T_evap_targ_C: the record grows, so
+   callers rebuild) and the calibrations edf_request and P_EDF_max_W (economic mode).
    3.2.0: the work bound per call (sqp backend: PCS_SQP_WORK_CALL units of ~100 instructions), status
    PCS_STATUS_WORK_BOUND (PCS_NSTATUS 13), pcs_output.work_units (after qp_iterations: the record grows,
    so callers rebuild; a stale header gets BAD_CONFIG from its header tag).
@@ -168,7 +170,7 @@ extern "C" {
    2.0.0: fixed-width integers, int32_t whole-number calibrations, pcs_init_checked and
    PCS_STATUS_BAD_CONFIG, fault injection only with PCS_TEST_HOOKS (1.x: int/long/double). */
 #define PCS_API_VERSION_MAJOR 3
-#define PCS_API_VERSION_MINOR 2
+#define PCS_API_VERSION_MINOR 3
 #define PCS_API_VERSION_PATCH 0
 
 /* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned

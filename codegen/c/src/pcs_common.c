@@ -271,7 +271,7 @@ void pcs_get_stats(const pcs_workspace *ws, pcs_stats *stats)
 }
 
 int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w_bl, pcs_real *dacp,
-                     pcs_real *paper_cost, pcs_real *t_cab, pcs_real *p_elec)
+                     pcs_real *paper_cost, pcs_real *t_cab, pcs_real *p_elec, pcs_real *p_edf)
 {
     w->arg[0] = v;
     w->arg[1] = w->p;
@@ -281,6 +281,7 @@ int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w
     w->res[3] = paper_cost;
     w->res[4] = t_cab;
     w->res[5] = p_elec;
+    w->res[6] = p_edf;
     return PCS_FN(w, predict)(w->arg, w->res, w->iw, w->w, 0);
 }
 
@@ -350,13 +351,15 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
     (void)memset(out->DACP_pred_W, 0, sizeof(out->DACP_pred_W));
     (void)memset(out->T_cab_pred_C, 0, sizeof(out->T_cab_pred_C));
     (void)memset(out->P_elec_pred_W, 0, sizeof(out->P_elec_pred_W));
+    out->u_fan_req = PCS_R(0); /* no request: the vehicle's own fan map */
     if (valid_inputs != 0) {
         pcs_real tmp_v[PCS_NV], te[PCS_NPREV], wb[PCS_NPREV], pd[PCS_NPREV], tc[PCS_NPREV], pe[PCS_NPREV];
+        pcs_real pf[PCS_NPREV];
         for (i = 0; i < PCS_NP; ++i) {
             tmp_v[2 * i] = (pcs_real)out->dW_plan_kgps[i];
             tmp_v[2 * i + 1] = (pcs_real)out->T_evap_targ_plan_C[i];
         }
-        if (pcs_eval_predict(w, tmp_v, te, wb, pd, &paper_cost, tc, pe) == 0) {
+        if (pcs_eval_predict(w, tmp_v, te, wb, pd, &paper_cost, tc, pe, pf) == 0) {
             for (i = 0; i < PCS_NPREV; ++i) {
                 if (isfinite(te[i]) && isfinite(wb[i]) && isfinite(pd[i]) && isfinite(tc[i]) && isfinite(pe[i])) {
                     out->T_evap_pred_C[i] = te[i];
@@ -368,6 +371,13 @@ static int write_output(pcs_ws *w, const pcs_measurement *m, int valid_inputs, c
                         predicted++;
                     }
                 }
+            }
+            /* The fan duty the plan priced for the coming period (its first predicted stage): the fan
+               law P = P_max u^3 inverted, inside 0..1.  Only with a fresh solution: a fallback step
+               sends no request, so the vehicle's own fan map (closed on the head pressure) takes over. */
+            if ((c->economic != 0) && (c->edf_request != 0) && (status <= (int)PCS_STATUS_ACCEPTABLE) &&
+                isfinite(pf[1]) && (pf[1] > PCS_R(0))) {
+                out->u_fan_req = clampr(PCS_CBRT(pf[1] / c->P_EDF_max_W), PCS_R(0), PCS_R(1));
             }
         }
     }

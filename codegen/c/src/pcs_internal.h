@@ -97,7 +97,7 @@ extern const pcs_real pcs_safe_rule[PCS_NSAFE_RULE];
 /* Common helpers (pcs_common.c). */
 int pcs_is_initialised(const pcs_ws *w);
 int pcs_eval_predict(pcs_ws *w, const pcs_real *v, pcs_real *t_evap, pcs_real *w_bl, pcs_real *dacp,
-                     pcs_real *paper_cost, pcs_real *t_cab, pcs_real *p_elec);
+                     pcs_real *paper_cost, pcs_real *t_cab, pcs_real *p_elec, pcs_real *p_edf);
 
 /*
  * The backend: one optimiser behind the common step shell.  Each backend

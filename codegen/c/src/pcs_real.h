@@ -25,9 +25,11 @@
 #endif
 #define PCS_FABS fabsf
 #define PCS_SQRT sqrtf
+#define PCS_CBRT cbrtf
 #else
 #define PCS_FABS fabs
 #define PCS_SQRT sqrt
+#define PCS_CBRT cbrt
 #endif
 
 #endif /* PCS_REAL_H */
