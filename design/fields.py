@@ -228,20 +228,14 @@ FIELDS = (
     _cal("moisture", "(kg/s)^-a, -, kg", (0.925073, -0.402385, 4.511816),
          "moisture balance: k_eps, a_eps of the coil effectiveness, M_kg the cabin's store (design/moisture.py)",
          length="NMOIST", abs_max=1e3),
-    _cal("power_a", "-, 1/K, 1/K, -, -, 1/kW", (-0.155759, -0.015295, 0.013679, 0.011400, -0.048979, 0.071008),
+    _cal("power_a", "-, 1/K, 1/K, -, -, 1/kW", (-0.137347, -0.014677, 0.013112, 0.007316, -0.042509, 0.068434),
          "inverse-COP map a0..a5 of the compressor (design/power.py; speed in 100 km/h, load in kW)", length="NPOWA",
          abs_max=100.0),
-    _cal("power_d", "W^(1/3), W^(1/3)/kW, W^(1/3)/K, W^(1/3)", (-0.199328, 1.660019, 0.038294, -2.127995),
+    _cal("power_d", "W^(1/3), W^(1/3)/kW, W^(1/3)/K, W^(1/3)", (-1.718637, 1.881863, 0.071491, -2.218579),
          "front-end fan map d0..d3 (design/power.py)", length="NPOWD", abs_max=100.0),
-    _cal("P_EDF_min_cbrt", "W^(1/3)", 2.553635, "cube root of the front-end fan's least power",
+    _cal("P_EDF_min_cbrt", "W^(1/3)", 2.558758, "cube root of the front-end fan's least power",
          Rule(">=", 0.0)),
     _cal("k_bl_W_kgps3", "W/(kg/s)^3", 74076.09, "blower power law P_bl = k_bl W_bl^3", Rule(">=", 0.0)),
-    _cal("edf_request", "-", 0.0,
-         "1 (economic mode only): request the front-end fan's duty u_fan_req, the duty of the priced fan map at "
-         "the plan's first predicted stage; 0: no request (the vehicle's own fan map)",
-         Rule(">=", 0.0), Rule("<=", 1.0), integer=True, param=False),
-    _cal("P_EDF_max_W", "W", 450.0, "front-end fan power at full duty (fan law P = P_max u^3): turns the "
-         "priced fan power into the duty request", Rule(">", 0.0), param=False),
     _cal("rho_SET_W_K2", "W/K^2", 0.0,
          "comfort ceiling: W of cost per K^2 that a predicted SET sits above SET_max_C, per stage (0: none)",
          Rule(">=", 0.0)),
@@ -284,6 +278,13 @@ FIELDS = (
     _cal("plaus_heal_max_steps", "-", 100.0,
          "control steps after which a flagged reading is accepted again as the new baseline",
          Rule(">=", 1.0), Rule("<=", 100000.0), integer=True, param=False),
+    # -- the fan duty request of the economic mode (API 3.3; appended: the fields before keep their numbers) --
+    _cal("edf_request", "-", 0.0,
+         "1 (economic mode only): request the front-end fan's duty u_fan_req, the duty of the priced fan map at "
+         "the plan's first predicted stage; 0: no request (the vehicle's own fan map)",
+         Rule(">=", 0.0), Rule("<=", 1.0), integer=True, param=False),
+    _cal("P_EDF_max_W", "W", 450.0, "front-end fan power at full duty (fan law P = P_max u^3): turns the "
+         "priced fan power into the duty request", Rule(">", 0.0), param=False),
     # -- measurements (pcs_measurement) ----------------------------------------------------
     _meas("T_evap_C", "degC", -30.0, 60.0, "measured evaporator wall temperature"),
     _meas("W_bl_kgps", "kg/s", 0.0, 0.5, "measured blower air flow"),
@@ -321,8 +322,6 @@ FIELDS = (
     # -- what a step returns (pcs_output) --------------------------------------------------
     _out("dW_bl_kgps", "kg/s", "command: blower flow increment"),
     _out("T_evap_targ_C", "degC", "command: evaporator temperature target"),
-    _out("u_fan_req", "-", "command: front-end fan duty request 0..1 (economic mode with edf_request = 1; "
-         "0: no request, the vehicle's own fan map)"),
     _out("status", "-", "PCS_STATUS_*", ctype="int32_t"),
     _out("fallback", "-", "PCS_FALLBACK_*: which command of the fallback chain was returned", ctype="int32_t"),
     _out("sensor_fault", "-", "PCS_SENSOR_* bits: the plausibility checks that hold a channel implausible (0: none)",
@@ -341,6 +340,8 @@ FIELDS = (
     _out("DACP_pred_W", "W", "predicted DACP(0..N_p)", length="NPREV"),
     _out("T_cab_pred_C", "degC", "predicted cabin air T_cab(0..N_p) (economic mode; else held)", length="NPREV"),
     _out("P_elec_pred_W", "W", "predicted electric power (power model) at stages 0..N_p", length="NPREV"),
+    _out("u_fan_req", "-", "command: front-end fan duty request 0..1 (economic mode with edf_request = 1; "
+         "0: no request, the vehicle's own fan map)"),
     # -- counters since pcs_init (pcs_stats; uint32_t: 400 years of 3-s steps) ------------------------------
     _stat("n_steps", "pcs_step calls since pcs_init", "uint32_t"),
     _stat("n_fallback", "steps whose command is a fallback", "uint32_t"),

@@ -213,7 +213,7 @@ def _identify_power(args):
         ax[0].set_xlabel("duty of least compressor + fan power [-]")
         ax[0].set_ylabel("duty [-]")
         ax[0].legend(fontsize=8)
-        labels = [f"{w['speed_kmh']:g} km/h\n{w['T_amb_C']:g} °C" for w in study["worth"]]
+        labels = [f"{w['speed_kmh']:g} km/h\n{w['T_amb_C']:g}/{w['T_cab_C']:g} °C" for w in study["worth"]]
         x = np.arange(len(labels))
         ax[1].bar(x - 0.2, [w["opt_vs_plant_pct"] for w in study["worth"]], 0.4, label="optimal duty")
         ax[1].bar(x + 0.2, [w["map_vs_plant_pct"] for w in study["worth"]], 0.4, label="pcs-eco's map")

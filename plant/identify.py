@@ -92,7 +92,8 @@ class Multisine:
         return mean + float(np.sum(wt * np.sin(om * t + ph)))
 
     def step(self, measurement, preview=None):
-        """Command for the next 3 s (kg/s, degC), ignoring the measurement."""
+        """Command for the next 3 s (kg/s, degC), ignoring the measurement (but for the fan request of
+        ``edf_map``: the map's duty at the measured coil load, ambient and speed)."""
         t = self.k * self.dt_s
         self.k += 1
         u = None
@@ -649,7 +650,8 @@ class EdfMap:
 
 
 def edf_duty_points(params=DEFAULT_PARAMS, speeds_kmh=(0.0, 40.0, 90.0),
-                    climates=((25.0, 0.5, 25.0), (30.0, 0.7, 27.0), (35.0, 0.4, 29.0), (43.0, 0.2, 31.0)),
+                    climates=((25.0, 0.5, 25.0), (30.0, 0.7, 27.0), (35.0, 0.4, 29.0), (43.0, 0.2, 31.0),
+                              (35.0, 0.4, 37.0), (43.0, 0.2, 40.0)),
                     coils_C=(3.0, 5.0, 7.0, 9.0), flows_kgps=(0.06, 0.09, 0.12, 0.15), duties=EDF_DUTIES,
                     settle_s=150.0, hold_s=80.0, average_s=30.0, progress=None):
     """The plant's compressor + front-end fan power against the fan's duty, at steady operating points.
@@ -664,8 +666,8 @@ def edf_duty_points(params=DEFAULT_PARAMS, speeds_kmh=(0.0, 40.0, 90.0),
     params : PlantParams
         Plant parameters.
     speeds_kmh, climates, coils_C, flows_kgps, duties : sequences
-        The grid: speeds (km/h), climates (T_amb degC, RH 0..1, cabin degC), coil targets (degC), blower
-        flows (kg/s) and fan duties (0..1).
+        The grid: speeds (km/h), climates (T_amb degC, RH 0..1, cabin degC; the last two with a hot cabin,
+        for the coil loads of a pull-down), coil targets (degC), blower flows (kg/s) and fan duties (0..1).
     settle_s, hold_s, average_s : float
         Hold of the first level, of each duty, and the averaging window, s.
     progress : callable, optional
@@ -674,10 +676,11 @@ def edf_duty_points(params=DEFAULT_PARAMS, speeds_kmh=(0.0, 40.0, 90.0),
     Returns
     -------
     dict of numpy.ndarray
-        Per operating point: ``T_amb_C``, ``speed_kmh``, ``T_evap_C``, ``W_bl_kgps``, ``Q_coil_W`` (DACP +
+        Per operating point: ``T_amb_C``, ``T_cab_C`` (the cabin held), ``speed_kmh``, ``T_evap_C``, ``W_bl_kgps``, ``Q_coil_W`` (DACP +
         latent + blower, under the plant's map), ``u_map`` and ``P_map_W`` (the plant's own duty and its
-        compressor + fan power), ``P_W`` (points x duties), ``u_opt`` and ``P_opt_W`` (the least power on
-        the point's cubic curve of power against duty, :func:`duty_power`); and ``duties``.
+        compressor + fan power), ``P_W`` and ``U`` (points x duties: the power, and the duty the fan ran at,
+        which the high-pressure protection may raise above the level asked), ``u_opt`` and ``P_opt_W`` (the
+        least power on the point's curve of power against duty, :func:`duty_power`); and ``duties``.
     """
     import itertools
 
@@ -685,7 +688,8 @@ def edf_duty_points(params=DEFAULT_PARAMS, speeds_kmh=(0.0, 40.0, 90.0),
     nd = len(duties)
     per = settle_s + nd * hold_s
     dt = params.dt_s
-    keys = ("T_amb_C", "speed_kmh", "T_evap_C", "W_bl_kgps", "Q_coil_W", "u_map", "P_map_W", "P_W")
+    keys = ("T_amb_C", "T_cab_C", "speed_kmh", "T_evap_C", "W_bl_kgps", "Q_coil_W", "u_map", "P_map_W", "P_W",
+            "U")
     out = {k: [] for k in keys}
 
     class _Schedule:
@@ -715,45 +719,50 @@ def edf_duty_points(params=DEFAULT_PARAMS, speeds_kmh=(0.0, 40.0, 90.0),
             end = int(round((j * per + settle_s) / dt))
             win = slice(end - n_avg, end)
             out["T_amb_C"].append(T_amb)
+            out["T_cab_C"].append(T_cab)
             out["speed_kmh"].append(v)
             out["T_evap_C"].append(float(np.mean(ts["T_evap_C"][win])))
             out["W_bl_kgps"].append(float(np.mean(ts["W_bl_kgps"][win])))
             out["Q_coil_W"].append(float(np.mean(Q[win])))
             out["u_map"].append(float(np.mean(u[win])))
             out["P_map_W"].append(float(np.mean(P[win])))
-            row = []
+            row, urow = [], []
             for k in range(nd):
                 end = int(round((j * per + settle_s + (k + 1) * hold_s) / dt))
                 row.append(float(np.mean(P[end - n_avg:end])))
+                urow.append(float(np.mean(u[end - n_avg:end])))
             out["P_W"].append(row)
+            out["U"].append(urow)
         if progress is not None:
             progress(i + 1, len(runs), f"{v:g} km/h, {T_amb:g} degC")
     res = {k: np.asarray(x) for k, x in out.items()}
     res["duties"] = np.asarray(duties)
-    res["u_opt"], res["P_opt_W"] = _curve_min(res["duties"], res["P_W"])
+    res["u_opt"], res["P_opt_W"] = _curve_min(res["U"], res["P_W"])
     return res
 
 
 def _duty_curve(u, row):
-    """The cubic least-squares curve of power against duty through one point's measured levels (so the plant's
-    duty, the map's and the optimum are all read from the same smooth curve, not from a chord)."""
-    return np.polyfit(u, row, 3)
+    """The least-squares curve of power against the duty the fan ran at through one point's levels: a cubic (so
+    the plant's duty, the map's and the optimum are all read from the same smooth curve, not from a chord), of
+    lower degree when the high-pressure protection left fewer distinct duties."""
+    distinct = len(np.unique(np.round(np.asarray(u), 2)))
+    return np.polyfit(u, row, min(3, distinct - 1))
 
 
 def duty_power(pts, u):
     """Compressor + fan power of each point of :func:`edf_duty_points` at duties ``u`` (one per point), W, read
-    from that point's cubic curve over the duty grid (``u`` clipped to the grid)."""
-    d = pts["duties"]
-    return np.asarray([float(np.polyval(_duty_curve(d, row), np.clip(x, d[0], d[-1])))
-                       for x, row in zip(u, pts["P_W"])])
+    from that point's curve (``u`` clipped to the duties it ran at)."""
+    return np.asarray([float(np.polyval(_duty_curve(ur, row), np.clip(x, min(ur), max(ur))))
+                       for x, ur, row in zip(u, pts["U"], pts["P_W"])])
 
 
-def _curve_min(u, P):
-    """Per row of ``P`` (power at duties ``u``): the duty of least power on its cubic curve and that power."""
-    fine = np.linspace(u[0], u[-1], 201)
+def _curve_min(U, P):
+    """Per row of ``P`` (power at the duties of the same row of ``U``): the duty of least power on its curve
+    and that power."""
     u_opt, p_opt = [], []
-    for row in P:
-        y = np.polyval(_duty_curve(u, row), fine)
+    for ur, row in zip(U, P):
+        fine = np.linspace(min(ur), max(ur), 201)
+        y = np.polyval(_duty_curve(ur, row), fine)
         k = int(np.argmin(y))
         u_opt.append(float(fine[k]))
         p_opt.append(float(y[k]))
@@ -800,7 +809,7 @@ def edf_study(params=DEFAULT_PARAMS, progress=None, **grid):
         ``progress(i, n, label)`` after each run.
     **grid
         Keyword arguments of :func:`edf_duty_points` (default: :data:`EDF_STUDY_COILS_C` x
-        :data:`EDF_STUDY_FLOWS_KGPS` at 0, 40, 90 km/h in four climates).
+        :data:`EDF_STUDY_FLOWS_KGPS` at 0, 40, 90 km/h in four climates and two hot cabins).
 
     Returns
     -------
@@ -817,9 +826,10 @@ def edf_study(params=DEFAULT_PARAMS, progress=None, **grid):
     p_map = edf_map_power(m, pts)
     rows = []
     for v in sorted(set(pts["speed_kmh"].tolist())):
-        for T in sorted(set(pts["T_amb_C"].tolist())):
-            s = (pts["speed_kmh"] == v) & (pts["T_amb_C"] == T)
-            rows.append({"speed_kmh": v, "T_amb_C": T, "n_points": int(s.sum()),
+        for T, Tc in sorted(set(zip(pts["T_amb_C"].tolist(), pts["T_cab_C"].tolist()))):
+            s = (pts["speed_kmh"] == v) & (pts["T_amb_C"] == T) & (pts["T_cab_C"] == Tc)
+            rows.append({"speed_kmh": v, "T_amb_C": T, "T_cab_C": Tc, "n_points": int(s.sum()),
+                         "Q_coil_kW": [float(pts["Q_coil_W"][s].min() / 1000.0), float(pts["Q_coil_W"][s].max() / 1000.0)],
                          "u_plant": float(pts["u_map"][s].mean()), "u_opt": float(pts["u_opt"][s].mean()),
                          "u_map": float(m.duty(pts["Q_coil_W"][s], pts["T_amb_C"][s], pts["speed_kmh"][s]).mean()),
                          "opt_vs_plant_pct": float(100.0 * (pts["P_opt_W"][s].sum() / p_plant[s].sum() - 1.0)),

@@ -117,6 +117,9 @@ class PlantParams:
     T_freeze_on_C: float = _p(1.5, "freeze protection: compressor back on above this")
     p_fan_lo_MPa_g: float = _p(0.70, "head pressure where the fan leaves its minimum (production-style map)")
     p_fan_hi_MPa_g: float = _p(1.70, "head pressure for full fan")
+    p_fan_prot_MPa_g: float = _p(1.45, "head pressure where the high-pressure protection starts to blend the "
+                                 "map's duty into a climate controller's fan request (in full at p_fan_hi; "
+                                 "reason: a blend, not a switch, so that the fan does not hunt)")
     fan_speed_relief_per_kmh: float = _p(0.0005, "fan duty reduction per km/h of ram air (production-style map); "
                                          "calibrated: with 0.002 the 0->90 km/h drop was 23.6 %, outside 10-17 %")
 

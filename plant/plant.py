@@ -54,7 +54,8 @@ class PlantCommand:
     u_fan_req : float or None
         Front-end fan (EDF) duty request, 0..1 (clipped to the fan's minimum duty .. 1), or None (the default)
         for the plant's own head-pressure map.  As in a vehicle, the powertrain keeps its high-pressure
-        protection: above ``p_fan_hi_MPa_g`` the fan runs at full duty whatever the request.
+        protection: above ``p_fan_prot_MPa_g`` the map's duty blends in (the larger of the request and the
+        blend), in full at ``p_fan_hi_MPa_g``.
     """
 
     T_evap_targ_C: float
@@ -311,12 +312,16 @@ class Plant:
             x = 0.0
         elif x > 1.0:
             x = 1.0
-        if cmd.u_fan_req is None:
-            u_cmd = p.u_fan_min + (1.0 - p.u_fan_min) * x - p.fan_speed_relief_per_kmh * cond.speed_kmh
-        else:
-            u_cmd = 1.0 if x >= 1.0 else cmd.u_fan_req
-            if u_cmd != u_cmd:
+        u_cmd = p.u_fan_min + (1.0 - p.u_fan_min) * x - p.fan_speed_relief_per_kmh * cond.speed_kmh
+        if cmd.u_fan_req is not None:
+            req = cmd.u_fan_req
+            if req != req:
                 raise ValueError("PlantCommand.u_fan_req is NaN (give a duty 0..1, or None for the plant's map)")
+            # the high-pressure protection: from p_fan_prot the map's duty blends in (max of the two
+            # requests, as a front-end module arbitrates), in full at the map's full-fan pressure
+            y = (pg - p.p_fan_prot_MPa_g) / (p.p_fan_hi_MPa_g - p.p_fan_prot_MPa_g)
+            prot = u_cmd * (0.0 if y <= 0.0 else (1.0 if y >= 1.0 else y))
+            u_cmd = req if req > prot else prot
         if u_cmd < p.u_fan_min:
             u_cmd = p.u_fan_min
         elif u_cmd > 1.0:

@@ -76,15 +76,17 @@ def test_the_paper_calibration_ignores_the_economic_inputs(built_lib):
 
 def test_the_fan_duty_request_is_the_priced_fan_map_at_the_first_predicted_stage(built_lib):
     """u_fan_req = cbrt(P_EDF(stage 1) / P_EDF_max_W) of the returned plan, P_EDF by the CasADi reference's
-    own prediction (to 1e-9); 0 (no request) in the paper's mode, with edf_request = 0 and on a held step."""
+    own prediction (to 1e-9); 0 (no request) in the paper's mode, with edf_request = 0, on a held step and on a
+    fallback to the shifted plan."""
     from pcs.bindings.controller import Controller
     from pcs.design.nlp import build_nlp
 
-    meas = {"T_evap_C": 8.0, "W_bl_kgps": 0.1, "T_cab_C": 30.0, "T_amb_C": 35.0, "COP": 2.0, "T_int_C": 40.0,
-            "q_cab_K": 0.08, "q_int_K": 0.02, "w_cab_kgkg": 0.012, "m_src_kgps": 1e-4, "SET_C": 33.0,
+    # a cabin near comfort (a moderate coil load: the request inside the fan's range, not saturated)
+    meas = {"T_evap_C": 8.0, "W_bl_kgps": 0.08, "T_cab_C": 26.0, "T_amb_C": 30.0, "COP": 2.0, "T_int_C": 31.0,
+            "q_cab_K": 0.08, "q_int_K": 0.02, "w_cab_kgkg": 0.010, "m_src_kgps": 1e-4, "SET_C": 28.0,
             "s_Tcab": 0.3, "s_Tint": 0.4, "s_w_K_gkg": 0.3}
     prev = {"P_targ_W": [2000.0] * 11, "beta": [1.0] * 11, "T_evap_max_C": [10.0] * 11,
-            "speed_preview_kmh": list(np.linspace(0, 80, 11)), "SET_max_C": [32.0] * 11}
+            "speed_preview_kmh": list(np.linspace(30, 80, 11)), "SET_max_C": [27.5] * 11}
     problem = MpcProblem()
     calib = {**problem.calibration(), **eco_calibration()}
     assert calib["edf_request"] == 1.0
@@ -94,12 +96,17 @@ def test_the_fan_duty_request_is_the_priced_fan_map_at_the_first_predicted_stage
     p = F.pack_params(problem.N, calib, meas, {k: np.asarray(x, dtype=float) for k, x in prev.items()},
                       {"T_targ_prev_C": 0.5 * (calib["T_targ_min_C"] + calib["T_targ_max_C"])})
     p_edf = np.asarray(build_nlp(problem).functions["eco_predict"](v, p)[6]).ravel()
-    assert r.u_fan_req == pytest.approx(np.cbrt(p_edf[1] / calib["P_EDF_max_W"]), abs=1e-9)
+    assert r.u_fan_req == pytest.approx(min(1.0, np.cbrt(p_edf[1] / calib["P_EDF_max_W"])), abs=1e-9)
     assert 0.3 < r.u_fan_req < 1.0
     assert Controller("sqp", problem, {**calib, "edf_request": 0.0}).step(meas, prev).u_fan_req == 0.0
     assert Controller("sqp", problem, {**calib, "economic": 0.0}).step(meas, prev).u_fan_req == 0.0
     held = Controller("sqp", problem, calib).step({**meas, "T_evap_C": float("nan")}, prev)
-    assert held.status != 0 and held.u_fan_req == 0.0
+    assert held.status != 0 and held.u_fan_req == 0.0                   # invalid inputs: the hold
+    ctl = Controller("sqp", problem, calib)
+    assert ctl.step(meas, prev).u_fan_req > 0.3
+    ctl.inject_solver_failure(1)
+    fb = ctl.step(meas, prev)                                            # a fallback on valid inputs
+    assert fb.fallback != 0 and fb.status > 1 and fb.u_fan_req == 0.0
     assert Controller("ipopt", problem, calib).step(meas, prev).u_fan_req == pytest.approx(r.u_fan_req, abs=1e-3)
 
 

@@ -145,7 +145,7 @@ def test_the_duty_map_fit_recovers_a_known_map_with_its_floor():
     duties = np.asarray((0.33, 0.40, 0.48, 0.57, 0.67, 0.80, 1.0))
     u_star = true.duty(q, t, v)
     P = 1000.0 + 800.0 * (duties[None, :] - u_star[:, None]) ** 2      # least power at the true duty
-    u_opt, p_opt = _curve_min(duties, P)
+    u_opt, p_opt = _curve_min(np.tile(duties, (n, 1)), P)
     assert np.max(np.abs(u_opt - u_star)) < 0.005 and np.max(np.abs(p_opt - 1000.0)) < 0.1
     got = fit_edf_map({"duties": duties, "u_opt": u_opt, "Q_coil_W": q, "T_amb_C": t, "speed_kmh": v})
     assert got.u_min == 0.33

@@ -6,7 +6,7 @@
 
 #include "pcs_mpc.h"
 
-#define PCS_FMU_GUID "{84dd870f-27e6-da76-bda2-289dba968136}"
+#define PCS_FMU_GUID "{5afe414c-fd8f-3650-7091-303d246415bc}"
 #define PCS_FMU_NVARS 215
 
 enum { PCS_FMU_CALIBRATION, PCS_FMU_MEASUREMENT, PCS_FMU_PREVIEW, PCS_FMU_OUTPUT };
@@ -64,25 +64,25 @@ static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, power_d) + 3u * sizeof(pcs_real)}, /* 38: power_d[3] */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, P_EDF_min_cbrt)}, /* 39: P_EDF_min_cbrt */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, k_bl_W_kgps3)}, /* 40: k_bl_W_kgps3 */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, edf_request)}, /* 41: edf_request */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, P_EDF_max_W)}, /* 42: P_EDF_max_W */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, rho_SET_W_K2)}, /* 43: rho_SET_W_K2 */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_on)}, /* 44: plaus_on */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_T_evap_K)}, /* 45: plaus_jump_T_evap_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_T_cab_K)}, /* 46: plaus_jump_T_cab_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_W_bl_kgps)}, /* 47: plaus_jump_W_bl_kgps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_T_evap_K)}, /* 48: plaus_tol_T_evap_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_T_cab_K)}, /* 49: plaus_tol_T_cab_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_W_bl_kgps)}, /* 50: plaus_tol_W_bl_kgps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_T_evap_K)}, /* 51: plaus_frozen_T_evap_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_T_cab_K)}, /* 52: plaus_frozen_T_cab_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_W_bl_kgps)}, /* 53: plaus_frozen_W_bl_kgps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_T_evap_K)}, /* 54: plaus_motion_T_evap_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_T_cab_K)}, /* 55: plaus_motion_T_cab_K */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_W_bl_kgps)}, /* 56: plaus_motion_W_bl_kgps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_frozen_steps)}, /* 57: plaus_frozen_steps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_heal_steps)}, /* 58: plaus_heal_steps */
-    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_heal_max_steps)}, /* 59: plaus_heal_max_steps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, rho_SET_W_K2)}, /* 41: rho_SET_W_K2 */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_on)}, /* 42: plaus_on */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_T_evap_K)}, /* 43: plaus_jump_T_evap_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_T_cab_K)}, /* 44: plaus_jump_T_cab_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_jump_W_bl_kgps)}, /* 45: plaus_jump_W_bl_kgps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_T_evap_K)}, /* 46: plaus_tol_T_evap_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_T_cab_K)}, /* 47: plaus_tol_T_cab_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_tol_W_bl_kgps)}, /* 48: plaus_tol_W_bl_kgps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_T_evap_K)}, /* 49: plaus_frozen_T_evap_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_T_cab_K)}, /* 50: plaus_frozen_T_cab_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_frozen_W_bl_kgps)}, /* 51: plaus_frozen_W_bl_kgps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_T_evap_K)}, /* 52: plaus_motion_T_evap_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_T_cab_K)}, /* 53: plaus_motion_T_cab_K */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, plaus_motion_W_bl_kgps)}, /* 54: plaus_motion_W_bl_kgps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_frozen_steps)}, /* 55: plaus_frozen_steps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_heal_steps)}, /* 56: plaus_heal_steps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_heal_max_steps)}, /* 57: plaus_heal_max_steps */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, edf_request)}, /* 58: edf_request */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, P_EDF_max_W)}, /* 59: P_EDF_max_W */
     {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_evap_C)}, /* 60: T_evap_C */
     {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, W_bl_kgps)}, /* 61: W_bl_kgps */
     {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_cab_C)}, /* 62: T_cab_C */
@@ -154,90 +154,90 @@ static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
     {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 10u * sizeof(pcs_real)}, /* 128: SET_max_C[10] */
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_bl_kgps)}, /* 129: dW_bl_kgps */
     {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_C)}, /* 130: T_evap_targ_C */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, u_fan_req)}, /* 131: u_fan_req */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, status)}, /* 132: status */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, fallback)}, /* 133: fallback */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, sensor_fault)}, /* 134: sensor_fault */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, iterations)}, /* 135: iterations */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, qp_iterations)}, /* 136: qp_iterations */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, work_units)}, /* 137: work_units */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, cost_W)}, /* 138: cost_W */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, paper_cost_W)}, /* 139: paper_cost_W */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(pcs_real)}, /* 140: dW_plan_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(pcs_real)}, /* 141: dW_plan_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(pcs_real)}, /* 142: dW_plan_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(pcs_real)}, /* 143: dW_plan_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(pcs_real)}, /* 144: dW_plan_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(pcs_real)}, /* 145: dW_plan_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(pcs_real)}, /* 146: dW_plan_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(pcs_real)}, /* 147: dW_plan_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(pcs_real)}, /* 148: dW_plan_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(pcs_real)}, /* 149: dW_plan_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(pcs_real)}, /* 150: T_evap_targ_plan_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(pcs_real)}, /* 151: T_evap_targ_plan_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(pcs_real)}, /* 152: T_evap_targ_plan_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(pcs_real)}, /* 153: T_evap_targ_plan_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(pcs_real)}, /* 154: T_evap_targ_plan_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(pcs_real)}, /* 155: T_evap_targ_plan_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(pcs_real)}, /* 156: T_evap_targ_plan_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(pcs_real)}, /* 157: T_evap_targ_plan_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(pcs_real)}, /* 158: T_evap_targ_plan_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(pcs_real)}, /* 159: T_evap_targ_plan_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(pcs_real)}, /* 160: T_evap_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(pcs_real)}, /* 161: T_evap_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(pcs_real)}, /* 162: T_evap_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(pcs_real)}, /* 163: T_evap_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(pcs_real)}, /* 164: T_evap_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(pcs_real)}, /* 165: T_evap_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(pcs_real)}, /* 166: T_evap_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(pcs_real)}, /* 167: T_evap_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(pcs_real)}, /* 168: T_evap_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(pcs_real)}, /* 169: T_evap_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(pcs_real)}, /* 170: T_evap_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(pcs_real)}, /* 171: W_bl_pred_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(pcs_real)}, /* 172: W_bl_pred_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(pcs_real)}, /* 173: W_bl_pred_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(pcs_real)}, /* 174: W_bl_pred_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(pcs_real)}, /* 175: W_bl_pred_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(pcs_real)}, /* 176: W_bl_pred_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(pcs_real)}, /* 177: W_bl_pred_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(pcs_real)}, /* 178: W_bl_pred_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(pcs_real)}, /* 179: W_bl_pred_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(pcs_real)}, /* 180: W_bl_pred_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(pcs_real)}, /* 181: W_bl_pred_kgps[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(pcs_real)}, /* 182: DACP_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(pcs_real)}, /* 183: DACP_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(pcs_real)}, /* 184: DACP_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(pcs_real)}, /* 185: DACP_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(pcs_real)}, /* 186: DACP_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(pcs_real)}, /* 187: DACP_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(pcs_real)}, /* 188: DACP_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(pcs_real)}, /* 189: DACP_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(pcs_real)}, /* 190: DACP_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(pcs_real)}, /* 191: DACP_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(pcs_real)}, /* 192: DACP_pred_W[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(pcs_real)}, /* 193: T_cab_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(pcs_real)}, /* 194: T_cab_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(pcs_real)}, /* 195: T_cab_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(pcs_real)}, /* 196: T_cab_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(pcs_real)}, /* 197: T_cab_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(pcs_real)}, /* 198: T_cab_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(pcs_real)}, /* 199: T_cab_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(pcs_real)}, /* 200: T_cab_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(pcs_real)}, /* 201: T_cab_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(pcs_real)}, /* 202: T_cab_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(pcs_real)}, /* 203: T_cab_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(pcs_real)}, /* 204: P_elec_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(pcs_real)}, /* 205: P_elec_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(pcs_real)}, /* 206: P_elec_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(pcs_real)}, /* 207: P_elec_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(pcs_real)}, /* 208: P_elec_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(pcs_real)}, /* 209: P_elec_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(pcs_real)}, /* 210: P_elec_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(pcs_real)}, /* 211: P_elec_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(pcs_real)}, /* 212: P_elec_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(pcs_real)}, /* 213: P_elec_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(pcs_real)}, /* 214: P_elec_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, status)}, /* 131: status */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, fallback)}, /* 132: fallback */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, sensor_fault)}, /* 133: sensor_fault */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, iterations)}, /* 134: iterations */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, qp_iterations)}, /* 135: qp_iterations */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, work_units)}, /* 136: work_units */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, cost_W)}, /* 137: cost_W */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, paper_cost_W)}, /* 138: paper_cost_W */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(pcs_real)}, /* 139: dW_plan_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(pcs_real)}, /* 140: dW_plan_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(pcs_real)}, /* 141: dW_plan_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(pcs_real)}, /* 142: dW_plan_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(pcs_real)}, /* 143: dW_plan_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(pcs_real)}, /* 144: dW_plan_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(pcs_real)}, /* 145: dW_plan_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(pcs_real)}, /* 146: dW_plan_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(pcs_real)}, /* 147: dW_plan_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(pcs_real)}, /* 148: dW_plan_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(pcs_real)}, /* 149: T_evap_targ_plan_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(pcs_real)}, /* 150: T_evap_targ_plan_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(pcs_real)}, /* 151: T_evap_targ_plan_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(pcs_real)}, /* 152: T_evap_targ_plan_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(pcs_real)}, /* 153: T_evap_targ_plan_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(pcs_real)}, /* 154: T_evap_targ_plan_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(pcs_real)}, /* 155: T_evap_targ_plan_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(pcs_real)}, /* 156: T_evap_targ_plan_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(pcs_real)}, /* 157: T_evap_targ_plan_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(pcs_real)}, /* 158: T_evap_targ_plan_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(pcs_real)}, /* 159: T_evap_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(pcs_real)}, /* 160: T_evap_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(pcs_real)}, /* 161: T_evap_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(pcs_real)}, /* 162: T_evap_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(pcs_real)}, /* 163: T_evap_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(pcs_real)}, /* 164: T_evap_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(pcs_real)}, /* 165: T_evap_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(pcs_real)}, /* 166: T_evap_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(pcs_real)}, /* 167: T_evap_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(pcs_real)}, /* 168: T_evap_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(pcs_real)}, /* 169: T_evap_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(pcs_real)}, /* 170: W_bl_pred_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(pcs_real)}, /* 171: W_bl_pred_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(pcs_real)}, /* 172: W_bl_pred_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(pcs_real)}, /* 173: W_bl_pred_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(pcs_real)}, /* 174: W_bl_pred_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(pcs_real)}, /* 175: W_bl_pred_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(pcs_real)}, /* 176: W_bl_pred_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(pcs_real)}, /* 177: W_bl_pred_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(pcs_real)}, /* 178: W_bl_pred_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(pcs_real)}, /* 179: W_bl_pred_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(pcs_real)}, /* 180: W_bl_pred_kgps[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(pcs_real)}, /* 181: DACP_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(pcs_real)}, /* 182: DACP_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(pcs_real)}, /* 183: DACP_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(pcs_real)}, /* 184: DACP_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(pcs_real)}, /* 185: DACP_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(pcs_real)}, /* 186: DACP_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(pcs_real)}, /* 187: DACP_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(pcs_real)}, /* 188: DACP_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(pcs_real)}, /* 189: DACP_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(pcs_real)}, /* 190: DACP_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(pcs_real)}, /* 191: DACP_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(pcs_real)}, /* 192: T_cab_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(pcs_real)}, /* 193: T_cab_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(pcs_real)}, /* 194: T_cab_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(pcs_real)}, /* 195: T_cab_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(pcs_real)}, /* 196: T_cab_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(pcs_real)}, /* 197: T_cab_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(pcs_real)}, /* 198: T_cab_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(pcs_real)}, /* 199: T_cab_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(pcs_real)}, /* 200: T_cab_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(pcs_real)}, /* 201: T_cab_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(pcs_real)}, /* 202: T_cab_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(pcs_real)}, /* 203: P_elec_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(pcs_real)}, /* 204: P_elec_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(pcs_real)}, /* 205: P_elec_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(pcs_real)}, /* 206: P_elec_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(pcs_real)}, /* 207: P_elec_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(pcs_real)}, /* 208: P_elec_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(pcs_real)}, /* 209: P_elec_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(pcs_real)}, /* 210: P_elec_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(pcs_real)}, /* 211: P_elec_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(pcs_real)}, /* 212: P_elec_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(pcs_real)}, /* 213: P_elec_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, u_fan_req)}, /* 214: u_fan_req */
 };
 
 /* The start values of modelDescription.xml: inputs, and the outputs before the first sample (hold). */
@@ -284,7 +284,6 @@ static void pcs_fmu_start_values(pcs_measurement *m, pcs_preview *pv, pcs_output
     pv->T_evap_max_C[10] = (pcs_real)0.0;
     out->dW_bl_kgps = (pcs_real)0.0;
     out->T_evap_targ_C = (pcs_real)10.0;
-    out->u_fan_req = (pcs_real)0.0;
     out->status = 6;
     out->fallback = 3;
     out->sensor_fault = 0;
@@ -368,6 +367,7 @@ static void pcs_fmu_start_values(pcs_measurement *m, pcs_preview *pv, pcs_output
     out->P_elec_pred_W[8] = (pcs_real)0.0;
     out->P_elec_pred_W[9] = (pcs_real)0.0;
     out->P_elec_pred_W[10] = (pcs_real)0.0;
+    out->u_fan_req = (pcs_real)0.0;
 }
 
 #endif /* PCS_FMU_VARS_H */

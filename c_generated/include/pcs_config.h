@@ -40,7 +40,7 @@ typedef double pcs_real;
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
 #define PCS_WORKSPACE_BYTES 61440 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 11425598 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_HEADER_TAG 672484 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -112,25 +112,25 @@ enum pcs_calibration_field {
     PCS_CALIB_POWER_D = 19, /* power_d */
     PCS_CALIB_P_EDF_MIN_CBRT = 20, /* P_EDF_min_cbrt */
     PCS_CALIB_K_BL_W_KGPS3 = 21, /* k_bl_W_kgps3 */
-    PCS_CALIB_EDF_REQUEST = 22, /* edf_request */
-    PCS_CALIB_P_EDF_MAX_W = 23, /* P_EDF_max_W */
-    PCS_CALIB_RHO_SET_W_K2 = 24, /* rho_SET_W_K2 */
-    PCS_CALIB_PLAUS_ON = 25, /* plaus_on */
-    PCS_CALIB_PLAUS_JUMP_T_EVAP_K = 26, /* plaus_jump_T_evap_K */
-    PCS_CALIB_PLAUS_JUMP_T_CAB_K = 27, /* plaus_jump_T_cab_K */
-    PCS_CALIB_PLAUS_JUMP_W_BL_KGPS = 28, /* plaus_jump_W_bl_kgps */
-    PCS_CALIB_PLAUS_TOL_T_EVAP_K = 29, /* plaus_tol_T_evap_K */
-    PCS_CALIB_PLAUS_TOL_T_CAB_K = 30, /* plaus_tol_T_cab_K */
-    PCS_CALIB_PLAUS_TOL_W_BL_KGPS = 31, /* plaus_tol_W_bl_kgps */
-    PCS_CALIB_PLAUS_FROZEN_T_EVAP_K = 32, /* plaus_frozen_T_evap_K */
-    PCS_CALIB_PLAUS_FROZEN_T_CAB_K = 33, /* plaus_frozen_T_cab_K */
-    PCS_CALIB_PLAUS_FROZEN_W_BL_KGPS = 34, /* plaus_frozen_W_bl_kgps */
-    PCS_CALIB_PLAUS_MOTION_T_EVAP_K = 35, /* plaus_motion_T_evap_K */
-    PCS_CALIB_PLAUS_MOTION_T_CAB_K = 36, /* plaus_motion_T_cab_K */
-    PCS_CALIB_PLAUS_MOTION_W_BL_KGPS = 37, /* plaus_motion_W_bl_kgps */
-    PCS_CALIB_PLAUS_FROZEN_STEPS = 38, /* plaus_frozen_steps */
-    PCS_CALIB_PLAUS_HEAL_STEPS = 39, /* plaus_heal_steps */
-    PCS_CALIB_PLAUS_HEAL_MAX_STEPS = 40 /* plaus_heal_max_steps */
+    PCS_CALIB_RHO_SET_W_K2 = 22, /* rho_SET_W_K2 */
+    PCS_CALIB_PLAUS_ON = 23, /* plaus_on */
+    PCS_CALIB_PLAUS_JUMP_T_EVAP_K = 24, /* plaus_jump_T_evap_K */
+    PCS_CALIB_PLAUS_JUMP_T_CAB_K = 25, /* plaus_jump_T_cab_K */
+    PCS_CALIB_PLAUS_JUMP_W_BL_KGPS = 26, /* plaus_jump_W_bl_kgps */
+    PCS_CALIB_PLAUS_TOL_T_EVAP_K = 27, /* plaus_tol_T_evap_K */
+    PCS_CALIB_PLAUS_TOL_T_CAB_K = 28, /* plaus_tol_T_cab_K */
+    PCS_CALIB_PLAUS_TOL_W_BL_KGPS = 29, /* plaus_tol_W_bl_kgps */
+    PCS_CALIB_PLAUS_FROZEN_T_EVAP_K = 30, /* plaus_frozen_T_evap_K */
+    PCS_CALIB_PLAUS_FROZEN_T_CAB_K = 31, /* plaus_frozen_T_cab_K */
+    PCS_CALIB_PLAUS_FROZEN_W_BL_KGPS = 32, /* plaus_frozen_W_bl_kgps */
+    PCS_CALIB_PLAUS_MOTION_T_EVAP_K = 33, /* plaus_motion_T_evap_K */
+    PCS_CALIB_PLAUS_MOTION_T_CAB_K = 34, /* plaus_motion_T_cab_K */
+    PCS_CALIB_PLAUS_MOTION_W_BL_KGPS = 35, /* plaus_motion_W_bl_kgps */
+    PCS_CALIB_PLAUS_FROZEN_STEPS = 36, /* plaus_frozen_steps */
+    PCS_CALIB_PLAUS_HEAL_STEPS = 37, /* plaus_heal_steps */
+    PCS_CALIB_PLAUS_HEAL_MAX_STEPS = 38, /* plaus_heal_max_steps */
+    PCS_CALIB_EDF_REQUEST = 39, /* edf_request */
+    PCS_CALIB_P_EDF_MAX_W = 40 /* P_EDF_max_W */
 };
 
 /*
@@ -159,8 +159,6 @@ typedef struct pcs_calibration {
     pcs_real power_d[PCS_NPOWD]; /* front-end fan map d0..d3 (design/power.py) [W^(1/3), W^(1/3)/kW, W^(1/3)/K, W^(1/3)] */
     pcs_real P_EDF_min_cbrt; /* cube root of the front-end fan's least power [W^(1/3)] */
     pcs_real k_bl_W_kgps3; /* blower power law P_bl = k_bl W_bl^3 [W/(kg/s)^3] */
-    int32_t edf_request; /* 1 (economic mode only): request the front-end fan's duty u_fan_req, the duty of the priced fan map at the plan's first predicted stage; 0: no request (the vehicle's own fan map) */
-    pcs_real P_EDF_max_W; /* front-end fan power at full duty (fan law P = P_max u^3): turns the priced fan power into the duty request [W] */
     pcs_real rho_SET_W_K2; /* comfort ceiling: W of cost per K^2 that a predicted SET sits above SET_max_C, per stage (0: none) [W/K^2] */
     int32_t plaus_on; /* 1: check T_evap, T_cab and W_bl for jumps, frozen readings and model disagreement each step (status IMPLAUSIBLE_MEASUREMENT, safe rule on substitute values); 0: off */
     pcs_real plaus_jump_T_evap_K; /* largest plausible change of the T_evap reading in one control step [K] */
@@ -178,6 +176,8 @@ typedef struct pcs_calibration {
     int32_t plaus_frozen_steps; /* control steps a frozen reading must last to be implausible */
     int32_t plaus_heal_steps; /* control steps in a row without the flag's cause (no jump; near the substitute; moving) to heal */
     int32_t plaus_heal_max_steps; /* control steps after which a flagged reading is accepted again as the new baseline */
+    int32_t edf_request; /* 1 (economic mode only): request the front-end fan's duty u_fan_req, the duty of the priced fan map at the plan's first predicted stage; 0: no request (the vehicle's own fan map) */
+    pcs_real P_EDF_max_W; /* front-end fan power at full duty (fan law P = P_max u^3): turns the priced fan power into the duty request [W] */
 } pcs_calibration;
 
 /*
@@ -217,7 +217,6 @@ typedef struct pcs_preview {
 typedef struct pcs_output {
     pcs_real dW_bl_kgps; /* command: blower flow increment [kg/s] */
     pcs_real T_evap_targ_C; /* command: evaporator temperature target [degC] */
-    pcs_real u_fan_req; /* command: front-end fan duty request 0..1 (economic mode with edf_request = 1; 0: no request, the vehicle's own fan map) */
     int32_t status; /* PCS_STATUS_* */
     int32_t fallback; /* PCS_FALLBACK_*: which command of the fallback chain was returned */
     int32_t sensor_fault; /* PCS_SENSOR_* bits: the plausibility checks that hold a channel implausible (0: none) */
@@ -233,6 +232,7 @@ typedef struct pcs_output {
     pcs_real DACP_pred_W[PCS_NPREV]; /* predicted DACP(0..N_p) [W] */
     pcs_real T_cab_pred_C[PCS_NPREV]; /* predicted cabin air T_cab(0..N_p) (economic mode; else held) [degC] */
     pcs_real P_elec_pred_W[PCS_NPREV]; /* predicted electric power (power model) at stages 0..N_p [W] */
+    pcs_real u_fan_req; /* command: front-end fan duty request 0..1 (economic mode with edf_request = 1; 0: no request, the vehicle's own fan map) */
 } pcs_output;
 
 /*
@@ -248,7 +248,7 @@ typedef struct pcs_stats {
 } pcs_stats;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "4860689fc72f733f58b1668b5bebf93b27a60560c477199764c37c00d5e89da3" /* SHA-256 of the problem description */
+#define PCS_DIGEST "b66ade67f26c608ecb8f7b41c13a081304b7117cba1cca58ed445dd2fa1db319" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */
@@ -315,8 +315,6 @@ typedef struct pcs_stats {
     X(pcs_real, power_d, PCS_NPOWD) \
     X(pcs_real, P_EDF_min_cbrt, 1) \
     X(pcs_real, k_bl_W_kgps3, 1) \
-    X(int32_t, edf_request, 1) \
-    X(pcs_real, P_EDF_max_W, 1) \
     X(pcs_real, rho_SET_W_K2, 1) \
     X(int32_t, plaus_on, 1) \
     X(pcs_real, plaus_jump_T_evap_K, 1) \
@@ -333,7 +331,9 @@ typedef struct pcs_stats {
     X(pcs_real, plaus_motion_W_bl_kgps, 1) \
     X(int32_t, plaus_frozen_steps, 1) \
     X(int32_t, plaus_heal_steps, 1) \
-    X(int32_t, plaus_heal_max_steps, 1)
+    X(int32_t, plaus_heal_max_steps, 1) \
+    X(int32_t, edf_request, 1) \
+    X(pcs_real, P_EDF_max_W, 1)
 /* pcs_measurement, field by field: X(ctype, name, length), in struct order */
 #define PCS_MEASUREMENT_FIELDS(X) \
     X(pcs_real, T_evap_C, 1) \
@@ -361,7 +361,6 @@ typedef struct pcs_stats {
 #define PCS_OUTPUT_FIELDS(X) \
     X(pcs_real, dW_bl_kgps, 1) \
     X(pcs_real, T_evap_targ_C, 1) \
-    X(pcs_real, u_fan_req, 1) \
     X(int32_t, status, 1) \
     X(int32_t, fallback, 1) \
     X(int32_t, sensor_fault, 1) \
@@ -376,7 +375,8 @@ typedef struct pcs_stats {
     X(pcs_real, W_bl_pred_kgps, PCS_NPREV) \
     X(pcs_real, DACP_pred_W, PCS_NPREV) \
     X(pcs_real, T_cab_pred_C, PCS_NPREV) \
-    X(pcs_real, P_elec_pred_W, PCS_NPREV)
+    X(pcs_real, P_elec_pred_W, PCS_NPREV) \
+    X(pcs_real, u_fan_req, 1)
 /* pcs_stats, field by field: X(ctype, name, length), in struct order */
 #define PCS_STATS_FIELDS(X) \
     X(uint32_t, n_steps, 1) \

@@ -156,8 +156,9 @@ extern "C" {
 
 /* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
    CMake's package version (find_package(pcs), pkg-config) is read from these lines.
-   3.3.0: the front-end fan duty request pcs_output.u_fan_req (after T_evap_targ_C: the record grows, so
-   callers rebuild) and the calibrations edf_request and P_EDF_max_W (economic mode).
+   3.3.0: the front-end fan duty request pcs_output.u_fan_req and the calibrations edf_request and
+   P_EDF_max_W (economic mode), each appended to its record (the fields before keep their offsets and
+   PCS_CALIB_* numbers; the records grow, so callers rebuild: a stale header gets BAD_CONFIG).
    3.2.0: the work bound per call (sqp backend: PCS_SQP_WORK_CALL units of ~100 instructions), status
    PCS_STATUS_WORK_BOUND (PCS_NSTATUS 13), pcs_output.work_units (after qp_iterations: the record grows,
    so callers rebuild; a stale header gets BAD_CONFIG from its header tag).

@@ -27,12 +27,10 @@ const pcs_calibration pcs_calibration_default = {
     0 /* economic */,
     {(pcs_real)0.011372, (pcs_real)0.016254, (pcs_real)0.148203, (pcs_real)0.003666} /* cabin */,
     {(pcs_real)0.925073, (pcs_real)-0.402385, (pcs_real)4.511816} /* moisture */,
-    {(pcs_real)-0.155759, (pcs_real)-0.015295, (pcs_real)0.013679, (pcs_real)0.0114, (pcs_real)-0.048979, (pcs_real)0.071008} /* power_a */,
-    {(pcs_real)-0.199328, (pcs_real)1.660019, (pcs_real)0.038294, (pcs_real)-2.127995} /* power_d */,
-    (pcs_real)2.553635 /* P_EDF_min_cbrt */,
+    {(pcs_real)-0.137347, (pcs_real)-0.014677, (pcs_real)0.013112, (pcs_real)0.007316, (pcs_real)-0.042509, (pcs_real)0.068434} /* power_a */,
+    {(pcs_real)-1.718637, (pcs_real)1.881863, (pcs_real)0.071491, (pcs_real)-2.218579} /* power_d */,
+    (pcs_real)2.558758 /* P_EDF_min_cbrt */,
     (pcs_real)74076.09 /* k_bl_W_kgps3 */,
-    0 /* edf_request */,
-    (pcs_real)450.0 /* P_EDF_max_W */,
     (pcs_real)0.0 /* rho_SET_W_K2 */,
     0 /* plaus_on */,
     (pcs_real)20.0 /* plaus_jump_T_evap_K */,
@@ -49,7 +47,9 @@ const pcs_calibration pcs_calibration_default = {
     (pcs_real)0.002 /* plaus_motion_W_bl_kgps */,
     5 /* plaus_frozen_steps */,
     3 /* plaus_heal_steps */,
-    100 /* plaus_heal_max_steps */
+    100 /* plaus_heal_max_steps */,
+    0 /* edf_request */,
+    (pcs_real)450.0 /* P_EDF_max_W */
 };
 
 static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
@@ -75,8 +75,6 @@ static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
     "power_d",
     "P_EDF_min_cbrt",
     "k_bl_W_kgps3",
-    "edf_request",
-    "P_EDF_max_W",
     "rho_SET_W_K2",
     "plaus_on",
     "plaus_jump_T_evap_K",
@@ -93,7 +91,9 @@ static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
     "plaus_motion_W_bl_kgps",
     "plaus_frozen_steps",
     "plaus_heal_steps",
-    "plaus_heal_max_steps"
+    "plaus_heal_max_steps",
+    "edf_request",
+    "P_EDF_max_W"
 };
 
 static int finite_abs(pcs_real x, pcs_real limit)
@@ -194,12 +194,6 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     if (!finite_abs(c->k_bl_W_kgps3, (pcs_real)1000000000.0)) {
         return PCS_CALIB_K_BL_W_KGPS3;
     }
-    if (c->edf_request > 1000000000 || c->edf_request < -1000000000) {
-        return PCS_CALIB_EDF_REQUEST;
-    }
-    if (!finite_abs(c->P_EDF_max_W, (pcs_real)1000000000.0)) {
-        return PCS_CALIB_P_EDF_MAX_W;
-    }
     if (!finite_abs(c->rho_SET_W_K2, (pcs_real)1000000000.0)) {
         return PCS_CALIB_RHO_SET_W_K2;
     }
@@ -250,6 +244,12 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     }
     if (c->plaus_heal_max_steps > 1000000000 || c->plaus_heal_max_steps < -1000000000) {
         return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
+    }
+    if (c->edf_request > 1000000000 || c->edf_request < -1000000000) {
+        return PCS_CALIB_EDF_REQUEST;
+    }
+    if (!finite_abs(c->P_EDF_max_W, (pcs_real)1000000000.0)) {
+        return PCS_CALIB_P_EDF_MAX_W;
     }
     /* the rules of design/fields.py, in table order */
     if (!(c->c_p_J_kgK > (pcs_real)0.0)) {
@@ -315,15 +315,6 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     if (!(c->k_bl_W_kgps3 >= (pcs_real)0.0)) {
         return PCS_CALIB_K_BL_W_KGPS3;
     }
-    if (!(c->edf_request >= 0)) {
-        return PCS_CALIB_EDF_REQUEST;
-    }
-    if (!(c->edf_request <= 1)) {
-        return PCS_CALIB_EDF_REQUEST;
-    }
-    if (!(c->P_EDF_max_W > (pcs_real)0.0)) {
-        return PCS_CALIB_P_EDF_MAX_W;
-    }
     if (!(c->rho_SET_W_K2 >= (pcs_real)0.0)) {
         return PCS_CALIB_RHO_SET_W_K2;
     }
@@ -386,6 +377,15 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     }
     if (!(c->plaus_heal_max_steps <= 100000)) {
         return PCS_CALIB_PLAUS_HEAL_MAX_STEPS;
+    }
+    if (!(c->edf_request >= 0)) {
+        return PCS_CALIB_EDF_REQUEST;
+    }
+    if (!(c->edf_request <= 1)) {
+        return PCS_CALIB_EDF_REQUEST;
+    }
+    if (!(c->P_EDF_max_W > (pcs_real)0.0)) {
+        return PCS_CALIB_P_EDF_MAX_W;
     }
     return -1;
 }

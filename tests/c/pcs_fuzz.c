@@ -176,9 +176,9 @@ static void random_calibration(pcs_calibration *c)
             c->alpha_W_kW2 = 10.0;
             c->rho_SET_W_K2 = chance(70) ? (pcs_real)1e5 : uniform_r(0.0, 1e6);
             c->rho_dT_W = c->rho_dW_W = uniform_r(0.0, 1000.0);
-            c->edf_request = chance(80) ? 1 : 0;            /* the fan duty request */
-            c->P_EDF_max_W = uniform_r(100.0, 1000.0);
         }
+        c->edf_request = chance(70) ? 1 : 0; /* the fan duty request (ignored outside the economic mode) */
+        c->P_EDF_max_W = uniform_r(100.0, 1000.0);
         return;
     }
     /* adversarial: one or more fields anything */
