@@ -642,7 +642,7 @@ class EdfMap:
 
         e0, e1, e2, e3 = self.e
         x = e0 + e1 * Q_coil_W / 1000.0 + e2 * T_amb_C + e3 * speed_kmh / 100.0
-        return np.minimum(smax(self.u_min, x), 1.0) if isinstance(x, np.ndarray) else min(smax(self.u_min, x), 1.0)
+        return np.minimum(smax(self.u_min, x), 1.0)
 
     def to_dict(self):
         """The coefficients as a JSON-ready dict."""
