@@ -164,12 +164,14 @@ def _identify_moisture(args):
     return 0
 
 
-def _identify_model(args, name, identify, write, preset, extra=None):
+def _identify_model(args, name, identify, write, preset, extra=None, out=None):
     """Shared part of ``pcs identify --power`` / ``--cabin``: run (progress per run), write
-    ``out/identify-NAME/NAME.json`` and, with ``--write-preset``, the preset; returns (out, result)."""
+    ``out/identify-NAME/NAME.json`` and, with ``--write-preset``, the preset; returns (out, result). ``out``:
+    the folder, when the caller claimed it already (before a study of its own)."""
     from pcs.log import get
 
-    out = _out(args, f"out/identify-{name}")
+    if out is None:
+        out = _out(args, f"out/identify-{name}")
     log = get("plant.identify")
     say = lambda i, n, label: log.info("--%s: run %d/%d (%s)", name, i, n, label)  # noqa: E731
     r = identify(progress=say)
@@ -193,6 +195,7 @@ def _identify_power(args):
     from pcs.log import get
     from pcs.plant.identify import edf_study, identify_power, power_predictions, write_power_preset
 
+    out = _out(args, "out/identify-power")      # refuse a bad --out before minutes of study, not after them
     # The front-end fan's duty first: pcs-eco requests the duty of least compressor + fan power, so the power
     # model is identified with the plant's fan following that map (docs/design.md "pcs-eco").
     log = get("plant.identify")
@@ -226,7 +229,7 @@ def _identify_power(args):
         _savefig(fig, out / "fig_edf_duty.png")
 
     out, r = _identify_model(args, "power", functools.partial(identify_power, edf_map=study["map"]),
-                             write_power_preset, POWER_PRESET, extra=write_study)
+                             write_power_preset, POWER_PRESET, extra=write_study, out=out)
     print(json.dumps({"edf_map": study["map"].to_dict(), "edf_worth_all": study["worth_all"]}))
     from pcs.plant.identify import power_steady_points, steady_compressor_rms
 

@@ -320,7 +320,8 @@ def test_no_command_replaces_or_writes_into_a_folder_it_did_not_write(tmp_path, 
         with atomic_dir(mine):
             pass
     assert main(["identify", "--power", "--out", str(mine)]) == 2
-    assert "pcs did not write" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "pcs did not write" in err and "fan duty study" not in err      # refused before minutes of study
     assert [p.name for p in mine.iterdir()] == ["thesis.tex"] and (mine / "thesis.tex").read_text() == "the user's work"
     afile = tmp_path / "a.txt"
     afile.write_text("x")
@@ -353,7 +354,8 @@ def test_force_replaces_only_the_files_the_command_writes(tmp_path, capsys, buil
     with atomic_dir(mine, force=True) as tmp:                          # plant studies and the writer itself
         (tmp / "main.c").write_text("replaced")
     assert (mine / "main.c").read_text() == "replaced" and (mine / "sub" / "notes.txt").read_text() == "keep"
-    assert main(["identify", "--power", "--out", str(mine), "--force"]) == 0
+    assert main(["identify", "--cabin", "--out", str(mine), "--force"]) == 0     # a plant study's writer
+    assert (mine / "cabin.json").is_file() and (mine / "fig_cabin_validation.png").is_file()
     assert (mine / "sub" / "notes.txt").read_text() == "keep" and not (mine / MARKER).exists()
     afile = tmp_path / "a.txt"
     afile.write_text("x")
