@@ -741,12 +741,36 @@ def edf_duty_points(params=DEFAULT_PARAMS, speeds_kmh=(0.0, 40.0, 90.0),
     return res
 
 
+#: A level of :func:`_duty_curve`: the duties the fan ran at from the level's lowest to this above it (the
+#: high-pressure protection holding several requests at about one duty).
+DUTY_LEVEL_TOL = 0.025
+
+
+def _duty_levels(u, row, tol=DUTY_LEVEL_TOL):
+    """One point's (duty, power) pairs, sorted by duty, with each level's pairs merged into their means: a level
+    starts at the lowest duty not yet taken and holds the duties up to ``tol`` above it."""
+    u, row = np.asarray(u, float), np.asarray(row, float)
+    if not (np.isfinite(u).all() and np.isfinite(row).all()):
+        raise ValueError(f"fan duty study: a point's duties {u.tolist()} or powers {row.tolist()} are not finite")
+    order = np.argsort(u, kind="stable")
+    u, row = u[order], row[order]
+    starts = [0]
+    for i in range(1, len(u)):
+        if u[i] - u[starts[-1]] > tol:
+            starts.append(i)
+    ends = starts[1:] + [len(u)]
+    return (np.asarray([u[a:b].mean() for a, b in zip(starts, ends)]),
+            np.asarray([row[a:b].mean() for a, b in zip(starts, ends)]))
+
+
 def _duty_curve(u, row):
     """The least-squares curve of power against the duty the fan ran at through one point's levels: a cubic (so
     the plant's duty, the map's and the optimum are all read from the same smooth curve, not from a chord), of
-    lower degree when the high-pressure protection left fewer distinct duties."""
-    distinct = len(np.unique(np.round(np.asarray(u), 2)))
-    return np.polyfit(u, row, min(3, distinct - 1))
+    lower degree when the high-pressure protection left fewer levels (:func:`_duty_levels`). A cubic through a
+    cluster of nearly equal duties and one far level would swing between them: on the study's idle point at
+    43 degC it put a spurious optimum 1.1 kW below every measured level."""
+    uu, pp = _duty_levels(u, row)
+    return np.polyfit(uu, pp, min(3, len(uu) - 1))
 
 
 def duty_power(pts, u):

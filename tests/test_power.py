@@ -122,7 +122,7 @@ def test_identified_models_are_not_listed_as_gamma_presets():
 
 def test_the_fan_duty_study_finds_the_duty_of_least_power_on_the_plant():
     """A hot highway point: the plant's head-pressure map runs the fan far harder than pays (measured in the
-    full study: duty 0.76 against an optimum of 0.45, 6.8 % of compressor + fan power at 90 km/h, 43 degC)."""
+    full study: duty 0.76 against an optimum of 0.47, 6.9 % of compressor + fan power at 90 km/h, 43 degC)."""
     from pcs.plant.identify import duty_power, edf_duty_points
 
     pts = edf_duty_points(speeds_kmh=(90.0,), climates=((43.0, 0.2, 31.0),), coils_C=(3.0,), flows_kgps=(0.09,),
@@ -133,6 +133,24 @@ def test_the_fan_duty_study_finds_the_duty_of_least_power_on_the_plant():
     assert 0.33 <= pts["u_opt"][0] < pts["u_map"][0] - 0.15    # the plant's map runs the fan too hard
     assert pts["P_opt_W"][0] < duty_power(pts, pts["u_map"])[0] * 0.97
     assert pts["P_opt_W"][0] <= row.min() + 1e-9
+
+
+def test_a_point_the_protection_held_near_one_duty_has_its_optimum_among_the_measured_levels():
+    """The study's idle point at 43 degC (duties the fan ran at and compressor + fan power, W, as measured,
+    rounded): the protection held six requests at 0.78..0.80, so the curve is a line through two levels, not a
+    cubic that swings between the cluster and full duty (on these values it put the optimum at 0.925 and
+    1338 W; on the unrounded point at 0.93 and 612 W)."""
+    from pcs.plant.identify import _curve_min, duty_power
+
+    U = np.array([[0.786, 0.781, 0.780, 0.780, 0.780, 0.800, 1.0]])
+    P = np.array([[1708.02, 1703.81, 1702.65, 1702.48, 1702.46, 1703.42, 1803.22]])
+    u_opt, p_opt = _curve_min(U, P)
+    assert 0.78 <= u_opt[0] <= 0.80 and P.min() - 5.0 <= p_opt[0] <= P.min() + 1.0
+    with pytest.raises(ValueError, match="not finite"):
+        _curve_min(np.where(U == 1.0, np.nan, U), P)
+    grid = np.linspace(0.78, 1.0, 23)
+    along = duty_power({"U": np.repeat(U, len(grid), 0), "P_W": np.repeat(P, len(grid), 0)}, grid)
+    assert along.min() > P.min() - 5.0 and along.max() < P.max() + 5.0     # within 5 W of what was measured
 
 
 def test_the_duty_map_fit_recovers_a_known_map_with_its_floor():

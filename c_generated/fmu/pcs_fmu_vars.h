@@ -6,7 +6,7 @@
 
 #include "pcs_mpc.h"
 
-#define PCS_FMU_GUID "{5afe414c-fd8f-3650-7091-303d246415bc}"
+#define PCS_FMU_GUID "{1dd55a6f-7172-911d-69a5-b6b2a175c18a}"
 #define PCS_FMU_NVARS 215
 
 enum { PCS_FMU_CALIBRATION, PCS_FMU_MEASUREMENT, PCS_FMU_PREVIEW, PCS_FMU_OUTPUT };

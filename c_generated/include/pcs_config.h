@@ -40,7 +40,7 @@ typedef double pcs_real;
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
 #define PCS_WORKSPACE_BYTES 61440 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 672484 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_HEADER_TAG 14791148 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -248,7 +248,7 @@ typedef struct pcs_stats {
 } pcs_stats;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "b66ade67f26c608ecb8f7b41c13a081304b7117cba1cca58ed445dd2fa1db319" /* SHA-256 of the problem description */
+#define PCS_DIGEST "dd66860a82d8f0da5d0c627bdd0970b8f7823106107c3156ba53972c49319215" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */
