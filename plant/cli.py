@@ -164,27 +164,23 @@ def _identify_moisture(args):
     return 0
 
 
-def _identify_model(args, name, identify, write, preset, extra=None, out=None):
-    """Shared part of ``pcs identify --power`` / ``--cabin``: run (progress per run), write
-    ``out/identify-NAME/NAME.json`` and, with ``--write-preset``, the preset; returns (out, result). ``out``:
-    the folder, when the caller claimed it already (before a study of its own)."""
+def _identify_model(args, out, name, identify, write, preset):
+    """Shared part of ``pcs identify --power`` / ``--cabin``: run (progress per run), write ``NAME.json`` into
+    ``out`` (the folder the caller claimed before any run) and, with ``--write-preset``, the preset; returns
+    the result."""
     from pcs.log import get
 
-    if out is None:
-        out = _out(args, f"out/identify-{name}")
     log = get("plant.identify")
     say = lambda i, n, label: log.info("--%s: run %d/%d (%s)", name, i, n, label)  # noqa: E731
     r = identify(progress=say)
     data = {"model": r["model"].to_dict(), "validation": r["validation"], "ident_fit": r["ident_fit"],
             "settings": r["settings"]}
     _dump(out / f"{name}.json", data)
-    if extra is not None:
-        extra(out)
     if args.write_preset:
         write(r, preset)
         print(f"wrote preset design/presets/{name}.json")
     print(json.dumps({"model": data["model"], "validation": data["validation"]}))
-    return out, r
+    return r
 
 
 def _identify_power(args):
@@ -193,7 +189,8 @@ def _identify_power(args):
 
     from pcs.design.power import POWER_PRESET
     from pcs.log import get
-    from pcs.plant.identify import edf_study, identify_power, power_predictions, write_power_preset
+    from pcs.plant.identify import (edf_study, identify_power, power_predictions, power_steady_points,
+                                    steady_compressor_rms, write_power_preset)
 
     out = _out(args, "out/identify-power")      # refuse a bad --out before minutes of study, not after them
     # The front-end fan's duty first: pcs-eco requests the duty of least compressor + fan power, so the power
@@ -201,39 +198,34 @@ def _identify_power(args):
     log = get("plant.identify")
     say = lambda i, n, label: log.info("--power: fan duty study, run %d/%d (%s)", i, n, label)  # noqa: E731
     study = edf_study(progress=say)
+    pts = study["points"]
+    _dump(out / "edf.json", {"map": study["map"].to_dict(), "worth": study["worth"],
+                             "worth_all": study["worth_all"], "points": {k: v.tolist() for k, v in pts.items()}})
     plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    u_map = study["map"].duty(pts["Q_coil_W"], pts["T_amb_C"], pts["speed_kmh"])
+    ax[0].plot(pts["u_opt"], u_map, ".", label="pcs-eco's map")
+    ax[0].plot(pts["u_opt"], pts["u_map"], "x", ms=4, label="plant's head-pressure map")
+    ax[0].plot([0.3, 1.0], [0.3, 1.0], "k--", lw=1)
+    ax[0].set_xlabel("duty of least compressor + fan power [-]")
+    ax[0].set_ylabel("duty [-]")
+    ax[0].legend(fontsize=8)
+    labels = [f"{w['speed_kmh']:g} km/h\n{w['T_amb_C']:g}/{w['T_cab_C']:g} °C" for w in study["worth"]]
+    x = np.arange(len(labels))
+    ax[1].bar(x - 0.2, [w["opt_vs_plant_pct"] for w in study["worth"]], 0.4, label="optimal duty")
+    ax[1].bar(x + 0.2, [w["map_vs_plant_pct"] for w in study["worth"]], 0.4, label="pcs-eco's map")
+    ax[1].set_xticks(x)
+    ax[1].set_xticklabels(labels, fontsize=7)
+    ax[1].set_ylabel("compressor + fan power vs the plant's map [%]")
+    ax[1].legend(fontsize=8)
+    fig.suptitle("Front-end fan duty study (steady points on the plant)")
+    fig.tight_layout()
+    _savefig(fig, out / "fig_edf_duty.png")
 
-    def write_study(out):
-        pts = study["points"]
-        _dump(out / "edf.json", {"map": study["map"].to_dict(), "worth": study["worth"],
-                                 "worth_all": study["worth_all"],
-                                 "points": {k: v.tolist() for k, v in pts.items()}})
-        fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-        u_map = study["map"].duty(pts["Q_coil_W"], pts["T_amb_C"], pts["speed_kmh"])
-        ax[0].plot(pts["u_opt"], u_map, ".", label="pcs-eco's map")
-        ax[0].plot(pts["u_opt"], pts["u_map"], "x", ms=4, label="plant's head-pressure map")
-        ax[0].plot([0.3, 1.0], [0.3, 1.0], "k--", lw=1)
-        ax[0].set_xlabel("duty of least compressor + fan power [-]")
-        ax[0].set_ylabel("duty [-]")
-        ax[0].legend(fontsize=8)
-        labels = [f"{w['speed_kmh']:g} km/h\n{w['T_amb_C']:g}/{w['T_cab_C']:g} °C" for w in study["worth"]]
-        x = np.arange(len(labels))
-        ax[1].bar(x - 0.2, [w["opt_vs_plant_pct"] for w in study["worth"]], 0.4, label="optimal duty")
-        ax[1].bar(x + 0.2, [w["map_vs_plant_pct"] for w in study["worth"]], 0.4, label="pcs-eco's map")
-        ax[1].set_xticks(x)
-        ax[1].set_xticklabels(labels, fontsize=7)
-        ax[1].set_ylabel("compressor + fan power vs the plant's map [%]")
-        ax[1].legend(fontsize=8)
-        fig.suptitle("Front-end fan duty study (steady points on the plant)")
-        fig.tight_layout()
-        _savefig(fig, out / "fig_edf_duty.png")
-
-    out, r = _identify_model(args, "power", functools.partial(identify_power, edf_map=study["map"]),
-                             write_power_preset, POWER_PRESET, extra=write_study, out=out)
+    r = _identify_model(args, out, "power", functools.partial(identify_power, edf_map=study["map"]),
+                        write_power_preset, POWER_PRESET)
     print(json.dumps({"edf_map": study["map"].to_dict(), "edf_worth_all": study["worth_all"]}))
-    from pcs.plant.identify import power_steady_points, steady_compressor_rms
-
-    get("plant.identify").info("--power: steady-state check of the compressor map's structure (192 points) ...")
+    log.info("--power: steady-state check of the compressor map's structure (192 points) ...")
     steady = steady_compressor_rms(power_steady_points(), r["model"].k_bl)
     _dump(out / "steady.json", steady)
     print(json.dumps({"steady_compressor_rms_W": steady}))
@@ -260,7 +252,8 @@ def _identify_cabin(args):
     from pcs.design.cabin import CABIN_PRESET
     from pcs.plant.identify import identify_cabin, write_cabin_preset
 
-    out, r = _identify_model(args, "cabin", identify_cabin, write_cabin_preset, CABIN_PRESET)
+    out = _out(args, "out/identify-cabin")
+    r = _identify_model(args, out, "cabin", identify_cabin, write_cabin_preset, CABIN_PRESET)
     plt = _plt()
     runs = r["valid_runs"]
     fig, ax = plt.subplots(1, len(runs), figsize=(6 * len(runs), 4), squeeze=False)

@@ -817,6 +817,7 @@ def edf_map_power(edf_map, pts):
     """The compressor + fan power of each point of :func:`edf_duty_points` at the map's duty, W."""
     return duty_power(pts, edf_map.duty(pts["Q_coil_W"], pts["T_amb_C"], pts["speed_kmh"]))
 
+
 #: The duty study's grid of operating points for ``pcs identify --power`` (coil target degC, blower kg/s).
 EDF_STUDY_COILS_C, EDF_STUDY_FLOWS_KGPS = (3.0, 6.0, 9.0), (0.06, 0.10, 0.14)
 
@@ -862,6 +863,7 @@ def edf_study(params=DEFAULT_PARAMS, progress=None, **grid):
                  "map_vs_plant_pct": float(100.0 * (p_map.sum() / p_plant.sum() - 1.0)),
                  "n_points": int(len(p_plant))}
     return {"points": pts, "map": m, "worth": rows, "worth_all": worth_all}
+
 
 def _write_identified(result, path, source):
     """Write an identified model with its provenance and validation (``model``, ``validation``, ``ident_fit``,
