@@ -147,6 +147,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
         for name, x in eq["controllers"].items():
             summary["controllers"][name]["E_all_equal_comfort_vs_benchmark_pct"] = x["E_all_equal_comfort_vs_benchmark_pct"]
             summary["controllers"][name]["equal_comfort_scale"] = x["scale"]
+            summary["controllers"][name]["SET_mean_equal_comfort_above_benchmark_K"] = x["SET_mean_above_benchmark_K"]
     campaign = None
     if faults:
         from pcs.hil.loop import run_faults
@@ -252,7 +253,8 @@ def cmd_simulate(args):
         for name, x in eq["controllers"].items():
             print(f"  {name:14s} E_all_equal_comfort_vs_benchmark_pct={x['E_all_equal_comfort_vs_benchmark_pct']:+.2f} "
                   f"({knob(x)}, {'matched' if x['converged'] else 'NOT matched'}, "
-                  f"residual {x['residual']:+.3f}, {x['runs']} runs)")
+                  f"residual {x['residual']:+.3f}, {x['runs']} runs; SET over the whole run "
+                  f"{x['SET_mean_above_benchmark_K']:+.3f} K vs the benchmark's)")
         print("the paper's view, energy at the benchmark's delivered cooling (E_DACE):")
     for name, s in summary["controllers"].items():
         print(f"{name:10s} " + "  ".join(f"{k}={s[k]:.2f}" if isinstance(s[k], float) else f"{k}={s[k]}"

@@ -58,7 +58,7 @@ __all__ = ["ComfortModel", "DEFAULT_COMFORT", "comfort_series", "comfort_summary
 #: Keys of every controller's comfort entry in ``summary.json``.
 COMFORT_KEYS = ("RH_cab_final_pct", "RH_cab_max_pct", "T_dew_cab_max_C", "E_latent_kJ", "PMV_last300s",
                 "PPD_last300s", "SET_last300s_C", "T_cab_last300s_C", "fog_margin_min_K",
-                "PMV_valid_frac_last300s", "SET_valid_frac_last300s")
+                "PMV_valid_frac_last300s", "SET_valid_frac_last300s", "SET_mean_C")
 
 
 @dataclass(frozen=True)
@@ -282,7 +282,8 @@ def comfort_summary(series, ts, dt_s, model=DEFAULT_COMFORT):
         :data:`COMFORT_KEYS`: humidity (final and maximum RH, %; maximum dew
         point, degC; latent heat removed, kJ), the last-window means of PMV,
         PPD (%), SET (degC) and T_cab (degC), the minimum fog margin (K), and
-        the share of valid PMV and SET samples in the window.
+        the share of valid PMV and SET samples in the window, and SET's mean over the whole run
+        (``SET_mean_C``, degC: the pull-down counts, which the last window cannot see).
     """
     t_end = float(ts["t_s"][-1]) + dt_s  # the window: the last window_s of the run, on both series
     last = series["t_s"] >= t_end - model.window_s
@@ -304,4 +305,5 @@ def comfort_summary(series, ts, dt_s, model=DEFAULT_COMFORT):
         "fog_margin_min_K": float(np.min(series["fog_margin_K"])),
         "PMV_valid_frac_last300s": float(np.mean(series["PMV_valid"][last])) if np.any(last) else 0.0,
         "SET_valid_frac_last300s": float(np.mean(series["SET_valid"][last])) if np.any(last) else 0.0,
+        "SET_mean_C": float(np.mean(series["SET_C"])),
     }

@@ -209,6 +209,7 @@ def lever_study(cycles, conditions, progress=None, metric="set"):
             x = equal_comfort(r, s, metric)["controllers"]["pcs-eco"]
             rows[label] = {"E_all_equal_comfort_vs_benchmark_pct": x["E_all_equal_comfort_vs_benchmark_pct"],
                            "offset_K": x["offset_K"], "converged": x["converged"],
+                           "SET_mean_above_benchmark_K": x["SET_mean_above_benchmark_K"],
                            "E_all_vs_benchmark_pct": s["controllers"]["pcs-eco"]["E_all_vs_benchmark_pct"]}
             if progress is not None:
                 progress(f"{name}: {label}: E_all at equal {metric.upper()} "

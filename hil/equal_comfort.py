@@ -74,7 +74,7 @@ def _at_equal_comfort(hist, target):
     t = (target - a[1]) / (b[1] - a[1])
     if not 0.0 <= t <= 1.0:  # extrapolation: only within one search step of the nearest run
         t = min(max(t, -1.0), 2.0)
-    return tuple(a[i] + t * (b[i] - a[i]) for i in range(5))
+    return tuple(a[i] + t * (b[i] - a[i]) for i in range(len(a)))
 
 
 def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 1.6), progress=None):
@@ -105,8 +105,10 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
         ``metric`` and ``residual`` of the nearest run, ``converged`` (nearest run
         within the tolerance), ``runs``, ``E_all_kJ``,
         ``E_all_equal_comfort_vs_benchmark_pct``, ``E_tot_equal_comfort_vs_benchmark_pct``,
-        ``E_DACE_vs_benchmark_pct`` at equal comfort (interpolated), ``nearest_run``
-        and the search's ``history`` [(scale, metric, E_all_kJ, E_tot_kJ, E_DACE_kJ), ...].
+        ``E_DACE_vs_benchmark_pct`` at equal comfort (interpolated), ``SET_mean_above_benchmark_K`` (the
+        whole run's mean SET at equal comfort, interpolated, minus the benchmark's: the comfort given up
+        outside the matched window), ``nearest_run`` and the search's ``history``
+        [(scale, metric, E_all_kJ, E_tot_kJ, E_DACE_kJ, SET_mean_C), ...].
     """
     if metric not in METRICS:
         raise ValueError(f"--equal-comfort: unknown metric {metric!r}; choose from {', '.join(METRICS)}")
@@ -122,7 +124,7 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
         kind, x0, bounds, step0 = _knob(name)
         lo_b, hi_b = bounds or scale_bounds
         s0 = ctrl[name]
-        hist = [(x0, s0[key], s0["E_all_kJ"], s0["E_tot_kJ"], s0["E_DACE_kJ"])]
+        hist = [(x0, s0[key], s0["E_all_kJ"], s0["E_tot_kJ"], s0["E_DACE_kJ"], s0["SET_mean_C"])]
         f0 = s0[key] - target
         lo = hi = None  # bracket: f(lo) > 0 > f(hi) (more cooling, lower metric)
 
@@ -143,7 +145,7 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
                 break  # at a limit of the scaling range (or a repeat): no new information
             r, s = _run(name, cycle, cfg, result["p_targ_3s_W"], x, result.get("comfort_ref_C"))
             e = r["totals"]
-            hist.append((x, s[key], e["E_all_kJ"], e["E_tot_kJ"], e["E_DACE_kJ"]))
+            hist.append((x, s[key], e["E_all_kJ"], e["E_tot_kJ"], e["E_DACE_kJ"], s["SET_mean_C"]))
             runs += 1
             f = s[key] - target
             note(x, f)
@@ -158,13 +160,14 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
                 x_new = 0.5 * (lo + hi)  # bisection inside the bracket
             x_prev, f_prev, x = x, f, x_new
         best = min(hist, key=lambda h: abs(h[1] - target))
-        scale, m, e_all, e_tot, e_dace = _at_equal_comfort(hist, target)
+        scale, m, e_all, e_tot, e_dace, set_mean = _at_equal_comfort(hist, target)
         out["controllers"][name] = {
             "knob": kind, "scale": scale, "metric": best[1], "residual": best[1] - target, "converged": abs(best[1] - target) <= tol,
             "runs": runs, "E_all_kJ": e_all, "nearest_run": list(best),
             "E_all_equal_comfort_vs_benchmark_pct": (e_all / b["E_all_kJ"] - 1.0) * 100.0,
             "E_tot_equal_comfort_vs_benchmark_pct": (e_tot / b["E_tot_kJ"] - 1.0) * 100.0,
             "E_DACE_vs_benchmark_pct": (e_dace / b["E_DACE_kJ"] - 1.0) * 100.0,
+            "SET_mean_above_benchmark_K": set_mean - b["SET_mean_C"],
             "history": [list(h) for h in hist],
         }
         if kind == "offset":

@@ -180,6 +180,7 @@ def summarize(result, calib):
         b_ = out["benchmark"]
         s["E_latent_vs_benchmark_pct"] = (s["E_latent_kJ"] / b_["E_latent_kJ"] - 1.0) * 100.0
         s["SET_last300s_above_benchmark_K"] = s["SET_last300s_C"] - b_["SET_last300s_C"]
+        s["SET_mean_above_benchmark_K"] = s["SET_mean_C"] - b_["SET_mean_C"]
         s["PMV_last300s_above_benchmark"] = s["PMV_last300s"] - b_["PMV_last300s"]
     cfg = result["config"]
     cyc = result["cycle"]
@@ -578,8 +579,8 @@ def equal_comfort_table(summary):
             f"benchmark's {eq['benchmark']:.3f}{unit} (within {eq['tolerance']:g}); pcs-eco's comfort ceiling moved "
             "instead (an offset, K); E_all = compressor + front-end fan + blower.", "",
             "| | E_all at equal comfort vs benchmark | target scaling (ceiling offset) | comfort reached | runs | E_tot at equal comfort "
-            "| E_DACE at equal comfort | E_all at the paper's target (scaling 1) |",
-            "|---|---|---|---|---|---|---|---|"]
+            "| E_DACE at equal comfort | E_all at the paper's target (scaling 1) | SET over the whole run vs benchmark |",
+            "|---|---|---|---|---|---|---|---|---|"]
     c = summary["controllers"]
     for name, x in eq["controllers"].items():
         ok = "" if x["converged"] else " (**not matched**)"
@@ -587,7 +588,10 @@ def equal_comfort_table(summary):
         rows.append(f"| {_LABELS[name]} | **{x['E_all_equal_comfort_vs_benchmark_pct']:+.2f} %** | {knob} | "
                     f"{x['metric']:.3f} ({x['residual']:+.3f}){ok} | {x['runs']} | "
                     f"{x['E_tot_equal_comfort_vs_benchmark_pct']:+.2f} % | {x['E_DACE_vs_benchmark_pct']:+.2f} % | "
-                    f"{c[name]['E_all_vs_benchmark_pct']:+.2f} % |")
+                    f"{c[name]['E_all_vs_benchmark_pct']:+.2f} % | {x['SET_mean_above_benchmark_K']:+.3f} K |")
+    rows += ["", "The search matches the last 300 s only. The last column is the mean SET over the whole run at "
+             "equal comfort (interpolated as the energies are) minus the benchmark's: a positive value is comfort "
+             "given up elsewhere in the run, mostly in the pull-down, which the headline cannot see."]
     return "\n".join(rows)
 
 

@@ -91,6 +91,8 @@ def test_summary_over_the_last_300_s():
     assert out["T_cab_last300s_C"] == pytest.approx(np.mean(ts["T_cab_C"][-3000:]))
     last = s["t_s"] >= 300.0
     assert out["SET_last300s_C"] == pytest.approx(float(np.mean(s["SET_C"][last])))
+    assert out["SET_mean_C"] == pytest.approx(float(np.mean(s["SET_C"])))     # the whole run, pull-down included
+    assert out["SET_mean_C"] > out["SET_last300s_C"] + 0.9     # measured: 1.00 K warmer (a linear cooldown)
     short = comfort_summary(s, ts, 0.1, ComfortModel(window_s=60.0))
     assert short["T_cab_last300s_C"] == pytest.approx(np.mean(ts["T_cab_C"][-600:]))
     assert short["SET_last300s_C"] < out["SET_last300s_C"]  # the later window of a cooling cabin is cooler
@@ -116,6 +118,10 @@ def test_equal_comfort_search_on_a_short_cycle(built_lib):
     below = [h for h in w["history"] if h[1] < eq["benchmark"]]
     assert above and below  # bracketed: the energy at equal comfort is interpolated, not the nearest run
     assert min(h[2] for h in above + below) <= w["E_all_kJ"] <= max(h[2] for h in above + below)
+    # the whole run's SET at equal comfort, interpolated between the same runs as the energy
+    b_mean = summary["controllers"]["benchmark"]["SET_mean_C"]
+    means = [h[5] - b_mean for h in above + below]
+    assert min(means) - 1e-12 <= w["SET_mean_above_benchmark_K"] <= max(means) + 1e-12
     assert w["E_all_equal_comfort_vs_benchmark_pct"] > summary["controllers"]["pcs-warm"]["E_all_vs_benchmark_pct"]
     assert summary["controllers"]["pcs-warm"]["SET_last300s_C"] > eq["benchmark"]  # warmer before the search
     with pytest.raises(ValueError, match="unknown metric 'ppd'"):
