@@ -185,6 +185,7 @@ def lever_study(cycles, conditions, progress=None, metric="set"):
     -------
     dict
         ``conditions``, ``metric`` and per cycle ``{variant: {E_all_equal_comfort_vs_benchmark_pct,
+        SET_mean_above_benchmark_K (the whole run's SET at equal comfort minus the benchmark's, K),
         offset_K, converged, E_all_vs_benchmark_pct}}``.
     """
     from dataclasses import replace

@@ -172,6 +172,6 @@ def equal_comfort(result, summary, metric="set", max_runs=6, scale_bounds=(0.7, 
         }
         if kind == "offset":
             out["controllers"][name]["offset_K"] = -scale
-        if not (math.isfinite(m) and math.isfinite(e_all)):
+        if not (math.isfinite(m) and math.isfinite(e_all) and math.isfinite(set_mean)):
             out["controllers"][name]["converged"] = False
     return out

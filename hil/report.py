@@ -180,7 +180,6 @@ def summarize(result, calib):
         b_ = out["benchmark"]
         s["E_latent_vs_benchmark_pct"] = (s["E_latent_kJ"] / b_["E_latent_kJ"] - 1.0) * 100.0
         s["SET_last300s_above_benchmark_K"] = s["SET_last300s_C"] - b_["SET_last300s_C"]
-        s["SET_mean_above_benchmark_K"] = s["SET_mean_C"] - b_["SET_mean_C"]
         s["PMV_last300s_above_benchmark"] = s["PMV_last300s"] - b_["PMV_last300s"]
     cfg = result["config"]
     cyc = result["cycle"]
