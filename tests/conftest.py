@@ -1,5 +1,6 @@
 """Shared fixtures: the built C libraries, random feasible MPC cases."""
 
+import fcntl
 import os
 
 import numpy as np
@@ -19,17 +20,23 @@ def _stale(lib, *src_dirs):
 
 @pytest.fixture(scope="session")
 def built_lib():
-    """Build c_generated/, bindings/c and tests/c with CMake if a library is missing or stale."""
+    """Build c_generated/, bindings/c and tests/c with CMake if a library is missing or stale.
+
+    The suite's workers (pytest-xdist) share the build tree: the check and the build run under an exclusive
+    lock on a file in it, so one worker builds and the others then find the libraries fresh."""
     from pcs.bindings.callback import build_module, callback_library_path
     from pcs.bindings.controller import library_path
     from pcs.codegen.cli import cmake_build
-    from pcs.paths import c_generated_dir, project_root
+    from pcs.paths import build_dir, c_generated_dir, project_root
 
     root = project_root()
     sources = (c_generated_dir(), root / "bindings" / "c", root / "tests" / "c")
-    if _stale(library_path("ipopt"), *sources) or _stale(callback_library_path(), *sources):
-        cmake_build(quiet=True)
-        build_module()
+    build_dir().mkdir(parents=True, exist_ok=True)
+    with open(build_dir() / ".tests.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if _stale(library_path("ipopt"), *sources) or _stale(callback_library_path(), *sources):
+            cmake_build(quiet=True)
+            build_module()
     return library_path("ipopt").parent
 
 
