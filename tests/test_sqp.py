@@ -225,12 +225,13 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
     assert len(proc.stdout.splitlines()) == 250
 
 
-@pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 218_000, 90_000), ("bench", 275_000, 90_000)])
+@pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 205_000, 90_000), ("bench", 240_000, 90_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 211,153 / 86,061 on the paper loop and 266,040 / 85,799
-    on pcs bench's loop, worst / median, with the compilers of Debian 12); the paper loop's worst step
-    below acados SQP-RTI + DAQP's 218,525 on the same loop (the solver issue's figure)."""
+    within the budgets of docs/solver.md (measured 200,270 / 86,222 on the paper loop and 232,632 / 85,960
+    on pcs bench's loop, worst / median, with the compilers of Debian 12, since the bordered reduced
+    passes); the paper loop's worst step below acados SQP-RTI + DAQP's 218,525 on the same loop (the
+    solver issue's figure)."""
     import shutil
 
     from pcs.design.problem import MpcProblem
@@ -252,8 +253,10 @@ def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_pat
 def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
     """The QP's warm start fixes the warm set's simple bounds and solves the smaller QP; the result is the
     QP's solution (checked against qpOASES, CasADi's conic interface) whether the warm set is the previous
-    QP's active set, a wrong one (every lower bound: their multipliers are negative and they are freed)
-    or empty (cold)."""
+    QP's active set, a wrong one (every lower bound: their multipliers are negative and they are freed),
+    random ones (a few input bounds, the slack's and some of the active rows: a bound freed after a reduced
+    pass is added to that pass's problem in place, its factorisation bordered, n_extended counts them) or
+    empty (cold)."""
     import casadi as ca
 
     from pcs.eval.qp_compare import _load_qp, _qp_lib, collect_qps
@@ -264,7 +267,8 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
     S = ca.conic("S", "qpoases", {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)},
                  {"printLevel": "none", "error_on_fail": False})
     w = ffi.new("pcs_qp_workspace *")
-    fixed_used, prev = 0, []
+    fixed_used, extended, prev = 0, 0, []
+    rng = np.random.default_rng(3)
     for qp in qps:
         C = qp["C"].copy()
         for r, length in enumerate(qp["row_len"]):
@@ -273,7 +277,11 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
                 ubx=np.where(qp["ub"] >= 1e19, np.inf, qp["ub"]), lba=np.where(qp["b"] <= -1e19, -np.inf, qp["b"]),
                 uba=np.inf)
         x_ref = np.array(ref["x"]).ravel()
-        for warm in (prev, list(range(n)), []):
+        rows = [p for p in qp["active"] if p >= 2 * n]
+        inputs = [p for p in range(2 * n) if p % n != n - 1]    # the input bounds, lower and upper
+        rand = [[int(p) for p in rng.choice(inputs, int(rng.integers(1, 6)), replace=False)] + [n - 1] + rows[:3]
+                for _ in range(3)]
+        for warm in (prev, list(range(n)), [], *rand):
             _load_qp(ffi, w, qp, warm)
             assert lib.pcs_qp_solve(w, lib.PCS_QP_MAX_ITER) == 0
             x = np.frombuffer(ffi.buffer(w.x, 8 * n), dtype=np.float64)
@@ -281,9 +289,11 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
             H_after = np.frombuffer(ffi.buffer(w.H, 8 * n * n), dtype=np.float64).reshape(n, n).T
             np.testing.assert_array_equal(H_after, qp["H"])  # the QP's data are not modified
             fixed_used += int(w.n_fixed > 0)
+            extended += w.n_extended
         prev = qp["active"]
     ctl.close()
     assert fixed_used >= 50  # the reduced QP was the one solved in most warm solves
+    assert extended >= 100, extended   # and bordered in place after freeing bounds (measured: 267)
 
 
 # -- the step in two phases (issue 11 items 2 and 3) -------------------------------------------------------

@@ -786,6 +786,136 @@ static int free_negative_bounds(pcs_qp_workspace *qp)
     return freed;
 }
 
+#ifndef PCS_FLOAT
+/* Double precision only: the bordering is the Cholesky's and form_j's own arithmetic with v ordered last,
+   but in single precision that other order rounded one state of the simplified-model loop 1.2e-6 K past
+   its bound (inside the float QP's 1e-5, outside that loop's test tolerance 1e-6), so the float build
+   keeps the rebuild (docs/solver.md). */
+/* Append the freed variable v (not the slack) to the solved problem as its last variable, m = ns, without
+   refactorising (the slack is fixed, so no column is reserved for it).  The Cholesky factor is bordered,
+   H_new = [Hs h; h' eta] -> L_new = [L 0; l' delta] with l = L^-1 h and delta^2 = eta - l'l, and with it
+   J = L^-T: J_new = [J -J l / delta; 0 1 / delta] (J: L^-T of the first m variables, unrotated;
+   extend_freed restores it from J0, the last pass's, kept by solve_dual because a pass that fixes bounds
+   has a warm set).  The vectors lose v's fixed value, the rows gain its column (copied into Cs first if
+   the pass used the QP's own rows).  O(ns^2) instead of a new reduce, Cholesky and J.  Returns -1 (the
+   caller then rebuilds the solved problem from fixed[]) when delta^2 is not positive. */
+static int add_variable(pcs_qp_workspace *qp, int v)
+{
+    const pcs_real *H = qp->H;
+    pcs_real *Hs = qp->Hs;
+    pcs_real *J = qp->J;
+    const int m = qp->ns;
+    const pcs_real xo = qp->xfix[v];
+    pcs_real l[N] = {0}; /* (l[k] is set before it is read: initialised for the analysers) */
+    pcs_real dd = H[(v * N) + v];
+    int rc = -1;
+    int a;
+    int j;
+    int k;
+    int r;
+    /* H[(col * N) + row] as AT(H, row, col) elsewhere, written out: the macro's index is MISRA 12.1's */
+    if (m < N) {
+        for (a = 0; a < m; ++a) { /* l = L^-1 h, forward substitution; h_a = H[var[a], v] */
+            pcs_real t = H[(v * N) + qp->var[a]];
+            for (k = 0; k < a; ++k) {
+                t -= Hs[(k * N) + a] * l[k];
+            }
+            l[a] = t / Hs[(a * N) + a];
+            dd -= l[a] * l[a];
+        }
+        if (dd > (pcs_real)0) { /* (not: not positive definite to working precision, or NaN) */
+            pcs_real gv = qp->g[v];
+            pcs_real inv;
+            dd = PCS_SQRT(dd);
+            inv = (pcs_real)1 / dd;
+            for (a = 0; a < m; ++a) {
+                Hs[(a * N) + m] = l[a]; /* row m of L */
+            }
+            Hs[(m * N) + m] = dd;
+            for (j = 0; j < N; ++j) {
+                J[(m * N) + j] = (pcs_real)0;
+            }
+            for (j = 0; j < m; ++j) { /* column m: -J l / delta (J: L^-T of the first m, upper triangular) */
+                pcs_real t = (pcs_real)0;
+                for (k = j; k < m; ++k) {
+                    t += J[(k * N) + j] * l[k];
+                }
+                J[(m * N) + j] = -t * inv;
+            }
+            J[(m * N) + m] = inv;
+            /* the vectors: v no longer fixed at xo.  Its own linear term carries every variable still outside
+               the solved problem at its fixed value, those freed with v and not yet added included (each
+               addition takes its value out of every gs of the solved problem, this one's too); xfix is 0
+               inside it. */
+            for (k = 0; k < N; ++k) {
+                if (k != v) {
+                    gv += H[(k * N) + v] * qp->xfix[k];
+                }
+            }
+            for (a = 0; a < m; ++a) {
+                qp->gs[a] -= H[(v * N) + qp->var[a]] * xo;
+            }
+            qp->gs[m] = gv;
+            qp->lbs[m] = qp->lb[v];
+            qp->ubs[m] = qp->ub[v];
+            qp->var[m] = v;
+            qp->xfix[v] = (pcs_real)0;
+            if (qp->rows != qp->Cs) { /* the pass used the QP's own rows: its columns were the QP's [0, lens) */
+                for (r = 0; r < M1; ++r) {
+                    for (k = 0; k < qp->lens[r]; ++k) {
+                        qp->Cs[(r * N) + k] = qp->C[(r * N) + k];
+                    }
+                }
+                qp->rows = qp->Cs;
+            }
+            for (r = 0; r < M1; ++r) {
+                if (v < qp->row_len[r]) {
+                    const pcs_real c = qp->C[(r * N) + v];
+                    for (k = qp->lens[r]; k < m; ++k) {
+                        qp->Cs[(r * N) + k] = (pcs_real)0;
+                    }
+                    qp->Cs[(r * N) + m] = c;
+                    qp->lens[r] = m + 1;
+                    if (qp->bs[r] > -PCS_QP_INF) {
+                        qp->bs[r] += c * xo;
+                    }
+                }
+            }
+            qp->ns = m + 1;
+            qp->n_extended++;
+            rc = 0;
+        }
+    }
+    return rc;
+}
+
+/* After a pass whose fixed bounds were partly freed: add the freed variables to the solved problem in place
+   (add_variable).  0: done, the factorisation is J = L^-T of the new solved problem; -1: not possible (the
+   slack free or freed, or a bordering that fails), the caller rebuilds it from fixed[]. */
+static int extend_freed(pcs_qp_workspace *qp)
+{
+    int in_solved[N] = {0};
+    int rc = -1;
+    int a;
+    int k;
+    if ((qp->slack_free == 0) && (qp->fixed[N - 1] != 0)) {
+        rc = 0;
+        for (a = 0; a < qp->ns; ++a) {
+            in_solved[qp->var[a]] = 1;
+            for (k = 0; k < N; ++k) { /* J = L^-T as the last pass formed it (its dual method rotated J) */
+                qp->J[(a * N) + k] = (k <= a) ? qp->J0[(a * N) + k] : (pcs_real)0;
+            }
+        }
+        for (k = 0; (k < (N - 1)) && (rc == 0); ++k) {
+            if ((qp->fixed[k] == 0) && (in_solved[k] == 0)) {
+                rc = add_variable(qp, k);
+            }
+        }
+    }
+    return rc;
+}
+#endif
+
 /* The solved problem's solution as the QP's x. */
 static void expand_x(pcs_qp_workspace *qp)
 {
@@ -904,10 +1034,12 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
     int k, rc, freed, n_fix, pay;
     /* pcs_qp_factor's work, valid for one solve: fixed[], Hs, its rows and J = L^-T */
     bool factored = qp->prefactored != 0;
+    bool extended = false; /* extend_freed() made the next pass's solved problem and its factorisation */
     qp->prefactored = 0;
     qp->iterations = 0;
     qp->warm_used = 0;
     qp->n_fixed = 0;
+    qp->n_extended = 0;
     n_fix = factored ? qp->pre_fix : fix_warm_bounds(qp);
     /* (a pass the units cannot pay for is not started; the whole QP below cannot pay either) */
     while ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES) && (used < PCS_QP_REDUCED_MAX_ITER) &&
@@ -916,14 +1048,17 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
         pay = used + affordable(*work);
         pay = (pay < PCS_QP_REDUCED_MAX_ITER) ? pay : PCS_QP_REDUCED_MAX_ITER;
         passes++;
-        if (factored) {
+        if (extended) {
+            /* the solved problem and its factorisation were extended in place after the last pass */
+        } else if (factored) {
             reduce(qp, false);
         } else {
             reduce(qp, true);
         }
-        rc = solve_dual(qp, &used, pay, factored, tol);
+        rc = solve_dual(qp, &used, pay, factored || extended, tol);
         charge(work, used - before);
         factored = false;
+        extended = false;
         if (rc != PCS_QP_RC_OK) {
             break; /* its budget spent, fixing made it infeasible (the slack fixed too) or it broke down */
         }
@@ -936,6 +1071,11 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
             return PCS_QP_RC_OK;
         }
         n_fix -= freed;
+#ifndef PCS_FLOAT
+        if ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES)) { /* another pass: this one with the freed variables */
+            extended = extend_freed(qp) == 0;
+        }
+#endif
     }
     /* the whole QP, warm-started (bound by bound) from what is left of the warm set */
     pay = affordable(*work);

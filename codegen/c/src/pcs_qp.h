@@ -16,7 +16,9 @@
  * method runs on the smaller QP of the others (its rows warm-started); the
  * result is the QP's solution when every fixed bound's multiplier is >= 0,
  * otherwise the bounds with a negative multiplier are freed and the smaller
- * QP solved again (at most PCS_QP_REDUCED_MAX_PASSES passes).
+ * QP solved again (at most PCS_QP_REDUCED_MAX_PASSES passes); in double
+ * precision the freed variables are appended to that QP and its Cholesky
+ * factor and J = L^-T bordered, O(n^2), instead of rebuilt.
  */
 #ifndef PCS_QP_H
 #define PCS_QP_H
@@ -92,6 +94,8 @@ typedef struct pcs_qp_workspace {
     int n_warm;                          /* in: their number (0: cold start) */
     int warm_used;                       /* out: 1 if the warm start was a valid start */
     int n_fixed;                         /* out: variables fixed at a warm bound in the solve that ended */
+    int n_extended;                      /* out: freed bounds' variables added to a reduced pass's problem in
+                                            place, its factorisation bordered instead of redone (double only) */
     int iterations;                      /* out: active-set changes of the last solve */
     int prefactored;                     /* 1: pcs_qp_factor ran on this H, C, bounds and warm set (one solve) */
     int pre_fix;                         /* pcs_qp_factor: the warm bounds it fixed */
