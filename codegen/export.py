@@ -105,7 +105,7 @@ def workspace_bytes(problem, sizes):
     eights += 1                                            # the workspace's own address (pcs_init)
     fours = (6 + 3 + 1 + 1                                 # flags and counters, stats ints, config tag, warm
              + 2 * ng + 2 * m1                             # SQP rows
-             + 2 * m1 + 2 * n + 2 + (n + 1) + (2 * n + m1) + 1 + n + 4  # QP: row_len/lens, var/fixed, ns/slack_free, active, is_active, counters, warm
+             + 2 * m1 + 2 * n + 2 + (n + 1) + (2 * n + m1) + 1 + n + 6  # QP: row_len/lens, var/fixed, ns/slack_free, active, is_active, counters, warm
              + sizes["iw"])
     n_meas = sum(F.length(f, problem.N) for f in F.of_role(F.MEASUREMENT))
     n_prev = sum(F.length(f, problem.N) for f in F.of_role(F.PREVIEW))
@@ -114,7 +114,7 @@ def workspace_bytes(problem, sizes):
     fours += 8                                             # plan_now, warm_now, prepared, prep_iter, iter_cap, have_meas_hat; QP prefactored, pre_fix
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
     fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged
-    members = 26 + 10 + 21 + 6 + 11 + 3 + 14
+    members = 26 + 10 + 21 + 6 + 11 + 3 + 14 + 2            # (+ 2: the QP's n_extended, j0_ok)
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 

@@ -228,7 +228,7 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
 @pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 205_000, 90_000), ("bench", 240_000, 90_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 200,270 / 86,222 on the paper loop and 232,632 / 85,960
+    within the budgets of docs/solver.md (measured 200,218 / 86,206 on the paper loop and 232,564 / 85,944
     on pcs bench's loop, worst / median, with the compilers of Debian 12, since the bordered reduced
     passes); the paper loop's worst step below acados SQP-RTI + DAQP's 218,525 on the same loop (the
     solver issue's figure)."""
@@ -267,7 +267,7 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
     S = ca.conic("S", "qpoases", {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)},
                  {"printLevel": "none", "error_on_fail": False})
     w = ffi.new("pcs_qp_workspace *")
-    fixed_used, extended, prev = 0, 0, []
+    fixed_used, extended, bordered_answers, prev = 0, 0, 0, []
     rng = np.random.default_rng(3)
     for qp in qps:
         C = qp["C"].copy()
@@ -290,10 +290,12 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
             np.testing.assert_array_equal(H_after, qp["H"])  # the QP's data are not modified
             fixed_used += int(w.n_fixed > 0)
             extended += w.n_extended
+            bordered_answers += int(w.n_extended > 0 and w.n_fixed > 0)   # a bordered reduced pass was the answer
         prev = qp["active"]
     ctl.close()
     assert fixed_used >= 50  # the reduced QP was the one solved in most warm solves
     assert extended >= 100, extended   # and bordered in place after freeing bounds (measured: 267)
+    assert bordered_answers >= 50, bordered_answers   # solves answered by a bordered pass (measured: 99)
 
 
 # -- the step in two phases (issue 11 items 2 and 3) -------------------------------------------------------

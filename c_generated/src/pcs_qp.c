@@ -508,12 +508,14 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factor
             return PCS_QP_RC_NOT_CONVEX; /* non-finite data: nothing to solve */
         }
     }
+    qp->j0_ok = 0;
     if (qp->n_warm > 0) {
         for (k = 0; k < n; ++k) {
             for (j = 0; j <= k; ++j) {
                 AT(qp->J0, j, k) = AT(qp->J, j, k); /* J is upper triangular */
             }
         }
+        qp->j0_ok = 1;
         if (start_warm(qp, iter, max_iter) == 0) {
             qp->warm_used = 1;
         } else {
@@ -796,8 +798,7 @@ static int free_negative_bounds(pcs_qp_workspace *qp)
    H_new = [Hs h; h' eta] -> L_new = [L 0; l' delta] with l = L^-1 h and delta^2 = eta - l'l, and with it
    J = L^-T: J_new = [J -J l / delta; 0 1 / delta] (J: L^-T of the first m variables, unrotated;
    extend_freed restores it from J0, the last pass's, kept by solve_dual because a pass that fixes bounds
-   has a warm set).  The vectors lose v's fixed value, the rows gain its column (copied into Cs first if
-   the pass used the QP's own rows).  O(ns^2) instead of a new reduce, Cholesky and J.  Returns -1 (the
+   has a warm set, j0_ok).  The vectors lose v's fixed value, the rows that depend on v gain its column.  O(ns^2) instead of a new reduce, Cholesky and J.  Returns -1 (the
    caller then rebuilds the solved problem from fixed[]) when delta^2 is not positive. */
 static int add_variable(pcs_qp_workspace *qp, int v)
 {
@@ -816,7 +817,7 @@ static int add_variable(pcs_qp_workspace *qp, int v)
     /* H[(col * N) + row] as AT(H, row, col) elsewhere, written out: the macro's index is MISRA 12.1's */
     if (m < N) {
         for (a = 0; a < m; ++a) { /* l = L^-1 h, forward substitution; h_a = H[var[a], v] */
-            pcs_real t = H[(v * N) + qp->var[a]];
+            pcs_real t = H[(qp->var[a] * N) + v]; /* reduce's Hs(m, a): column var[a], row v */
             for (k = 0; k < a; ++k) {
                 t -= Hs[(k * N) + a] * l[k];
             }
@@ -849,27 +850,21 @@ static int add_variable(pcs_qp_workspace *qp, int v)
                inside it. */
             for (k = 0; k < N; ++k) {
                 if (k != v) {
-                    gv += H[(k * N) + v] * qp->xfix[k];
+                    gv += H[(v * N) + k] * qp->xfix[k]; /* as reduce: column v, row k */
                 }
             }
             for (a = 0; a < m; ++a) {
-                qp->gs[a] -= H[(v * N) + qp->var[a]] * xo;
+                qp->gs[a] -= H[(qp->var[a] * N) + v] * xo;
             }
             qp->gs[m] = gv;
             qp->lbs[m] = qp->lb[v];
             qp->ubs[m] = qp->ub[v];
             qp->var[m] = v;
             qp->xfix[v] = (pcs_real)0;
-            if (qp->rows != qp->Cs) { /* the pass used the QP's own rows: its columns were the QP's [0, lens) */
-                for (r = 0; r < M1; ++r) {
-                    for (k = 0; k < qp->lens[r]; ++k) {
-                        qp->Cs[(r * N) + k] = qp->C[(r * N) + k];
-                    }
-                }
-                qp->rows = qp->Cs;
-            }
+            /* rows: a pass on the QP's own rows (rows == C) has every row shorter than its first fixed
+               variable, so no row depends on v and none changes; otherwise the rows are Cs */
             for (r = 0; r < M1; ++r) {
-                if (v < qp->row_len[r]) {
+                if ((v < qp->row_len[r]) && (qp->rows == qp->Cs)) {
                     const pcs_real c = qp->C[(r * N) + v];
                     for (k = qp->lens[r]; k < m; ++k) {
                         qp->Cs[(r * N) + k] = (pcs_real)0;
@@ -891,14 +886,15 @@ static int add_variable(pcs_qp_workspace *qp, int v)
 
 /* After a pass whose fixed bounds were partly freed: add the freed variables to the solved problem in place
    (add_variable).  0: done, the factorisation is J = L^-T of the new solved problem; -1: not possible (the
-   slack free or freed, or a bordering that fails), the caller rebuilds it from fixed[]. */
+   slack free or freed, no copy of the pass's L^-T in J0, or a bordering that fails), the caller rebuilds
+   it from fixed[]. */
 static int extend_freed(pcs_qp_workspace *qp)
 {
     int in_solved[N] = {0};
     int rc = -1;
     int a;
     int k;
-    if ((qp->slack_free == 0) && (qp->fixed[N - 1] != 0)) {
+    if ((qp->slack_free == 0) && (qp->fixed[N - 1] != 0) && (qp->j0_ok != 0)) {
         rc = 0;
         for (a = 0; a < qp->ns; ++a) {
             in_solved[qp->var[a]] = 1;
@@ -1072,7 +1068,8 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
         }
         n_fix -= freed;
 #ifndef PCS_FLOAT
-        if ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES)) { /* another pass: this one with the freed variables */
+        if ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES) && (used < PCS_QP_REDUCED_MAX_ITER) &&
+            (affordable(*work) >= 0)) { /* another pass follows (the loop's test): this one with the freed variables */
             extended = extend_freed(qp) == 0;
         }
 #endif

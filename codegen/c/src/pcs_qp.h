@@ -96,6 +96,7 @@ typedef struct pcs_qp_workspace {
     int n_fixed;                         /* out: variables fixed at a warm bound in the solve that ended */
     int n_extended;                      /* out: freed bounds' variables added to a reduced pass's problem in
                                             place, its factorisation bordered instead of redone (double only) */
+    int j0_ok;                           /* 1: J0 holds L^-T of the last pass's solved problem */
     int iterations;                      /* out: active-set changes of the last solve */
     int prefactored;                     /* 1: pcs_qp_factor ran on this H, C, bounds and warm set (one solve) */
     int pre_fix;                         /* pcs_qp_factor: the warm bounds it fixed */
