@@ -486,6 +486,18 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
     return 0;
 }
 
+/* J = L^-T again from its copy J0 after the dual method rotated J (every row: see form_j). */
+static void restore_j(pcs_qp_workspace *qp)
+{
+    int j;
+    int k;
+    for (k = 0; k < qp->ns; ++k) {
+        for (j = 0; j < N; ++j) {
+            AT(qp->J, j, k) = (j <= k) ? AT(qp->J0, j, k) : (pcs_real)0;
+        }
+    }
+}
+
 /* The dual method on the solved problem (qp->Hs, ...), warm-started from qp->warm when n_warm > 0.
    *iter counts its active-set changes against max_iter; factored: Hs is factorised already (J = L^-T);
    row_tol (>= QP_FEAS_TOL): how far a general row may be violated before it is added (bounds: QP_FEAS_TOL).
@@ -518,11 +530,7 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factor
         if (start_warm(qp, iter, max_iter) == 0) {
             qp->warm_used = 1;
         } else {
-            for (k = 0; k < n; ++k) { /* J was rotated: restore L^-T (every row: see form_j) */
-                for (j = 0; j < N; ++j) {
-                    AT(qp->J, j, k) = (j <= k) ? AT(qp->J0, j, k) : (pcs_real)0;
-                }
-            }
+            restore_j(qp); /* J was rotated */
             start_cold(qp);
         }
     }
@@ -862,8 +870,8 @@ static int add_variable(pcs_qp_workspace *qp, int v)
             qp->xfix[v] = (pcs_real)0;
             /* rows: a pass on the QP's own rows (rows == C) has every row shorter than its first fixed
                variable, so no row depends on v and none changes; otherwise the rows are Cs */
-            for (r = 0; r < M1; ++r) {
-                if ((v < qp->row_len[r]) && (qp->rows == qp->Cs)) {
+            for (r = 0; (r < M1) && (qp->rows == qp->Cs); ++r) {
+                if (v < qp->row_len[r]) {
                     const pcs_real c = qp->C[(r * N) + v];
                     for (k = qp->lens[r]; k < m; ++k) {
                         qp->Cs[(r * N) + k] = (pcs_real)0;
@@ -895,11 +903,9 @@ static int extend_freed(pcs_qp_workspace *qp)
     int k;
     if ((qp->slack_free == 0) && (qp->fixed[N - 1] != 0) && (qp->j0_ok != 0)) {
         rc = 0;
+        restore_j(qp); /* J = L^-T as the last pass formed it */
         for (a = 0; a < qp->ns; ++a) {
             in_solved[qp->var[a]] = 1;
-            for (k = 0; k < N; ++k) { /* J = L^-T as the last pass formed it (its dual method rotated J) */
-                qp->J[(a * N) + k] = (k <= a) ? qp->J0[(a * N) + k] : (pcs_real)0;
-            }
         }
         for (k = 0; (k < (N - 1)) && (rc == 0); ++k) {
             if ((qp->fixed[k] == 0) && (in_solved[k] == 0)) {
