@@ -50,8 +50,12 @@ __all__ = ["ECO_CALIB", "LEVERS", "eco_calibration", "EcoInputs", "comfort_refer
 #: Calibration overrides of ``pcs-eco`` (on top of the HIL's): the economic cost, a DACP tracking weight
 #: 1e4 times below the paper's (it only regularises: 2.5 W of cost at 0.5 kW off the benchmark's DACP) and
 #: no warm-coil incentive (the power model prices the coil temperature itself), and the front-end fan's duty
-#: requested at the priced fan map's (the duty of least compressor + fan power, identified with it).
-ECO_CALIB = {"economic": 1.0, "edf_request": 1.0, "alpha_W_kW2": 10.0, "kappa_T_W_K": 0.0, "rho_SET_W_K2": 1e5, "rho_dT_W": 300.0, "rho_dW_W": 300.0}
+#: requested at the priced fan map's (the duty of least compressor + fan power, identified with it).  The
+#: comfort ceiling's weight ``rho_SET_W_K2`` is the least stiff decade at which every cell of the twelve-cell
+#: study keeps the whole run's SET within 0.01 K of the benchmark's (1e5 let it drift +0.025 K; docs/measurements.md
+#: "The comfort ceiling's stiffness").
+ECO_CALIB = {"economic": 1.0, "edf_request": 1.0, "alpha_W_kW2": 10.0, "kappa_T_W_K": 0.0, "rho_SET_W_K2": 1e6,
+             "rho_dT_W": 300.0, "rho_dW_W": 300.0}
 
 
 def eco_calibration(cabin=None, moisture=None, power=None):
