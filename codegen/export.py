@@ -114,7 +114,7 @@ def workspace_bytes(problem, sizes):
     fours += 8                                             # plan_now, warm_now, prepared, prep_iter, iter_cap, have_meas_hat; QP prefactored, pre_fix
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
     fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged
-    members = 26 + 10 + 21 + 6 + 11 + 3 + 14 + 2            # (+ 2: the QP's n_extended, j0_ok)
+    members = 26 + 10 + 21 + 6 + 11 + 3 + 14 + 1            # (+ 1: the QP's n_extended)
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 

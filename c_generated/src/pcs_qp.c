@@ -274,6 +274,41 @@ static void start_cold(pcs_qp_workspace *qp)
     }
 }
 
+/* The same start from the Cholesky factor alone (Hs = L L', L in Hs's lower triangle): x = -Hs^-1 gs by
+   two triangular solves, O(ns^2), without J = L^-T (O(ns^3)).  solve_dual forms J only when the dual method
+   needs it: a warm constraint to add or a violated one.  Most QPs of a closed loop need neither (their
+   unconstrained minimiser on the variables the warm bounds leave free is the solution). */
+static void start_cold_l(pcs_qp_workspace *qp)
+{
+    const pcs_real *L = qp->Hs;
+    pcs_real *x = qp->xs;
+    pcs_real *y = qp->d;
+    const int n = qp->ns;
+    int i;
+    int k;
+    for (k = 0; k < n; ++k) {
+        y[k] = qp->gs[k];
+    }
+    for (k = 0; k < n; ++k) { /* L y = gs, column by column (column k of L: L[(k * N) + i], i >= k) */
+        const pcs_real yk = y[k] / L[(k * N) + k];
+        y[k] = yk;
+        for (i = k + 1; i < n; ++i) {
+            y[i] -= L[(k * N) + i] * yk;
+        }
+    }
+    for (i = n - 1; i >= 0; --i) { /* L' x = -y: row i of L' is column i of L */
+        pcs_real t = -y[i];
+        for (k = i + 1; k < n; ++k) {
+            t -= L[(i * N) + k] * x[k];
+        }
+        x[i] = t / L[(i * N) + i];
+    }
+    qp->n_active = 0;
+    for (i = 0; i < ((2 * n) + M1); ++i) {
+        qp->is_active[i] = 0;
+    }
+}
+
 /* Add constraint p (with d = J' n_p): rotate d[q+1..n-1] into d[q]. */
 static void add_constraint(pcs_qp_workspace *qp, int p)
 {
@@ -499,41 +534,67 @@ static void restore_j(pcs_qp_workspace *qp)
     }
 }
 
+/* 1 when the warm set holds a constraint that start_warm would add to the solved problem (it needs J). */
+static int warm_adds(const pcs_qp_workspace *qp)
+{
+    int w;
+    int found = 0;
+    for (w = 0; (w < qp->n_warm) && (found == 0); ++w) {
+        const int p = solved_index(qp, qp->warm[w]);
+        if ((p >= 0) && (present(qp, p) != 0)) {
+            found = 1;
+        }
+    }
+    return found;
+}
+
 /* The dual method on the solved problem (qp->Hs, ...), warm-started from qp->warm when n_warm > 0.
-   *iter counts its active-set changes against max_iter; factored: Hs is factorised already (J = L^-T);
+   *iter counts its active-set changes against max_iter; have_l: Hs is factorised already (its Cholesky
+   factor L, by pcs_qp_factor or by the bordering of add_variable); have_j: J = L^-T of it too (by
+   pcs_qp_factor).  Without J, it is formed when the method first needs it.
    row_tol (>= QP_FEAS_TOL): how far a general row may be violated before it is added (bounds: QP_FEAS_TOL).
    Returns PCS_QP_RC_*. */
-static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factored, pcs_real row_tol)
+static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l, bool have_j, pcs_real row_tol)
 {
     pcs_real *x = qp->xs, *d = qp->d, *z = qp->z, *r = qp->r, *u = qp->u;
     const int n = qp->ns;
+    bool j_formed = have_j;
     int i, j, k;
-    if (!factored) { /* (factored: J = L^-T of this Hs already, by pcs_qp_factor) */
+    if (!have_l) {
         if (cholesky(qp) != 0) {
             return PCS_QP_RC_NOT_CONVEX;
         }
-        form_j(qp);
     }
-    start_cold(qp);
+    if (j_formed) {
+        start_cold(qp);
+    } else {
+        start_cold_l(qp);
+    }
     for (k = 0; k < n; ++k) {
         if (!isfinite(x[k])) {
             return PCS_QP_RC_NOT_CONVEX; /* non-finite data: nothing to solve */
         }
     }
-    qp->j0_ok = 0;
-    if (qp->n_warm > 0) {
+    if ((qp->n_warm > 0) && (warm_adds(qp) == 0)) {
+        qp->warm_used = 1; /* nothing to add: start_warm's valid start with no constraint active */
+    } else if (qp->n_warm > 0) {
+        if (!j_formed) {
+            form_j(qp);
+            j_formed = true;
+        }
         for (k = 0; k < n; ++k) {
             for (j = 0; j <= k; ++j) {
                 AT(qp->J0, j, k) = AT(qp->J, j, k); /* J is upper triangular */
             }
         }
-        qp->j0_ok = 1;
         if (start_warm(qp, iter, max_iter) == 0) {
             qp->warm_used = 1;
         } else {
             restore_j(qp); /* J was rotated */
             start_cold(qp);
         }
+    } else {
+        /* no warm set: the cold start above */
     }
     for (;;) {
         /* Step 1: the most violated constraint (rows are scaled to one unit). */
@@ -581,6 +642,10 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool factor
         }
         if (p < 0) {
             return PCS_QP_RC_OK;
+        }
+        if (!j_formed) { /* the first change: x is still the unconstrained minimiser, no constraint active */
+            form_j(qp);
+            j_formed = true;
         }
         sp = worst;
         /* Step 2: move until p is satisfied (full step) or blocked. */
@@ -803,23 +868,20 @@ static int free_negative_bounds(pcs_qp_workspace *qp)
    keeps the rebuild (docs/solver.md). */
 /* Append the freed variable v (not the slack) to the solved problem as its last variable, m = ns, without
    refactorising (the slack is fixed, so no column is reserved for it).  The Cholesky factor is bordered,
-   H_new = [Hs h; h' eta] -> L_new = [L 0; l' delta] with l = L^-1 h and delta^2 = eta - l'l, and with it
-   J = L^-T: J_new = [J -J l / delta; 0 1 / delta] (J: L^-T of the first m variables, unrotated;
-   extend_freed restores it from J0, the last pass's, kept by solve_dual because a pass that fixes bounds
-   has a warm set, j0_ok).  The vectors lose v's fixed value, the rows that depend on v gain its column.  O(ns^2) instead of a new reduce, Cholesky and J.  Returns -1 (the
-   caller then rebuilds the solved problem from fixed[]) when delta^2 is not positive. */
+   H_new = [Hs h; h' eta] -> L_new = [L 0; l' delta] with l = L^-1 h and delta^2 = eta - l'l; J = L^-T
+   is formed from it by the next pass if that pass needs it (solve_dual).  The vectors lose v's fixed
+   value, the rows that depend on v gain its column.  O(ns^2) instead of a new reduce and Cholesky.
+   Returns -1 (the caller then rebuilds the solved problem from fixed[]) when delta^2 is not positive. */
 static int add_variable(pcs_qp_workspace *qp, int v)
 {
     const pcs_real *H = qp->H;
     pcs_real *Hs = qp->Hs;
-    pcs_real *J = qp->J;
     const int m = qp->ns;
     const pcs_real xo = qp->xfix[v];
     pcs_real l[N] = {0}; /* (l[k] is set before it is read: initialised for the analysers) */
     pcs_real dd = H[(v * N) + v];
     int rc = -1;
     int a;
-    int j;
     int k;
     int r;
     /* H[(col * N) + row] as AT(H, row, col) elsewhere, written out: the macro's index is MISRA 12.1's */
@@ -834,24 +896,11 @@ static int add_variable(pcs_qp_workspace *qp, int v)
         }
         if (dd > (pcs_real)0) { /* (not: not positive definite to working precision, or NaN) */
             pcs_real gv = qp->g[v];
-            pcs_real inv;
             dd = PCS_SQRT(dd);
-            inv = (pcs_real)1 / dd;
             for (a = 0; a < m; ++a) {
                 Hs[(a * N) + m] = l[a]; /* row m of L */
             }
             Hs[(m * N) + m] = dd;
-            for (j = 0; j < N; ++j) {
-                J[(m * N) + j] = (pcs_real)0;
-            }
-            for (j = 0; j < m; ++j) { /* column m: -J l / delta (J: L^-T of the first m, upper triangular) */
-                pcs_real t = (pcs_real)0;
-                for (k = j; k < m; ++k) {
-                    t += J[(k * N) + j] * l[k];
-                }
-                J[(m * N) + j] = -t * inv;
-            }
-            J[(m * N) + m] = inv;
             /* the vectors: v no longer fixed at xo.  Its own linear term carries every variable still outside
                the solved problem at its fixed value, those freed with v and not yet added included (each
                addition takes its value out of every gs of the solved problem, this one's too); xfix is 0
@@ -893,18 +942,16 @@ static int add_variable(pcs_qp_workspace *qp, int v)
 }
 
 /* After a pass whose fixed bounds were partly freed: add the freed variables to the solved problem in place
-   (add_variable).  0: done, the factorisation is J = L^-T of the new solved problem; -1: not possible (the
-   slack free or freed, no copy of the pass's L^-T in J0, or a bordering that fails), the caller rebuilds
-   it from fixed[]. */
+   (add_variable).  0: done, Hs holds the Cholesky factor of the new solved problem; -1: not possible (the
+   slack free or freed, or a bordering that fails), the caller rebuilds it from fixed[]. */
 static int extend_freed(pcs_qp_workspace *qp)
 {
     int in_solved[N] = {0};
     int rc = -1;
     int a;
     int k;
-    if ((qp->slack_free == 0) && (qp->fixed[N - 1] != 0) && (qp->j0_ok != 0)) {
+    if ((qp->slack_free == 0) && (qp->fixed[N - 1] != 0)) {
         rc = 0;
-        restore_j(qp); /* J = L^-T as the last pass formed it */
         for (a = 0; a < qp->ns; ++a) {
             in_solved[qp->var[a]] = 1;
         }
@@ -1057,7 +1104,7 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
         } else {
             reduce(qp, true);
         }
-        rc = solve_dual(qp, &used, pay, factored || extended, tol);
+        rc = solve_dual(qp, &used, pay, factored || extended, factored, tol);
         charge(work, used - before);
         factored = false;
         extended = false;
@@ -1098,7 +1145,7 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
         reduce(qp, true);
     }
     qp->warm_used = 0;
-    rc = solve_dual(qp, &iter, (pay < max_iter) ? pay : max_iter, factored, tol);
+    rc = solve_dual(qp, &iter, (pay < max_iter) ? pay : max_iter, factored, factored, tol);
     charge(work, iter);
     qp->iterations = used + iter;
     if (rc == PCS_QP_RC_OK) {

@@ -18,7 +18,10 @@
  * otherwise the bounds with a negative multiplier are freed and the smaller
  * QP solved again (at most PCS_QP_REDUCED_MAX_PASSES passes); in double
  * precision the freed variables are appended to that QP and its Cholesky
- * factor and J = L^-T bordered, O(n^2), instead of rebuilt.
+ * factor bordered, O(n^2), instead of rebuilt.  J = L^-T is formed only
+ * when the dual method needs it (a warm constraint to add or a violated
+ * one); a QP whose unconstrained minimiser on the free variables is its
+ * solution is solved from the Cholesky factor alone.
  */
 #ifndef PCS_QP_H
 #define PCS_QP_H
@@ -96,7 +99,6 @@ typedef struct pcs_qp_workspace {
     int n_fixed;                         /* out: variables fixed at a warm bound in the solve that ended */
     int n_extended;                      /* out: freed bounds' variables added to a reduced pass's problem in
                                             place, its factorisation bordered instead of redone (double only) */
-    int j0_ok;                           /* 1: J0 holds L^-T of the last pass's solved problem */
     int iterations;                      /* out: active-set changes of the last solve */
     int prefactored;                     /* 1: pcs_qp_factor ran on this H, C, bounds and warm set (one solve) */
     int pre_fix;                         /* pcs_qp_factor: the warm bounds it fixed */
