@@ -861,10 +861,10 @@ static int free_negative_bounds(pcs_qp_workspace *qp)
 }
 
 #ifndef PCS_FLOAT
-/* Double precision only: the bordering is the Cholesky's and form_j's own arithmetic with v ordered last,
-   but in single precision that other order rounded one state of the simplified-model loop 1.2e-6 K past
-   its bound (inside the float QP's 1e-5, outside that loop's test tolerance 1e-6), so the float build
-   keeps the rebuild (docs/solver.md). */
+/* Double precision only: the bordering is the Cholesky factorisation's own arithmetic with v ordered last,
+   but in single precision that other order (then with J bordered too) rounded one state of the
+   simplified-model loop 1.2e-6 K past its bound (inside the float QP's 1e-5, outside that loop's test
+   tolerance 1e-6), so the float build keeps the rebuild (docs/solver.md). */
 /* Append the freed variable v (not the slack) to the solved problem as its last variable, m = ns, without
    refactorising (the slack is fixed, so no column is reserved for it).  The Cholesky factor is bordered,
    H_new = [Hs h; h' eta] -> L_new = [L 0; l' delta] with l = L^-1 h and delta^2 = eta - l'l; J = L^-T
