@@ -105,7 +105,7 @@ def workspace_bytes(problem, sizes):
     eights += 1                                            # the workspace's own address (pcs_init)
     fours = (6 + 3 + 1 + 1                                 # flags and counters, stats ints, config tag, warm
              + 2 * ng + 2 * m1                             # SQP rows
-             + 2 * m1 + 2 * n + 2 + (n + 1) + (2 * n + m1) + 1 + n + 6  # QP: row_len/lens, var/fixed, ns/slack_free, active, is_active, counters, warm
+             + 2 * m1 + 2 * n + 2 + (n + 1) + (2 * n + m1) + 1 + n + 5  # QP: row_len/lens, var/fixed, ns/slack_free, active, is_active, counters, warm
              + sizes["iw"])
     n_meas = sum(F.length(f, problem.N) for f in F.of_role(F.MEASUREMENT))
     n_prev = sum(F.length(f, problem.N) for f in F.of_role(F.PREVIEW))

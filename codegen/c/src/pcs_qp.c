@@ -244,40 +244,12 @@ static void form_j(pcs_qp_workspace *qp)
     }
 }
 
-/* With J = L^-T: the unconstrained minimiser x = -J J' g; no constraint active. */
+/* The unconstrained minimiser x = -Hs^-1 gs from the Cholesky factor (Hs = L L', L in Hs's lower triangle)
+   by two triangular solves, O(ns^2); no constraint active.  It needs no J = L^-T (O(ns^3)): solve_dual
+   forms J only when the dual method needs it, for a warm constraint to add or a violated one.  Most QPs of
+   a closed loop need neither (their unconstrained minimiser on the variables the warm bounds leave free is
+   the solution). */
 static void start_cold(pcs_qp_workspace *qp)
-{
-    const pcs_real *J = qp->J;
-    pcs_real *x = qp->xs, *d = qp->d;
-    const int n = qp->ns;
-    int i, j, k;
-    for (j = 0; j < n; ++j) { /* d = J' g (J upper triangular) */
-        pcs_real s = (pcs_real)0;
-        for (k = 0; k <= j; ++k) {
-            s += AT(J, k, j) * qp->gs[k];
-        }
-        d[j] = s;
-    }
-    for (k = 0; k < n; ++k) {
-        x[k] = 0;
-    }
-    for (j = 0; j < n; ++j) { /* x = -J d, column by column */
-        const pcs_real *col = J + j * N;
-        for (k = 0; k <= j; ++k) {
-            x[k] -= col[k] * d[j];
-        }
-    }
-    qp->n_active = 0;
-    for (i = 0; i < 2 * n + M1; ++i) {
-        qp->is_active[i] = 0;
-    }
-}
-
-/* The same start from the Cholesky factor alone (Hs = L L', L in Hs's lower triangle): x = -Hs^-1 gs by
-   two triangular solves, O(ns^2), without J = L^-T (O(ns^3)).  solve_dual forms J only when the dual method
-   needs it: a warm constraint to add or a violated one.  Most QPs of a closed loop need neither (their
-   unconstrained minimiser on the variables the warm bounds leave free is the solution). */
-static void start_cold_l(pcs_qp_workspace *qp)
 {
     const pcs_real *L = qp->Hs;
     pcs_real *x = qp->xs;
@@ -564,11 +536,7 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l
             return PCS_QP_RC_NOT_CONVEX;
         }
     }
-    if (j_formed) {
-        start_cold(qp);
-    } else {
-        start_cold_l(qp);
-    }
+    start_cold(qp);
     for (k = 0; k < n; ++k) {
         if (!isfinite(x[k])) {
             return PCS_QP_RC_NOT_CONVEX; /* non-finite data: nothing to solve */
@@ -1055,6 +1023,13 @@ static int affordable(int work)
     return (work < PCS_QP_WORK_PASS) ? -1 : (work - PCS_QP_WORK_PASS) / PCS_QP_WORK_CHANGE;
 }
 
+/* Whether another reduced pass runs: bounds still fixed, and the passes' caps and the work units allow it. */
+static bool reduced_pass_left(int n_fix, int passes, int used, int work)
+{
+    return (n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES) && (used < PCS_QP_REDUCED_MAX_ITER) &&
+           (affordable(work) >= 0);
+}
+
 /* Charge a pass and its changes (at most what affordable() allowed: *work stays >= 0). */
 static void charge(int *work, int changes)
 {
@@ -1090,8 +1065,7 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
     qp->n_extended = 0;
     n_fix = factored ? qp->pre_fix : fix_warm_bounds(qp);
     /* (a pass the units cannot pay for is not started; the whole QP below cannot pay either) */
-    while ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES) && (used < PCS_QP_REDUCED_MAX_ITER) &&
-           (affordable(*work) >= 0)) {
+    while (reduced_pass_left(n_fix, passes, used, *work)) {
         const int before = used;
         pay = used + affordable(*work);
         pay = (pay < PCS_QP_REDUCED_MAX_ITER) ? pay : PCS_QP_REDUCED_MAX_ITER;
@@ -1120,8 +1094,7 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
         }
         n_fix -= freed;
 #ifndef PCS_FLOAT
-        if ((n_fix > 0) && (passes < PCS_QP_REDUCED_MAX_PASSES) && (used < PCS_QP_REDUCED_MAX_ITER) &&
-            (affordable(*work) >= 0)) { /* another pass follows (the loop's test): this one with the freed variables */
+        if (reduced_pass_left(n_fix, passes, used, *work)) { /* another pass follows: with the freed variables */
             extended = extend_freed(qp) == 0;
         }
 #endif
