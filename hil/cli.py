@@ -349,6 +349,24 @@ def register(sub):
     add_force_argument(q)
     q.set_defaults(func=cmd_eco_levers)
 
+    q = sub.add_parser("steady-comfort", help="steady-state power at the benchmark's steady SET: per coil target, "
+                                              "the blower flow of equal SET and its power, on the plant and in "
+                                              "pcs-eco's model (steady.json, steady.md, steady.png)")
+    q.add_argument("--t-amb", type=number(-30.0, 55.0), default=35.0, help="ambient temperature, degC (default 35)")
+    q.add_argument("--rh-amb", type=number(0.0, 100.0), default=40.0, help="ambient relative humidity, %% (default 40)")
+    q.add_argument("--speed", type=number(0.0, 200.0), default=40.0, help="constant vehicle speed, km/h (default 40)")
+    q.add_argument("--levels", default="0.07,0.09",
+                   help="the references' blower flows (the benchmark's levels, 3 degC coil), kg/s, comma-separated "
+                        "(default 0.07,0.09)")
+    q.add_argument("--coils", default="3,5,7,9", help="coil targets tried, degC, comma-separated (default 3,5,7,9)")
+    q.add_argument("--hold", type=number(600.0, 86400.0), default=10800.0,
+                   help="hold of each reference from a soak near comfort, s (default 10800)")
+    q.add_argument("--settle", type=number(600.0, 86400.0), default=7200.0,
+                   help="hold of each alternative from the reference's end state, s (default 7200)")
+    q.add_argument("--out", default="out/steady-comfort", help="output folder (default out/steady-comfort)")
+    add_force_argument(q)
+    q.set_defaults(func=cmd_steady_comfort)
+
 
 def cmd_eco_levers(args):
     from pcs.hil.eco import LEVERS, lever_study, lever_markdown, plot_levers
@@ -370,4 +388,40 @@ def cmd_eco_levers(args):
 
     print(f"wrote {shown(Path(args.out) / 'levers.json')}, levers.md, levers.png "
           f"({len(LEVERS)} variants x {len(cycles)} cycles)")
+    return 0
+
+
+def _floats(flag, text):
+    from pcs.errors import PcsError
+
+    out = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            out.append(float(part))
+        except ValueError:
+            raise PcsError(f"{flag}: {part!r} is not a number") from None
+    return out
+
+
+def cmd_steady_comfort(args):
+    from pcs.hil.steady import plot_steady, steady_markdown, steady_study
+    from pcs.log import get, shown
+    from pcs.outdir import atomic_dir, check_target
+
+    check_target(args.out, args.force)
+    levels, coils = _floats("--levels", args.levels), _floats("--coils", args.coils)
+    say = get("hil.steady").info
+    res = steady_study({"T_amb_C": args.t_amb, "RH_amb": args.rh_amb / 100.0}, args.speed, levels, coils,
+                       hold_s=args.hold, settle_s=args.settle, progress=say)
+    md = steady_markdown(res)
+    with atomic_dir(args.out, args.force) as tmp:
+        (tmp / "steady.json").write_text(json.dumps(res, indent=2) + "\n")
+        (tmp / "steady.md").write_text(md + "\n")
+        plot_steady(res, tmp / "steady.png")
+    print(md)
+    print(f"wrote {shown(Path(args.out) / 'steady.json')}, steady.md, steady.png "
+          f"({len(levels)} references x {len(coils)} coil targets)")
     return 0
