@@ -285,6 +285,10 @@ FIELDS = (
          Rule(">=", 0.0), Rule("<=", 1.0), integer=True, param=False),
     _cal("P_EDF_max_W", "W", 450.0, "front-end fan power at full duty (fan law P = P_max u^3): turns the "
          "priced fan power into the duty request", Rule(">", 0.0), param=False),
+    # -- the economic steady-state coil target (API 3.4; appended: the fields before keep their numbers) --
+    _cal("rho_Tecon_W_K2", "W/K^2", 0.0,
+         "economic mode: W of cost per K^2 that a planned evaporator target sits off T_coil_econ_C, per stage "
+         "(the steady-state value of the coil that the horizon cannot see; 0: none)", Rule(">=", 0.0)),
     # -- measurements (pcs_measurement) ----------------------------------------------------
     _meas("T_evap_C", "degC", -30.0, 60.0, "measured evaporator wall temperature"),
     _meas("W_bl_kgps", "kg/s", 0.0, 0.5, "measured blower air flow"),
@@ -319,6 +323,9 @@ FIELDS = (
     _prev("SET_max_C", "degC", -100.0, 200.0,
           "comfort ceiling of the predicted SET, linearised at the present state (stages 1..N_p; rho_SET_W_K2)",
           neutral=200.0),
+    _prev("T_coil_econ_C", "degC", -30.0, 60.0,
+          "economic steady-state evaporator target: the coil of least steady power at the present steady SET "
+          "(stages 0..N_p-1; rho_Tecon_W_K2; economic mode)", neutral=5.0),
     # -- what a step returns (pcs_output) --------------------------------------------------
     _out("dW_bl_kgps", "kg/s", "command: blower flow increment"),
     _out("T_evap_targ_C", "degC", "command: evaporator temperature target"),

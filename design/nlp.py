@@ -151,6 +151,10 @@ def _build(problem, economic):
         e_paper = sum(model.p_comp(p_dacp[i], q["COP"]) for i in range(n + 1))
         over = [smax(comfort[i] - q["SET_max_C"][i], 0, SMAX_EPS_K2) for i in range(1, n + 1)]
         f = f + (e_elec - e_paper) + q["rho_SET_W_K2"] * sum(o * o for o in over)
+        # the economic steady-state coil target (pcs.hil.eco.economic_coil_target): what a warmer or colder
+        # coil is worth once the cabin has settled, beyond the horizon
+        econ = [tt[i] - q["T_coil_econ_C"][i] for i in range(n)]
+        f = f + q["rho_Tecon_W_K2"] * sum(e * e for e in econ)
 
     g = ca.vertcat(
         *[w_bl[i] for i in range(1, n + 1)],
@@ -194,8 +198,9 @@ def _build(problem, economic):
         d_bl = ca.diag(ca.vertcat(*[6 * q["k_bl_W_kgps3"] * ca.fmax(w_bl[i], 0) for i in range(n + 1)]))
         d_y = ca.diag(ca.vertcat(*[6 * ca.fmax(edf_cbrt[i], 0) for i in range(n + 1)]))
         j_o = ca.jacobian(ca.vertcat(*over), v)
+        j_c = ca.jacobian(ca.vertcat(*econ), v)
         h_gn = (h_gn + ca.mtimes([j_wb.T, d_bl, j_wb]) + ca.mtimes([j_y.T, d_y, j_y])
-                + 2 * q["rho_SET_W_K2"] * ca.mtimes(j_o.T, j_o))
+                + 2 * q["rho_SET_W_K2"] * ca.mtimes(j_o.T, j_o) + 2 * q["rho_Tecon_W_K2"] * ca.mtimes(j_c.T, j_c))
 
     # Sensitivities to the measurement (the first n_meas entries of p): the feedback phase of
     # the prepare/feedback split corrects the QP prepared at a predicted measurement to first

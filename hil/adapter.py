@@ -124,9 +124,10 @@ class MpcAdapter:
         meas = {name: getattr(m, name) for name in _SENSED}
         meas["COP"] = cop
         if self.eco is not None:
-            meas.update(self.eco.update(m, G))
+            meas.update(self.eco.update(m, G, None if self.cmd is None else self.cmd.T_evap_targ_C))
             preview["speed_preview_kmh"] = speeds
             preview["SET_max_C"] = self.eco.ceiling(k, self.N)
+            preview["T_coil_econ_C"] = self.eco.coil_target(self.N)
         self.faults.before_step(self.ctrl, t_s)
         res = self.ctrl.step(meas, self.faults.preview(preview, t_s))
         pred = getattr(res, "T_evap_pred_C", None)

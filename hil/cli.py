@@ -319,10 +319,10 @@ def register(sub):
     p.add_argument("--faults", default=None, metavar="SPEC",
                    help=f"fault campaign: comma-separated KIND@T0[+DURATION][=VALUE] (kinds: {', '.join(FAULT_KINDS)}) "
                         "or 'all'; see pcs.hil.faults")
-    p.add_argument("--equal-comfort", nargs="?", const="set", default=None, choices=("set", "pmv", "tcab"),
+    p.add_argument("--equal-comfort", nargs="?", const="set", default=None, choices=("set", "pmv", "tcab", "set-run"),
                    help="also report E_all at the benchmark's comfort: scale each PCS controller's cooling target "
                         "until its SET (default), PMV or cabin temperature over the last 300 s equals the "
-                        "benchmark's (a few runs per controller)")
+                        "benchmark's (a few runs per controller); set-run: SET over the whole run")
     p.add_argument("--t-amb", type=number(-30.0, 55.0), default=None, help="ambient temperature, degC (default SC03's 35)")
     p.add_argument("--rh-amb", type=number(0.0, 100.0), default=None, help="ambient relative humidity, %% (default 40)")
     p.add_argument("--solar", type=number(0.0, 1400.0), default=None, help="solar irradiance, W/m2 (default 850)")

@@ -44,18 +44,20 @@ from pcs.design.power import load_power
 from pcs.hil.comfort import set_sensitivities
 from pcs.hil.estimator import CabinObserver
 
-__all__ = ["ECO_CALIB", "LEVERS", "eco_calibration", "EcoInputs", "comfort_reference", "lever_study",
-           "lever_markdown", "plot_levers"]
+__all__ = ["ECO_CALIB", "LEVERS", "eco_calibration", "EcoInputs", "economic_coil_target", "comfort_reference",
+           "lever_study", "lever_markdown", "plot_levers"]
 
 #: Calibration overrides of ``pcs-eco`` (on top of the HIL's): the economic cost, a DACP tracking weight
 #: 1e4 times below the paper's (it only regularises: 2.5 W of cost at 0.5 kW off the benchmark's DACP) and
 #: no warm-coil incentive (the power model prices the coil temperature itself), and the front-end fan's duty
 #: requested at the priced fan map's (the duty of least compressor + fan power, identified with it).  The
 #: comfort ceiling's weight ``rho_SET_W_K2`` is the least stiff decade at which every cell of the twelve-cell
-#: study keeps the whole run's SET within 0.01 K of the benchmark's (1e5 let it drift +0.025 K; docs/measurements.md
-#: "The comfort ceiling's stiffness").
+#: study keeps the whole run's SET within 0.01 K of the benchmark's (chosen before the coil target; 1e5 let it drift
+#: +0.025 K; docs/measurements.md "The comfort ceiling's stiffness"). The economic coil target's pull ``rho_Tecon_W_K2`` (:func:`economic_coil_target`)
+#: is, of the two weights measured on both views (5 and 20 W/K²), the one that saves more on the twelve cells matched
+#: on the whole run's SET, the stricter view (docs/measurements.md "The economic coil target").
 ECO_CALIB = {"economic": 1.0, "edf_request": 1.0, "alpha_W_kW2": 10.0, "kappa_T_W_K": 0.0, "rho_SET_W_K2": 1e6,
-             "rho_dT_W": 300.0, "rho_dW_W": 300.0}
+             "rho_dT_W": 300.0, "rho_dW_W": 300.0, "rho_Tecon_W_K2": 5.0}
 
 
 def eco_calibration(cabin=None, moisture=None, power=None):
@@ -81,6 +83,109 @@ def eco_calibration(cabin=None, moisture=None, power=None):
             "power_a": list(pw.a), "power_d": list(pw.d), "P_EDF_min_cbrt": pw.d_min, "k_bl_W_kgps3": pw.k_bl}
 
 
+def economic_coil_target(T_coil_C, W_bl_kgps, T_amb_C, speed_kmh, q_cab_K, q_int_K, m_src_kgps, s_Tcab, s_Tint,
+                         s_w_K_gkg, gamma, cabin, moisture, power, T_range_C=(2.0, 10.0), W_range_kgps=(0.03, 0.15),
+                         step_K=0.25):
+    """The coil target of least steady power at the steady SET of the present command (pcs-eco's model).
+
+    The controller's horizon (30 s) is far shorter than the interior mass's time constant: a warmer coil
+    first removes less water, so SET rises at once, while the cooler cabin that pays for it comes over
+    many minutes. This is the value the horizon cannot see, computed from the same identified models
+    (docs/measurements.md "Steady state at equal SET"). In closed form: the cabin model's steady state
+    under a held coil T and flow W (its heat gains ``q_cab_K``, ``q_int_K`` as the observer supplies
+    them), and the moisture balance's (condensate = the source ``m_src_kgps``). For every coil target on
+    a grid, the flow at which the steady SET equals that of the present command (SET linearised with the
+    present sensitivities, as the controller's ceiling) is found by bisection. The target is the grid
+    point of least steady power (compressor + front-end fan + blower, :class:`pcs.design.power.PowerModel`),
+    refined by a parabola through its neighbours.
+
+    Parameters
+    ----------
+    T_coil_C, W_bl_kgps : float
+        The present command: coil target (degC) and blower flow (kg/s).
+    T_amb_C, speed_kmh : float
+        Ambient (degC) and vehicle speed (km/h).
+    q_cab_K, q_int_K : float
+        Heat gains per control step of the cabin air and interior mass (K), as in the controller's model.
+    m_src_kgps : float
+        Moisture source of the cabin, kg/s (occupants; ≤ 0 is taken as 0).
+    s_Tcab, s_Tint, s_w_K_gkg : float
+        SET's sensitivities (K/K, K/K, K per g/kg).
+    gamma : sequence of 7
+    cabin, moisture, power
+        The identified models (:mod:`pcs.design.cabin`, :mod:`pcs.design.moisture`, :mod:`pcs.design.power`).
+    T_range_C, W_range_kgps : (float, float)
+        The coil targets and flows allowed.
+    step_K : float
+        Grid step, K.
+
+    Returns
+    -------
+    dict
+        ``T_coil_econ_C`` (the target, degC), ``W_bl_kgps`` (its flow at equal steady SET), ``P_W`` and
+        ``P_present_W`` (steady powers there and at the present command), ``feasible`` (coil targets that
+        reach the SET).
+    """
+    from pcs.design import model
+    from pcs.design.moisture import P_ATM
+    from pcs.design.nlp import CP_V_J_KGK, H_FG0_J_KG
+
+    g = [float(x) for x in gamma]
+    c, mo, pm = cabin, moisture, power
+    k = c.c_hvac * model.CP_AIR / 1000.0
+    gain = c.c_amb * T_amb_C + c.c_int * q_int_K / c.i_cab + q_cab_K
+    src = max(float(m_src_kgps), 0.0)
+
+    def steady(T, W):
+        # the cabin model's fixed point (DACP is linear in T_cab, eq. 3) and the moisture balance's
+        # (m_cond = src; MoistureModel.eps and w_sat, vectorised; tests/test_eco.py checks the fixed point
+        # against the model's own iteration)
+        tc = (gain + k * W * (g[4] * T + g[6])) / (c.c_amb + k * W * (1.0 - g[5]))
+        if mo.k_eps <= 0.0:  # a model without condensation (the "latent heat unpriced" lever): w is held
+            return tc, np.zeros_like(tc)
+        eps = 1.0 - np.exp(-mo.k_eps * W ** mo.a_eps)
+        pws = 610.94 * np.exp(17.625 * T / (T + 243.04))
+        w = 0.621945 * pws / (P_ATM - pws) + src / (W * eps)
+        return tc, w
+
+    def power_W(T, W, tc):
+        d = model.dacp(g, T, W, tc)
+        return pm.P_total_W(d, src * (H_FG0_J_KG + CP_V_J_KGK * T), T, T_amb_C, speed_kmh, W)
+
+    T0 = float(np.clip(T_coil_C, *T_range_C))
+    W0 = float(np.clip(W_bl_kgps, *W_range_kgps))
+    tc0, w0 = steady(T0, W0)
+    s_t = s_Tcab + s_Tint  # the interior mass settles with the air (T_int - T_cab = q_int / i_cab)
+
+    def dset(T, W):
+        tc, w = steady(T, W)
+        return s_t * (tc - tc0) + s_w_K_gkg * 1000.0 * (w - w0)
+
+    T = np.arange(T_range_C[0], T_range_C[1] + 1e-9, step_K)
+    lo = np.full(T.shape, float(W_range_kgps[0]))
+    hi = np.full(T.shape, float(W_range_kgps[1]))
+    feasible = dset(T, hi) <= 1e-9
+    for _ in range(40):  # SET falls with the flow: bisection for dset = 0 (lo: too little air)
+        mid = 0.5 * (lo + hi)
+        more = dset(T, mid) > 0.0
+        lo = np.where(more, mid, lo)
+        hi = np.where(more, hi, mid)
+    W = hi
+    P = np.where(feasible, power_W(T, W, steady(T, W)[0]), np.inf)
+    P0 = float(power_W(T0, W0, tc0))
+    j = int(np.argmin(P))
+    if not np.isfinite(P[j]):
+        return {"T_coil_econ_C": T0, "W_bl_kgps": W0, "P_W": P0, "P_present_W": P0, "feasible": 0}
+    t_star = float(T[j])
+    if 0 < j < T.size - 1 and np.all(np.isfinite(P[j - 1:j + 2])):
+        a, b, cc = P[j - 1], P[j], P[j + 1]
+        den = a - 2.0 * b + cc
+        if den > 0.0:
+            t_star += 0.5 * step_K * (a - cc) / den
+    return {"T_coil_econ_C": t_star, "W_bl_kgps": float(W[j]), "P_W": float(P[j]), "P_present_W": P0,
+            "feasible": int(feasible.sum())}
+
+
 class EcoInputs:
     """The economic mode's measurement and preview fields, one control step at a time.
 
@@ -95,13 +200,33 @@ class EcoInputs:
     offset_K : float
         Added to the ceiling, K of SET.
     cabin : pcs.design.cabin.CabinModel, optional
+    calib : mapping, optional
+        The controller's calibration: ``gamma``, the target and flow bounds of the economic coil target
+        (:func:`economic_coil_target`; default: the fields' defaults and the ``plant`` preset).
     """
 
-    def __init__(self, comfort_ref_C, solar_Wm2, n_occupants, offset_K=0.0, cabin=None):
+    def __init__(self, comfort_ref_C, solar_Wm2, n_occupants, offset_K=0.0, cabin=None, calib=None):
+        from pcs.design.fields import defaults
+        from pcs.design.presets import load_preset
+
         self.ref = np.asarray(comfort_ref_C, dtype=float)
         self.solar, self.n_occ = float(solar_Wm2), float(n_occupants)
         self.offset_K = float(offset_K)
         self.cabin = cabin or load_cabin()
+        c = {**defaults(), **(calib or {})}
+        self.gamma = list(c["gamma"]) if "gamma" in (calib or {}) else list(load_preset("plant"))
+        self.T_range_C = (float(c["T_targ_min_C"]), float(c["T_targ_max_C"]))
+        self.W_range_kgps = (float(c["W_bl_min_kgps"]), float(c["W_bl_max_kgps"]))
+        self.moisture, self.power = load_moisture(), load_power()
+        if calib and "moisture" in calib:  # the controller's own models (a lever study may switch one off)
+            from pcs.design.moisture import MoistureModel
+            from pcs.design.power import PowerModel
+
+            self.moisture = MoistureModel(*(float(x) for x in calib["moisture"]))
+            self.power = PowerModel(a=tuple(float(x) for x in calib["power_a"]),
+                                    d=tuple(float(x) for x in calib["power_d"]),
+                                    d_min=float(calib["P_EDF_min_cbrt"]), k_bl=float(calib["k_bl_W_kgps3"]))
+        self.target = None
         self.observer = CabinObserver(self.cabin)
         self._sum = 0.0
         self._n = 0
@@ -112,8 +237,12 @@ class EcoInputs:
         self._sum += m.DACP_W
         self._n += 1
 
-    def update(self, m, m_src_kgps):
-        """Close the control period: the measurement fields of the economic mode (dict)."""
+    def update(self, m, m_src_kgps, T_cmd_C=None):
+        """Close the control period: the measurement fields of the economic mode (dict).
+
+        ``T_cmd_C``: the coil target commanded last (default: the measured coil), the present command of
+        :func:`economic_coil_target` (computed here, read by :meth:`coil_target`).
+        """
         if self._n:
             self._dacp_last = self._sum / self._n
         self._sum, self._n = 0.0, 0
@@ -122,12 +251,22 @@ class EcoInputs:
         G = self.solar / 1000.0
         w = float(cabin_w(m.T_cab_C, m.RH_cab))
         st, s_t, s_r, s_w = (float(x[0]) for x in set_sensitivities(m.T_cab_C, T_int, w, self.solar))
-        return {"SET_C": st, "s_Tcab": s_t, "s_Tint": s_r, "s_w_K_gkg": s_w,
-                "T_int_C": float(T_int),
-                "q_cab_K": float(c.c_sol * G + c.c_occ * self.n_occ + c.c0 + d),
-                "q_int_K": float(c.i_sol * G),
-                "w_cab_kgkg": w,
-                "m_src_kgps": float(np.clip(m_src_kgps, -0.01, 0.01))}
+        out = {"SET_C": st, "s_Tcab": s_t, "s_Tint": s_r, "s_w_K_gkg": s_w,
+               "T_int_C": float(T_int),
+               "q_cab_K": float(c.c_sol * G + c.c_occ * self.n_occ + c.c0 + d),
+               "q_int_K": float(c.i_sol * G),
+               "w_cab_kgkg": w,
+               "m_src_kgps": float(np.clip(m_src_kgps, -0.01, 0.01))}
+        T_cmd = m.T_evap_C if T_cmd_C is None else T_cmd_C
+        self.target = economic_coil_target(T_cmd, m.W_bl_kgps, m.T_amb_C, m.speed_kmh, out["q_cab_K"],
+                                           out["q_int_K"], out["m_src_kgps"], s_t, s_r, s_w, self.gamma, c,
+                                           self.moisture, self.power, self.T_range_C, self.W_range_kgps)
+        return out
+
+    def coil_target(self, N):
+        """``T_coil_econ_C(i|k)``, i = 0..N: the economic coil target of the last :meth:`update`, held."""
+        t = self.target["T_coil_econ_C"] if self.target is not None else 0.5 * sum(self.T_range_C)
+        return np.full(N + 1, float(t))
 
     def ceiling(self, k, N):
         """``SET_max_C(i|k)``, i = 0..N: the benchmark's SET ahead (held after its end) plus the offset."""
@@ -179,6 +318,7 @@ LEVERS = (
                                                  "edf_request": 0.0}, None),
     ("fan duty not requested (the vehicle's map)", {"edf_request": 0.0}, None),
     ("latent heat unpriced", {"moisture": [0.0, -0.402385, 4.511816]}, None),
+    ("no economic coil target", {"rho_Tecon_W_K2": 0.0}, None),
 )
 
 

@@ -14,7 +14,10 @@ search's tolerance does not bias the energy.
 Metrics (:data:`METRICS`): ``set`` (ASHRAE 55's Standard Effective
 Temperature, the default: it weighs air and radiant temperature, humidity
 and air speed, and was the stricter of the two indices measured here),
-``pmv`` (ISO 7730) and ``tcab`` (the cabin air temperature alone).
+``pmv`` (ISO 7730), ``tcab`` (the cabin air temperature alone), and
+``set-run``: SET over the *whole* run, pull-down included (the stricter
+companion of ``set``: a controller may match the last 300 s and still give
+comfort away before; it reports what a saving is worth when both are asked).
 """
 
 import math
@@ -22,10 +25,10 @@ from dataclasses import replace
 
 __all__ = ["METRICS", "TOLERANCES", "equal_comfort"]
 
-#: Metric name -> summary key (last 300 s).
-METRICS = {"set": "SET_last300s_C", "pmv": "PMV_last300s", "tcab": "T_cab_last300s_C"}
+#: Metric name -> summary key (last 300 s; ``set-run``: the whole run's mean SET).
+METRICS = {"set": "SET_last300s_C", "pmv": "PMV_last300s", "tcab": "T_cab_last300s_C", "set-run": "SET_mean_C"}
 #: Comfort matched within: SET and T_cab in K, PMV in votes.
-TOLERANCES = {"set": 0.01, "pmv": 0.005, "tcab": 0.01}
+TOLERANCES = {"set": 0.01, "pmv": 0.005, "tcab": 0.01, "set-run": 0.01}
 
 
 #: The knob of a ceiling controller (pcs-eco): x = -offset of its comfort ceiling, K, searched in

@@ -196,7 +196,8 @@ def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None, comfort
             if comfort_ref_C is None:
                 raise ValueError(f"run_controller: comfort_ref_C is required for {name}")
             ctrl = make_controller(config, eco=True)
-            eco = EcoInputs(comfort_ref_C, solar, config.params.n_occupants, config.comfort_offset_K)
+            eco = EcoInputs(comfort_ref_C, solar, config.params.n_occupants, config.comfort_offset_K,
+                            calib=config.calibration(eco=True))
             p_targ = np.asarray(p_targ_3s_W, dtype=float)
         else:
             ctrl = make_controller(config, warm=name in _WARM_CONTROLLERS)

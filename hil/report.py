@@ -571,7 +571,7 @@ def equal_comfort_table(summary):
     """The headline (markdown): E_all of each controller at the benchmark's comfort."""
     eq = summary.get("equal_comfort")
     if not eq:
-        return ("Not computed in this run (`pcs simulate --equal-comfort set|pmv|tcab`). Without it, the savings "
+        return ("Not computed in this run (`pcs simulate --equal-comfort set|pmv|tcab|set-run`). Without it, the savings "
                 "below compare controllers that deliver *different* comfort: read them with the comfort table.")
     unit = {"set": "°C", "pmv": "", "tcab": "°C"}[eq["metric"]]
     rows = [f"Each PCS controller's cooling target (the benchmark's DACP) scaled until its `{eq['key']}` equals the "

@@ -211,6 +211,7 @@ def model_steady(ref, T_coil_C, W_bl_kgps, speed_kmh, conditions, steps=20000, T
     from pcs.design import model
     from pcs.design.cabin import CabinModel, load_cabin
     from pcs.design.moisture import load_moisture
+    from pcs.design.nlp import CP_V_J_KGK, H_FG0_J_KG
     from pcs.design.power import load_power
     from pcs.design.presets import load_preset
     from pcs.hil.comfort import set_sensitivities
@@ -223,11 +224,8 @@ def model_steady(ref, T_coil_C, W_bl_kgps, speed_kmh, conditions, steps=20000, T
     T_amb = float(conditions["T_amb_C"])
 
     def cond_flow(T_e, W, w):
-        eps = 1.0 - math.exp(-mo.k_eps * W ** mo.a_eps)
-        pws = 610.94 * math.exp(17.625 * T_e / (T_e + 243.04))
-        ws = 0.621945 * pws / (101325.0 - pws)
-        m_c = W * eps * max(w - ws, 0.0)
-        return m_c, m_c * (2.501e6 + 1860.0 * T_e)
+        m_c = mo.condensation_kgps(W, w, T_e)
+        return m_c, m_c * (H_FG0_J_KG + CP_V_J_KGK * T_e)
 
     W_ref, T_ref = ref["W_bl_kgps"], ref["T_coil_C"]
     tc0, ti0, w0 = ref["T_cab_C"], ref["T_int_C"], ref["w_cab_gkg"] / 1000.0

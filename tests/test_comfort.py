@@ -127,6 +127,12 @@ def test_equal_comfort_search_on_a_short_cycle(built_lib):
     with pytest.raises(ValueError, match="unknown metric 'ppd'"):
         equal_comfort(r, summary, "ppd")
     assert math.isfinite(eq["controllers"]["pcs-const"]["E_all_equal_comfort_vs_benchmark_pct"])
+    # the whole run's SET as the metric (set-run): matched on SET_mean_C, and then its mean offset is ~0
+    er = equal_comfort(r, summary, "set-run", max_runs=4)
+    x = er["controllers"]["pcs-warm"]
+    assert er["key"] == "SET_mean_C" and er["benchmark"] == pytest.approx(b_mean)
+    assert x["converged"] and abs(x["SET_mean_above_benchmark_K"]) <= TOLERANCES["set-run"]
+    assert x["scale"] > 1.0
 
 
 def test_comfort_series_in_blocks_equals_one_call(monkeypatch):

@@ -208,3 +208,63 @@ def test_lever_table_and_figure(tmp_path):
     assert md.count("\n") == len(LEVERS) + 1 and "(lever worth -0.10)" in md
     plot_levers(res, tmp_path / "levers.png")
     assert (tmp_path / "levers.png").stat().st_size > 10000
+
+
+def _coil_target_case(T0, W0):
+    """pcs-eco's model at its own steady state under the command (T0, W0) at 35 degC, 40 km/h, one
+    occupant's moisture: the state, the heat gains and the sensitivities the coil target is given."""
+    from pcs.design import model
+    from pcs.design.cabin import CabinModel, load_cabin
+    from pcs.design.moisture import load_moisture
+    from pcs.design.presets import load_preset
+
+    cab, mo, gamma = load_cabin(), load_moisture(), list(load_preset("plant"))
+    c = CabinModel(c_amb=cab.c_amb, c_int=cab.c_int, c_sol=0.0, c_occ=0.0, c0=0.0, c_hvac=cab.c_hvac,
+                   i_cab=cab.i_cab, i_sol=0.0)
+    q_cab, q_int, src = cab.c_sol * 0.85 + cab.c_occ + cab.c0, cab.i_sol * 0.85, 1.2e-5
+    tc, ti, w = 28.0, 33.0, 0.007
+    for _ in range(30000):  # the model's own iteration (the target uses its closed-form fixed point)
+        d = model.dacp(gamma, T0, W0, tc)
+        m_c = mo.condensation_kgps(W0, w, T0)
+        tc, ti = c.step(tc, ti, d, 35.0, 0.0, 0.0)
+        tc, ti = tc + q_cab, ti + q_int
+        w += 3.0 * (src - m_c) / mo.M_kg
+    return {"T_cab_C": tc, "T_int_C": ti, "w_cab_gkg": 1000.0 * w, "T_coil_C": T0, "W_bl_kgps": W0,
+            "q": (q_cab, q_int, src), "gamma": gamma}
+
+
+def _coil_target(T0, W0):
+    """The economic coil target at the model's steady state under (T0, W0) (:func:`_coil_target_case`)."""
+    from pcs.design.cabin import load_cabin
+    from pcs.design.moisture import load_moisture
+    from pcs.design.power import load_power
+    from pcs.hil.eco import economic_coil_target
+
+    ref = _coil_target_case(T0, W0)
+    q_cab, q_int, src = ref["q"]
+    _, s_t, s_r, s_w = (float(x[0]) for x in set_sensitivities(ref["T_cab_C"], ref["T_int_C"],
+                                                                ref["w_cab_gkg"] / 1000.0, 850.0))
+    return ref, economic_coil_target(T0, W0, 35.0, 40.0, q_cab, q_int, src, s_t, s_r, s_w, ref["gamma"],
+                                     load_cabin(), load_moisture(), load_power())
+
+
+def test_the_economic_coil_target_is_the_model_s_steady_optimum_at_equal_set():
+    """At the benchmark's lowest level the target is a warmer coil whose steady SET (the model rolled by
+    pcs.hil.steady.model_steady, an independent iteration) equals the present command's, for less power."""
+    from pcs.hil.steady import model_steady
+
+    ref, x = _coil_target(3.0, 0.07)
+    assert 4.0 < x["T_coil_econ_C"] < 10.0 and x["W_bl_kgps"] > 0.07
+    assert x["P_W"] < 0.99 * x["P_present_W"]
+    m = model_steady(ref, x["T_coil_econ_C"], x["W_bl_kgps"], 40.0, {"T_amb_C": 35.0, "solar_Wm2": 850.0},
+                     steps=30000)
+    # the grid point's flow at the refined target: SET equal within 0.02 K, the power saving within 0.3 points
+    assert abs(m["dSET_K"]) < 0.02
+    assert m["P_all_vs_reference_pct"] == pytest.approx(100.0 * (x["P_W"] / x["P_present_W"] - 1.0), abs=0.3)
+
+
+def test_the_economic_coil_target_keeps_a_cold_coil_at_full_flow():
+    """In the pull-down (full flow) no warmer coil can hold the SET: the target stays at the command."""
+    _, x = _coil_target(3.0, 0.15)
+    assert x["T_coil_econ_C"] <= 3.25
+    assert x["P_W"] <= x["P_present_W"] + 1e-6

@@ -6,8 +6,8 @@
 
 #include "pcs_mpc.h"
 
-#define PCS_FMU_GUID "{1dd55a6f-7172-911d-69a5-b6b2a175c18a}"
-#define PCS_FMU_NVARS 215
+#define PCS_FMU_GUID "{4b0df5cd-5fab-d065-d3a9-b40a5a2221b2}"
+#define PCS_FMU_NVARS 227
 
 enum { PCS_FMU_CALIBRATION, PCS_FMU_MEASUREMENT, PCS_FMU_PREVIEW, PCS_FMU_OUTPUT };
 enum { PCS_FMU_PARAMETER, PCS_FMU_INPUT, PCS_FMU_OUTPUT_VAR };
@@ -83,161 +83,173 @@ static const pcs_fmu_var pcs_fmu_vars[PCS_FMU_NVARS] = {
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, plaus_heal_max_steps)}, /* 57: plaus_heal_max_steps */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_INTEGER, offsetof(pcs_calibration, edf_request)}, /* 58: edf_request */
     {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, P_EDF_max_W)}, /* 59: P_EDF_max_W */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_evap_C)}, /* 60: T_evap_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, W_bl_kgps)}, /* 61: W_bl_kgps */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_cab_C)}, /* 62: T_cab_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_amb_C)}, /* 63: T_amb_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, COP)}, /* 64: COP */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_int_C)}, /* 65: T_int_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, q_cab_K)}, /* 66: q_cab_K */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, q_int_K)}, /* 67: q_int_K */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, w_cab_kgkg)}, /* 68: w_cab_kgkg */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, m_src_kgps)}, /* 69: m_src_kgps */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, SET_C)}, /* 70: SET_C */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tcab)}, /* 71: s_Tcab */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tint)}, /* 72: s_Tint */
-    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_w_K_gkg)}, /* 73: s_w_K_gkg */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 0u * sizeof(pcs_real)}, /* 74: P_targ_W[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 1u * sizeof(pcs_real)}, /* 75: P_targ_W[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 2u * sizeof(pcs_real)}, /* 76: P_targ_W[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 3u * sizeof(pcs_real)}, /* 77: P_targ_W[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 4u * sizeof(pcs_real)}, /* 78: P_targ_W[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 5u * sizeof(pcs_real)}, /* 79: P_targ_W[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 6u * sizeof(pcs_real)}, /* 80: P_targ_W[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 7u * sizeof(pcs_real)}, /* 81: P_targ_W[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 8u * sizeof(pcs_real)}, /* 82: P_targ_W[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 9u * sizeof(pcs_real)}, /* 83: P_targ_W[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 10u * sizeof(pcs_real)}, /* 84: P_targ_W[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 0u * sizeof(pcs_real)}, /* 85: beta[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 1u * sizeof(pcs_real)}, /* 86: beta[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 2u * sizeof(pcs_real)}, /* 87: beta[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 3u * sizeof(pcs_real)}, /* 88: beta[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 4u * sizeof(pcs_real)}, /* 89: beta[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 5u * sizeof(pcs_real)}, /* 90: beta[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 6u * sizeof(pcs_real)}, /* 91: beta[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 7u * sizeof(pcs_real)}, /* 92: beta[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 8u * sizeof(pcs_real)}, /* 93: beta[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 9u * sizeof(pcs_real)}, /* 94: beta[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 10u * sizeof(pcs_real)}, /* 95: beta[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 0u * sizeof(pcs_real)}, /* 96: T_evap_max_C[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 1u * sizeof(pcs_real)}, /* 97: T_evap_max_C[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 2u * sizeof(pcs_real)}, /* 98: T_evap_max_C[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 3u * sizeof(pcs_real)}, /* 99: T_evap_max_C[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 4u * sizeof(pcs_real)}, /* 100: T_evap_max_C[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 5u * sizeof(pcs_real)}, /* 101: T_evap_max_C[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 6u * sizeof(pcs_real)}, /* 102: T_evap_max_C[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 7u * sizeof(pcs_real)}, /* 103: T_evap_max_C[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 8u * sizeof(pcs_real)}, /* 104: T_evap_max_C[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 9u * sizeof(pcs_real)}, /* 105: T_evap_max_C[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 10u * sizeof(pcs_real)}, /* 106: T_evap_max_C[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 0u * sizeof(pcs_real)}, /* 107: speed_preview_kmh[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 1u * sizeof(pcs_real)}, /* 108: speed_preview_kmh[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 2u * sizeof(pcs_real)}, /* 109: speed_preview_kmh[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 3u * sizeof(pcs_real)}, /* 110: speed_preview_kmh[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 4u * sizeof(pcs_real)}, /* 111: speed_preview_kmh[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 5u * sizeof(pcs_real)}, /* 112: speed_preview_kmh[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 6u * sizeof(pcs_real)}, /* 113: speed_preview_kmh[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 7u * sizeof(pcs_real)}, /* 114: speed_preview_kmh[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 8u * sizeof(pcs_real)}, /* 115: speed_preview_kmh[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 9u * sizeof(pcs_real)}, /* 116: speed_preview_kmh[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 10u * sizeof(pcs_real)}, /* 117: speed_preview_kmh[10] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 0u * sizeof(pcs_real)}, /* 118: SET_max_C[0] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 1u * sizeof(pcs_real)}, /* 119: SET_max_C[1] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 2u * sizeof(pcs_real)}, /* 120: SET_max_C[2] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 3u * sizeof(pcs_real)}, /* 121: SET_max_C[3] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 4u * sizeof(pcs_real)}, /* 122: SET_max_C[4] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 5u * sizeof(pcs_real)}, /* 123: SET_max_C[5] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 6u * sizeof(pcs_real)}, /* 124: SET_max_C[6] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 7u * sizeof(pcs_real)}, /* 125: SET_max_C[7] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 8u * sizeof(pcs_real)}, /* 126: SET_max_C[8] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 9u * sizeof(pcs_real)}, /* 127: SET_max_C[9] */
-    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 10u * sizeof(pcs_real)}, /* 128: SET_max_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_bl_kgps)}, /* 129: dW_bl_kgps */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_C)}, /* 130: T_evap_targ_C */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, status)}, /* 131: status */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, fallback)}, /* 132: fallback */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, sensor_fault)}, /* 133: sensor_fault */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, iterations)}, /* 134: iterations */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, qp_iterations)}, /* 135: qp_iterations */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, work_units)}, /* 136: work_units */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, cost_W)}, /* 137: cost_W */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, paper_cost_W)}, /* 138: paper_cost_W */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(pcs_real)}, /* 139: dW_plan_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(pcs_real)}, /* 140: dW_plan_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(pcs_real)}, /* 141: dW_plan_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(pcs_real)}, /* 142: dW_plan_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(pcs_real)}, /* 143: dW_plan_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(pcs_real)}, /* 144: dW_plan_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(pcs_real)}, /* 145: dW_plan_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(pcs_real)}, /* 146: dW_plan_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(pcs_real)}, /* 147: dW_plan_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(pcs_real)}, /* 148: dW_plan_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(pcs_real)}, /* 149: T_evap_targ_plan_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(pcs_real)}, /* 150: T_evap_targ_plan_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(pcs_real)}, /* 151: T_evap_targ_plan_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(pcs_real)}, /* 152: T_evap_targ_plan_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(pcs_real)}, /* 153: T_evap_targ_plan_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(pcs_real)}, /* 154: T_evap_targ_plan_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(pcs_real)}, /* 155: T_evap_targ_plan_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(pcs_real)}, /* 156: T_evap_targ_plan_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(pcs_real)}, /* 157: T_evap_targ_plan_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(pcs_real)}, /* 158: T_evap_targ_plan_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(pcs_real)}, /* 159: T_evap_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(pcs_real)}, /* 160: T_evap_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(pcs_real)}, /* 161: T_evap_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(pcs_real)}, /* 162: T_evap_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(pcs_real)}, /* 163: T_evap_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(pcs_real)}, /* 164: T_evap_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(pcs_real)}, /* 165: T_evap_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(pcs_real)}, /* 166: T_evap_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(pcs_real)}, /* 167: T_evap_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(pcs_real)}, /* 168: T_evap_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(pcs_real)}, /* 169: T_evap_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(pcs_real)}, /* 170: W_bl_pred_kgps[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(pcs_real)}, /* 171: W_bl_pred_kgps[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(pcs_real)}, /* 172: W_bl_pred_kgps[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(pcs_real)}, /* 173: W_bl_pred_kgps[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(pcs_real)}, /* 174: W_bl_pred_kgps[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(pcs_real)}, /* 175: W_bl_pred_kgps[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(pcs_real)}, /* 176: W_bl_pred_kgps[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(pcs_real)}, /* 177: W_bl_pred_kgps[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(pcs_real)}, /* 178: W_bl_pred_kgps[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(pcs_real)}, /* 179: W_bl_pred_kgps[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(pcs_real)}, /* 180: W_bl_pred_kgps[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(pcs_real)}, /* 181: DACP_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(pcs_real)}, /* 182: DACP_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(pcs_real)}, /* 183: DACP_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(pcs_real)}, /* 184: DACP_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(pcs_real)}, /* 185: DACP_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(pcs_real)}, /* 186: DACP_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(pcs_real)}, /* 187: DACP_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(pcs_real)}, /* 188: DACP_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(pcs_real)}, /* 189: DACP_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(pcs_real)}, /* 190: DACP_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(pcs_real)}, /* 191: DACP_pred_W[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(pcs_real)}, /* 192: T_cab_pred_C[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(pcs_real)}, /* 193: T_cab_pred_C[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(pcs_real)}, /* 194: T_cab_pred_C[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(pcs_real)}, /* 195: T_cab_pred_C[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(pcs_real)}, /* 196: T_cab_pred_C[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(pcs_real)}, /* 197: T_cab_pred_C[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(pcs_real)}, /* 198: T_cab_pred_C[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(pcs_real)}, /* 199: T_cab_pred_C[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(pcs_real)}, /* 200: T_cab_pred_C[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(pcs_real)}, /* 201: T_cab_pred_C[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(pcs_real)}, /* 202: T_cab_pred_C[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(pcs_real)}, /* 203: P_elec_pred_W[0] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(pcs_real)}, /* 204: P_elec_pred_W[1] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(pcs_real)}, /* 205: P_elec_pred_W[2] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(pcs_real)}, /* 206: P_elec_pred_W[3] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(pcs_real)}, /* 207: P_elec_pred_W[4] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(pcs_real)}, /* 208: P_elec_pred_W[5] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(pcs_real)}, /* 209: P_elec_pred_W[6] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(pcs_real)}, /* 210: P_elec_pred_W[7] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(pcs_real)}, /* 211: P_elec_pred_W[8] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(pcs_real)}, /* 212: P_elec_pred_W[9] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(pcs_real)}, /* 213: P_elec_pred_W[10] */
-    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, u_fan_req)}, /* 214: u_fan_req */
+    {PCS_FMU_CALIBRATION, PCS_FMU_PARAMETER, PCS_FMU_REAL, offsetof(pcs_calibration, rho_Tecon_W_K2)}, /* 60: rho_Tecon_W_K2 */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_evap_C)}, /* 61: T_evap_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, W_bl_kgps)}, /* 62: W_bl_kgps */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_cab_C)}, /* 63: T_cab_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_amb_C)}, /* 64: T_amb_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, COP)}, /* 65: COP */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, T_int_C)}, /* 66: T_int_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, q_cab_K)}, /* 67: q_cab_K */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, q_int_K)}, /* 68: q_int_K */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, w_cab_kgkg)}, /* 69: w_cab_kgkg */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, m_src_kgps)}, /* 70: m_src_kgps */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, SET_C)}, /* 71: SET_C */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tcab)}, /* 72: s_Tcab */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_Tint)}, /* 73: s_Tint */
+    {PCS_FMU_MEASUREMENT, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_measurement, s_w_K_gkg)}, /* 74: s_w_K_gkg */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 0u * sizeof(pcs_real)}, /* 75: P_targ_W[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 1u * sizeof(pcs_real)}, /* 76: P_targ_W[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 2u * sizeof(pcs_real)}, /* 77: P_targ_W[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 3u * sizeof(pcs_real)}, /* 78: P_targ_W[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 4u * sizeof(pcs_real)}, /* 79: P_targ_W[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 5u * sizeof(pcs_real)}, /* 80: P_targ_W[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 6u * sizeof(pcs_real)}, /* 81: P_targ_W[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 7u * sizeof(pcs_real)}, /* 82: P_targ_W[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 8u * sizeof(pcs_real)}, /* 83: P_targ_W[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 9u * sizeof(pcs_real)}, /* 84: P_targ_W[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, P_targ_W) + 10u * sizeof(pcs_real)}, /* 85: P_targ_W[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 0u * sizeof(pcs_real)}, /* 86: beta[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 1u * sizeof(pcs_real)}, /* 87: beta[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 2u * sizeof(pcs_real)}, /* 88: beta[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 3u * sizeof(pcs_real)}, /* 89: beta[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 4u * sizeof(pcs_real)}, /* 90: beta[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 5u * sizeof(pcs_real)}, /* 91: beta[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 6u * sizeof(pcs_real)}, /* 92: beta[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 7u * sizeof(pcs_real)}, /* 93: beta[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 8u * sizeof(pcs_real)}, /* 94: beta[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 9u * sizeof(pcs_real)}, /* 95: beta[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, beta) + 10u * sizeof(pcs_real)}, /* 96: beta[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 0u * sizeof(pcs_real)}, /* 97: T_evap_max_C[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 1u * sizeof(pcs_real)}, /* 98: T_evap_max_C[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 2u * sizeof(pcs_real)}, /* 99: T_evap_max_C[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 3u * sizeof(pcs_real)}, /* 100: T_evap_max_C[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 4u * sizeof(pcs_real)}, /* 101: T_evap_max_C[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 5u * sizeof(pcs_real)}, /* 102: T_evap_max_C[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 6u * sizeof(pcs_real)}, /* 103: T_evap_max_C[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 7u * sizeof(pcs_real)}, /* 104: T_evap_max_C[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 8u * sizeof(pcs_real)}, /* 105: T_evap_max_C[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 9u * sizeof(pcs_real)}, /* 106: T_evap_max_C[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_evap_max_C) + 10u * sizeof(pcs_real)}, /* 107: T_evap_max_C[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 0u * sizeof(pcs_real)}, /* 108: speed_preview_kmh[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 1u * sizeof(pcs_real)}, /* 109: speed_preview_kmh[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 2u * sizeof(pcs_real)}, /* 110: speed_preview_kmh[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 3u * sizeof(pcs_real)}, /* 111: speed_preview_kmh[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 4u * sizeof(pcs_real)}, /* 112: speed_preview_kmh[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 5u * sizeof(pcs_real)}, /* 113: speed_preview_kmh[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 6u * sizeof(pcs_real)}, /* 114: speed_preview_kmh[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 7u * sizeof(pcs_real)}, /* 115: speed_preview_kmh[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 8u * sizeof(pcs_real)}, /* 116: speed_preview_kmh[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 9u * sizeof(pcs_real)}, /* 117: speed_preview_kmh[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, speed_preview_kmh) + 10u * sizeof(pcs_real)}, /* 118: speed_preview_kmh[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 0u * sizeof(pcs_real)}, /* 119: SET_max_C[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 1u * sizeof(pcs_real)}, /* 120: SET_max_C[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 2u * sizeof(pcs_real)}, /* 121: SET_max_C[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 3u * sizeof(pcs_real)}, /* 122: SET_max_C[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 4u * sizeof(pcs_real)}, /* 123: SET_max_C[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 5u * sizeof(pcs_real)}, /* 124: SET_max_C[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 6u * sizeof(pcs_real)}, /* 125: SET_max_C[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 7u * sizeof(pcs_real)}, /* 126: SET_max_C[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 8u * sizeof(pcs_real)}, /* 127: SET_max_C[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 9u * sizeof(pcs_real)}, /* 128: SET_max_C[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, SET_max_C) + 10u * sizeof(pcs_real)}, /* 129: SET_max_C[10] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 0u * sizeof(pcs_real)}, /* 130: T_coil_econ_C[0] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 1u * sizeof(pcs_real)}, /* 131: T_coil_econ_C[1] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 2u * sizeof(pcs_real)}, /* 132: T_coil_econ_C[2] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 3u * sizeof(pcs_real)}, /* 133: T_coil_econ_C[3] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 4u * sizeof(pcs_real)}, /* 134: T_coil_econ_C[4] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 5u * sizeof(pcs_real)}, /* 135: T_coil_econ_C[5] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 6u * sizeof(pcs_real)}, /* 136: T_coil_econ_C[6] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 7u * sizeof(pcs_real)}, /* 137: T_coil_econ_C[7] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 8u * sizeof(pcs_real)}, /* 138: T_coil_econ_C[8] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 9u * sizeof(pcs_real)}, /* 139: T_coil_econ_C[9] */
+    {PCS_FMU_PREVIEW, PCS_FMU_INPUT, PCS_FMU_REAL, offsetof(pcs_preview, T_coil_econ_C) + 10u * sizeof(pcs_real)}, /* 140: T_coil_econ_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_bl_kgps)}, /* 141: dW_bl_kgps */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_C)}, /* 142: T_evap_targ_C */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, status)}, /* 143: status */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, fallback)}, /* 144: fallback */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, sensor_fault)}, /* 145: sensor_fault */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, iterations)}, /* 146: iterations */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, qp_iterations)}, /* 147: qp_iterations */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_INTEGER, offsetof(pcs_output, work_units)}, /* 148: work_units */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, cost_W)}, /* 149: cost_W */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, paper_cost_W)}, /* 150: paper_cost_W */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 0u * sizeof(pcs_real)}, /* 151: dW_plan_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 1u * sizeof(pcs_real)}, /* 152: dW_plan_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 2u * sizeof(pcs_real)}, /* 153: dW_plan_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 3u * sizeof(pcs_real)}, /* 154: dW_plan_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 4u * sizeof(pcs_real)}, /* 155: dW_plan_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 5u * sizeof(pcs_real)}, /* 156: dW_plan_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 6u * sizeof(pcs_real)}, /* 157: dW_plan_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 7u * sizeof(pcs_real)}, /* 158: dW_plan_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 8u * sizeof(pcs_real)}, /* 159: dW_plan_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, dW_plan_kgps) + 9u * sizeof(pcs_real)}, /* 160: dW_plan_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 0u * sizeof(pcs_real)}, /* 161: T_evap_targ_plan_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 1u * sizeof(pcs_real)}, /* 162: T_evap_targ_plan_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 2u * sizeof(pcs_real)}, /* 163: T_evap_targ_plan_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 3u * sizeof(pcs_real)}, /* 164: T_evap_targ_plan_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 4u * sizeof(pcs_real)}, /* 165: T_evap_targ_plan_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 5u * sizeof(pcs_real)}, /* 166: T_evap_targ_plan_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 6u * sizeof(pcs_real)}, /* 167: T_evap_targ_plan_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 7u * sizeof(pcs_real)}, /* 168: T_evap_targ_plan_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 8u * sizeof(pcs_real)}, /* 169: T_evap_targ_plan_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_targ_plan_C) + 9u * sizeof(pcs_real)}, /* 170: T_evap_targ_plan_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 0u * sizeof(pcs_real)}, /* 171: T_evap_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 1u * sizeof(pcs_real)}, /* 172: T_evap_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 2u * sizeof(pcs_real)}, /* 173: T_evap_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 3u * sizeof(pcs_real)}, /* 174: T_evap_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 4u * sizeof(pcs_real)}, /* 175: T_evap_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 5u * sizeof(pcs_real)}, /* 176: T_evap_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 6u * sizeof(pcs_real)}, /* 177: T_evap_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 7u * sizeof(pcs_real)}, /* 178: T_evap_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 8u * sizeof(pcs_real)}, /* 179: T_evap_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 9u * sizeof(pcs_real)}, /* 180: T_evap_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_evap_pred_C) + 10u * sizeof(pcs_real)}, /* 181: T_evap_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 0u * sizeof(pcs_real)}, /* 182: W_bl_pred_kgps[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 1u * sizeof(pcs_real)}, /* 183: W_bl_pred_kgps[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 2u * sizeof(pcs_real)}, /* 184: W_bl_pred_kgps[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 3u * sizeof(pcs_real)}, /* 185: W_bl_pred_kgps[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 4u * sizeof(pcs_real)}, /* 186: W_bl_pred_kgps[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 5u * sizeof(pcs_real)}, /* 187: W_bl_pred_kgps[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 6u * sizeof(pcs_real)}, /* 188: W_bl_pred_kgps[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 7u * sizeof(pcs_real)}, /* 189: W_bl_pred_kgps[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 8u * sizeof(pcs_real)}, /* 190: W_bl_pred_kgps[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 9u * sizeof(pcs_real)}, /* 191: W_bl_pred_kgps[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, W_bl_pred_kgps) + 10u * sizeof(pcs_real)}, /* 192: W_bl_pred_kgps[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 0u * sizeof(pcs_real)}, /* 193: DACP_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 1u * sizeof(pcs_real)}, /* 194: DACP_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 2u * sizeof(pcs_real)}, /* 195: DACP_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 3u * sizeof(pcs_real)}, /* 196: DACP_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 4u * sizeof(pcs_real)}, /* 197: DACP_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 5u * sizeof(pcs_real)}, /* 198: DACP_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 6u * sizeof(pcs_real)}, /* 199: DACP_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 7u * sizeof(pcs_real)}, /* 200: DACP_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 8u * sizeof(pcs_real)}, /* 201: DACP_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 9u * sizeof(pcs_real)}, /* 202: DACP_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, DACP_pred_W) + 10u * sizeof(pcs_real)}, /* 203: DACP_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 0u * sizeof(pcs_real)}, /* 204: T_cab_pred_C[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 1u * sizeof(pcs_real)}, /* 205: T_cab_pred_C[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 2u * sizeof(pcs_real)}, /* 206: T_cab_pred_C[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 3u * sizeof(pcs_real)}, /* 207: T_cab_pred_C[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 4u * sizeof(pcs_real)}, /* 208: T_cab_pred_C[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 5u * sizeof(pcs_real)}, /* 209: T_cab_pred_C[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 6u * sizeof(pcs_real)}, /* 210: T_cab_pred_C[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 7u * sizeof(pcs_real)}, /* 211: T_cab_pred_C[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 8u * sizeof(pcs_real)}, /* 212: T_cab_pred_C[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 9u * sizeof(pcs_real)}, /* 213: T_cab_pred_C[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, T_cab_pred_C) + 10u * sizeof(pcs_real)}, /* 214: T_cab_pred_C[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 0u * sizeof(pcs_real)}, /* 215: P_elec_pred_W[0] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 1u * sizeof(pcs_real)}, /* 216: P_elec_pred_W[1] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 2u * sizeof(pcs_real)}, /* 217: P_elec_pred_W[2] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 3u * sizeof(pcs_real)}, /* 218: P_elec_pred_W[3] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 4u * sizeof(pcs_real)}, /* 219: P_elec_pred_W[4] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 5u * sizeof(pcs_real)}, /* 220: P_elec_pred_W[5] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 6u * sizeof(pcs_real)}, /* 221: P_elec_pred_W[6] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 7u * sizeof(pcs_real)}, /* 222: P_elec_pred_W[7] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 8u * sizeof(pcs_real)}, /* 223: P_elec_pred_W[8] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 9u * sizeof(pcs_real)}, /* 224: P_elec_pred_W[9] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, P_elec_pred_W) + 10u * sizeof(pcs_real)}, /* 225: P_elec_pred_W[10] */
+    {PCS_FMU_OUTPUT, PCS_FMU_OUTPUT_VAR, PCS_FMU_REAL, offsetof(pcs_output, u_fan_req)}, /* 226: u_fan_req */
 };
 
 /* The start values of modelDescription.xml: inputs, and the outputs before the first sample (hold). */

@@ -35,12 +35,12 @@ typedef double pcs_real;
 #define PCS_NMOIST 3 /* moisture balance coefficients (economic mode) */
 #define PCS_NPOWA 6 /* inverse-COP map coefficients (economic mode) */
 #define PCS_NPOWD 4 /* front-end fan map coefficients (economic mode) */
-#define PCS_NCALIB 41 /* calibration fields */
+#define PCS_NCALIB 42 /* calibration fields */
 #define PCS_NSTATUS 13 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
-#define PCS_WORKSPACE_BYTES 61440 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 14791148 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_WORKSPACE_BYTES 61632 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_HEADER_TAG 13748580 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -130,7 +130,8 @@ enum pcs_calibration_field {
     PCS_CALIB_PLAUS_HEAL_STEPS = 37, /* plaus_heal_steps */
     PCS_CALIB_PLAUS_HEAL_MAX_STEPS = 38, /* plaus_heal_max_steps */
     PCS_CALIB_EDF_REQUEST = 39, /* edf_request */
-    PCS_CALIB_P_EDF_MAX_W = 40 /* P_EDF_max_W */
+    PCS_CALIB_P_EDF_MAX_W = 40, /* P_EDF_max_W */
+    PCS_CALIB_RHO_TECON_W_K2 = 41 /* rho_Tecon_W_K2 */
 };
 
 /*
@@ -178,6 +179,7 @@ typedef struct pcs_calibration {
     int32_t plaus_heal_max_steps; /* control steps after which a flagged reading is accepted again as the new baseline */
     int32_t edf_request; /* 1 (economic mode only): request the front-end fan's duty u_fan_req, the duty of the priced fan map at the plan's first predicted stage; 0: no request (the vehicle's own fan map) */
     pcs_real P_EDF_max_W; /* front-end fan power at full duty (fan law P = P_max u^3): turns the priced fan power into the duty request [W] */
+    pcs_real rho_Tecon_W_K2; /* economic mode: W of cost per K^2 that a planned evaporator target sits off T_coil_econ_C, per stage (the steady-state value of the coil that the horizon cannot see; 0: none) [W/K^2] */
 } pcs_calibration;
 
 /*
@@ -209,6 +211,7 @@ typedef struct pcs_preview {
     pcs_real T_evap_max_C[PCS_NPREV]; /* upper bound of T_evap(i) (stages 1..N_p used) [degC]; range -30.0..60.0 */
     pcs_real speed_preview_kmh[PCS_NPREV]; /* vehicle speed preview (economic mode) [km/h]; range 0.0..250.0 */
     pcs_real SET_max_C[PCS_NPREV]; /* comfort ceiling of the predicted SET, linearised at the present state (stages 1..N_p; rho_SET_W_K2) [degC]; range -100.0..200.0 */
+    pcs_real T_coil_econ_C[PCS_NPREV]; /* economic steady-state evaporator target: the coil of least steady power at the present steady SET (stages 0..N_p-1; rho_Tecon_W_K2; economic mode) [degC]; range -30.0..60.0 */
 } pcs_preview;
 
 /*
@@ -248,7 +251,7 @@ typedef struct pcs_stats {
 } pcs_stats;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "dd66860a82d8f0da5d0c627bdd0970b8f7823106107c3156ba53972c49319215" /* SHA-256 of the problem description */
+#define PCS_DIGEST "219902663b0ebe0fba804929ea5ef0e7b86cd40efdd95699ffe16adab94493a9" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */
@@ -290,6 +293,8 @@ typedef struct pcs_stats {
 #define PCS_RANGE_SPEED_PREVIEW_KMH_HI (250.0) /* speed_preview_kmh: physical range, km/h */
 #define PCS_RANGE_SET_MAX_C_LO (-100.0) /* SET_max_C: physical range, degC */
 #define PCS_RANGE_SET_MAX_C_HI (200.0) /* SET_max_C: physical range, degC */
+#define PCS_RANGE_T_COIL_ECON_C_LO (-30.0) /* T_coil_econ_C: physical range, degC */
+#define PCS_RANGE_T_COIL_ECON_C_HI (60.0) /* T_coil_econ_C: physical range, degC */
 
 /* pcs_calibration, field by field: X(ctype, name, length), in struct order */
 #define PCS_CALIBRATION_FIELDS(X) \
@@ -333,7 +338,8 @@ typedef struct pcs_stats {
     X(int32_t, plaus_heal_steps, 1) \
     X(int32_t, plaus_heal_max_steps, 1) \
     X(int32_t, edf_request, 1) \
-    X(pcs_real, P_EDF_max_W, 1)
+    X(pcs_real, P_EDF_max_W, 1) \
+    X(pcs_real, rho_Tecon_W_K2, 1)
 /* pcs_measurement, field by field: X(ctype, name, length), in struct order */
 #define PCS_MEASUREMENT_FIELDS(X) \
     X(pcs_real, T_evap_C, 1) \
@@ -356,7 +362,8 @@ typedef struct pcs_stats {
     X(pcs_real, beta, PCS_NPREV) \
     X(pcs_real, T_evap_max_C, PCS_NPREV) \
     X(pcs_real, speed_preview_kmh, PCS_NPREV) \
-    X(pcs_real, SET_max_C, PCS_NPREV)
+    X(pcs_real, SET_max_C, PCS_NPREV) \
+    X(pcs_real, T_coil_econ_C, PCS_NPREV)
 /* pcs_output, field by field: X(ctype, name, length), in struct order */
 #define PCS_OUTPUT_FIELDS(X) \
     X(pcs_real, dW_bl_kgps, 1) \

@@ -156,6 +156,8 @@ extern "C" {
 
 /* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
    CMake's package version (find_package(pcs), pkg-config) is read from these lines.
+   3.4.0: the economic steady-state coil target: preview T_coil_econ_C and calibration rho_Tecon_W_K2
+   (economic mode), each appended to its record (callers rebuild: a stale header gets BAD_CONFIG).
    3.3.0: the front-end fan duty request pcs_output.u_fan_req and the calibrations edf_request and
    P_EDF_max_W (economic mode), each appended to its record (the fields before keep their offsets and
    PCS_CALIB_* numbers; the records grow, so callers rebuild: a stale header gets BAD_CONFIG).
@@ -172,7 +174,7 @@ extern "C" {
    2.0.0: fixed-width integers, int32_t whole-number calibrations, pcs_init_checked and
    PCS_STATUS_BAD_CONFIG, fault injection only with PCS_TEST_HOOKS (1.x: int/long/double). */
 #define PCS_API_VERSION_MAJOR 3
-#define PCS_API_VERSION_MINOR 3
+#define PCS_API_VERSION_MINOR 4
 #define PCS_API_VERSION_PATCH 0
 
 /* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned

@@ -49,7 +49,8 @@ const pcs_calibration pcs_calibration_default = {
     3 /* plaus_heal_steps */,
     100 /* plaus_heal_max_steps */,
     0 /* edf_request */,
-    (pcs_real)450.0 /* P_EDF_max_W */
+    (pcs_real)450.0 /* P_EDF_max_W */,
+    (pcs_real)0.0 /* rho_Tecon_W_K2 */
 };
 
 static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
@@ -93,7 +94,8 @@ static const char *const pcs_calibration_field_names[PCS_NCALIB] = {
     "plaus_heal_steps",
     "plaus_heal_max_steps",
     "edf_request",
-    "P_EDF_max_W"
+    "P_EDF_max_W",
+    "rho_Tecon_W_K2"
 };
 
 static int finite_abs(pcs_real x, pcs_real limit)
@@ -251,6 +253,9 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     if (!finite_abs(c->P_EDF_max_W, (pcs_real)1000000000.0)) {
         return PCS_CALIB_P_EDF_MAX_W;
     }
+    if (!finite_abs(c->rho_Tecon_W_K2, (pcs_real)1000000000.0)) {
+        return PCS_CALIB_RHO_TECON_W_K2;
+    }
     /* the rules of design/fields.py, in table order */
     if (!(c->c_p_J_kgK > (pcs_real)0.0)) {
         return PCS_CALIB_C_P_J_KGK;
@@ -387,6 +392,9 @@ int32_t pcs_check_calibration(const pcs_calibration *c)
     if (!(c->P_EDF_max_W > (pcs_real)0.0)) {
         return PCS_CALIB_P_EDF_MAX_W;
     }
+    if (!(c->rho_Tecon_W_K2 >= (pcs_real)0.0)) {
+        return PCS_CALIB_RHO_TECON_W_K2;
+    }
     return -1;
 }
 
@@ -416,7 +424,8 @@ int pcs_preview_ok(const pcs_preview *pv, const pcs_calibration *c)
               in_range(pv->beta[i], (pcs_real)PCS_RANGE_BETA_LO, (pcs_real)PCS_RANGE_BETA_HI) &&
               in_range(pv->T_evap_max_C[i], (pcs_real)PCS_RANGE_T_EVAP_MAX_C_LO, (pcs_real)PCS_RANGE_T_EVAP_MAX_C_HI) &&
               in_range(pv->speed_preview_kmh[i], (pcs_real)PCS_RANGE_SPEED_PREVIEW_KMH_LO, (pcs_real)PCS_RANGE_SPEED_PREVIEW_KMH_HI) &&
-              in_range(pv->SET_max_C[i], (pcs_real)PCS_RANGE_SET_MAX_C_LO, (pcs_real)PCS_RANGE_SET_MAX_C_HI))) {
+              in_range(pv->SET_max_C[i], (pcs_real)PCS_RANGE_SET_MAX_C_LO, (pcs_real)PCS_RANGE_SET_MAX_C_HI) &&
+              in_range(pv->T_coil_econ_C[i], (pcs_real)PCS_RANGE_T_COIL_ECON_C_LO, (pcs_real)PCS_RANGE_T_COIL_ECON_C_HI))) {
             return 0;
         }
         if (i >= 1 && !(pv->T_evap_max_C[i] >= c->T_evap_min_C)) { /* an empty state constraint set is infeasible */
@@ -459,6 +468,7 @@ void pcs_pack_calibration(pcs_real *p, const pcs_calibration *c)
     p[PCS_P_P_EDF_MIN_CBRT] = c->P_EDF_min_cbrt;
     p[PCS_P_K_BL_W_KGPS3] = c->k_bl_W_kgps3;
     p[PCS_P_RHO_SET_W_K2] = c->rho_SET_W_K2;
+    p[PCS_P_RHO_TECON_W_K2] = c->rho_Tecon_W_K2;
 }
 
 void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv, pcs_real T_targ_prev_C)
@@ -494,6 +504,9 @@ void pcs_pack_step(pcs_real *p, const pcs_measurement *m, const pcs_preview *pv,
     for (i = 0; i < PCS_NPREV; ++i) {
         p[PCS_P_SET_MAX_C + i] = pv->SET_max_C[i];
     }
+    for (i = 0; i < PCS_NPREV; ++i) {
+        p[PCS_P_T_COIL_ECON_C + i] = pv->T_coil_econ_C[i];
+    }
 }
 
 void pcs_neutral_inputs(pcs_measurement *m, pcs_preview *pv)
@@ -516,5 +529,8 @@ void pcs_neutral_inputs(pcs_measurement *m, pcs_preview *pv)
     }
     for (i = 0; i < PCS_NPREV; ++i) {
         pv->SET_max_C[i] = (pcs_real)200.0;
+    }
+    for (i = 0; i < PCS_NPREV; ++i) {
+        pv->T_coil_econ_C[i] = (pcs_real)5.0;
     }
 }

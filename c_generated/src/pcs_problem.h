@@ -14,7 +14,7 @@ extern "C" {
 
 /* PCS_CDEF_BEGIN (pcs.eval.qp_compare reads the sizes) */
 #define PCS_NG 30 /* constraints: W_bl(1..N), T_evap(1..N), T_evap(i)-Tbar(i) */
-#define PCS_NPARAM 109 /* length of the NLP parameter vector */
+#define PCS_NPARAM 121 /* length of the NLP parameter vector */
 #define PCS_NPMEAS 14 /* measured entries of p (its first ones): the columns of sqp_sens */
 #define PCS_NNZ_JAC 275 /* nonzeros of the constraint Jacobian */
 #define PCS_NNZ_HESS 210 /* nonzeros of tril(Hessian of the Lagrangian) */
@@ -53,26 +53,28 @@ extern "C" {
 #define PCS_P_T_EVAP_MAX_C 37 /* parameter offset of T_evap_max_C (11) */
 #define PCS_P_SPEED_PREVIEW_KMH 48 /* parameter offset of speed_preview_kmh (11) */
 #define PCS_P_SET_MAX_C 59 /* parameter offset of SET_max_C (11) */
-#define PCS_P_GAMMA 70 /* parameter offset of gamma (7) */
-#define PCS_P_C_P_J_KGK 77 /* parameter offset of c_p_J_kgK (1) */
-#define PCS_P_ALPHA_W_KW2 78 /* parameter offset of alpha_W_kW2 (1) */
-#define PCS_P_RHO_DW_W 79 /* parameter offset of rho_dW_W (1) */
-#define PCS_P_RHO_DT_W 80 /* parameter offset of rho_dT_W (1) */
-#define PCS_P_T_EVAP_MIN_C 81 /* parameter offset of T_evap_min_C (1) */
-#define PCS_P_W_BL_MIN_KGPS 82 /* parameter offset of W_bl_min_kgps (1) */
-#define PCS_P_W_BL_MAX_KGPS 83 /* parameter offset of W_bl_max_kgps (1) */
-#define PCS_P_DW_BL_MAX_KGPS 84 /* parameter offset of dW_bl_max_kgps (1) */
-#define PCS_P_T_TARG_MIN_C 85 /* parameter offset of T_targ_min_C (1) */
-#define PCS_P_T_TARG_MAX_C 86 /* parameter offset of T_targ_max_C (1) */
-#define PCS_P_KAPPA_T_W_K 87 /* parameter offset of kappa_T_W_K (1) */
-#define PCS_P_ECONOMIC 88 /* parameter offset of economic (1) */
-#define PCS_P_CABIN 89 /* parameter offset of cabin (4) */
-#define PCS_P_MOISTURE 93 /* parameter offset of moisture (3) */
-#define PCS_P_POWER_A 96 /* parameter offset of power_a (6) */
-#define PCS_P_POWER_D 102 /* parameter offset of power_d (4) */
-#define PCS_P_P_EDF_MIN_CBRT 106 /* parameter offset of P_EDF_min_cbrt (1) */
-#define PCS_P_K_BL_W_KGPS3 107 /* parameter offset of k_bl_W_kgps3 (1) */
-#define PCS_P_RHO_SET_W_K2 108 /* parameter offset of rho_SET_W_K2 (1) */
+#define PCS_P_T_COIL_ECON_C 70 /* parameter offset of T_coil_econ_C (11) */
+#define PCS_P_GAMMA 81 /* parameter offset of gamma (7) */
+#define PCS_P_C_P_J_KGK 88 /* parameter offset of c_p_J_kgK (1) */
+#define PCS_P_ALPHA_W_KW2 89 /* parameter offset of alpha_W_kW2 (1) */
+#define PCS_P_RHO_DW_W 90 /* parameter offset of rho_dW_W (1) */
+#define PCS_P_RHO_DT_W 91 /* parameter offset of rho_dT_W (1) */
+#define PCS_P_T_EVAP_MIN_C 92 /* parameter offset of T_evap_min_C (1) */
+#define PCS_P_W_BL_MIN_KGPS 93 /* parameter offset of W_bl_min_kgps (1) */
+#define PCS_P_W_BL_MAX_KGPS 94 /* parameter offset of W_bl_max_kgps (1) */
+#define PCS_P_DW_BL_MAX_KGPS 95 /* parameter offset of dW_bl_max_kgps (1) */
+#define PCS_P_T_TARG_MIN_C 96 /* parameter offset of T_targ_min_C (1) */
+#define PCS_P_T_TARG_MAX_C 97 /* parameter offset of T_targ_max_C (1) */
+#define PCS_P_KAPPA_T_W_K 98 /* parameter offset of kappa_T_W_K (1) */
+#define PCS_P_ECONOMIC 99 /* parameter offset of economic (1) */
+#define PCS_P_CABIN 100 /* parameter offset of cabin (4) */
+#define PCS_P_MOISTURE 104 /* parameter offset of moisture (3) */
+#define PCS_P_POWER_A 107 /* parameter offset of power_a (6) */
+#define PCS_P_POWER_D 113 /* parameter offset of power_d (4) */
+#define PCS_P_P_EDF_MIN_CBRT 117 /* parameter offset of P_EDF_min_cbrt (1) */
+#define PCS_P_K_BL_W_KGPS3 118 /* parameter offset of k_bl_W_kgps3 (1) */
+#define PCS_P_RHO_SET_W_K2 119 /* parameter offset of rho_SET_W_K2 (1) */
+#define PCS_P_RHO_TECON_W_K2 120 /* parameter offset of rho_Tecon_W_K2 (1) */
 /* PCS_CDEF_END */
 
 #ifdef __cplusplus
