@@ -36,6 +36,8 @@ What the ECU side adds each control step (:class:`EcoInputs`):
   pulled down as hard as the penalty says).
 """
 
+import math
+
 import numpy as np
 
 from pcs.design.cabin import load_cabin
@@ -152,8 +154,12 @@ def economic_coil_target(T_coil_C, W_bl_kgps, T_amb_C, speed_kmh, q_cab_K, q_int
         d = model.dacp(g, T, W, tc)
         return pm.P_total_W(d, src * (H_FG0_J_KG + CP_V_J_KGK * T), T, T_amb_C, speed_kmh, W)
 
-    T0 = float(np.clip(T_coil_C, *T_range_C))
-    W0 = float(np.clip(W_bl_kgps, *W_range_kgps))
+    mid = 0.5 * (T_range_C[0] + T_range_C[1])
+    T0 = float(np.clip(T_coil_C, *T_range_C)) if math.isfinite(T_coil_C) else mid
+    W0 = float(np.clip(W_bl_kgps, *W_range_kgps)) if math.isfinite(W_bl_kgps) else float(W_range_kgps[0])
+    inputs = (T_amb_C, speed_kmh, q_cab_K, q_int_K, m_src_kgps, s_Tcab, s_Tint, s_w_K_gkg)
+    if not all(math.isfinite(float(x)) for x in inputs):  # a sensor the ECU holds implausible: no pull anywhere
+        return {"T_coil_econ_C": T0, "W_bl_kgps": W0, "P_W": math.nan, "P_present_W": math.nan, "feasible": 0}
     tc0, w0 = steady(T0, W0)
     s_t = s_Tcab + s_Tint  # the interior mass settles with the air (T_int - T_cab = q_int / i_cab)
 

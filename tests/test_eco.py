@@ -268,3 +268,21 @@ def test_the_economic_coil_target_keeps_a_cold_coil_at_full_flow():
     _, x = _coil_target(3.0, 0.15)
     assert x["T_coil_econ_C"] <= 3.25
     assert x["P_W"] <= x["P_present_W"] + 1e-6
+
+
+def test_the_economic_coil_target_is_finite_on_implausible_inputs():
+    """A NaN reading (a faulted sensor) gives no pull anywhere: the target is the command, inside the range."""
+    from pcs.design.cabin import load_cabin
+    from pcs.design.moisture import load_moisture
+    from pcs.design.power import load_power
+    from pcs.design.presets import load_preset
+    from pcs.hil.eco import economic_coil_target
+
+    args = dict(gamma=list(load_preset("plant")), cabin=load_cabin(), moisture=load_moisture(), power=load_power())
+    for bad in range(8):
+        vals = [35.0, 40.0, 0.05, 0.02, 1.2e-5, 0.25, 0.3, 0.2]
+        vals[bad] = math.nan
+        x = economic_coil_target(4.0, 0.07, *vals, **args)
+        assert x["T_coil_econ_C"] == 4.0 and x["feasible"] == 0
+    x = economic_coil_target(math.nan, math.nan, 35.0, 40.0, 0.05, 0.02, 1.2e-5, 0.25, 0.3, 0.2, **args)
+    assert 2.0 <= x["T_coil_econ_C"] <= 10.0 and math.isfinite(x["T_coil_econ_C"])
