@@ -56,8 +56,8 @@ __all__ = ["ECO_CALIB", "LEVERS", "eco_calibration", "EcoInputs", "economic_coil
 #: comfort ceiling's weight ``rho_SET_W_K2`` is the least stiff decade at which every cell of the twelve-cell
 #: study keeps the whole run's SET within 0.01 K of the benchmark's (chosen before the coil target; 1e5 let it drift
 #: +0.025 K; docs/measurements.md "The comfort ceiling's stiffness"). The economic coil target's pull ``rho_Tecon_W_K2`` (:func:`economic_coil_target`)
-#: is, of the two weights measured on both views (5 and 20 W/K²), the one that saves more on the twelve cells matched
-#: on the whole run's SET, the stricter view (docs/measurements.md "The economic coil target").
+#: is, of the weights measured on both views (2, 5, 10, 20 W/K²), the one that saves most on the twelve cells matched
+#: on the whole run's SET, the stricter view (2 ties it; docs/measurements.md "The economic coil target").
 ECO_CALIB = {"economic": 1.0, "edf_request": 1.0, "alpha_W_kW2": 10.0, "kappa_T_W_K": 0.0, "rho_SET_W_K2": 1e6,
              "rho_dT_W": 300.0, "rho_dW_W": 300.0, "rho_Tecon_W_K2": 5.0}
 
