@@ -266,13 +266,12 @@ def _economic(q, t_evap, w_bl, gamma, n, Ts_s):
     """
     from pcs.design.cabin import CabinModel
     from pcs.design.moisture import MoistureModel
-    from pcs.design.power import PowerModel, smax
+    from pcs.design.power import power_from_calibration, smax
 
     c = q["cabin"]
     cab = CabinModel(c_amb=c[0], c_int=c[1], c_sol=0, c_occ=0, c0=0, c_hvac=c[2], i_cab=c[3], i_sol=0)
     mo = q["moisture"]
-    pm = PowerModel(a=[q["power_a"][i] for i in range(6)], d=[q["power_d"][i] for i in range(4)],
-                    d_min=q["P_EDF_min_cbrt"], k_bl=q["k_bl_W_kgps3"])
+    pm = power_from_calibration(q)
     t_cab, t_int, w = [q["T_cab_C"]], [q["T_int_C"]], [q["w_cab_kgkg"]]
     dacp, p_elec, edf_cbrt = [], [], []
     for i in range(n + 1):

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from pcs.design.presets import number_fields, read_model_file
 
-__all__ = ["PowerModel", "load_power", "POWER_PRESET", "smax"]
+__all__ = ["PowerModel", "load_power", "power_from_calibration", "POWER_PRESET", "smax"]
 
 #: The identified model (``pcs identify --power --write-preset``).
 POWER_PRESET = Path(__file__).resolve().parent / "presets" / "power.json"
@@ -98,6 +98,13 @@ class PowerModel:
         """The coefficients as a JSON-ready dict."""
         d = asdict(self)
         return {"a": list(d["a"]), "d": list(d["d"]), "d_min": d["d_min"], "k_bl": d["k_bl"]}
+
+
+def power_from_calibration(c):
+    """The power model of the calibration fields ``power_a``, ``power_d``, ``P_EDF_min_cbrt``, ``k_bl_W_kgps3``
+    (a calibration dict, or the NLP's symbolic parameter slices: the same model either way)."""
+    return PowerModel(a=[c["power_a"][i] for i in range(6)], d=[c["power_d"][i] for i in range(4)],
+                      d_min=c["P_EDF_min_cbrt"], k_bl=c["k_bl_W_kgps3"])
 
 
 def load_power(path=None):

@@ -219,19 +219,18 @@ class EcoInputs:
         self.solar, self.n_occ = float(solar_Wm2), float(n_occupants)
         self.offset_K = float(offset_K)
         self.cabin = cabin or load_cabin()
-        c = {**defaults(), **(calib or {})}
-        self.gamma = list(c["gamma"]) if "gamma" in (calib or {}) else list(load_preset("plant"))
+        calib = calib or {}
+        c = {**defaults(), **calib}
+        self.gamma = list(calib.get("gamma") or load_preset("plant"))
         self.T_range_C = (float(c["T_targ_min_C"]), float(c["T_targ_max_C"]))
         self.W_range_kgps = (float(c["W_bl_min_kgps"]), float(c["W_bl_max_kgps"]))
         self.moisture, self.power = load_moisture(), load_power()
-        if calib and "moisture" in calib:  # the controller's own models (a lever study may switch one off)
+        if "moisture" in calib:  # the controller's own models (a lever study may switch one off)
             from pcs.design.moisture import MoistureModel
-            from pcs.design.power import PowerModel
+            from pcs.design.power import power_from_calibration
 
-            self.moisture = MoistureModel(*(float(x) for x in calib["moisture"]))
-            self.power = PowerModel(a=tuple(float(x) for x in calib["power_a"]),
-                                    d=tuple(float(x) for x in calib["power_d"]),
-                                    d_min=float(calib["P_EDF_min_cbrt"]), k_bl=float(calib["k_bl_W_kgps3"]))
+            self.moisture = MoistureModel(*calib["moisture"])
+            self.power = power_from_calibration(calib)
         self.target = None
         self.observer = CabinObserver(self.cabin)
         self._sum = 0.0

@@ -32,6 +32,7 @@ assumptions of every report (:data:`pcs.hil.comfort.DEFAULT_COMFORT`).
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -111,20 +112,21 @@ def hold(T_coil_C, W_bl_kgps, conditions, speed_kmh, soak, duration_s, window_s=
     ts = r["ts"]
     n = int(round(window_s / params.dt_s))
     keys = ("t_s", "T_cab_C", "T_int_C", "RH_cab", "T_amb_C", "speed_kmh")
-    last = comfort_series({k: np.asarray(ts[k][-n:]) for k in keys}, conditions)
-    before = comfort_series({k: np.asarray(ts[k][-2 * n:-n]) for k in keys}, conditions)
+    both = comfort_series({k: np.asarray(ts[k][-2 * n:]) for k in keys}, conditions)  # the two last windows
+    half = both["SET_C"].size // 2
+    last, before = both["SET_C"][half:], both["SET_C"][:half]
 
     def m(key):
         return float(np.mean(np.asarray(ts[key][-n:], dtype=float)))
 
     p = r["plant"]
-    out = {"SET_C": float(np.mean(last["SET_C"])),
+    out = {"SET_C": float(np.mean(last)),
            "P_all_W": m("P_comp_W") + m("P_EDF_W") + m("P_blower_W"),
            "P_comp_W": m("P_comp_W"), "P_EDF_W": m("P_EDF_W"), "P_blower_W": m("P_blower_W"),
            "T_cab_C": m("T_cab_C"), "T_int_C": m("T_int_C"), "RH_cab_pct": 100.0 * m("RH_cab"),
            "w_cab_gkg": 1000.0 * float(np.mean([w_from_rh(t, h) for t, h in zip(ts["T_cab_C"][-n:], ts["RH_cab"][-n:])])),
            "T_evap_C": m("T_evap_C"), "DACP_W": m("DACP_W"), "Q_latent_W": m("Q_latent_W"),
-           "drift_K": float(np.mean(last["SET_C"]) - np.mean(before["SET_C"]))}
+           "drift_K": float(np.mean(last) - np.mean(before))}
     out["end"] = SoakState(T_cab_C=float(p.T_cab), T_int_C=float(p.T_int), T_evap_C=float(p.T_we),
                            T_cond_C=float(p.T_wc), RH_cab=float(rh_from_w(p.T_cab, p.w_cab)))
     return out
@@ -209,7 +211,7 @@ def model_steady(ref, T_coil_C, W_bl_kgps, speed_kmh, conditions, steps=20000, T
         (the model's powers), ``T_cab_C``, ``T_int_C``, ``w_cab_gkg`` (its steady state).
     """
     from pcs.design import model
-    from pcs.design.cabin import CabinModel, load_cabin
+    from pcs.design.cabin import load_cabin
     from pcs.design.moisture import load_moisture
     from pcs.design.nlp import CP_V_J_KGK, H_FG0_J_KG
     from pcs.design.power import load_power
@@ -219,8 +221,7 @@ def model_steady(ref, T_coil_C, W_bl_kgps, speed_kmh, conditions, steps=20000, T
     gamma = list(load_preset("plant"))
     cab, mo, pm = load_cabin(), load_moisture(), load_power()
     # the controller's cabin model: gains from sun, occupants and offset enter as the observer's disturbances
-    c = CabinModel(c_amb=cab.c_amb, c_int=cab.c_int, c_sol=0.0, c_occ=0.0, c0=0.0, c_hvac=cab.c_hvac,
-                   i_cab=cab.i_cab, i_sol=0.0)
+    c = replace(cab, c_sol=0.0, c_occ=0.0, c0=0.0, i_sol=0.0)
     T_amb = float(conditions["T_amb_C"])
 
     def cond_flow(T_e, W, w):

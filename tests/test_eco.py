@@ -214,13 +214,12 @@ def _coil_target_case(T0, W0):
     """pcs-eco's model at its own steady state under the command (T0, W0) at 35 degC, 40 km/h, one
     occupant's moisture: the state, the heat gains and the sensitivities the coil target is given."""
     from pcs.design import model
-    from pcs.design.cabin import CabinModel, load_cabin
+    from pcs.design.cabin import load_cabin
     from pcs.design.moisture import load_moisture
     from pcs.design.presets import load_preset
 
     cab, mo, gamma = load_cabin(), load_moisture(), list(load_preset("plant"))
-    c = CabinModel(c_amb=cab.c_amb, c_int=cab.c_int, c_sol=0.0, c_occ=0.0, c0=0.0, c_hvac=cab.c_hvac,
-                   i_cab=cab.i_cab, i_sol=0.0)
+    c = replace(cab, c_sol=0.0, c_occ=0.0, c0=0.0, i_sol=0.0)  # the controller's cabin model
     q_cab, q_int, src = cab.c_sol * 0.85 + cab.c_occ + cab.c0, cab.i_sol * 0.85, 1.2e-5
     tc, ti, w = 28.0, 33.0, 0.007
     for _ in range(30000):  # the model's own iteration (the target uses its closed-form fixed point)
