@@ -367,6 +367,33 @@ def register(sub):
     add_force_argument(q)
     q.set_defaults(func=cmd_steady_comfort)
 
+    q = sub.add_parser("hindsight", help="the hindsight bound: E_all at equal comfort of the best whole-cycle plan "
+                                         "(the whole cycle known in advance), replayed on the plant, per cycle, "
+                                         "climate and comfort mode (hindsight.json, hindsight.md, hindsight.png, "
+                                         "hindsight_series.png)")
+    q.add_argument("--cycles", default="sc03,udds,hwfet",
+                   help=f"comma-separated, bundled cycles ({', '.join(bundled_cycles())}) or time_s,speed_kmh CSV "
+                        "files (default sc03,udds,hwfet)")
+    q.add_argument("--climates", default="35/40,30/70,43/20,25/50",
+                   help="comma-separated T_AMB/RH pairs, degC / %% (default 35/40,30/70,43/20,25/50: the twelve cells)")
+    q.add_argument("--modes", default="every-step,both,last300",
+                   help="comma-separated comfort modes: every-step, both, run, last300 (default every-step,both,last300; "
+                        "see pcs.hil.hindsight)")
+    q.add_argument("--learn", type=integer(0, 20), default=8,
+                   help="learning passes before the offset search, at most: each replays the plan and re-identifies "
+                        "the model's residuals along it, until two passes agree (default 8)")
+    q.add_argument("--coast", action="store_true",
+                   help="let the plan end the trip warmer than the benchmark (spend the cabin's stored coolness "
+                        "at the end; default: cabin air and interior mass end no warmer, the cabin no more humid)")
+    q.add_argument("--no-fan-request", action="store_true",
+                   help="leave the front-end fan on the vehicle's map (default: request the priced map's duty, as "
+                        "pcs-eco does)")
+    q.add_argument("--duration", type=number(0.0, DURATION_MAX_S, lo_open=True), default=None,
+                   help="simulated time, s (default: each cycle's)")
+    q.add_argument("--out", default="out/hindsight", help="output folder (default out/hindsight)")
+    add_force_argument(q)
+    q.set_defaults(func=cmd_hindsight)
+
 
 def cmd_eco_levers(args):
     from pcs.hil.eco import LEVERS, lever_study, lever_markdown, plot_levers
@@ -391,14 +418,16 @@ def cmd_eco_levers(args):
     return 0
 
 
+def _parts(text):
+    """The non-empty, stripped items of a comma-separated option."""
+    return [part.strip() for part in text.split(",") if part.strip()]
+
+
 def _floats(flag, text):
     from pcs.errors import PcsError
 
     out = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
+    for part in _parts(text):
         try:
             out.append(float(part))
         except ValueError:
@@ -424,4 +453,69 @@ def cmd_steady_comfort(args):
     print(md)
     print(f"wrote {shown(Path(args.out) / 'steady.json')}, steady.md, steady.png "
           f"({len(levels)} references x {len(coils)} coil targets)")
+    return 0
+
+
+def _climates(text):
+    from pcs.errors import PcsError
+
+    out = []
+    for part in _parts(text):
+        try:
+            t, rh = (float(x) for x in part.split("/"))
+        except ValueError:
+            raise PcsError(f"--climates: {part!r} is not T_AMB/RH (e.g. 35/40)") from None
+        if not (-30.0 <= t <= 55.0 and 0.0 <= rh <= 100.0):
+            raise PcsError(f"--climates: {part!r} outside -30..55 degC / 0..100 %")
+        out.append((t, rh))
+    if not out:
+        raise PcsError("--climates: give at least one T_AMB/RH pair")
+    return out
+
+
+def cmd_hindsight(args):
+    from pcs.errors import PcsError
+    from pcs.hil.hindsight import MODES, hindsight, hindsight_markdown, plot_hindsight, plot_series
+    from pcs.hil.loop import HilConfig, run_controller
+    from pcs.log import get, shown
+    from pcs.outdir import atomic_dir, check_target
+    from pcs.plant.cycles import load_cycle
+    from pcs.plant.params import SC03_CONDITIONS
+    from pcs.progress import bar
+
+    check_target(args.out, args.force)
+    cycles = [load_cycle(c) for c in _parts(args.cycles)]
+    if not cycles:
+        raise PcsError("--cycles: give at least one cycle")
+    climates = _climates(args.climates)
+    if args.duration is not None and args.duration < 30.0:
+        raise PcsError(f"--duration: at least 30 s (ten control steps) for a plan, got {args.duration:g}")
+    modes = _parts(args.modes)
+    for m in modes:
+        if m not in MODES:
+            raise PcsError(f"--modes: unknown mode {m!r}; choose from {', '.join(MODES)}")
+    if not modes:
+        raise PcsError("--modes: give at least one mode")
+    say = get("hil.hindsight").info
+    results = []
+    with bar("hindsight cells", len(cycles) * len(climates) * len(modes), unit="cell") as b:
+        for cyc in cycles:
+            for t, rh in climates:
+                config = HilConfig(conditions={**SC03_CONDITIONS, "T_amb_C": t, "RH_amb": rh / 100.0},
+                                   duration_s=args.duration)
+                bench = run_controller("benchmark", cyc, config)  # one benchmark run per cell, for every mode
+                for m in modes:
+                    results.append(hindsight(cyc, config, m, learn=args.learn, keep_end=not args.coast,
+                                             fan_request=not args.no_fan_request, progress=say,
+                                             bench=bench))
+                    b.update(1)
+    md = hindsight_markdown(results)
+    with atomic_dir(args.out, args.force) as tmp:
+        (tmp / "hindsight.json").write_text(json.dumps(results, indent=2) + "\n")
+        (tmp / "hindsight.md").write_text(md + "\n")
+        plot_hindsight(results, tmp / "hindsight.png")
+        plot_series(results, tmp / "hindsight_series.png")
+    print(md)
+    print(f"wrote {shown(Path(args.out) / 'hindsight.json')}, hindsight.md, hindsight.png, hindsight_series.png "
+          f"({len(results)} cells x modes)")
     return 0
