@@ -105,7 +105,7 @@ def simulate(cycle, controllers, config, out_dir, progress=None, faults=None, eq
     faults : list of pcs.hil.faults.Fault, optional
         Fault campaign on the first PCS controller of ``controllers``
         (``pcs-const`` if none): ``summary["faults"]``, ``faults.json``, ``faults.md``.
-    equal_comfort : {"set", "pmv", "tcab"}, optional
+    equal_comfort : {"set", "pmv", "tcab", "set-run"}, optional
         Also find each PCS controller's E_all at the benchmark's comfort
         (:func:`pcs.hil.equal_comfort.equal_comfort`): ``summary["equal_comfort"]``,
         and the report's first table.
@@ -280,6 +280,7 @@ def register(sub):
     p = sub.add_parser("simulate", help="HIL validation (paper Sec. IV-B): PCS vs benchmark on the plant, Table I, Fig. 8-11")
     from pcs.bindings.controller import BACKENDS
     from pcs.hil.faults import FAULT_KINDS
+    from pcs.hil.equal_comfort import METRICS as EQUAL_COMFORT_METRICS
     from pcs.hil.loop import CONTROLLERS
     from pcs.plant.cycles import bundled_cycles
 
@@ -319,7 +320,7 @@ def register(sub):
     p.add_argument("--faults", default=None, metavar="SPEC",
                    help=f"fault campaign: comma-separated KIND@T0[+DURATION][=VALUE] (kinds: {', '.join(FAULT_KINDS)}) "
                         "or 'all'; see pcs.hil.faults")
-    p.add_argument("--equal-comfort", nargs="?", const="set", default=None, choices=("set", "pmv", "tcab", "set-run"),
+    p.add_argument("--equal-comfort", nargs="?", const="set", default=None, choices=tuple(EQUAL_COMFORT_METRICS),
                    help="also report E_all at the benchmark's comfort: scale each PCS controller's cooling target "
                         "until its SET (default), PMV or cabin temperature over the last 300 s equals the "
                         "benchmark's (a few runs per controller); set-run: SET over the whole run")

@@ -573,7 +573,7 @@ def equal_comfort_table(summary):
     if not eq:
         return ("Not computed in this run (`pcs simulate --equal-comfort set|pmv|tcab|set-run`). Without it, the savings "
                 "below compare controllers that deliver *different* comfort: read them with the comfort table.")
-    unit = {"set": "°C", "pmv": "", "tcab": "°C"}[eq["metric"]]
+    unit = "" if eq["metric"] == "pmv" else "°C"  # SET (both views) and T_cab in degC, PMV in votes
     rows = [f"Each PCS controller's cooling target (the benchmark's DACP) scaled until its `{eq['key']}` equals the "
             f"benchmark's {eq['benchmark']:.3f}{unit} (within {eq['tolerance']:g}); pcs-eco's comfort ceiling moved "
             "instead (an offset, K); E_all = compressor + front-end fan + blower.", "",
@@ -588,9 +588,13 @@ def equal_comfort_table(summary):
                     f"{x['metric']:.3f} ({x['residual']:+.3f}){ok} | {x['runs']} | "
                     f"{x['E_tot_equal_comfort_vs_benchmark_pct']:+.2f} % | {x['E_DACE_vs_benchmark_pct']:+.2f} % | "
                     f"{c[name]['E_all_vs_benchmark_pct']:+.2f} % | {x['SET_mean_above_benchmark_K']:+.3f} K |")
-    rows += ["", "The search matches the last 300 s only. The last column is the mean SET over the whole run at "
-             "equal comfort (interpolated as the energies are) minus the benchmark's: a positive value is comfort "
-             "given up elsewhere in the run, mostly in the pull-down, which the headline cannot see."]
+    if eq["metric"] == "set-run":
+        rows += ["", "The search matches the mean SET over the whole run (`set-run`), so the last column is ~0 "
+                 "by construction; the comfort of the last 300 s is in the comfort table."]
+    else:
+        rows += ["", "The search matches the last 300 s only. The last column is the mean SET over the whole run at "
+                 "equal comfort (interpolated as the energies are) minus the benchmark's: a positive value is "
+                 "comfort given up elsewhere in the run, mostly in the pull-down, which the headline cannot see."]
     return "\n".join(rows)
 
 

@@ -8,7 +8,7 @@ the file, the table and the field)::
     controllers = ["benchmark", "pcs-const", "pcs-eco"]
     backends = ["sqp"]                           # default ["sqp"]
     duration_s = 600                             # optional: simulated time (default: each cycle's)
-    equal_comfort = "set"                        # optional: set | pmv | tcab
+    equal_comfort = "set"                        # optional: set | pmv | tcab | set-run
 
     [[climate]]                                  # one table per climate (at least one)
     name = "hot-dry"                             # optional (default from the values)
@@ -173,8 +173,10 @@ def load_study(path):
     if "duration_s" in st:
         duration = _number(path, "[study]", "duration_s", st["duration_s"], 1.0, 36000.0, "s")
     eq = st.get("equal_comfort")
-    if eq is not None and eq not in ("set", "pmv", "tcab"):
-        raise _err(path, "[study]", f"field 'equal_comfort': {eq!r}; choose set, pmv or tcab")
+    from pcs.hil.equal_comfort import METRICS
+
+    if eq is not None and eq not in METRICS:
+        raise _err(path, "[study]", f"field 'equal_comfort': {eq!r}; choose {', '.join(METRICS)}")
     clim = doc.get("climate")
     if not isinstance(clim, list) or not clim:
         raise _err(path, "[[climate]]", "at least one [[climate]] table is needed")

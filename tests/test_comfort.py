@@ -133,6 +133,12 @@ def test_equal_comfort_search_on_a_short_cycle(built_lib):
     assert er["key"] == "SET_mean_C" and er["benchmark"] == pytest.approx(b_mean)
     assert x["converged"] and abs(x["SET_mean_above_benchmark_K"]) <= TOLERANCES["set-run"]
     assert x["scale"] > 1.0
+    # and the report renders it (its headline table and its closing line say which SET was matched)
+    from pcs.hil.report import equal_comfort_table
+
+    summary["equal_comfort"] = er
+    text = equal_comfort_table(summary)
+    assert "`SET_mean_C` equals the benchmark's" in text and "over the whole run (`set-run`)" in text
 
 
 def test_comfort_series_in_blocks_equals_one_call(monkeypatch):
