@@ -30,14 +30,47 @@ from pathlib import Path
 
 from pcs.design.presets import number_fields, read_model_file
 
-__all__ = ["MoistureModel", "load_moisture", "MOISTURE_PRESET", "P_ATM", "p_ws", "w_sat", "w_from_rh", "rh_from_w",
-           "t_dew", "coil_bound_C", "cabin_w"]
+__all__ = ["MoistureModel", "load_moisture", "MOISTURE_PRESET", "P_ATM", "H_FG0_J_KG", "CP_V_J_KGK", "p_ws", "w_sat",
+           "w_from_rh", "rh_from_w", "t_dew", "coil_bound_C", "cabin_w", "latent_heat_W", "condensation_smooth"]
 
 #: The identified model (``pcs identify --moisture --write-preset``).
 MOISTURE_PRESET = Path(__file__).resolve().parent / "presets" / "moisture.json"
 
 #: Standard atmospheric pressure, Pa.
 P_ATM = 101325.0
+
+#: Latent heat of condensation at 0 degC and the vapour's heat capacity, J/kg and J/(kg K).
+H_FG0_J_KG, CP_V_J_KGK = 2.501e6, 1860.0
+
+
+def latent_heat_W(m_cond_kgps, T_evap_C):
+    """Latent heat of a condensate flow on a coil at ``T_evap_C``, W (floats, arrays or CasADi symbols)."""
+    return m_cond_kgps * (H_FG0_J_KG + CP_V_J_KGK * T_evap_C)
+
+
+def condensation_smooth(k_eps, a_eps, W_bl_kgps, w, T_evap_C, eps_w=1e-12):
+    """:meth:`MoistureModel.condensation_kgps` as a smooth CasADi expression, and its latent heat.
+
+    The flow floor and the wet/dry switch are smooth maxima (``eps_w``, (kg/kg)^2), and the coil
+    temperature of the Magnus form is clipped to -50..60 degC, so the expression is finite and
+    differentiable for any plan (the economic NLP's and the hindsight plan's).
+
+    Returns
+    -------
+    (m_cond, Q_latent)
+        kg/s and W.
+    """
+    import casadi as ca
+
+    from pcs.design.power import smax
+
+    w_b = smax(W_bl_kgps, 1e-4, 1e-12)
+    eps = 1 - ca.exp(-k_eps * w_b ** a_eps)
+    t_e = ca.fmin(ca.fmax(T_evap_C, -50.0), 60.0)  # the Magnus form's range (finite for any plan)
+    pws = 610.94 * ca.exp(17.625 * t_e / (t_e + 243.04))
+    w_s = 0.621945 * pws / (101325.0 - pws)
+    m_cond = w_b * eps * smax(w - w_s, 0, eps_w)
+    return m_cond, latent_heat_W(m_cond, T_evap_C)
 
 
 def p_ws(T_C):

@@ -247,9 +247,6 @@ def _build(problem, economic):
 #: Smoothing of the comfort penalty's hinge, K^2 (error <= 0.5 mK).
 SMAX_EPS_K2 = 1e-6
 
-#: Latent heat of condensation at 0 degC and the vapour's heat capacity, J/kg and J/(kg K).
-H_FG0_J_KG, CP_V_J_KGK = 2.501e6, 1860.0
-
 
 def _economic(q, t_evap, w_bl, gamma, n, Ts_s):
     """Cabin, humidity and comfort predictions and the electric power of the economic mode.
@@ -265,8 +262,8 @@ def _economic(q, t_evap, w_bl, gamma, n, Ts_s):
         state) and the EDF's cube-root power y(0..N) (for the SQP's Hessian).
     """
     from pcs.design.cabin import CabinModel
-    from pcs.design.moisture import MoistureModel
-    from pcs.design.power import power_from_calibration, smax
+    from pcs.design.moisture import condensation_smooth
+    from pcs.design.power import power_from_calibration
 
     c = q["cabin"]
     cab = CabinModel(c_amb=c[0], c_int=c[1], c_sol=0, c_occ=0, c0=0, c_hvac=c[2], i_cab=c[3], i_sol=0)
@@ -276,13 +273,7 @@ def _economic(q, t_evap, w_bl, gamma, n, Ts_s):
     dacp, p_elec, edf_cbrt = [], [], []
     for i in range(n + 1):
         d_i = model.dacp(gamma, t_evap[i], w_bl[i], t_cab[i], q["c_p_J_kgK"])
-        w_b = smax(w_bl[i], 1e-4, 1e-12)
-        eps = 1 - ca.exp(-mo[0] * w_b ** mo[1])
-        t_e = ca.fmin(ca.fmax(t_evap[i], -50.0), 60.0)  # the Magnus form's range (finite for any plan)
-        pws = 610.94 * ca.exp(17.625 * t_e / (t_e + 243.04))
-        w_sat = 0.621945 * pws / (101325.0 - pws)
-        m_cond = w_b * eps * smax(w[i] - w_sat, 0, 1e-12)
-        q_lat = m_cond * (H_FG0_J_KG + CP_V_J_KGK * t_evap[i])
+        m_cond, q_lat = condensation_smooth(mo[0], mo[1], w_bl[i], w[i], t_evap[i])
         v_i = q["speed_preview_kmh"][i]
         dacp.append(d_i)
         p_elec.append(pm.P_total_W(d_i, q_lat, t_evap[i], q["T_amb_C"], v_i, w_bl[i]))

@@ -129,8 +129,7 @@ def economic_coil_target(T_coil_C, W_bl_kgps, T_amb_C, speed_kmh, q_cab_K, q_int
         reach the SET).
     """
     from pcs.design import model
-    from pcs.design.moisture import P_ATM
-    from pcs.design.nlp import CP_V_J_KGK, H_FG0_J_KG
+    from pcs.design.moisture import P_ATM, latent_heat_W
 
     g = [float(x) for x in gamma]
     c, mo, pm = cabin, moisture, power
@@ -152,7 +151,7 @@ def economic_coil_target(T_coil_C, W_bl_kgps, T_amb_C, speed_kmh, q_cab_K, q_int
 
     def power_W(T, W, tc):
         d = model.dacp(g, T, W, tc)
-        return pm.P_total_W(d, src * (H_FG0_J_KG + CP_V_J_KGK * T), T, T_amb_C, speed_kmh, W)
+        return pm.P_total_W(d, latent_heat_W(src, T), T, T_amb_C, speed_kmh, W)
 
     mid = 0.5 * (T_range_C[0] + T_range_C[1])
     T0 = float(np.clip(T_coil_C, *T_range_C)) if math.isfinite(T_coil_C) else mid
@@ -224,13 +223,13 @@ class EcoInputs:
         self.gamma = list(calib.get("gamma") or load_preset("plant"))
         self.T_range_C = (float(c["T_targ_min_C"]), float(c["T_targ_max_C"]))
         self.W_range_kgps = (float(c["W_bl_min_kgps"]), float(c["W_bl_max_kgps"]))
-        self.moisture, self.power = load_moisture(), load_power()
         if "moisture" in calib:  # the controller's own models (a lever study may switch one off)
             from pcs.design.moisture import MoistureModel
             from pcs.design.power import power_from_calibration
 
-            self.moisture = MoistureModel(*calib["moisture"])
-            self.power = power_from_calibration(calib)
+            self.moisture, self.power = MoistureModel(*calib["moisture"]), power_from_calibration(calib)
+        else:
+            self.moisture, self.power = load_moisture(), load_power()
         self.target = None
         self.observer = CabinObserver(self.cabin)
         self._sum = 0.0

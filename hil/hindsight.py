@@ -129,22 +129,13 @@ class _Models:
 
 
 def _cond(mo, T_e, W, w, smooth):
-    """Condensate (kg/s) and its latent heat (W) of the moisture model; ``smooth``: CasADi-smooth."""
-    from pcs.design.nlp import CP_V_J_KGK, H_FG0_J_KG
+    """Condensate (kg/s) and its latent heat (W) of the moisture model; ``smooth``: the NLP's CasADi form."""
+    from pcs.design.moisture import condensation_smooth, latent_heat_W
 
     if smooth:
-        import casadi as ca
-
-        from pcs.design.power import smax
-
-        w_b = smax(W, 1e-4, 1e-12)
-        eps = 1 - ca.exp(-mo.k_eps * w_b ** mo.a_eps)
-        pws = 610.94 * ca.exp(17.625 * T_e / (T_e + 243.04))
-        w_s = 0.621945 * pws / (101325.0 - pws)
-        m = w_b * eps * smax(w - w_s, 0, COND_SMOOTH_KG2)
-    else:
-        m = mo.condensation_kgps(W, w, T_e)
-    return m, m * (H_FG0_J_KG + CP_V_J_KGK * T_e)
+        return condensation_smooth(mo.k_eps, mo.a_eps, W, w, T_e, COND_SMOOTH_KG2)
+    m = mo.condensation_kgps(W, w, T_e)
+    return m, latent_heat_W(m, T_e)
 
 
 def residuals(g, m, T_amb_C, Ts_s=3.0):
@@ -174,7 +165,7 @@ def residuals(g, m, T_amb_C, Ts_s=3.0):
         q_cab[k], q_int[k] = g["T_cab_C"][k + 1] - tc, g["T_int_C"][k + 1] - ti
         mc, _ = _cond(m.moisture, g["T_evap_C"][k], g["W_bl_kgps"][k], g["w_kgkg"][k], False)
         m_src[k] = m.moisture.M_kg * (g["w_kgkg"][k + 1] - g["w_kgkg"][k]) / Ts_s + mc
-    ratio = _power_ratio(g, m, T_amb_C)
+    ratio = _power_ratio(g, _model_power(g, m, T_amb_C))
     return {"q_cab_K": q_cab, "q_int_K": q_int, "m_src_kgps": m_src, "e_evap_K": e_ev, "p_ratio": ratio}
 
 
@@ -485,7 +476,8 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
 
     # the model's energy of the benchmark, with the power ratio learned along it (the plant's, except where the
     # ratio is clipped: the compressor's start, which no static power model has)
-    m_bench = float(np.sum(_power_ratio(gb, m, T_amb) * _model_power(gb, m, T_amb)) * Ts / 1e3)
+    P_b = _model_power(gb, m, T_amb)
+    m_bench = float(np.sum(_power_ratio(gb, P_b) * P_b) * Ts / 1e3)
     prev, last, learned = None, None, False
     for _ in range(int(learn)):  # until the replayed plan stops changing (energy and comfort), at most ``learn``
         last = one(0.0, False)
@@ -578,9 +570,10 @@ def _state0(g):
     return {k: float(g[k][0]) for k in ("T_evap_C", "W_bl_kgps", "T_cab_C", "T_int_C", "w_kgkg")}
 
 
-def _power_ratio(g, m, T_amb_C):
-    """The learned power ratio along a recorded run (:func:`residuals`' ``p_ratio``)."""
-    return np.clip(g["P_all_W"] / np.maximum(_model_power(g, m, T_amb_C), 1.0), P_RATIO_BOUNDS[0], P_RATIO_BOUNDS[1])
+def _power_ratio(g, P_model_W):
+    """The learned power ratio along a recorded run (:func:`residuals`' ``p_ratio``): the plant's electric
+    power over the power model's ``P_model_W`` (:func:`_model_power`) at its states, clipped."""
+    return np.clip(g["P_all_W"] / np.maximum(P_model_W, 1.0), P_RATIO_BOUNDS[0], P_RATIO_BOUNDS[1])
 
 
 def _model_power(g, m, T_amb_C):

@@ -213,7 +213,7 @@ def model_steady(ref, T_coil_C, W_bl_kgps, speed_kmh, conditions, steps=20000, T
     from pcs.design import model
     from pcs.design.cabin import load_cabin
     from pcs.design.moisture import load_moisture
-    from pcs.design.nlp import CP_V_J_KGK, H_FG0_J_KG
+    from pcs.design.moisture import latent_heat_W
     from pcs.design.power import load_power
     from pcs.design.presets import load_preset
     from pcs.hil.comfort import set_sensitivities
@@ -226,7 +226,7 @@ def model_steady(ref, T_coil_C, W_bl_kgps, speed_kmh, conditions, steps=20000, T
 
     def cond_flow(T_e, W, w):
         m_c = mo.condensation_kgps(W, w, T_e)
-        return m_c, m_c * (H_FG0_J_KG + CP_V_J_KGK * T_e)
+        return m_c, latent_heat_W(m_c, T_e)
 
     W_ref, T_ref = ref["W_bl_kgps"], ref["T_coil_C"]
     tc0, ti0, w0 = ref["T_cab_C"], ref["T_int_C"], ref["w_cab_gkg"] / 1000.0
