@@ -99,13 +99,13 @@ def workspace_bytes(problem, sizes):
         + nv + npar + 2 * nv + 2 * ng + 2 * ng + 2 * nv    # plan, p, bounds, Ipopt results
         + 1 + nv + nv * nv + ng + ng * nv + nv             # SQP: f, grad, H, g, jac, D
         + 2 * (n * n + 4 * n + m1 * n + m1) + n          # QP and the solved problem: H, g/lb/ub/x, C, b; xfix
-        + 3 * n * n + 3 * n + n + 1                        # QP: J, J0, R, d/z/r, u
+        + 2 * n * n + 5 * n + n + 1                        # QP: Q (J), R, w/y/d/z/r, u
         + sizes["arg"] + sizes["res"] + sizes["w"] + 1     # CasADi work, backend handle
     )
     eights += 1                                            # the workspace's own address (pcs_init)
     fours = (6 + 3 + 1 + 1                                 # flags and counters, stats ints, config tag, warm
              + 2 * ng + 2 * m1                             # SQP rows
-             + 2 * m1 + 2 * n + 2 + (n + 1) + (2 * n + m1) + 1 + n + 5  # QP: row_len/lens, var/fixed, ns/slack_free, active, is_active, counters, warm
+             + 2 * m1 + 2 * n + 2 + (n + 1) + (2 * n + m1) + 3 + n + 5  # QP: row_len/lens, var/fixed, ns/slack_free, active, is_active, n_active/full/thin, warm
              + sizes["iw"])
     n_meas = sum(F.length(f, problem.N) for f in F.of_role(F.MEASUREMENT))
     n_prev = sum(F.length(f, problem.N) for f in F.of_role(F.PREVIEW))
@@ -114,7 +114,7 @@ def workspace_bytes(problem, sizes):
     fours += 8                                             # plan_now, warm_now, prepared, prep_iter, iter_cap, have_meas_hat; QP prefactored, pre_fix
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
     fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged
-    members = 26 + 10 + 21 + 6 + 11 + 3 + 14 + 1            # (+ 1: the QP's n_extended)
+    members = 26 + 10 + 21 + 6 + 11 + 3 + 14 + 1 + 3        # (+ 1: the QP's n_extended; + 3: its w and y for J0, full, thin)
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 

@@ -225,13 +225,13 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
     assert len(proc.stdout.splitlines()) == 250
 
 
-@pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 210_000, 75_000), ("bench", 210_000, 75_000)])
+@pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 165_000, 75_000), ("bench", 190_000, 75_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 204,667 / 70,302 on the paper loop and 204,571 / 70,040
-    on pcs bench's loop, worst / median, with the compilers of Debian 12, since J = L^-T is formed only when
-    a QP needs it); the paper loop's worst step below acados SQP-RTI + DAQP's 218,525 on the same loop (the
-    solver issue's figure)."""
+    within the budgets of docs/solver.md (measured 158,366 / 70,516 on the paper loop and 183,265 / 70,254
+    on pcs bench's loop, worst / median, with the compilers of Debian 12, since the reduced passes keep the
+    thin basis L^-1 N = Q R instead of J = L^-T); both loops' worst step below acados SQP-RTI + DAQP's 218,525
+    on the paper loop (the solver issue's figure)."""
     import shutil
 
     from pcs.design.problem import MpcProblem

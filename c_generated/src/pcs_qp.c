@@ -2,13 +2,22 @@
 /*
  * pcs_qp.c - Goldfarb-Idnani dual active-set QP, dense, fixed sizes.
  *
- * Notation (Goldfarb & Idnani 1983): H = L L', J = L^-T so that
- * J J' = H^-1; for the active normals N, J'N = [R; 0] with R upper
- * triangular.  Each iteration picks the most violated constraint p and
- * moves primal x along z = J2 J2' n_p and the multipliers u along
- * r = R^-1 J1' n_p, adding p (full step) or dropping a blocking active
- * constraint (partial step).
+ * Notation (Goldfarb & Idnani 1983): H = L L', J = L^-T [Q Q2] so that
+ * J J' = H^-1, with L^-1 N = Q R the QR factorisation of the q active
+ * normals N (R upper triangular), so that J'N = [R; 0].  Each iteration picks
+ * the most violated constraint p and moves primal x along z = J2 J2' n_p and
+ * the multipliers u along r = R^-1 J1' n_p, adding p (full step) or dropping
+ * a blocking active constraint (partial step).
  *
+ * Two representations of the basis (qp->full):
+ *  - thin (the warm steps' reduced passes): only Q (n x q) is kept.  With
+ *    w = L^-1 n_p, d1 = Q'w and y = w - Q d1 (= Q2 Q2' w): z = L^-T y and
+ *    r = R^-1 d1; adding p appends y/|y| to Q and [d1; |y|] to R.  A change
+ *    costs two triangular solves and O(nq), and no O(n^3) J = L^-T is formed;
+ *  - full (the whole QP: a cold step, or the reduced passes failed): J
+ *    itself, formed at the pass's first change, and changed by Givens
+ *    rotations, O(n (n - q)) a change: cheaper with many constraints active.
+ * A drop restores R by Givens rotations and applies them to Q or J alike.
  * The dual method runs on the "solved problem" (qp->Hs, ...: ns variables):
  * the QP itself, or the QP with the variables of the warm set's simple
  * bounds fixed at those bounds (pcs_qp.h).  Its constraints are one-sided,
@@ -100,8 +109,98 @@ static pcs_real slack(const pcs_qp_workspace *qp, int i, const pcs_real *x)
     }
 }
 
-/* out = J' c_i (the normal of constraint i in the J basis). */
-static void jt_normal(const pcs_qp_workspace *qp, int i, pcs_real *out)
+/* qp->w = L^-1 c_i, the normal of constraint i of the solved problem through the Cholesky factor (forward
+   substitution; a bound's normal +-e_k starts at row k). */
+static void basis_w(pcs_qp_workspace *qp, int i)
+{
+    const pcs_real *L = qp->Hs;
+    pcs_real *w = qp->w;
+    const int n = qp->ns;
+    int k;
+    int j;
+    int first = 0;
+    for (k = 0; k < N; ++k) {
+        w[k] = (pcs_real)0;
+    }
+    if (i < n) {
+        first = i;
+        w[first] = (pcs_real)1;
+    } else if (i < (2 * n)) {
+        first = i - n;
+        w[first] = (pcs_real)-1;
+    } else {
+        const int r = i - (2 * n);
+        const int len = qp->lens[r];
+        for (k = 0; k < len; ++k) {
+            w[k] = qp->rows[(r * N) + k];
+        }
+        if (qp->slack_free != 0) {
+            w[n - 1] = qp->rows[(r * N) + (n - 1)];
+        }
+    }
+    for (k = first; k < n; ++k) { /* L w' = w, column by column (column k of L: L[(k * N) + j], j >= k) */
+        const pcs_real wk = w[k] / L[(k * N) + k];
+        w[k] = wk;
+        for (j = k + 1; j < n; ++j) {
+            w[j] -= L[(k * N) + j] * wk;
+        }
+    }
+}
+
+/* d1 = Q'w into qp->d[0..q-1] and y = w - Q d1 into qp->y (classical Gram-Schmidt, repeated once when the
+   projection removed most of w: "twice is enough", Kahan-Parlett).  Returns |y|^2. */
+static pcs_real project(pcs_qp_workspace *qp)
+{
+    const int n = qp->ns;
+    const int q = qp->n_active;
+    const pcs_real *w = qp->w;
+    const pcs_real *Q = qp->J;
+    pcs_real *d = qp->d;
+    pcs_real *y = qp->y;
+    pcs_real ww = (pcs_real)0;
+    pcs_real yy;
+    int j;
+    int k;
+    int pass;
+    for (k = 0; k < n; ++k) {
+        y[k] = w[k];
+        ww += w[k] * w[k];
+    }
+    for (k = n; k < N; ++k) {
+        y[k] = (pcs_real)0;
+    }
+    for (j = 0; j < q; ++j) {
+        d[j] = (pcs_real)0;
+    }
+    yy = ww;
+    for (pass = 0; (pass < 2) && (q > 0); ++pass) {
+        for (j = 0; j < q; ++j) {
+            pcs_real s = (pcs_real)0;
+            for (k = 0; k < n; ++k) {
+                s += Q[(j * N) + k] * y[k];
+            }
+            qp->r[j] = s; /* (r: scratch here; directions_thin() overwrites it) */
+        }
+        for (j = 0; j < q; ++j) {
+            const pcs_real s = qp->r[j];
+            d[j] += s;
+            for (k = 0; k < n; ++k) {
+                y[k] -= Q[(j * N) + k] * s;
+            }
+        }
+        yy = (pcs_real)0;
+        for (k = 0; k < n; ++k) {
+            yy += y[k] * y[k];
+        }
+        if (yy > (PCS_R(0.5) * ww)) {
+            break; /* the projection kept most of w: one pass is accurate */
+        }
+    }
+    return yy;
+}
+
+/* The full basis (qp->full): out = J' c_i, the normal of constraint i in the J basis. */
+static void jt_normal_full(const pcs_qp_workspace *qp, int i, pcs_real *out)
 {
     const int n = qp->ns;
     int j, k;
@@ -201,55 +300,10 @@ static int cholesky(pcs_qp_workspace *qp)
     return 0;
 }
 
-/* J = L^-T (columns of J are the rows of L^-1):
-   J[:,i] = (e_i - sum_{k<i} L[i,k] J[:,k]) / L[i,i]; J[:,k] is zero below row k. */
-static void form_j(pcs_qp_workspace *qp)
-{
-    const pcs_real *H = qp->Hs;
-    pcs_real *J = qp->J;
-    const int n = qp->ns;
-    pcs_real col[N]; /* column i, built in a local copy: no aliasing with the columns it reads */
-    int i, k;
-    for (i = 0; i < n; ++i) {
-        pcs_real *ji = J + i * N;
-        const pcs_real inv = 1 / AT(H, i, i);
-        for (k = 0; k < n; ++k) {
-            col[k] = 0;
-        }
-        col[i] = 1;
-        for (k = 0; k + 3 < i; k += 4) { /* four columns per pass; J[:,k] is zero below row k */
-            const pcs_real *j0 = J + k * N, *j1 = j0 + N, *j2 = j1 + N, *j3 = j2 + N;
-            const pcs_real a0 = AT(H, i, k), a1 = AT(H, i, k + 1), a2 = AT(H, i, k + 2), a3 = AT(H, i, k + 3);
-            int r;
-            for (r = 0; r <= k; ++r) {
-                col[r] -= ((a0 * j0[r]) + (a1 * j1[r])) + ((a2 * j2[r]) + (a3 * j3[r]));
-            }
-            col[k + 1] -= (a1 * j1[k + 1]) + ((a2 * j2[k + 1]) + (a3 * j3[k + 1]));
-            col[k + 2] -= (a2 * j2[k + 2]) + (a3 * j3[k + 2]);
-            col[k + 3] -= a3 * j3[k + 3];
-        }
-        for (; k < i; ++k) {
-            const pcs_real *jk = J + k * N;
-            const pcs_real a = AT(H, i, k);
-            int r;
-            for (r = 0; r <= k; ++r) {
-                col[r] -= a * jk[r];
-            }
-        }
-        for (k = 0; k <= i; ++k) {
-            ji[k] = col[k] * inv;
-        }
-        for (; k < N; ++k) {
-            ji[k] = 0; /* to row N - 1: the rotations run over every row */
-        }
-    }
-}
-
 /* The unconstrained minimiser x = -Hs^-1 gs from the Cholesky factor (Hs = L L', L in Hs's lower triangle)
-   by two triangular solves, O(ns^2); no constraint active.  It needs no J = L^-T (O(ns^3)): solve_dual
-   forms J only when the dual method needs it, for a warm constraint to add or a violated one.  Most QPs of
-   a closed loop need neither (their unconstrained minimiser on the variables the warm bounds leave free is
-   the solution). */
+   by two triangular solves, O(ns^2); no constraint active, so the basis is the empty thin one.  Most QPs of
+   a closed loop add no constraint at all (their unconstrained minimiser on the variables the warm bounds
+   leave free is the solution). */
 static void start_cold(pcs_qp_workspace *qp)
 {
     const pcs_real *L = qp->Hs;
@@ -276,37 +330,37 @@ static void start_cold(pcs_qp_workspace *qp)
         x[i] = t / L[(i * N) + i];
     }
     qp->n_active = 0;
+    qp->full = 0; /* no constraint active: the thin basis (empty) is exact */
     for (i = 0; i < ((2 * n) + M1); ++i) {
         qp->is_active[i] = 0;
     }
 }
 
-/* Add constraint p (with d = J' n_p): rotate d[q+1..n-1] into d[q]. */
-static void add_constraint(pcs_qp_workspace *qp, int p)
+/* Add constraint p, whose basis jt_normal computed against the current active set (d1 in qp->d, y):
+   Q gains the column y/|y| and R the column [d1; |y|]. */
+static void add_thin(pcs_qp_workspace *qp, int p)
 {
-    pcs_real *J = qp->J, *d = qp->d;
     const int n = qp->ns;
-    int q = qp->n_active;
-    int j, k;
-    for (j = n - 1; j > q; --j) {
-        pcs_real h = hypot_r(d[j - 1], d[j]);
-        pcs_real c, s;
-        if (h == (pcs_real)0) {
-            continue;
-        }
-        c = d[j - 1] / h;
-        s = d[j] / h;
-        d[j - 1] = h;
-        d[j] = 0;
-        for (k = 0; k < N; ++k) { /* all N rows (those below n are never read): a fixed count */
-            pcs_real a = AT(J, k, j - 1), b = AT(J, k, j);
-            AT(J, k, j - 1) = c * a + s * b;
-            AT(J, k, j) = -s * a + c * b;
-        }
+    const int q = qp->n_active;
+    const pcs_real *y = qp->y;
+    pcs_real yy = (pcs_real)0;
+    pcs_real rho;
+    pcs_real inv = (pcs_real)0;
+    int k;
+    for (k = 0; k < n; ++k) {
+        yy += y[k] * y[k];
     }
-    for (k = 0; k <= q; ++k) {
-        AT(qp->R, k, q) = d[k];
+    rho = PCS_SQRT(yy);
+    if (rho > (pcs_real)0) {
+        inv = (pcs_real)1 / rho;
     }
+    for (k = 0; k < N; ++k) { /* y is zero from row n on: Q's rows below n stay zero */
+        qp->J[(q * N) + k] = y[k] * inv;
+    }
+    for (k = 0; k < q; ++k) {
+        qp->R[(q * N) + k] = qp->d[k]; /* AT(R, k, q) */
+    }
+    qp->R[(q * N) + q] = rho;
     qp->active[q] = p;
     qp->is_active[p] = 1;
     qp->n_active = q + 1;
@@ -351,8 +405,116 @@ static void drop_constraint(pcs_qp_workspace *qp, int l)
     qp->n_active = q - 1;
 }
 
-/* z = J2 d2 (columns q..n-1), r = R^-1 d1 for the current d. */
-static void directions(pcs_qp_workspace *qp)
+/* z = L^-T y (= J2 J2' n_p in Goldfarb and Idnani's basis) and r = R^-1 d1 for the basis of jt_normal. */
+static void directions_thin(pcs_qp_workspace *qp)
+{
+    const pcs_real *L = qp->Hs;
+    const pcs_real *R = qp->R;
+    const int q = qp->n_active;
+    const int n = qp->ns;
+    pcs_real *z = qp->z;
+    pcs_real *r = qp->r;
+    const pcs_real *d = qp->d;
+    const pcs_real *y = qp->y;
+    int i;
+    int j;
+    int k;
+    for (k = n; k < N; ++k) {
+        z[k] = (pcs_real)0;
+    }
+    for (i = n - 1; i >= 0; --i) { /* L' z = y: row i of L' is column i of L */
+        pcs_real t = y[i];
+        for (k = i + 1; k < n; ++k) {
+            t -= L[(i * N) + k] * z[k];
+        }
+        z[i] = t / L[(i * N) + i];
+    }
+    for (j = q - 1; j >= 0; --j) {
+        pcs_real s = d[j];
+        for (k = j + 1; k < q; ++k) {
+            s -= R[(k * N) + j] * r[k]; /* AT(R, j, k) */
+        }
+        r[j] = s / R[(j * N) + j];
+    }
+}
+
+/* J = L^-T (columns of J are the rows of L^-1):
+   J[:,i] = (e_i - sum_{k<i} L[i,k] J[:,k]) / L[i,i]; J[:,k] is zero below row k. */
+static void form_j(pcs_qp_workspace *qp)
+{
+    const pcs_real *H = qp->Hs;
+    pcs_real *J = qp->J;
+    const int n = qp->ns;
+    pcs_real col[N]; /* column i, built in a local copy: no aliasing with the columns it reads */
+    int i, k;
+    for (i = 0; i < n; ++i) {
+        pcs_real *ji = J + i * N;
+        const pcs_real inv = 1 / AT(H, i, i);
+        for (k = 0; k < n; ++k) {
+            col[k] = 0;
+        }
+        col[i] = 1;
+        for (k = 0; k + 3 < i; k += 4) { /* four columns per pass; J[:,k] is zero below row k */
+            const pcs_real *j0 = J + k * N, *j1 = j0 + N, *j2 = j1 + N, *j3 = j2 + N;
+            const pcs_real a0 = AT(H, i, k), a1 = AT(H, i, k + 1), a2 = AT(H, i, k + 2), a3 = AT(H, i, k + 3);
+            int r;
+            for (r = 0; r <= k; ++r) {
+                col[r] -= ((a0 * j0[r]) + (a1 * j1[r])) + ((a2 * j2[r]) + (a3 * j3[r]));
+            }
+            col[k + 1] -= (a1 * j1[k + 1]) + ((a2 * j2[k + 1]) + (a3 * j3[k + 1]));
+            col[k + 2] -= (a2 * j2[k + 2]) + (a3 * j3[k + 2]);
+            col[k + 3] -= a3 * j3[k + 3];
+        }
+        for (; k < i; ++k) {
+            const pcs_real *jk = J + k * N;
+            const pcs_real a = AT(H, i, k);
+            int r;
+            for (r = 0; r <= k; ++r) {
+                col[r] -= a * jk[r];
+            }
+        }
+        for (k = 0; k <= i; ++k) {
+            ji[k] = col[k] * inv;
+        }
+        for (; k < N; ++k) {
+            ji[k] = 0; /* to row N - 1: the rotations run over every row */
+        }
+    }
+}
+
+/* The full basis: add constraint p (with d = J' n_p), rotating d[q+1..n-1] into d[q]. */
+static void add_full(pcs_qp_workspace *qp, int p)
+{
+    pcs_real *J = qp->J, *d = qp->d;
+    const int n = qp->ns;
+    int q = qp->n_active;
+    int j, k;
+    for (j = n - 1; j > q; --j) {
+        pcs_real h = hypot_r(d[j - 1], d[j]);
+        pcs_real c, s;
+        if (h == (pcs_real)0) {
+            continue;
+        }
+        c = d[j - 1] / h;
+        s = d[j] / h;
+        d[j - 1] = h;
+        d[j] = 0;
+        for (k = 0; k < N; ++k) { /* all N rows (those below n are never read): a fixed count */
+            pcs_real a = AT(J, k, j - 1), b = AT(J, k, j);
+            AT(J, k, j - 1) = c * a + s * b;
+            AT(J, k, j) = -s * a + c * b;
+        }
+    }
+    for (k = 0; k <= q; ++k) {
+        AT(qp->R, k, q) = d[k];
+    }
+    qp->active[q] = p;
+    qp->is_active[p] = 1;
+    qp->n_active = q + 1;
+}
+
+/* The full basis: z = J2 d2 (columns q..n-1), r = R^-1 d1 for the current d. */
+static void directions_full(pcs_qp_workspace *qp)
 {
     const int q = qp->n_active;
     const int n = qp->ns;
@@ -382,6 +544,60 @@ static void directions(pcs_qp_workspace *qp)
             s -= AT(qp->R, j, k) * r[k];
         }
         r[j] = s / AT(qp->R, j, j);
+    }
+}
+
+/* Switch to the full basis J = L^-T [Q Q2] (Goldfarb and Idnani's own): J = L^-T, then the active constraints,
+   if any, re-added in order by Givens rotations (add_full), which gives the same R (its diagonal positive).
+   A change costs O(n^2 + nq) in the thin basis and O(n (n - q)) in the full one: the thin one pays while few
+   constraints are active, the warm steps' reduced passes; the whole QP (a cold step, or the reduced passes
+   failed) may make tens of changes with large active sets, and switches at its first change, with none
+   active (only J = L^-T then: the "J only when needed" of docs/solver.md). */
+static void to_full(pcs_qp_workspace *qp)
+{
+    const int q = qp->n_active;
+    int a;
+    form_j(qp);
+    for (a = 0; a < q; ++a) {
+        const int p = qp->active[a];
+        qp->n_active = a;
+        jt_normal_full(qp, p, qp->d);
+        add_full(qp, p);
+    }
+    qp->n_active = q; /* (add_full set active[] and is_active[] to what they were) */
+    qp->full = 1;
+}
+
+/* The step directions z (primal) and r (dual) of constraint p against the current active set, in the basis
+   in use; same_p: p's w = L^-1 n_p is already in qp->w (the thin basis: a partial step changed the active set
+   only).  Returns n_p'z = |J2' n_p|^2. */
+static pcs_real step_directions(pcs_qp_workspace *qp, int p, bool same_p)
+{
+    pcs_real zn;
+    if ((qp->full == 0) && (qp->thin == 0)) {
+        to_full(qp);
+    }
+    if (qp->full != 0) {
+        jt_normal_full(qp, p, qp->d);
+        directions_full(qp);
+        zn = normal_dot(qp, p, qp->z);
+    } else {
+        if (!same_p) {
+            basis_w(qp, p);
+        }
+        zn = project(qp);
+        directions_thin(qp);
+    }
+    return zn;
+}
+
+/* Add constraint p, its directions just computed by step_directions, in the basis in use. */
+static void add_constraint(pcs_qp_workspace *qp, int p)
+{
+    if (qp->full != 0) {
+        add_full(qp, p);
+    } else {
+        add_thin(qp, p);
     }
 }
 
@@ -430,9 +646,7 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
             return -1; /* (the change is not made, so not counted) */
         }
         ++(*iter);
-        jt_normal(qp, p, qp->d);
-        directions(qp);
-        zn = normal_dot(qp, p, z);
+        zn = step_directions(qp, p, false);
         if (!(zn > QP_EPS)) {
             continue; /* dependent on the constraints already active (or NaN) */
         }
@@ -476,8 +690,7 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
         {
             const int p = qp->active[l];
             drop_constraint(qp, l);
-            jt_normal(qp, p, qp->d);
-            directions(qp);
+            (void)step_directions(qp, p, false);
             for (k = 0; k < n; ++k) {
                 x[k] -= most * z[k];
             }
@@ -494,19 +707,7 @@ static int start_warm(pcs_qp_workspace *qp, int *iter, int max_iter)
     return 0;
 }
 
-/* J = L^-T again from its copy J0 after the dual method rotated J (every row: see form_j). */
-static void restore_j(pcs_qp_workspace *qp)
-{
-    int j;
-    int k;
-    for (k = 0; k < qp->ns; ++k) {
-        for (j = 0; j < N; ++j) {
-            AT(qp->J, j, k) = (j <= k) ? AT(qp->J0, j, k) : (pcs_real)0;
-        }
-    }
-}
-
-/* 1 when the warm set holds a constraint that start_warm would add to the solved problem (it needs J). */
+/* 1 when the warm set holds a constraint that start_warm would add to the solved problem. */
 static int warm_adds(const pcs_qp_workspace *qp)
 {
     int w;
@@ -522,15 +723,14 @@ static int warm_adds(const pcs_qp_workspace *qp)
 
 /* The dual method on the solved problem (qp->Hs, ...), warm-started from qp->warm when n_warm > 0.
    *iter counts its active-set changes against max_iter; have_l: Hs is factorised already (its Cholesky
-   factor L, by pcs_qp_factor or by the bordering of add_variable); have_j: J = L^-T of it too (by
-   pcs_qp_factor).  Without J, it is formed when the method first needs it.
+   factor L, by pcs_qp_factor or by the bordering of add_variable).
    row_tol (>= QP_FEAS_TOL): how far a general row may be violated before it is added (bounds: QP_FEAS_TOL).
    Returns PCS_QP_RC_*. */
-static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l, bool have_j, pcs_real row_tol)
+static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l, pcs_real row_tol)
 {
-    pcs_real *x = qp->xs, *d = qp->d, *z = qp->z, *r = qp->r, *u = qp->u;
+    pcs_real *x = qp->xs, *z = qp->z, *r = qp->r, *u = qp->u;
     const int n = qp->ns;
-    bool j_formed = have_j;
+    bool same_p;
     int i, j, k;
     if (!have_l) {
         if (cholesky(qp) != 0) {
@@ -546,20 +746,10 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l
     if ((qp->n_warm > 0) && (warm_adds(qp) == 0)) {
         qp->warm_used = 1; /* nothing to add: start_warm's valid start with no constraint active */
     } else if (qp->n_warm > 0) {
-        if (!j_formed) {
-            form_j(qp);
-            j_formed = true;
-        }
-        for (k = 0; k < n; ++k) {
-            for (j = 0; j <= k; ++j) {
-                AT(qp->J0, j, k) = AT(qp->J, j, k); /* J is upper triangular */
-            }
-        }
         if (start_warm(qp, iter, max_iter) == 0) {
             qp->warm_used = 1;
         } else {
-            restore_j(qp); /* J was rotated */
-            start_cold(qp);
+            start_cold(qp); /* (no active constraint: Q and R are empty again) */
         }
     } else {
         /* no warm set: the cold start above */
@@ -611,11 +801,8 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l
         if (p < 0) {
             return PCS_QP_RC_OK;
         }
-        if (!j_formed) { /* the first change: x is still the unconstrained minimiser, no constraint active */
-            form_j(qp);
-            j_formed = true;
-        }
         sp = worst;
+        same_p = false;
         /* Step 2: move until p is satisfied (full step) or blocked. */
         for (;;) {
             int q = qp->n_active, l = -1;
@@ -628,8 +815,8 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l
                 *iter = max_iter;
                 return PCS_QP_RC_MAX_ITER;
             }
-            jt_normal(qp, p, d);
-            directions(qp);
+            zn = step_directions(qp, p, same_p); /* = |J2' n_p|^2 >= 0 in exact arithmetic */
+            same_p = true; /* (w = L^-1 n_p: the same through every partial step, L does not change) */
             for (j = 0; j < q; ++j) {
                 if (r[j] > 0) {
                     pcs_real tj = u[j] / r[j];
@@ -640,7 +827,6 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l
                     }
                 }
             }
-            zn = normal_dot(qp, p, z); /* = |J2' n_p|^2 >= 0 in exact arithmetic */
             if (zn > QP_EPS) {
                 t2 = -sp / zn;
                 have_t2 = 1;
@@ -836,8 +1022,8 @@ static int free_negative_bounds(pcs_qp_workspace *qp)
    tolerance 1e-6), so the float build keeps the rebuild (docs/solver.md). */
 /* Append the freed variable v (not the slack) to the solved problem as its last variable, m = ns, without
    refactorising (the slack is fixed, so no column is reserved for it).  The Cholesky factor is bordered,
-   H_new = [Hs h; h' eta] -> L_new = [L 0; l' delta] with l = L^-1 h and delta^2 = eta - l'l; J = L^-T
-   is formed from it by the next pass if that pass needs it (solve_dual).  The vectors lose v's fixed
+   H_new = [Hs h; h' eta] -> L_new = [L 0; l' delta] with l = L^-1 h and delta^2 = eta - l'l (the next pass
+   starts with the thin basis from it).  The vectors lose v's fixed
    value, the rows that depend on v gain its column.  O(ns^2) instead of a new reduce and Cholesky.
    Returns -1 (the caller then rebuilds the solved problem from fixed[]) when delta^2 is not positive. */
 static int add_variable(pcs_qp_workspace *qp, int v)
@@ -1010,7 +1196,6 @@ int pcs_qp_factor(pcs_qp_workspace *qp)
     if (cholesky(qp) != 0) {
         return -1;
     }
-    form_j(qp);
     qp->prefactored = 1;
     return 0;
 }
@@ -1056,7 +1241,7 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
     int iter = 0;
     int passes = 0;
     int k, rc, freed, n_fix, pay;
-    /* pcs_qp_factor's work, valid for one solve: fixed[], Hs, its rows and J = L^-T */
+    /* pcs_qp_factor's work, valid for one solve: fixed[], Hs, its rows and its Cholesky factor */
     bool factored = qp->prefactored != 0;
     bool extended = false; /* extend_freed() made the next pass's solved problem and its factorisation */
     qp->prefactored = 0;
@@ -1078,7 +1263,8 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
         } else {
             reduce(qp, true);
         }
-        rc = solve_dual(qp, &used, pay, factored || extended, factored, tol);
+        qp->thin = 1; /* a reduced pass: few constraints to add, the thin basis */
+        rc = solve_dual(qp, &used, pay, factored || extended, tol);
         charge(work, used - before);
         factored = false;
         extended = false;
@@ -1118,7 +1304,8 @@ int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real ro
         reduce(qp, true);
     }
     qp->warm_used = 0;
-    rc = solve_dual(qp, &iter, (pay < max_iter) ? pay : max_iter, factored, factored, tol);
+    qp->thin = 0; /* the whole QP (cold, or the reduced passes failed): the full basis from the first change */
+    rc = solve_dual(qp, &iter, (pay < max_iter) ? pay : max_iter, factored, tol);
     charge(work, iter);
     qp->iterations = used + iter;
     if (rc == PCS_QP_RC_OK) {

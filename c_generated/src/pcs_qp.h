@@ -19,10 +19,11 @@
  * otherwise the bounds with a negative multiplier are freed and the smaller
  * QP solved again (at most PCS_QP_REDUCED_MAX_PASSES passes); in double
  * precision the freed variables are appended to that QP and its Cholesky
- * factor bordered, O(n^2), instead of rebuilt.  J = L^-T is formed only
- * when the dual method needs it (a warm constraint to add or a violated
- * one); a QP whose unconstrained minimiser on the free variables is its
- * solution is solved from the Cholesky factor alone.
+ * factor bordered, O(n^2), instead of rebuilt.  The reduced passes keep the
+ * active normals' thin QR factor (L^-1 N = Q R) and never form J = L^-T;
+ * the whole QP forms J at its first change (pcs_qp.c); a QP whose
+ * unconstrained minimiser on the free variables is its solution is solved
+ * from the Cholesky factor alone.
  */
 #ifndef PCS_QP_H
 #define PCS_QP_H
@@ -45,7 +46,7 @@
 #define PCS_QP_REDUCED_MAX_PASSES 3
 
 /* Work units (one unit: about 100 instructions) that pcs_qp_solve_work charges: per pass of the dual
-   method (reduce, factorise, form J = L^-T, start) and per active-set change.  Each is an upper estimate of
+   method (reduce, factorise, form J = L^-T when the pass needs it, start) and per active-set change.  Each is an upper estimate of
    its callgrind cost on this problem's sizes, so the units charged bound the work done (docs/reliability.md,
    "The work bound per call"). */
 #define PCS_QP_WORK_PASS 130
@@ -83,16 +84,20 @@ typedef struct pcs_qp_workspace {
     int fixed[PCS_QP_N];                 /* per QP variable: 0 free, 1 at its lower bound, 2 at its upper */
     int ns;                              /* its number of variables */
     int slack_free;                      /* 1: its last variable is the QP's last (the slack) */
-    pcs_real J[PCS_QP_N * PCS_QP_N];     /* Goldfarb-Idnani basis, J J' = Hs^-1 */
-    pcs_real J0[PCS_QP_N * PCS_QP_N];    /* L^-T, kept while a warm start is tried (restored if it is not valid) */
+    pcs_real J[PCS_QP_N * PCS_QP_N];     /* the basis: Q of L^-1 N = Q R (thin, column j for active constraint j),
+                                            or Goldfarb and Idnani's J = L^-T [Q Q2] (full); rows >= ns zero */
     pcs_real R[PCS_QP_N * PCS_QP_N];     /* upper-triangular factor of the active normals */
-    pcs_real d[PCS_QP_N];                /* work */
+    pcs_real w[PCS_QP_N];                /* L^-1 n_p of the constraint being added */
+    pcs_real y[PCS_QP_N];                /* w - Q Q'w */
+    pcs_real d[PCS_QP_N];                /* Q'w */
     pcs_real z[PCS_QP_N];
     pcs_real r[PCS_QP_N];
     pcs_real u[PCS_QP_N + 1];            /* multipliers of the active set */
     int active[PCS_QP_N + 1];            /* active constraint indices (out: of the QP, fixed bounds included) */
     int is_active[2 * PCS_QP_N + PCS_QP_M1]; /* flags per one-sided constraint */
     int n_active;
+    int full;                            /* 1: the basis is the full J, 0: the thin Q */
+    int thin;                            /* 1: the pass keeps the thin basis (a reduced pass), 0: it switches */
     int warm[PCS_QP_N];                  /* in: constraints to start active (warm start); the solve drops the
                                             bounds it had to free */
     int n_warm;                          /* in: their number (0: cold start) */
@@ -123,7 +128,7 @@ int pcs_qp_solve(pcs_qp_workspace *qp, int max_iter);
 int pcs_qp_solve_work(pcs_qp_workspace *qp, int max_iter, int *work, pcs_real row_tol);
 
 /* The part of a solve that depends on H, C, the bounds and the warm set only: fix the warm
-   set's bounds, reduce and factorise (J = L^-T).  The next pcs_qp_solve starts from it if
+   set's bounds, reduce and factorise.  The next pcs_qp_solve starts from it if
    only g and b changed in between (the caller's promise; anyone who rewrites H, C, lb, ub
    or warm[] clears qp->prefactored).  0, or -1 when the reduced Hessian is not positive
    definite (the solve then finds it again and reports it). */
