@@ -43,10 +43,16 @@
    every QP feasible (docs/reliability.md, "sqp-float on random in-range steps"). */
 #define QP_EPS 1e-9f
 #define QP_FEAS_TOL 1e-5f
+#define QP_DEP_REL 1e-8f
 #else
 #define QP_EPS 1e-12
 #define QP_FEAS_TOL 1e-9
+#define QP_DEP_REL 1e-24
 #endif
+/* The thin basis's test of dependence, relative: n_p is taken as dependent on the active normals when the part
+   of w = L^-1 n_p outside their span, y, has |y|^2 <= QP_DEP_REL |w|^2 (|y| <= 1e-4 |w| in single precision,
+   1e-12 |w| in double, some thousand roundings of the projection), or when ns constraints are active already.
+   Normalising a y at rounding level would give Q a column that is not orthogonal to the others. */
 /* pcs_qp_solve_work: the largest row tolerance it accepts, in a row's scaled unit */
 #define QP_ROW_TOL_MAX 1e-3
 
@@ -147,7 +153,8 @@ static void basis_w(pcs_qp_workspace *qp, int i)
 }
 
 /* d1 = Q'w into qp->d[0..q-1] and y = w - Q d1 into qp->y (classical Gram-Schmidt, repeated once when the
-   projection removed most of w: "twice is enough", Kahan-Parlett).  Returns |y|^2. */
+   projection removed most of w: "twice is enough", Kahan-Parlett).  Returns |y|^2, or 0 with y = 0 when n_p is
+   dependent on the active normals (QP_DEP_REL, or ns of them active). */
 static pcs_real project(pcs_qp_workspace *qp)
 {
     const int n = qp->ns;
@@ -194,6 +201,12 @@ static pcs_real project(pcs_qp_workspace *qp)
         if (yy > (PCS_R(0.5) * ww)) {
             break; /* the projection kept most of w: one pass is accurate */
         }
+    }
+    if ((q >= n) || !(yy > (QP_DEP_REL * ww))) {
+        for (k = 0; k < n; ++k) {
+            y[k] = (pcs_real)0; /* dependent (or NaN): z = 0, no primal step along it */
+        }
+        yy = (pcs_real)0;
     }
     return yy;
 }
@@ -335,7 +348,7 @@ static void start_cold(pcs_qp_workspace *qp)
     }
 }
 
-/* Add constraint p, whose basis jt_normal computed against the current active set (d1 in qp->d, y):
+/* Add constraint p, whose basis step_directions computed against the current active set (d1 in qp->d, y):
    Q gains the column y/|y| and R the column [d1; |y|]. */
 static void add_thin(pcs_qp_workspace *qp, int p)
 {
@@ -353,6 +366,7 @@ static void add_thin(pcs_qp_workspace *qp, int p)
     if (rho > (pcs_real)0) {
         inv = (pcs_real)1 / rho;
     }
+    /* (rho > 0: the callers add p only when |y|^2 > QP_EPS) */
     for (k = 0; k < N; ++k) { /* y is zero from row n on: Q's rows below n stay zero */
         qp->J[(q * N) + k] = y[k] * inv;
     }
@@ -404,7 +418,7 @@ static void drop_constraint(pcs_qp_workspace *qp, int l)
     qp->n_active = q - 1;
 }
 
-/* z = L^-T y (= J2 J2' n_p in Goldfarb and Idnani's basis) and r = R^-1 d1 for the basis of jt_normal. */
+/* z = L^-T y (= J2 J2' n_p in Goldfarb and Idnani's basis) and r = R^-1 d1 for the basis of project(). */
 static void directions_thin(pcs_qp_workspace *qp)
 {
     const pcs_real *L = qp->Hs;
