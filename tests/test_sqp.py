@@ -256,7 +256,8 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
     QP's active set, a wrong one (every lower bound: their multipliers are negative and they are freed),
     random ones (a few input bounds, the slack's and some of the active rows: a bound freed after a reduced
     pass is added to that pass's problem in place, its factorisation bordered, n_extended counts them) or
-    empty (cold)."""
+    empty (cold).  The reduced passes work in the thin basis (L^-1 N = Q R), the whole QP in the full one
+    (J = L^-T, formed at its first change): both kinds of answer, with active-set changes, are among them."""
     import casadi as ca
 
     from pcs.eval.qp_compare import _load_qp, _qp_lib, collect_qps
@@ -268,6 +269,7 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
                  {"printLevel": "none", "error_on_fail": False})
     w = ffi.new("pcs_qp_workspace *")
     fixed_used, extended, bordered_answers, prev = 0, 0, 0, []
+    thin_changes, full_changes = 0, 0
     rng = np.random.default_rng(3)
     for qp in qps:
         C = qp["C"].copy()
@@ -291,11 +293,18 @@ def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):
             fixed_used += int(w.n_fixed > 0)
             extended += w.n_extended
             bordered_answers += int(w.n_extended > 0 and w.n_fixed > 0)   # a bordered reduced pass was the answer
+            if w.n_fixed > 0:
+                assert w.full == 0      # a reduced pass answered: the thin basis
+                thin_changes += int(w.iterations > 0)
+            elif not warm and w.iterations > 0:
+                assert w.full == 1      # a cold whole QP that changed its active set: the full basis
+                full_changes += 1
         prev = qp["active"]
     ctl.close()
     assert fixed_used >= 50  # the reduced QP was the one solved in most warm solves
     assert extended >= 100, extended   # and bordered in place after freeing bounds (measured: 267)
     assert bordered_answers >= 50, bordered_answers   # solves answered by a bordered pass (measured: 99)
+    assert thin_changes >= 80 and full_changes >= 40, (thin_changes, full_changes)  # measured: 112, 61
 
 
 # -- the step in two phases (issue 11 items 2 and 3) -------------------------------------------------------
