@@ -228,7 +228,7 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
 @pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 165_000, 75_000), ("bench", 190_000, 75_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 158,382 / 70,516 on the paper loop and 183,266 / 70,254
+    within the budgets of docs/solver.md (measured 158,464 / 70,520 on the paper loop and 183,307 / 70,258
     on pcs bench's loop, worst / median, with the compilers of Debian 12, since the reduced passes keep the
     thin basis L^-1 N = Q R instead of J = L^-T); both loops' worst step below acados SQP-RTI + DAQP's 218,525
     on the paper loop (the solver issue's figure)."""

@@ -561,27 +561,6 @@ static void directions_full(pcs_qp_workspace *qp)
     }
 }
 
-/* Switch to the full basis J = L^-T [Q Q2] (Goldfarb and Idnani's own): J = L^-T, then the active constraints,
-   if any, re-added in order by Givens rotations (add_full), which gives the same R (its diagonal positive).
-   A change costs O(n^2 + nq) in the thin basis and O(n (n - q)) in the full one: the thin one pays while few
-   constraints are active, the warm steps' reduced passes; the whole QP (a cold step, or the reduced passes
-   failed) may make tens of changes with large active sets, and switches at its first change, with none
-   active (only J = L^-T then: the "J only when needed" of docs/solver.md). */
-static void to_full(pcs_qp_workspace *qp)
-{
-    const int q = qp->n_active;
-    int a;
-    form_j(qp);
-    for (a = 0; a < q; ++a) {
-        const int p = qp->active[a];
-        qp->n_active = a;
-        jt_normal_full(qp, p, qp->d);
-        add_full(qp, p);
-    }
-    qp->n_active = q; /* (add_full set active[] and is_active[] to what they were) */
-    qp->full = 1;
-}
-
 /* The step directions z (primal) and r (dual) of constraint p against the current active set, in the basis
    in use; same_p: p's w = L^-1 n_p is already in qp->w (the thin basis: a partial step changed the active set
    only).  Returns n_p'z = |J2' n_p|^2. */
@@ -589,7 +568,12 @@ static pcs_real step_directions(pcs_qp_workspace *qp, int p, bool same_p)
 {
     pcs_real zn;
     if ((qp->full == 0) && (qp->thin == 0)) {
-        to_full(qp);
+        /* The whole QP's first change.  A change costs O(n^2 + nq) in the thin basis and O(n (n - q)) in the
+           full one: the thin one pays while few constraints are active (the warm steps' reduced passes); the
+           whole QP (a cold step, or the reduced passes failed) may make tens of changes with many active.
+           Nothing is active yet (start_cold began the pass), so the full basis is J = L^-T itself. */
+        form_j(qp);
+        qp->full = 1;
     }
     if (qp->full != 0) {
         jt_normal_full(qp, p, qp->d);
