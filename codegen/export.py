@@ -67,7 +67,7 @@ RUNTIME_SOURCES = (
     "CMakeLists.txt",
 )
 
-_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "nlp_bounds", "predict", "sqp_eval", "sqp_sens") + tuple(
+_FUNCS = ("nlp_f", "nlp_grad_f", "nlp_g", "nlp_jac_g", "nlp_hess_l", "nlp_bounds", "predict", "sqp_eval", "sqp_sens", "sqp_tail") + tuple(
     "eco_" + key for key in VARIANT_FUNCS)
 _SAFE_RULE_KEYS = ("T_set_C", "err_lo_K", "err_hi_K", "W_lo_kgps", "W_hi_kgps", "T_evap_targ_C")
 

@@ -62,7 +62,11 @@ class Nlp:
         the constraints' first derivatives with respect to the measurement
         part of p (its first ``n_meas`` entries; dense, column-major, one
         column per measured value), for the feedback phase of the
-        prepare/feedback split (the paper's rendering only).
+        prepare/feedback split (the paper's rendering only),
+        ``sqp_tail(v,p)->(grad_tail, H_tail)``: the objective's gradient and
+        Gauss-Newton Hessian block in the last stage's two inputs (dense
+        2 and 2 x 2), the SQP's warm start of the stage a shifted plan
+        appends (the paper's rendering only).
     """
 
     v: ca.SX
@@ -218,6 +222,12 @@ def _build(problem, economic):
         "sqp_eval": ca.Function(
             pre + "sqp_eval", [v, p], [f, grad, ca.densify(h_gn), g, ca.densify(jac.T)],
             ["v", "p"], ["f", "grad", "H_gn", "g", "jac_g_T"], opt,
+        ),
+        # The appended stage's warm start (the SQP backend, the paper's mode): the objective's gradient
+        # and its Gauss-Newton block in the last stage's two inputs (docs/solver.md, "The appended stage").
+        "sqp_tail": ca.Function(
+            pre + "sqp_tail", [v, p], [ca.gradient(f, v[2 * n - 2:]), ca.densify(h_gn[2 * n - 2:, 2 * n - 2:])],
+            ["v", "p"], ["grad_tail", "H_tail"], opt,
         ),
         "sqp_sens": ca.Function(
             pre + "sqp_sens", [v, p], [ca.densify(d_grad), ca.densify(d_g)],

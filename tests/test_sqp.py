@@ -225,13 +225,13 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
     assert len(proc.stdout.splitlines()) == 250
 
 
-@pytest.mark.parametrize("loop, budget_max, budget_median", [("paper", 165_000, 75_000), ("bench", 190_000, 75_000)])
-def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_max, budget_median):
+@pytest.mark.parametrize("loop, budget_warm, budget_median", [("paper", 95_000, 75_000), ("bench", 160_000, 75_000)])
+def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_warm, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 158,464 / 70,520 on the paper loop and 183,307 / 70,258
-    on pcs bench's loop, worst / median, with the compilers of Debian 12, since the reduced passes keep the
-    thin basis L^-1 N = Q R instead of J = L^-T); both loops' worst step below acados SQP-RTI + DAQP's 218,525
-    on the paper loop (the solver issue's figure)."""
+    within the budgets of docs/solver.md (measured 87,987 / 70,939 on the paper loop and 152,689 / 70,686
+    on pcs bench's loop, worst warm step / median, with the compilers of Debian 12, since the appended
+    stage's warm start); both loops' worst step below acados SQP-RTI + DAQP's 218,525 on the paper loop (the
+    solver issue's figure), the cold first step (126,423 and 126,080) under 130,000."""
     import shutil
 
     from pcs.design.problem import MpcProblem
@@ -247,7 +247,9 @@ def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_pat
         write_replay(record_reference(240, MpcProblem()), path)
     counts = callgrind_per_step("sqp", path)
     assert counts.size in (240, 250)
-    assert counts.max() <= budget_max and np.median(counts) <= budget_median, (int(counts.max()), float(np.median(counts)))
+    warm = counts[1:].max()
+    assert warm <= budget_warm and np.median(counts) <= budget_median, (int(warm), float(np.median(counts)))
+    assert counts[0] <= 130_000, int(counts[0])
 
 
 def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):

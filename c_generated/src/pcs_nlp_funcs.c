@@ -45,6 +45,7 @@ extern "C" {
 #define casadi_f13 CASADI_PREFIX(f13)
 #define casadi_f14 CASADI_PREFIX(f14)
 #define casadi_f15 CASADI_PREFIX(f15)
+#define casadi_f16 CASADI_PREFIX(f16)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -58,6 +59,8 @@ extern "C" {
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s10 CASADI_PREFIX(s10)
+#define casadi_s11 CASADI_PREFIX(s11)
+#define casadi_s12 CASADI_PREFIX(s12)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
@@ -191,6 +194,8 @@ static const casadi_int casadi_s7[3] = {20, 20, 1};
 static const casadi_int casadi_s8[3] = {20, 30, 1};
 static const casadi_int casadi_s9[3] = {20, 14, 1};
 static const casadi_int casadi_s10[3] = {30, 14, 1};
+static const casadi_int casadi_s11[3] = {2, 1, 1};
+static const casadi_int casadi_s12[3] = {2, 2, 1};
 
 /* pcs_nlp_f:(v[20],p[121])->(f) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -18889,8 +18894,322 @@ CASADI_SYMBOL_EXPORT int pcs_sqp_sens_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* pcs_eco_nlp_f:(v[20],p[121])->(f) */
+/* pcs_sqp_tail:(v[20],p[121])->(grad_tail[2],H_tail[2x2]) */
 static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17;
+  a00=arg[0]? arg[0][18] : 0;
+  a01=arg[1]? arg[1][95] : 0;
+  a02=(a00/a01);
+  a02=((casadi_real)2.*a02);
+  a03=arg[1]? arg[1][90] : 0;
+  a02=(a02*a03);
+  a02=(a02/a01);
+  a04=arg[1]? arg[1][88] : 0;
+  a05=arg[1]? arg[1][2] : 0;
+  a06=arg[1]? arg[1][85] : 0;
+  a07=arg[1]? arg[1][0] : 0;
+  a08=arg[1]? arg[1][81] : 0;
+  a09=arg[0]? arg[0][1] : 0;
+  a09=(a07-a09);
+  a09=(a08*a09);
+  a09=(a07+a09);
+  a10=arg[1]? arg[1][82] : 0;
+  a11=arg[1]? arg[1][3] : 0;
+  a07=(a07-a11);
+  a12=(a10*a07);
+  a13=arg[1]? arg[1][1] : 0;
+  a12=(a12*a13);
+  a09=(a09+a12);
+  a12=arg[1]? arg[1][83] : 0;
+  a07=(a12*a07);
+  a14=arg[0]? arg[0][0] : 0;
+  a07=(a07*a14);
+  a09=(a09+a07);
+  a07=arg[1]? arg[1][84] : 0;
+  a09=(a09+a07);
+  a15=arg[0]? arg[0][3] : 0;
+  a15=(a09-a15);
+  a15=(a08*a15);
+  a15=(a09+a15);
+  a09=(a09-a11);
+  a16=(a10*a09);
+  a13=(a13+a14);
+  a16=(a16*a13);
+  a15=(a15+a16);
+  a09=(a12*a09);
+  a16=arg[0]? arg[0][2] : 0;
+  a09=(a09*a16);
+  a15=(a15+a09);
+  a15=(a15+a07);
+  a09=arg[0]? arg[0][5] : 0;
+  a09=(a15-a09);
+  a09=(a08*a09);
+  a09=(a15+a09);
+  a15=(a15-a11);
+  a14=(a10*a15);
+  a13=(a13+a16);
+  a14=(a14*a13);
+  a09=(a09+a14);
+  a15=(a12*a15);
+  a14=arg[0]? arg[0][4] : 0;
+  a15=(a15*a14);
+  a09=(a09+a15);
+  a09=(a09+a07);
+  a15=arg[0]? arg[0][7] : 0;
+  a15=(a09-a15);
+  a15=(a08*a15);
+  a15=(a09+a15);
+  a09=(a09-a11);
+  a16=(a10*a09);
+  a13=(a13+a14);
+  a16=(a16*a13);
+  a15=(a15+a16);
+  a09=(a12*a09);
+  a16=arg[0]? arg[0][6] : 0;
+  a09=(a09*a16);
+  a15=(a15+a09);
+  a15=(a15+a07);
+  a09=arg[0]? arg[0][9] : 0;
+  a09=(a15-a09);
+  a09=(a08*a09);
+  a09=(a15+a09);
+  a15=(a15-a11);
+  a14=(a10*a15);
+  a13=(a13+a16);
+  a14=(a14*a13);
+  a09=(a09+a14);
+  a15=(a12*a15);
+  a14=arg[0]? arg[0][8] : 0;
+  a15=(a15*a14);
+  a09=(a09+a15);
+  a09=(a09+a07);
+  a15=arg[0]? arg[0][11] : 0;
+  a15=(a09-a15);
+  a15=(a08*a15);
+  a15=(a09+a15);
+  a09=(a09-a11);
+  a16=(a10*a09);
+  a13=(a13+a14);
+  a16=(a16*a13);
+  a15=(a15+a16);
+  a09=(a12*a09);
+  a16=arg[0]? arg[0][10] : 0;
+  a09=(a09*a16);
+  a15=(a15+a09);
+  a15=(a15+a07);
+  a09=arg[0]? arg[0][13] : 0;
+  a09=(a15-a09);
+  a09=(a08*a09);
+  a09=(a15+a09);
+  a15=(a15-a11);
+  a14=(a10*a15);
+  a13=(a13+a16);
+  a14=(a14*a13);
+  a09=(a09+a14);
+  a15=(a12*a15);
+  a14=arg[0]? arg[0][12] : 0;
+  a15=(a15*a14);
+  a09=(a09+a15);
+  a09=(a09+a07);
+  a15=arg[0]? arg[0][15] : 0;
+  a15=(a09-a15);
+  a15=(a08*a15);
+  a15=(a09+a15);
+  a09=(a09-a11);
+  a16=(a10*a09);
+  a13=(a13+a14);
+  a16=(a16*a13);
+  a15=(a15+a16);
+  a09=(a12*a09);
+  a16=arg[0]? arg[0][14] : 0;
+  a09=(a09*a16);
+  a15=(a15+a09);
+  a15=(a15+a07);
+  a09=arg[0]? arg[0][17] : 0;
+  a14=(a15-a09);
+  a14=(a08*a14);
+  a14=(a15+a14);
+  a15=(a15-a11);
+  a17=(a10*a15);
+  a13=(a13+a16);
+  a17=(a17*a13);
+  a14=(a14+a17);
+  a15=(a12*a15);
+  a17=arg[0]? arg[0][16] : 0;
+  a15=(a15*a17);
+  a14=(a14+a15);
+  a14=(a14+a07);
+  a15=arg[0]? arg[0][19] : 0;
+  a16=(a14-a15);
+  a16=(a08*a16);
+  a16=(a14+a16);
+  a14=(a14-a11);
+  a10=(a10*a14);
+  a13=(a13+a17);
+  a10=(a10*a13);
+  a16=(a16+a10);
+  a12=(a12*a14);
+  a14=(a12*a00);
+  a16=(a16+a14);
+  a16=(a16+a07);
+  a16=(a06*a16);
+  a07=arg[1]? arg[1][86] : 0;
+  a07=(a07*a05);
+  a16=(a16+a07);
+  a07=arg[1]? arg[1][87] : 0;
+  a16=(a16+a07);
+  a05=(a05-a16);
+  a05=(a04*a05);
+  a16=(casadi_real)1.0000000000000000e-03;
+  a13=(a13+a00);
+  a00=(a05*a13);
+  a07=arg[1]? arg[1][36] : 0;
+  a14=arg[1]? arg[1][25] : 0;
+  a07=(a07*a14);
+  a00=(a00-a07);
+  a07=(casadi_real)1000.;
+  a00=(a00/a07);
+  a00=((casadi_real)2.*a00);
+  a07=arg[1]? arg[1][89] : 0;
+  a00=(a00*a07);
+  a00=(a16*a00);
+  a14=arg[1]? arg[1][4] : 0;
+  a14=((casadi_real)1./a14);
+  a00=(a00+a14);
+  a14=(a05*a00);
+  a02=(a02+a14);
+  a00=(a13*a00);
+  a00=(a04*a00);
+  a00=(a06*a00);
+  a14=(a12*a00);
+  a02=(a02-a14);
+  if (res[0]!=0) res[0][0]=a02;
+  a15=(a15-a09);
+  a09=arg[1]? arg[1][97] : 0;
+  a02=arg[1]? arg[1][96] : 0;
+  a09=(a09-a02);
+  a15=(a15/a09);
+  a15=((casadi_real)2.*a15);
+  a02=arg[1]? arg[1][91] : 0;
+  a15=(a15*a02);
+  a15=(a15/a09);
+  a14=arg[1]? arg[1][98] : 0;
+  a15=(a15-a14);
+  a00=(a08*a00);
+  a15=(a15+a00);
+  if (res[0]!=0) res[0][1]=a15;
+  a12=(a06*a12);
+  a12=(a04*a12);
+  a12=(a13*a12);
+  a05=(a05-a12);
+  a05=(a16*a05);
+  a12=casadi_sq(a05);
+  a12=(a07*a12);
+  a01=casadi_sq(a01);
+  a03=(a03/a01);
+  a12=(a12+a03);
+  a12=((casadi_real)2.*a12);
+  if (res[1]!=0) res[1][0]=a12;
+  a06=(a06*a08);
+  a04=(a04*a06);
+  a13=(a13*a04);
+  a16=(a16*a13);
+  a13=(a16*a05);
+  a13=(a07*a13);
+  a13=((casadi_real)2.*a13);
+  if (res[1]!=0) res[1][1]=a13;
+  a05=(a05*a16);
+  a05=(a07*a05);
+  a05=((casadi_real)2.*a05);
+  if (res[1]!=0) res[1][2]=a05;
+  a16=casadi_sq(a16);
+  a07=(a07*a16);
+  a09=casadi_sq(a09);
+  a02=(a02/a09);
+  a07=(a07+a02);
+  a07=((casadi_real)2.*a07);
+  if (res[1]!=0) res[1][3]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int pcs_sqp_tail(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f9(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int pcs_sqp_tail_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void pcs_sqp_tail_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void pcs_sqp_tail_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void pcs_sqp_tail_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int pcs_sqp_tail_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int pcs_sqp_tail_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real pcs_sqp_tail_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* pcs_sqp_tail_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "v";
+    case 1: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* pcs_sqp_tail_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "grad_tail";
+    case 1: return "H_tail";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* pcs_sqp_tail_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* pcs_sqp_tail_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s11;
+    case 1: return casadi_s12;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int pcs_sqp_tail_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int pcs_sqp_tail_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* pcs_eco_nlp_f:(v[20],p[121])->(f) */
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -20617,7 +20936,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_f_checkout(void) {
@@ -20690,7 +21009,7 @@ CASADI_SYMBOL_EXPORT int pcs_eco_nlp_f_work_bytes(casadi_int *sz_arg, casadi_int
 }
 
 /* pcs_eco_nlp_grad_f:(v[20],p[121])->(f,grad[20]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -23939,7 +24258,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_grad_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f10(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_grad_f_checkout(void) {
@@ -24014,7 +24333,7 @@ CASADI_SYMBOL_EXPORT int pcs_eco_nlp_grad_f_work_bytes(casadi_int *sz_arg, casad
 }
 
 /* pcs_eco_nlp_g:(v[20],p[121])->(g[30]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26;
@@ -24219,7 +24538,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_g(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f12(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_g_checkout(void) {
@@ -24292,7 +24611,7 @@ CASADI_SYMBOL_EXPORT int pcs_eco_nlp_g_work_bytes(casadi_int *sz_arg, casadi_int
 }
 
 /* pcs_eco_nlp_jac_g:(v[20],p[121])->(g[30],jac[30x20,275nz]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -25554,7 +25873,7 @@ static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_jac_g(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_jac_g_checkout(void) {
@@ -25629,7 +25948,7 @@ CASADI_SYMBOL_EXPORT int pcs_eco_nlp_jac_g_work_bytes(casadi_int *sz_arg, casadi
 }
 
 /* pcs_eco_nlp_hess_l:(v[20],p[121],sigma,lam[30])->(hess[20x20,210nz]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -59213,7 +59532,7 @@ static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_hess_l(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_nlp_hess_l_checkout(void) {
@@ -59290,7 +59609,7 @@ CASADI_SYMBOL_EXPORT int pcs_eco_nlp_hess_l_work_bytes(casadi_int *sz_arg, casad
 }
 
 /* pcs_eco_predict:(v[20],p[121])->(T_evap[11],W_bl[11],DACP[11],paper_cost,T_cab[11],P_elec[11],P_EDF[11]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -60731,7 +61050,7 @@ static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_predict(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_predict_checkout(void) {
@@ -60816,7 +61135,7 @@ CASADI_SYMBOL_EXPORT int pcs_eco_predict_work_bytes(casadi_int *sz_arg, casadi_i
 }
 
 /* pcs_eco_sqp_eval:(v[20],p[121])->(f,grad[20],H_gn[20x20],g[30],jac_g_T[20x30]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -81962,7 +82281,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_sqp_eval(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int pcs_eco_sqp_eval_checkout(void) {

@@ -180,6 +180,24 @@ int pcs_sqp_sens_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *
 #define pcs_sqp_sens_SZ_RES 2
 #define pcs_sqp_sens_SZ_IW 0
 #define pcs_sqp_sens_SZ_W 0
+int pcs_sqp_tail(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pcs_sqp_tail_checkout(void);
+void pcs_sqp_tail_release(int mem);
+void pcs_sqp_tail_incref(void);
+void pcs_sqp_tail_decref(void);
+casadi_int pcs_sqp_tail_n_in(void);
+casadi_int pcs_sqp_tail_n_out(void);
+casadi_real pcs_sqp_tail_default_in(casadi_int i);
+const char* pcs_sqp_tail_name_in(casadi_int i);
+const char* pcs_sqp_tail_name_out(casadi_int i);
+const casadi_int* pcs_sqp_tail_sparsity_in(casadi_int i);
+const casadi_int* pcs_sqp_tail_sparsity_out(casadi_int i);
+int pcs_sqp_tail_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pcs_sqp_tail_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pcs_sqp_tail_SZ_ARG 2
+#define pcs_sqp_tail_SZ_RES 2
+#define pcs_sqp_tail_SZ_IW 0
+#define pcs_sqp_tail_SZ_W 0
 int pcs_eco_nlp_f(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int pcs_eco_nlp_f_checkout(void);
 void pcs_eco_nlp_f_release(int mem);

@@ -47,6 +47,8 @@
 /* The economic mode's own bound: its model is larger and its steps need a line search (each trial one
    evaluation, PCS_SQP_WORK_EVAL); the paper's 500,000 instructions would cut its steps short. */
 #define PCS_SQP_WORK_CALL_ECO 20000
+/* The appended stage's warm start (warm_tail): one evaluation of the small generated sqp_tail */
+#define PCS_SQP_WORK_TAIL 5
 /* pcs_warm_up: more than the caps allow (PCS_SQP_MAX_ITER iterations of full QPs) */
 #define PCS_SQP_WORK_UNBOUNDED 1000000000
 
@@ -139,7 +141,7 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
     pcs_qp_workspace *qp = &ws->sqp.qp;
     const pcs_real *D = ws->sqp.D;
     const int n = PCS_QP_N, s_ix = PCS_NV;
-    int i, j, row = 0;
+    int i, j, row;
     pcs_real hmax = (pcs_real)0;
     qp->prefactored = 0; /* new data: pcs_qp_factor's work no longer fits */
     for (j = 0; j < PCS_NV; ++j) {
@@ -176,39 +178,49 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
     qp->g[s_ix] = (pcs_real)ws->calib.soft_penalty_W;
     qp->lb[s_ix] = 0;
     qp->ub[s_ix] = PCS_QP_INF;
-    /* one-sided soft rows: c'x >= b */
+    /* the one-sided soft rows c'x >= b of row_layout; all NV columns copied (a fixed trip count: the
+       compiler vectorises it), those from row_len on are the Jacobian's structural zeros and never read */
+    for (row = 0; row < PCS_QP_M1; ++row) {
+        const int gi = ws->sqp.row_g[row];
+        if (gi >= 0) {
+            const int side = ws->sqp.row_side[row];
+            const pcs_real f = ((side == 0) ? PCS_R(1) : PCS_R(-1)) / pcs_g_scale[gi];
+            const pcs_real *jr = &ws->sqp.jac[gi * PCS_NV];
+            pcs_real *c = &qp->C[row * n];
+            for (j = 0; j < PCS_NV; ++j) {
+                c[j] = f * jr[j] * D[j];
+            }
+            c[s_ix] = 1;
+            qp->b[row] = f * (((side == 0) ? ws->lbg[gi] : ws->ubg[gi]) - ws->sqp.g[gi]);
+        }
+    }
+}
+
+/* Which QP rows there are: one per finite bound of a constraint (its lower side c'x >= b as is, its upper
+   side negated), with their structural lengths; the rows left over are empty.  The layout depends on the
+   bounds only (the calibration), so start_step sets it once per step and build_qp fills the rows' values. */
+static void row_layout(pcs_ws *ws)
+{
+    pcs_qp_workspace *qp = &ws->sqp.qp;
+    int i, side, row = 0;
     for (i = 0; i < 2 * PCS_NG; ++i) {
         ws->sqp.row_of[i] = -1;
     }
     for (i = 0; i < PCS_NG; ++i) {
-        const pcs_real *jr = ws->sqp.jac + i * PCS_NV;
-        const int len = pcs_g_row_len[i]; /* structural: from the Jacobian's sparsity */
-        int side;
         for (side = 0; side < 2; ++side) {
-            pcs_real bound = side == 0 ? ws->lbg[i] : ws->ubg[i];
-            pcs_real f = ((side == 0) ? PCS_R(1) : PCS_R(-1)) / pcs_g_scale[i];
-            pcs_real *c;
-            if ((side == 0 && bound <= -(pcs_real)PCS_INF) || (side == 1 && bound >= (pcs_real)PCS_INF)) {
-                continue;
+            const pcs_real bound = (side == 0) ? ws->lbg[i] : ws->ubg[i];
+            const bool finite = (side == 0) ? (bound > -(pcs_real)PCS_INF) : (bound < (pcs_real)PCS_INF);
+            if (finite && (row < PCS_QP_M1)) { /* (PCS_QP_M1 counts the finite bounds) */
+                qp->row_len[row] = pcs_g_row_len[i]; /* structural: from the Jacobian's sparsity */
+                ws->sqp.row_of[(2 * i) + side] = row;
+                ws->sqp.row_g[row] = i;
+                ws->sqp.row_side[row] = side;
+                ++row;
             }
-            if (row >= PCS_QP_M1) {
-                return; /* cannot happen: PCS_QP_M1 counts the finite bounds */
-            }
-            c = qp->C + row * n;
-            for (j = 0; j < len; ++j) { /* columns len.. are never read (row_len) */
-                c[j] = f * jr[j] * D[j];
-            }
-            c[s_ix] = 1;
-            qp->row_len[row] = len;
-            ws->sqp.row_of[2 * i + side] = row;
-            ws->sqp.row_g[row] = i;
-            ws->sqp.row_side[row] = side;
-            qp->b[row] = f * (bound - ws->sqp.g[i]);
-            ++row;
         }
     }
     for (; row < PCS_QP_M1; ++row) { /* unused rows (none for this problem) */
-        memset(qp->C + row * n, 0, sizeof(pcs_real) * (size_t)n);
+        (void)memset(&qp->C[row * PCS_QP_N], 0, sizeof(pcs_real) * (size_t)PCS_QP_N);
         qp->row_len[row] = 0;
         qp->b[row] = -PCS_QP_INF;
         ws->sqp.row_g[row] = -1;
@@ -269,6 +281,7 @@ static void start_step(pcs_ws *ws)
         /* pcs_warm_up's or pcs_prepare's active set: already this step's */
     }
     ws->warm_now = 1; /* this step's now (until a plan is committed: write_output) */
+    row_layout(ws); /* (after the shift, which reads the last step's layout) */
     if (ws->iter_cap > 0) {
         ws->sqp.work = PCS_SQP_WORK_UNBOUNDED;
     } else if (ws->calib.economic != 0) {
@@ -296,6 +309,56 @@ static bool pay_eval(pcs_ws *ws)
         spend(ws, PCS_SQP_WORK_EVAL);
     }
     return can;
+}
+
+/* Clip x to [lo, hi]. */
+static pcs_real clip_to(pcs_real x, pcs_real lo, pcs_real hi)
+{
+    return (x < lo) ? lo : ((x > hi) ? hi : x);
+}
+
+/*
+ * The appended stage's warm start (the paper's mode, a shifted plan).  The shift repeats the plan's last
+ * stage.  For the blower, whose input is the move dW_bl, that repeats the last move: at a set-point change
+ * entering the horizon, the plan's last move is the one that meets the new target, and repeating it
+ * overshoots by as much again.  The appended stage starts instead from the hold (dW_bl = 0, the coil target
+ * repeated) and takes one Newton step of the objective in its own two inputs, the other stages as shifted:
+ * the gradient and the Gauss-Newton block of sqp_tail (2 x 2, positive definite with the move penalties),
+ * clipped to the inputs' bounds.  A block that is not positive definite, or a step that is not finite,
+ * leaves the hold.  docs/solver.md, "The appended stage's warm start".
+ */
+static void warm_tail(pcs_ws *ws, pcs_real *v)
+{
+    const int j = PCS_NV - PCS_NU; /* the last stage's dW_bl; its T_evap_targ is j + 1 */
+    pcs_real g[PCS_NU] = {0};
+    pcs_real h[PCS_NU * PCS_NU] = {0};
+    v[j] = clip_to((pcs_real)0, ws->lbv[j], ws->ubv[j]);
+    spend(ws, PCS_SQP_WORK_TAIL);
+    ws->arg[0] = v;
+    ws->arg[1] = ws->p;
+    ws->res[0] = g;
+    ws->res[1] = h;
+    if (pcs_sqp_tail(ws->arg, ws->res, ws->iw, ws->w, 0) == 0) {
+        const pcs_real det = (h[0] * h[3]) - (h[1] * h[2]);
+        if ((h[0] > (pcs_real)0) && (det > (pcs_real)0)) {
+            const pcs_real d0 = ((h[1] * g[1]) - (h[3] * g[0])) / det;
+            const pcs_real d1 = ((h[2] * g[0]) - (h[0] * g[1])) / det;
+            if (isfinite(d0) && isfinite(d1)) {
+                v[j] = clip_to(v[j] + d0, ws->lbv[j], ws->ubv[j]);
+                v[j + 1] = clip_to(v[j + 1] + d1, ws->lbv[j + 1], ws->ubv[j + 1]);
+            }
+        }
+    }
+}
+
+/* The step's start: start_step, and the appended stage's warm start when the plan was shifted
+   (the paper's mode). */
+static void start_plan(pcs_ws *ws, pcs_real *v)
+{
+    start_step(ws);
+    if ((ws->have_plan != 0) && (ws->plan_now == 0) && (ws->calib.economic == 0)) {
+        warm_tail(ws, v);
+    }
 }
 
 /* Evaluate at v and build the QP there (ws->sqp.qp); 0, or -1 on a failed or non-finite evaluation. */
@@ -418,7 +481,11 @@ static int iterate(pcs_ws *ws, pcs_real *v, int max_it, int *iterations, bool *c
             rc = solve_qp(ws);
         }
         if (rc == PCS_SQP_NO_WORK) {
-            /* the call's work bound: the plan of the iterations completed (v), not converged */
+            /* the call's work bound: the plan of the iterations completed (v), not converged; with none
+               completed the step falls back, and the next one starts without the active set that cost it */
+            if (it == 0) {
+                ws->sqp.qp.n_warm = 0;
+            }
             return (it > 0) ? (int)PCS_STATUS_OK : (int)PCS_STATUS_WORK_BOUND;
         }
         if (rc != (int)PCS_STATUS_OK) {
@@ -469,7 +536,7 @@ int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
     const int max_it = (ws->iter_cap > 0) ? ws->iter_cap : (int)ws->calib.sqp_iter;
     bool converged = false;
     int rc;
-    start_step(ws);
+    start_plan(ws, v);
     rc = iterate(ws, v, max_it, iterations, &converged);
     if (rc != (int)PCS_STATUS_OK) {
         return rc;
@@ -521,7 +588,7 @@ int pcs_backend_prepare(pcs_ws *ws, pcs_real *v, int *iterations)
            solves the whole step. */
         return -1;
     }
-    start_step(ws);
+    start_plan(ws, v);
     /* the last linearisation, its sensitivities and the factorisation, paid before the iterations
        (PCS_SQP_WORK_CALL > PREP_RESERVE) */
     spend(ws, PREP_RESERVE);

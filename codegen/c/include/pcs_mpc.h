@@ -174,7 +174,7 @@ extern "C" {
    PCS_STATUS_BAD_CONFIG, fault injection only with PCS_TEST_HOOKS (1.x: int/long/double). */
 #define PCS_API_VERSION_MAJOR 3
 #define PCS_API_VERSION_MINOR 4
-#define PCS_API_VERSION_PATCH 0
+#define PCS_API_VERSION_PATCH 1
 
 /* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned
    for any member of the controller's internal state.  Declare it (static,
@@ -233,7 +233,7 @@ int32_t pcs_step(pcs_workspace *ws, const pcs_measurement *meas, const pcs_previ
    BAD_CONFIG.  A preparation serves one step: pcs_feedback without a pcs_prepare since the last
    step (a call of pcs_step or pcs_feedback, even one rejected with NULL_ARGUMENT) returns
    NOT_PREPARED with the fallback command; pcs_step after pcs_prepare solves the whole step itself
-   (starting from the active set the preparation left); a second pcs_prepare replaces the first,
+   (from the last step's plan, without the active set the preparation left: since API 3.4.1); a second pcs_prepare replaces the first,
    a pcs_prepare with a NULL preview discards it, and so do pcs_reset and pcs_warm_up.  Statuses
    as pcs_step's: OK when the feedback's step is below the step tolerance (and no state bound
    needs its slack), ACCEPTABLE otherwise. */

@@ -614,6 +614,12 @@ static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const 
         return status;
     }
     w->stats.n_steps++;
+    if ((phase == PHASE_STEP) && (w->prepared == 2)) {
+        /* pcs_step after pcs_prepare solves the whole step itself: from the last step's plan, and without
+           the preparation's active set, which belongs to the preparation's preview and plan */
+        w->warm_now = 0;
+        pcs_backend_forget(w);
+    }
     if (phase == PHASE_STEP || w->prepared != 2) {
         w->qp_iter = 0; /* (a prepared step counts pcs_prepare's QP changes and work too) */
         w->work_used = 0;

@@ -274,7 +274,9 @@ static pcs_real normal_dot(const pcs_qp_workspace *qp, int i, const pcs_real *z)
 }
 
 /* Cholesky Hs = L L' in place (lower triangle, column-major, left-looking
-   with contiguous column updates).  0 on success. */
+   with contiguous column updates).  Column j is updated in a local copy: first by
+   the j % 4 leading columns in the pass that copies it, then by blocks of four
+   columns.  0 on success. */
 static int cholesky(pcs_qp_workspace *qp)
 {
     pcs_real *H = qp->Hs;
@@ -282,23 +284,35 @@ static int cholesky(pcs_qp_workspace *qp)
     pcs_real col[N]; /* column j, updated in a local copy: no aliasing with the columns it reads */
     int i, j, k;
     for (j = 0; j < n; ++j) {
-        pcs_real *cj = H + j * N;
+        pcs_real *cj = &H[j * N];
+        const int r = j % 4;
+        const pcs_real *c0 = H, *c1 = H + N, *c2 = H + (2 * N);
         pcs_real piv;
-        for (i = j; i < n; ++i) {
-            col[i] = cj[i];
-        }
-        for (k = 0; k + 3 < j; k += 4) { /* four columns per pass over the column */
-            const pcs_real *c0 = H + k * N, *c1 = c0 + N, *c2 = c1 + N, *c3 = c2 + N;
-            const pcs_real a0 = c0[j], a1 = c1[j], a2 = c2[j], a3 = c3[j];
+        if (r == 0) {
             for (i = j; i < n; ++i) {
-                col[i] -= ((c0[i] * a0) + (c1[i] * a1)) + ((c2[i] * a2) + (c3[i] * a3));
+                col[i] = cj[i];
+            }
+        } else if (r == 1) {
+            const pcs_real a0 = c0[j];
+            for (i = j; i < n; ++i) {
+                col[i] = cj[i] - (c0[i] * a0);
+            }
+        } else if (r == 2) {
+            const pcs_real a0 = c0[j], a1 = c1[j];
+            for (i = j; i < n; ++i) {
+                col[i] = cj[i] - ((c0[i] * a0) + (c1[i] * a1));
+            }
+        } else {
+            const pcs_real a0 = c0[j], a1 = c1[j], a2 = c2[j];
+            for (i = j; i < n; ++i) {
+                col[i] = cj[i] - (((c0[i] * a0) + (c1[i] * a1)) + (c2[i] * a2));
             }
         }
-        for (; k < j; ++k) {
-            const pcs_real *ck = H + k * N;
-            const pcs_real a = ck[j];
+        for (k = r; k < j; k += 4) { /* four columns per pass over the column */
+            const pcs_real *d0 = H + k * N, *d1 = d0 + N, *d2 = d1 + N, *d3 = d2 + N;
+            const pcs_real b0 = d0[j], b1 = d1[j], b2 = d2[j], b3 = d3[j];
             for (i = j; i < n; ++i) {
-                col[i] -= ck[i] * a;
+                col[i] -= ((d0[i] * b0) + (d1[i] * b1)) + ((d2[i] * b2) + (d3[i] * b3));
             }
         }
         if (!(col[j] > (pcs_real)0)) {
