@@ -57,9 +57,10 @@ __all__ = ["ECO_CALIB", "LEVERS", "eco_calibration", "EcoInputs", "economic_coil
 #: study keeps the whole run's SET within 0.01 K of the benchmark's (chosen before the coil target; 1e5 let it drift
 #: +0.025 K; docs/measurements.md "The comfort ceiling's stiffness"). The economic coil target's pull ``rho_Tecon_W_K2`` (:func:`economic_coil_target`)
 #: is, of the weights measured on both views (2, 5, 10, 20 W/K²), the one that saves most on the twelve cells matched
-#: on the whole run's SET, the stricter view (2 ties it; docs/measurements.md "The economic coil target").
+#: on the whole run's SET, the stricter view (2 ties it; docs/measurements.md "The economic coil target").  Its SQP
+#: cap ``sqp_iter`` stays 4, the cap its studies were measured with (the paper's mode's default is 3: docs/solver.md).
 ECO_CALIB = {"economic": 1.0, "edf_request": 1.0, "alpha_W_kW2": 10.0, "kappa_T_W_K": 0.0, "rho_SET_W_K2": 1e6,
-             "rho_dT_W": 300.0, "rho_dW_W": 300.0, "rho_Tecon_W_K2": 5.0}
+             "rho_dT_W": 300.0, "rho_dW_W": 300.0, "rho_Tecon_W_K2": 5.0, "sqp_iter": 4.0}
 
 
 def eco_calibration(cabin=None, moisture=None, power=None):

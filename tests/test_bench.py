@@ -98,8 +98,9 @@ def test_bench_paper_scenario_reports_the_worst_step_with_its_counters(built_lib
         b = r["instructions"]["backends"][name]
         assert b["n_steps"] == 250 and 10_000 < b["median"] <= b["p99"] <= b["max"]
         assert b["cold_first_step"] > b["median"]  # no plan yet: the most QP work of the loop's quiet start
-        assert 1 <= b["worst_step_sqp_iterations"] <= b["sqp_iterations_max"] <= b["sqp_iter"]
-        assert 0 <= b["worst_step_qp_changes"] <= b["qp_changes_max"] <= b["sqp_iter"] * 100
+        # (the cold first step may run K + 1: the cold start's allowance)
+        assert 1 <= b["worst_step_sqp_iterations"] <= b["sqp_iterations_max"] <= b["sqp_iter"] + 1
+        assert 0 <= b["worst_step_qp_changes"] <= b["qp_changes_max"] <= (b["sqp_iter"] + 1) * 100
         # the split's phases and the warm-up, counted per call (issue 11 items 2, 3; the float library's
         # pcs_feedback_f32 and pcs_prepare_f32 are counted too)
         fb, pr, wu = b["split"]["feedback"], b["split"]["prepare"], b["warm_up"]

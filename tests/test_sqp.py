@@ -225,13 +225,13 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
     assert len(proc.stdout.splitlines()) == 250
 
 
-@pytest.mark.parametrize("loop, budget_warm, budget_median", [("paper", 95_000, 75_000), ("bench", 160_000, 75_000)])
+@pytest.mark.parametrize("loop, budget_warm, budget_median", [("paper", 90_000, 72_000), ("bench", 120_000, 72_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_warm, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 87,987 / 70,939 on the paper loop and 152,689 / 70,686
+    within the budgets of docs/solver.md (measured 85,066 / 68,018 on the paper loop and 115,279 / 67,765
     on pcs bench's loop, worst warm step / median, with the compilers of Debian 12, since the appended
-    stage's warm start); both loops' worst step below acados SQP-RTI + DAQP's 218,525 on the paper loop (the
-    solver issue's figure), the cold first step (126,423 and 126,080) under 130,000."""
+    stage's warm start and K = 3); both loops' worst step below acados SQP-RTI + DAQP's 218,525 on the paper
+    loop (the solver issue's figure), the cold first step (121,609 and 121,266) under 130,000."""
     import shutil
 
     from pcs.design.problem import MpcProblem

@@ -6,7 +6,7 @@
 
 #include "pcs_mpc.h"
 
-#define PCS_FMU_GUID "{4b0df5cd-5fab-d065-d3a9-b40a5a2221b2}"
+#define PCS_FMU_GUID "{3a66a92e-9850-9de4-a97f-11749b43ddcc}"
 #define PCS_FMU_NVARS 227
 
 enum { PCS_FMU_CALIBRATION, PCS_FMU_MEASUREMENT, PCS_FMU_PREVIEW, PCS_FMU_OUTPUT };

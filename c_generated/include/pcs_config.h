@@ -40,7 +40,7 @@ typedef double pcs_real;
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
 #define PCS_WORKSPACE_BYTES 58496 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 3803799 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_HEADER_TAG 9904634 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.
@@ -149,7 +149,7 @@ typedef struct pcs_calibration {
     pcs_real dW_bl_max_kgps; /* rate bound |dW_bl| per control step [kg/s] */
     pcs_real T_targ_min_C; /* lower bound of the evaporator target [degC] */
     pcs_real T_targ_max_C; /* upper bound of the evaporator target [degC] */
-    int32_t sqp_iter; /* SQP iterations per step K, a cap (sqp backend) */
+    int32_t sqp_iter; /* SQP iterations per step K, a cap (sqp backend; in the paper's mode a step without a plan may run K + 1) */
     pcs_real soft_penalty_W; /* exact penalty on state-constraint violation, W per unit (sqp backend) [W] */
     pcs_real soft_l2_W; /* quadratic slack penalty, W per unit^2 (sqp backend) [W] */
     pcs_real kappa_T_W_K; /* warm-coil incentive: W per K that a planned target sits below T_targ_max_C, per stage (0: the paper) [W/K] */
@@ -251,7 +251,7 @@ typedef struct pcs_stats {
 } pcs_stats;
 /* PCS_CDEF_END */
 
-#define PCS_DIGEST "219902663b0ebe0fba804929ea5ef0e7b86cd40efdd95699ffe16adab94493a9" /* SHA-256 of the problem description */
+#define PCS_DIGEST "49ad58f0f48ff87d3b9bc06ba42235f7db956b0a3014c890c5362cd50b196647" /* SHA-256 of the problem description */
 #define PCS_CASADI_VERSION "3.8.2" /* CasADi that generated pcs_nlp_funcs.c */
 #define PCS_TS_S 3.0 /* control period, s */
 #define PCS_INF 1e+20 /* infinite bound, as Ipopt's nlp_*_bound_inf */

@@ -20,7 +20,7 @@ const pcs_calibration pcs_calibration_default = {
     (pcs_real)0.05 /* dW_bl_max_kgps */,
     (pcs_real)2.0 /* T_targ_min_C */,
     (pcs_real)10.0 /* T_targ_max_C */,
-    4 /* sqp_iter */,
+    3 /* sqp_iter */,
     (pcs_real)1000000.0 /* soft_penalty_W */,
     (pcs_real)100.0 /* soft_l2_W */,
     (pcs_real)0.0 /* kappa_T_W_K */,

@@ -532,8 +532,12 @@ static int finish(pcs_ws *ws, const pcs_real *v, bool converged, pcs_real *cost)
 
 int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
 {
-    /* K = the calibration's sqp_iter; pcs_warm_up raises the cap (ws->iter_cap, no deadline) */
-    const int max_it = (ws->iter_cap > 0) ? ws->iter_cap : (int)ws->calib.sqp_iter;
+    /* K = the calibration's sqp_iter (pcs_warm_up raises the cap: ws->iter_cap, no deadline), and one more for a step without a plan in the paper's mode (the cold
+       start's allowance: from the cold guess the Gauss-Newton iteration needs K + 1 where a warm step needs K;
+       docs/solver.md) */
+    const int k = (int)ws->calib.sqp_iter;
+    const int cap = ((ws->have_plan == 0) && (ws->calib.economic == 0)) ? (k + 1) : k;
+    const int max_it = (ws->iter_cap > 0) ? ws->iter_cap : cap;
     bool converged = false;
     int rc;
     start_plan(ws, v);
