@@ -325,7 +325,7 @@ static pcs_real clip_to(pcs_real x, pcs_real lo, pcs_real hi)
  * repeated) and takes one Newton step of the objective in its own two inputs, the other stages as shifted:
  * the gradient and the Gauss-Newton block of sqp_tail (2 x 2, positive definite with the move penalties),
  * clipped to the inputs' bounds.  A block that is not positive definite, or a step that is not finite,
- * leaves the hold.  docs/solver.md, "The appended stage's warm start".
+ * leaves the hold.  docs/solver.md, "The appended stage's warm start, and K = 3".
  */
 static void warm_tail(pcs_ws *ws, pcs_real *v)
 {
@@ -532,9 +532,9 @@ static int finish(pcs_ws *ws, const pcs_real *v, bool converged, pcs_real *cost)
 
 int pcs_backend_solve(pcs_ws *ws, pcs_real *v, int *iterations, pcs_real *cost)
 {
-    /* K = the calibration's sqp_iter (pcs_warm_up raises the cap: ws->iter_cap, no deadline), and one more for a step without a plan in the paper's mode (the cold
-       start's allowance: from the cold guess the Gauss-Newton iteration needs K + 1 where a warm step needs K;
-       docs/solver.md) */
+    /* K = the calibration's sqp_iter (pcs_warm_up raises the cap: ws->iter_cap, no deadline), and one more
+       for a step without a plan in the paper's mode: the cold start's allowance (from the cold guess the
+       Gauss-Newton iteration needs K + 1 where a warm step needs K; docs/solver.md) */
     const int k = (int)ws->calib.sqp_iter;
     const int cap = ((ws->have_plan == 0) && (ws->calib.economic == 0)) ? (k + 1) : k;
     const int max_it = (ws->iter_cap > 0) ? ws->iter_cap : cap;
