@@ -137,7 +137,7 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
     rows = rows or record_reference(n_steps, problem)
     out = {"mcu_hz": MCU_HZ, "n_steps": n_steps, "backends": {}}
     if iterations is None:
-        iterations = int(problem.calibration()["sqp_iter"])
+        iterations = _recorded_sqp_iter(rows, problem)
     with tempfile.TemporaryDirectory(prefix="pcs-replay-") as tmp:
         path = Path(tmp) / "replay.txt"
         write_replay(rows, path)
@@ -164,6 +164,21 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
             }
             progress.update(1)
     return out
+
+
+def _recorded_sqp_iter(rows, problem):
+    """The SQP cap of the replayed controller: its recorded calibration's (the rows' ``#calfull`` line, e.g.
+    pcs-eco's 4), else the problem's."""
+    from pcs.design import fields as F
+
+    if rows and rows[0][0] == "#calfull":
+        calib, off = problem.calibration(), 0
+        for f in F.of_role(F.CALIBRATION):
+            if f.name == "sqp_iter":
+                return int(rows[0][1][off])
+            v = calib[f.name]
+            off += len(v) if f.length != 1 else 1
+    return int(problem.calibration()["sqp_iter"])
 
 
 def _count_stats(counts):
