@@ -277,6 +277,21 @@ def test_a_bad_measurement_after_prepare_falls_back_and_the_next_prepare_has_not
         assert c.feedback(MEAS).status == STATUS_BY_NAME["OK"]
 
 
+def test_a_step_rejected_after_prepare_drops_the_preparation_too(built_lib, problem):
+    """A pcs_step rejected for a NULL argument after pcs_prepare uses the preparation up like any step, and
+    its active set with it (API 3.4.1): the next valid step gives the command of a controller that was never
+    prepared."""
+    with Controller("sqp", problem) as a, Controller("sqp", problem) as b:
+        a.step(MEAS, PREVIEW)
+        b.step(MEAS, PREVIEW)
+        pv = dict(PREVIEW, P_targ_W=[1900.0] * 11)
+        b.prepare(dict(PREVIEW, P_targ_W=[1000.0] * 11))  # another preview, then a rejected step
+        assert b.lib.pcs_step(b.ws, b.meas, b.ffi.NULL, b.out) == STATUS_BY_NAME["NULL_ARGUMENT"]
+        ra, rb = a.step(MEAS, pv), b.step(MEAS, pv)
+        assert rb.status == ra.status == STATUS_BY_NAME["OK"]
+        assert abs(ra.dW_bl_kgps - rb.dW_bl_kgps) <= 1e-9 and abs(ra.T_evap_targ_C - rb.T_evap_targ_C) <= 1e-9
+
+
 def test_step_after_prepare_ignores_the_preparation(built_lib, problem):
     """pcs_step after pcs_prepare solves the whole step itself: the same command as without the
     preparation (the warm start it leaves differs, the optimum does not)."""

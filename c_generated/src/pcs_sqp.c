@@ -341,8 +341,8 @@ static void warm_tail(pcs_ws *ws, pcs_real *v)
     if (pcs_sqp_tail(ws->arg, ws->res, ws->iw, ws->w, 0) == 0) {
         const pcs_real det = (h[0] * h[3]) - (h[1] * h[2]);
         if ((h[0] > (pcs_real)0) && (det > (pcs_real)0)) {
-            const pcs_real d0 = ((h[1] * g[1]) - (h[3] * g[0])) / det;
-            const pcs_real d1 = ((h[2] * g[0]) - (h[0] * g[1])) / det;
+            const pcs_real d0 = ((h[2] * g[1]) - (h[3] * g[0])) / det; /* h column-major: [h0 h2; h1 h3] */
+            const pcs_real d1 = ((h[1] * g[0]) - (h[0] * g[1])) / det;
             if (isfinite(d0) && isfinite(d1)) {
                 v[j] = clip_to(v[j] + d0, ws->lbv[j], ws->ubv[j]);
                 v[j + 1] = clip_to(v[j + 1] + d1, ws->lbv[j + 1], ws->ubv[j + 1]);

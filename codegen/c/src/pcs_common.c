@@ -600,7 +600,13 @@ static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const 
     pcs_measurement mu; /* the measurement as used: implausible readings replaced by their substitutes */
     if (out == NULL || ws == NULL || meas == NULL || (preview == NULL && phase == PHASE_STEP)) {
         if ((ws != NULL) && (ws_state(ws) == 0)) {
-            PCS_WS(ws)->prepared = 0; /* a step was due: the preparation is used up, as by any step */
+            pcs_ws *pw = PCS_WS(ws);
+            if (pw->prepared == 2) {
+                /* the preparation's active set belongs to its own preview: the next step starts without it */
+                pw->warm_now = 0;
+                pcs_backend_forget(pw);
+            }
+            pw->prepared = 0; /* a step was due: the preparation is used up, as by any step */
         }
         if (out != NULL) {
             hold_output(ws, meas, PCS_STATUS_NULL_ARGUMENT, out);
