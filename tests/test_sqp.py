@@ -228,10 +228,10 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
 @pytest.mark.parametrize("loop, budget_warm, budget_median", [("paper", 90_000, 72_000), ("bench", 120_000, 72_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_warm, budget_median):
     """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 85,066 / 68,018 on the paper loop and 115,279 / 67,765
+    within the budgets of docs/solver.md (measured 84,364 / 67,316 on the paper loop and 114,645 / 67,063
     on pcs bench's loop, worst warm step / median, with the compilers of Debian 12, since the appended
     stage's warm start and K = 3); both loops' worst step below acados SQP-RTI + DAQP's 218,525 on the paper
-    loop (the solver issue's figure), the cold first step (121,609 and 121,266) under 130,000."""
+    loop (the solver issue's figure), the cold first step (121,015 and 120,672) under 130,000."""
     import shutil
 
     from pcs.design.problem import MpcProblem

@@ -169,16 +169,12 @@ def run_instructions(backends=("sqp", "sqp-float"), n_steps=240, problem=None, i
 def _recorded_sqp_iter(rows, problem):
     """The SQP cap of the replayed controller: its recorded calibration's (the rows' ``#calfull`` line, e.g.
     pcs-eco's 4), else the problem's."""
-    from pcs.design import fields as F
+    from pcs.eval.replay import calibration_from_values
 
+    calib = problem.calibration()
     if rows and rows[0][0] == "#calfull":
-        calib, off = problem.calibration(), 0
-        for f in F.of_role(F.CALIBRATION):
-            if f.name == "sqp_iter":
-                return int(rows[0][1][off])
-            v = calib[f.name]
-            off += len(v) if f.length != 1 else 1
-    return int(problem.calibration()["sqp_iter"])
+        calib = calibration_from_values(rows[0][1], calib)
+    return int(calib["sqp_iter"])
 
 
 def _count_stats(counts):

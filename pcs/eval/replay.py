@@ -23,7 +23,7 @@ from pcs.errors import BuildError
 from pcs.paths import build_dir
 from pcs.eval.simple_loop import Scenario, run_simple_loop
 
-__all__ = ["replay_inputs", "record_loop", "record_eco", "calibration_values", "write_replay", "REPLAY_MODES", "callgrind_per_step", "replay_iterations", "replay_times_ns", "static_footprint", "MCU_HZ"]
+__all__ = ["replay_inputs", "record_loop", "record_eco", "calibration_values", "calibration_from_values", "write_replay", "REPLAY_MODES", "callgrind_per_step", "replay_iterations", "replay_times_ns", "static_footprint", "MCU_HZ"]
 
 #: Clock of the single-issue MCU core used for the time estimate, Hz.
 MCU_HZ = 300e6
@@ -76,6 +76,17 @@ def calibration_values(calib):
     for f in F.of_role(F.CALIBRATION):
         v = calib[f.name]
         out += [float(x) for x in v] if f.length != 1 else [float(v)]
+    return out
+
+
+def calibration_from_values(values, like):
+    """The inverse of :func:`calibration_values`: a ``#calfull`` line back to fields, each vector field as
+    long as in ``like`` (a calibration of the same problem)."""
+    out, off = {}, 0
+    for f in F.of_role(F.CALIBRATION):
+        k = len(like[f.name]) if f.length != 1 else 1
+        out[f.name] = list(values[off:off + k]) if f.length != 1 else values[off]
+        off += k
     return out
 
 

@@ -585,6 +585,17 @@ static int preview_ok(const pcs_ws *w, const pcs_preview *preview, int phase)
 
 /* The step shell of pcs_step and pcs_feedback: checks, plausibility, the solve, the fallback
    chain, the output and the monitor's and pcs_prepare's memory of this step. */
+/* A preparation used up by anything but its pcs_feedback (a pcs_step, or a call rejected for a NULL argument):
+   its active set, which belongs to the preparation's preview and plan, goes with it. */
+static void use_up_preparation(pcs_ws *w)
+{
+    if (w->prepared == 2) {
+        w->warm_now = 0;
+        pcs_backend_forget(w);
+    }
+    w->prepared = 0;
+}
+
 static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out,
                           int phase)
 {
@@ -600,13 +611,7 @@ static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const 
     pcs_measurement mu; /* the measurement as used: implausible readings replaced by their substitutes */
     if (out == NULL || ws == NULL || meas == NULL || (preview == NULL && phase == PHASE_STEP)) {
         if ((ws != NULL) && (ws_state(ws) == 0)) {
-            pcs_ws *pw = PCS_WS(ws);
-            if (pw->prepared == 2) {
-                /* the preparation's active set belongs to its own preview: the next step starts without it */
-                pw->warm_now = 0;
-                pcs_backend_forget(pw);
-            }
-            pw->prepared = 0; /* a step was due: the preparation is used up, as by any step */
+            use_up_preparation(PCS_WS(ws)); /* a step was due: the preparation is used up, as by any step */
         }
         if (out != NULL) {
             hold_output(ws, meas, PCS_STATUS_NULL_ARGUMENT, out);
@@ -620,13 +625,10 @@ static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const 
         return status;
     }
     w->stats.n_steps++;
-    if ((phase == PHASE_STEP) && (w->prepared == 2)) {
-        /* pcs_step after pcs_prepare solves the whole step itself: from the last step's plan, and without
-           the preparation's active set, which belongs to the preparation's preview and plan */
-        w->warm_now = 0;
-        pcs_backend_forget(w);
+    if (phase == PHASE_STEP) {
+        use_up_preparation(w); /* pcs_step solves the whole step itself, from the last step's plan */
     }
-    if (phase == PHASE_STEP || w->prepared != 2) {
+    if (w->prepared != 2) { /* (pcs_step has used any preparation up above) */
         w->qp_iter = 0; /* (a prepared step counts pcs_prepare's QP changes and work too) */
         w->work_used = 0;
     }

@@ -69,9 +69,42 @@
 
 const char pcs_backend_id[] = "sqp";
 
+/* Which QP rows there are: one per finite bound of a constraint (its lower side c'x >= b as is, its upper
+   side negated), with their structural lengths; the rows left over are empty.  The layout depends on the
+   bounds only (the calibration, fixed by pcs_init), so pcs_backend_init sets it once and build_qp fills the
+   rows' values. */
+static void row_layout(pcs_ws *ws)
+{
+    pcs_qp_workspace *qp = &ws->sqp.qp;
+    int i, side, row = 0;
+    for (i = 0; i < 2 * PCS_NG; ++i) {
+        ws->sqp.row_of[i] = -1;
+    }
+    for (i = 0; i < PCS_NG; ++i) {
+        for (side = 0; side < 2; ++side) {
+            const pcs_real bound = (side == 0) ? ws->lbg[i] : ws->ubg[i];
+            const bool finite = (side == 0) ? (bound > -(pcs_real)PCS_INF) : (bound < (pcs_real)PCS_INF);
+            if (finite && (row < PCS_QP_M1)) { /* (PCS_QP_M1 counts the finite bounds) */
+                qp->row_len[row] = pcs_g_row_len[i]; /* structural: from the Jacobian's sparsity */
+                ws->sqp.row_of[(2 * i) + side] = row;
+                ws->sqp.row_g[row] = i;
+                ws->sqp.row_side[row] = side;
+                ++row;
+            }
+        }
+    }
+    for (; row < PCS_QP_M1; ++row) { /* unused rows (none for this problem) */
+        (void)memset(&qp->C[row * PCS_QP_N], 0, sizeof(pcs_real) * (size_t)PCS_QP_N);
+        qp->row_len[row] = 0;
+        qp->b[row] = -PCS_QP_INF;
+        ws->sqp.row_g[row] = -1;
+        ws->sqp.row_side[row] = 0;
+    }
+}
+
 int pcs_backend_init(pcs_ws *ws)
 {
-    (void)ws;
+    row_layout(ws); /* (pcs_init filled the bounds first) */
     return 0;
 }
 
@@ -131,6 +164,12 @@ static int eval_fg(pcs_ws *ws, const pcs_real *v, pcs_real *f, pcs_real *g)
     ws->arg[1] = ws->p;
     ws->res[0] = g;
     return PCS_FN(ws, nlp_g)(ws->arg, ws->res, ws->iw, ws->w, 0);
+}
+
+/* Clip x to [lo, hi]. */
+static pcs_real clip_to(pcs_real x, pcs_real lo, pcs_real hi)
+{
+    return (x < lo) ? lo : ((x > hi) ? hi : x);
 }
 
 /* Fill the QP of one SQP iteration at v (scaling D in ws->sqp.D).
@@ -195,38 +234,6 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
     }
 }
 
-/* Which QP rows there are: one per finite bound of a constraint (its lower side c'x >= b as is, its upper
-   side negated), with their structural lengths; the rows left over are empty.  The layout depends on the
-   bounds only (the calibration), so start_step sets it once per step and build_qp fills the rows' values. */
-static void row_layout(pcs_ws *ws)
-{
-    pcs_qp_workspace *qp = &ws->sqp.qp;
-    int i, side, row = 0;
-    for (i = 0; i < 2 * PCS_NG; ++i) {
-        ws->sqp.row_of[i] = -1;
-    }
-    for (i = 0; i < PCS_NG; ++i) {
-        for (side = 0; side < 2; ++side) {
-            const pcs_real bound = (side == 0) ? ws->lbg[i] : ws->ubg[i];
-            const bool finite = (side == 0) ? (bound > -(pcs_real)PCS_INF) : (bound < (pcs_real)PCS_INF);
-            if (finite && (row < PCS_QP_M1)) { /* (PCS_QP_M1 counts the finite bounds) */
-                qp->row_len[row] = pcs_g_row_len[i]; /* structural: from the Jacobian's sparsity */
-                ws->sqp.row_of[(2 * i) + side] = row;
-                ws->sqp.row_g[row] = i;
-                ws->sqp.row_side[row] = side;
-                ++row;
-            }
-        }
-    }
-    for (; row < PCS_QP_M1; ++row) { /* unused rows (none for this problem) */
-        (void)memset(&qp->C[row * PCS_QP_N], 0, sizeof(pcs_real) * (size_t)PCS_QP_N);
-        qp->row_len[row] = 0;
-        qp->b[row] = -PCS_QP_INF;
-        ws->sqp.row_g[row] = -1;
-        ws->sqp.row_side[row] = 0;
-    }
-}
-
 /* The previous step's final active set, shifted one stage like the plan:
    stage i's constraints become stage i-1's; stage 0's are dropped.  Used
    as the first QP's warm start (the slack bound keeps its index). */
@@ -280,7 +287,6 @@ static void start_step(pcs_ws *ws)
         /* pcs_warm_up's or pcs_prepare's active set: already this step's */
     }
     ws->warm_now = 1; /* this step's now (until a plan is committed: write_output) */
-    row_layout(ws); /* (after the shift, which reads the last step's layout) */
     if (ws->iter_cap > 0) {
         ws->sqp.work = PCS_SQP_WORK_UNBOUNDED;
     } else if (ws->calib.economic != 0) {
@@ -308,12 +314,6 @@ static bool pay_eval(pcs_ws *ws)
         spend(ws, PCS_SQP_WORK_EVAL);
     }
     return can;
-}
-
-/* Clip x to [lo, hi]. */
-static pcs_real clip_to(pcs_real x, pcs_real lo, pcs_real hi)
-{
-    return (x < lo) ? lo : ((x > hi) ? hi : x);
 }
 
 /*
@@ -435,7 +435,7 @@ static pcs_real take_step(pcs_ws *ws, pcs_real *v, bool search)
         pcs_real gt[PCS_NG];
         for (j = 0; j < PCS_NV; ++j) {
             pcs_real x = v[j] + alpha * ws->sqp.D[j] * ws->sqp.qp.x[j];
-            vt[j] = x < ws->lbv[j] ? ws->lbv[j] : (x > ws->ubv[j] ? ws->ubv[j] : x);
+            vt[j] = clip_to(x, ws->lbv[j], ws->ubv[j]);
         }
         if (!search || (ls >= PCS_SQP_LS_MAX) || last) {
             done = true; /* full step (paper's mode), or the last trial */
