@@ -44,13 +44,13 @@ import casadi as ca
 from pcs.codegen import a2l, fields_c, fmu
 from pcs.codegen import writers as w
 from pcs.design import fields as F
-from pcs.design.nlp import INF, VARIANT_FUNCS, build_nlp, nlp_bounds
+from pcs.design.nlp import INF, VARIANT_FUNCS, build_nlp, g_scale, nlp_bounds
 from pcs.design.status import FALLBACKS, SAFE_RULE, SENSOR_CHANNELS, SENSOR_CHECKS, STATUSES, sensor_bit
 from pcs.errors import BuildError
 from pcs.paths import c_generated_dir
 
 __all__ = ["generate", "render", "check", "HANDWRITTEN_DIR", "RUNTIME_SOURCES", "workspace_bytes", "header_tag",
-           "api_version", "real_literals"]
+           "api_version", "real_literals", "internal_helpers"]
 
 HANDWRITTEN_DIR = Path(__file__).resolve().parent / "c"
 
@@ -97,7 +97,7 @@ def workspace_bytes(problem, sizes):
         n_cal + 1                                          # calibration, T_targ_prev_C
         + 2 + len(STATUSES)                                # stats: counters (8 bytes each, a bound)
         + nv + npar + 2 * nv + 2 * ng + 2 * ng + 2 * nv    # plan, p, bounds, Ipopt results
-        + 1 + nv + nv * nv + ng + ng * nv + nv             # SQP: f, grad, H, g, jac, D
+        + 1 + ng + ng * nv + nv                            # SQP: f, g, jac, D (its gradient and Hessian: the QP's)
         + 2 * (n * n + 4 * n + m1 * n + m1) + n          # QP and the solved problem: H, g/lb/ub/x, C, b; xfix
         + 2 * n * n + 5 * n + n + 1                        # QP: Q (J), R, w/y/d/z/r, u
         + sizes["arg"] + sizes["res"] + sizes["w"] + 1     # CasADi work, backend handle
@@ -105,7 +105,7 @@ def workspace_bytes(problem, sizes):
     eights += 1                                            # the workspace's own address (pcs_init)
     fours = (6 + 3 + 1 + 1                                 # flags and counters, stats ints, config tag, warm
              + 2 * ng + 2 * m1                             # SQP rows
-             + 2 * m1 + 2 * n + 2 + (n + 1) + (2 * n + m1) + 3 + n + 5  # QP: row_len/lens, var/fixed, ns/slack_free, active, is_active, n_active/full/thin, warm
+             + 2 * m1 + 2 * n + 3 + (n + 1) + (2 * n + m1) + 3 + n + 5  # QP: row_len/lens, var/fixed, ns/hs_is_h/slack_free, active, is_active, n_active/full/thin, warm
              + sizes["iw"])
     n_meas = sum(F.length(f, problem.N) for f in F.of_role(F.MEASUREMENT))
     n_prev = sum(F.length(f, problem.N) for f in F.of_role(F.PREVIEW))
@@ -114,15 +114,14 @@ def workspace_bytes(problem, sizes):
     fours += 8                                             # plan_now, warm_now, prepared, prep_iter, iter_cap, have_meas_hat; QP prefactored, pre_fix
     eights += 5 * len(SENSOR_CHANNELS)                     # plausibility monitor: prev, pred, sub, move, dw
     fours += 2 + 4 * len(SENSOR_CHANNELS)                  # monitor: have, pred_ok, flags, n_frozen, n_heal, n_flagged
-    members = 26 + 10 + 21 + 6 + 11 + 3 + 14 + 1 + 3        # (+ 1: the QP's n_extended; + 3: its w and y for J0, full, thin)
+    members = 26 + 10 + 21 + 6 + 11 + 3 + 14 + 1 + 3 - 1    # (+ 1: the QP's n_extended; + 3: its w and y for J0, full, thin; - 1: the SQP's grad and H gone, the QP's hs_is_h new)
     total = 8 * eights + 4 * fours + 8 * members
     return -(-total // 64) * 64
 
 
 def _g_scale(problem, nlp):
-    """Unit of violation per constraint row: W_unit_kgps for W_bl rows, 1 degC else."""
-    n = problem.N
-    return [problem.sqp.W_unit_kgps] * n + [1.0] * (nlp.g.numel() - n)
+    """Unit of violation per constraint row (:func:`pcs.design.nlp.g_scale`)."""
+    return g_scale(problem, nlp.g.numel())
 
 
 def _g_row_len(nlp):
@@ -350,6 +349,36 @@ def real_literals(text):
     return _C_TOKEN.sub(sub, text)
 
 
+#: CasADi's scalar helpers (``casadi_sq``, ``casadi_fmax``, ...), which it defines with external linkage.
+_CASADI_HELPER = re.compile(r"^casadi_real (casadi_[a-z0-9_]+)\(", re.M)
+
+
+def internal_helpers(text):
+    """Give CasADi's scalar helper functions internal linkage (``static``).
+
+    CasADi defines ``casadi_sq`` and its kin as external functions.  In a
+    position-independent build (the shared libraries the bindings load) the
+    compiler may not inline an external function, since another library could
+    interpose it: every ``casadi_sq`` of the SQP's evaluation was a call (143
+    per evaluation, about 1,000 instructions).  Static, they are inlined, and
+    no function of the file is external but those of its header (MISRA C:2012
+    rule 8.7).
+
+    Parameters
+    ----------
+    text : str
+        The C source CasADi wrote.
+
+    Returns
+    -------
+    str
+    """
+    found = _CASADI_HELPER.findall(text)
+    if "casadi_sq" not in found:
+        raise BuildError("pcs_nlp_funcs.c: CasADi's output defines no casadi_sq helper where one was expected")
+    return _CASADI_HELPER.sub(r"static casadi_real \1(", text)
+
+
 def _copy_runtime(outdir):
     for rel in RUNTIME_SOURCES:
         src = HANDWRITTEN_DIR / rel
@@ -398,7 +427,7 @@ def render(problem, outdir):
         path = src / name
         text = path.read_text()
         if name.endswith(".c"):
-            text = real_literals(text)
+            text = internal_helpers(real_literals(text))
         path.write_text(f"/* {banner.format(name)} */\n" + text)
     _copy_runtime(outdir)
     files = _tree(outdir)

@@ -34,7 +34,7 @@ from pcs.design import model
 from pcs.design.power import smax
 from pcs.errors import ProblemError
 
-__all__ = ["Nlp", "build_nlp", "VARIANT_FUNCS", "pack_params", "nlp_bounds", "shift_plan", "cold_guess", "INF"]
+__all__ = ["Nlp", "build_nlp", "VARIANT_FUNCS", "pack_params", "nlp_bounds", "g_scale", "shift_plan", "cold_guess", "INF"]
 
 INF = 1e20  # Ipopt's default nlp_{lower,upper}_bound_inf
 
@@ -56,8 +56,12 @@ class Nlp:
         ``nlp_jac_g(v,p)->(g,jac)``, ``nlp_hess_l(v,p,sigma,lam)->tril(H)``,
         ``predict(v,p)->(T_evap, W_bl, DACP, paper_cost, T_cab, P_elec, P_EDF)``,
         ``nlp_bounds(p)->(lbv, ubv, lbg, ubg)``,
-        ``sqp_eval(v,p)->(f, grad, H_gn, g, jac_g_T)`` (dense, column-major;
-        the Jacobian transposed so each constraint's row is contiguous),
+        ``sqp_eval(v,p)->(f, grad_qp, H_qp, g, jac_qp_T)``: the SQP's QP data
+        in its scaled variables x = D^-1 d (dense, column-major): the
+        gradient D grad, the Gauss-Newton Hessian D H D bordered by the
+        slack's zero row and column (nv + 1 square), the constraints, and
+        their Jacobian scaled by D and by each row's unit of violation
+        (:func:`g_scale`), transposed so each constraint's row is contiguous,
         ``sqp_sens(v,p)->(dgrad_dm, dg_dm)``: the objective gradient's and
         the constraints' first derivatives with respect to the measurement
         part of p (its first ``n_meas`` entries; dense, column-major, one
@@ -185,11 +189,6 @@ def _build(problem, economic):
     j_e = ca.jacobian(ca.vertcat(*err_kw), v)
     j_w = ca.jacobian(ca.vertcat(*dw), v)
     j_t = ca.jacobian(ca.vertcat(*moves_t), v)
-    h_gn = 2 * (
-        q["alpha_W_kW2"] * ca.mtimes(j_e.T, j_e)
-        + q["rho_dW_W"] / q["dW_bl_max_kgps"] ** 2 * ca.mtimes(j_w.T, j_w)
-        + q["rho_dT_W"] / span ** 2 * ca.mtimes(j_t.T, j_t)
-    )
     # Economic mode: the generalised Gauss-Newton Hessian of the electric
     # energy's convex parts, the fan laws P_bl = k_bl W^3 and P_EDF = y^3
     # (y the EDF map's smooth maximum): 6 k_bl W grad(W) grad(W)' and
@@ -203,8 +202,31 @@ def _build(problem, economic):
         d_y = ca.diag(ca.vertcat(*[6 * ca.fmax(edf_cbrt[i], 0) for i in range(n + 1)]))
         j_o = ca.jacobian(ca.vertcat(*over), v)
         j_c = ca.jacobian(ca.vertcat(*econ), v)
-        h_gn = (h_gn + ca.mtimes([j_wb.T, d_bl, j_wb]) + ca.mtimes([j_y.T, d_y, j_y])
-                + 2 * q["rho_SET_W_K2"] * ca.mtimes(j_o.T, j_o) + 2 * q["rho_Tecon_W_K2"] * ca.mtimes(j_c.T, j_c))
+
+    def gauss_newton(scale):
+        """The Gauss-Newton Hessian with every residual Jacobian J replaced by scale(J)."""
+        je, jw, jt = scale(j_e), scale(j_w), scale(j_t)
+        h = 2 * (
+            q["alpha_W_kW2"] * ca.mtimes(je.T, je)
+            + q["rho_dW_W"] / q["dW_bl_max_kgps"] ** 2 * ca.mtimes(jw.T, jw)
+            + q["rho_dT_W"] / span ** 2 * ca.mtimes(jt.T, jt)
+        )
+        if economic:
+            jwb, jy, jo, jc = scale(j_wb), scale(j_y), scale(j_o), scale(j_c)
+            h = (h + ca.mtimes([jwb.T, d_bl, jwb]) + ca.mtimes([jy.T, d_y, jy])
+                 + 2 * q["rho_SET_W_K2"] * ca.mtimes(jo.T, jo) + 2 * q["rho_Tecon_W_K2"] * ca.mtimes(jc.T, jc))
+        return h
+
+    h_gn = gauss_newton(lambda jm: jm)
+    # The SQP's QP in its scaled variables x = D^-1 d (D: dW_bl_max for the blower's moves, the target
+    # span for the coil's targets; pcs_sqp.c), rendered here so that the C fills no loops of its own:
+    # the gradient D grad, the Hessian D H D from the residual Jacobians scaled by D (fewer products than
+    # scaling H), bordered by the slack's zero row and column (the QP's n = nv + 1, written in place), and
+    # each constraint's Jacobian row scaled by D and by its unit of violation (g_scale).
+    d_sc = ca.vertcat(*[q["dW_bl_max_kgps"] if j % 2 == 0 else span for j in range(2 * n)])
+    h_qp = ca.diagcat(gauss_newton(lambda jm: ca.mtimes(jm, ca.diag(d_sc))), ca.SX(1, 1))
+    g_unit = ca.DM(g_scale(problem, g.numel()))
+    jac_qp = ca.mtimes(ca.mtimes(ca.diag(1 / g_unit), jac), ca.diag(d_sc))
 
     # Sensitivities to the measurement (the first n_meas entries of p): the feedback phase of
     # the prepare/feedback split corrects the QP prepared at a predicted measurement to first
@@ -220,8 +242,8 @@ def _build(problem, economic):
     pre = "pcs_eco_" if economic else "pcs_"
     fn = {
         "sqp_eval": ca.Function(
-            pre + "sqp_eval", [v, p], [f, grad, ca.densify(h_gn), g, ca.densify(jac.T)],
-            ["v", "p"], ["f", "grad", "H_gn", "g", "jac_g_T"], opt,
+            pre + "sqp_eval", [v, p], [f, d_sc * grad, ca.densify(h_qp), g, ca.densify(jac_qp.T)],
+            ["v", "p"], ["f", "grad_qp", "H_qp", "g", "jac_qp_T"], opt,
         ),
         # The appended stage's warm start (the SQP backend, the paper's mode): the objective's gradient
         # and its Gauss-Newton block in the last stage's two inputs (docs/solver.md, "The appended stage").
@@ -297,6 +319,14 @@ def _economic(q, t_evap, w_bl, gamma, n, Ts_s):
     comfort = [q["SET_C"] + q["s_Tcab"] * (t_cab[i] - t_cab[0]) + q["s_Tint"] * (t_int[i] - t_int[0])
                + 1000.0 * q["s_w_K_gkg"] * (w[i] - w[0]) for i in range(n + 1)]
     return t_cab, dacp, p_elec, comfort, edf_cbrt
+
+
+def g_scale(problem, n_g):
+    """Unit of violation per constraint row, in the row's own unit: ``sqp.W_unit_kgps`` for the N blower-flow
+    rows, 1 degC for the coil's; the SQP's QP measures each row's violation in it (its slack, its
+    tolerances)."""
+    n = problem.N
+    return [problem.sqp.W_unit_kgps] * n + [1.0] * (n_g - n)
 
 
 def _calibration(problem, calib):

@@ -135,6 +135,28 @@ def test_real_literals_casts_constants_and_maps_math_calls_outside_comments_and_
         real_literals("int x;\n")
 
 
+def test_casadi_helpers_get_internal_linkage():
+    """CasADi's scalar helpers become static (inlined in the position-independent libraries: about 1,000
+    instructions an SQP evaluation, docs/solver.md); the committed generated file has no external one."""
+    import re
+
+    import pytest
+
+    from pcs.codegen.export import internal_helpers
+    from pcs.errors import BuildError
+    from pcs.paths import c_generated_dir
+
+    src = ("casadi_real casadi_sq(casadi_real x) { return x*x;}\n\ncasadi_real casadi_fmax(casadi_real x, "
+           "casadi_real y) {\n  return x>y ? x : y;\n}\n  a1=casadi_sq(a0);\n")
+    out = internal_helpers(src)
+    assert out.count("static casadi_real casadi_") == 2 and "a1=casadi_sq(a0);" in out
+    with pytest.raises(BuildError, match="casadi_sq"):
+        internal_helpers("int x;\n")
+    text = (c_generated_dir() / "src" / "pcs_nlp_funcs.c").read_text()
+    assert "static casadi_real casadi_sq(" in text
+    assert not re.search(r"^casadi_real casadi_", text, re.M)
+
+
 def test_the_float_build_does_no_double_arithmetic(tmp_path):
     """-DPCS_FLOAT: no float is promoted to double anywhere in the step path's C (hand-written, rendered
     and CasADi's), and no double is declared in the hand-written step path.  .ci/cross checks the linked

@@ -45,3 +45,33 @@ def test_gradient_and_hessian_are_consistent(problem):
         e[i] = eps
         fd = (float(nlp.functions["nlp_f"](v + e, p)) - float(nlp.functions["nlp_f"](v - e, p))) / (2 * eps)
         assert g[i] == pytest.approx(fd, rel=1e-5, abs=1e-3)
+
+
+def test_sqp_eval_returns_the_qp_data_in_its_scaled_variables(problem):
+    """sqp_eval renders the SQP's QP in x = D^-1 d (D: dW_bl_max for the moves, the target span for the
+    targets): the gradient D grad, the Gauss-Newton Hessian D H D bordered by the slack's zero row and
+    column, each constraint's Jacobian row scaled by D and its unit of violation (docs/solver.md)."""
+    from pcs.design.nlp import g_scale
+
+    nlp = build_nlp(problem)
+    fn = nlp.functions
+    p = pack_params(problem, MEAS, PREVIEW)
+    v = np.tile([0.004, 6.0], problem.N)
+    cal = problem.calibration()
+    d = np.tile([cal["dW_bl_max_kgps"], cal["T_targ_max_C"] - cal["T_targ_min_C"]], problem.N)
+    f, grad_qp, h_qp, g, jac_qp_t = (np.asarray(a) for a in fn["sqp_eval"](v, p))
+    f_ref, grad = (np.asarray(a).ravel() for a in fn["nlp_grad_f"](v, p))
+    g_ref, jac = (np.asarray(a) for a in fn["nlp_jac_g"](v, p))
+    assert f.item() == pytest.approx(f_ref.item(), rel=1e-12)
+    np.testing.assert_allclose(grad_qp.ravel(), d * grad, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(g.ravel(), g_ref.ravel(), rtol=1e-12)
+    unit = np.asarray(g_scale(problem, jac.shape[0]))
+    np.testing.assert_allclose(jac_qp_t.T, jac / unit[:, None] * d[None, :], rtol=1e-12, atol=1e-12)
+    nv = problem.nv
+    assert h_qp.shape == (nv + 1, nv + 1)
+    assert not h_qp[nv].any() and not h_qp[:, nv].any()
+    h = h_qp[:nv, :nv]
+    np.testing.assert_allclose(h, h.T, rtol=1e-12, atol=1e-12 * np.abs(h).max())
+    assert np.linalg.eigvalsh(h).min() > 0
+    _, h_tail = (np.asarray(a) for a in fn["sqp_tail"](v, p))  # the unscaled Gauss-Newton block of the last stage
+    np.testing.assert_allclose(h[nv - 2:, nv - 2:], d[nv - 2:, None] * h_tail * d[None, nv - 2:], rtol=1e-10)

@@ -51,11 +51,14 @@ def test_more_iterations_agree_better(built_lib, problem):
     assert frac[1] < 0.5 < 0.95 <= frac[4]
 
 
-@pytest.mark.parametrize("backend", ["sqp", "sqp-float"])
-def test_simplified_loop_tracks_and_holds_every_bound(built_lib, problem, backend):
+@pytest.mark.parametrize("backend, tol", [("sqp", 1e-6), ("sqp-float", 1e-5)])
+def test_simplified_loop_tracks_and_holds_every_bound(built_lib, problem, backend, tol):
+    """Every state bound held to the QP's own accuracy: 1e-6 in double; in single precision the QP
+    solves its rows to 1e-5 of a unit (QP_FEAS_TOL, pcs_qp.c), and the coil rides its 0 degC floor
+    at -1.0e-6 K (measured since the scaled QP data come from the generated code, docs/solver.md)."""
     with Controller(backend, problem) as c:
         run = run_simple_loop(c, problem.gamma)
-        rep = tracking_report(run, c.calib)
+        rep = tracking_report(run, c.calib, tol=tol)
     assert rep["constraint_violations"] == 0
     assert rep["max_rel_err_after_settle"] < 0.01
     assert set(np.unique(run["status"])) <= {0, 1}  # fresh solutions (1: K reached first)
@@ -225,13 +228,14 @@ def test_paper_loop_agrees_with_a_converged_reference(built_lib, tmp_path):
     assert len(proc.stdout.splitlines()) == 250
 
 
-@pytest.mark.parametrize("loop, budget_warm, budget_median", [("paper", 90_000, 72_000), ("bench", 120_000, 72_000)])
+@pytest.mark.parametrize("loop, budget_warm, budget_median", [("paper", 80_000, 62_000), ("bench", 105_000, 62_000)])
 def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_path, loop, budget_warm, budget_median):
-    """Issue 11, item 5: the per-step work along both loops, counted by callgrind (deterministic), stays
-    within the budgets of docs/solver.md (measured 84,364 / 67,316 on the paper loop and 114,645 / 67,063
-    on pcs bench's loop, worst warm step / median, with the compilers of Debian 12, since the appended
-    stage's warm start and K = 3); both loops' worst step below acados SQP-RTI + DAQP's 218,525 on the paper
-    loop (the solver issue's figure), the cold first step (121,015 and 120,672) under 130,000."""
+    """Issue 11, items 1 and 5: the per-step work along both loops, counted by callgrind (deterministic),
+    stays within the budgets of docs/solver.md: measured 75,298 / 58,250 on the paper loop and 102,508 /
+    57,997 on pcs bench's loop, worst warm step / median, with the compilers of Debian 12, since the QP's
+    data come from the generated code and CasADi's helpers are inlined; the bench loop's worst warm step
+    within the issue's target of 105,000, both under acados SQP-RTI + DAQP's 218,525 on the paper loop
+    (the solver issue's figure), the cold first step (106,868 and 106,525) under 112,000."""
     import shutil
 
     from pcs.design.problem import MpcProblem
@@ -249,7 +253,7 @@ def test_replayed_loops_stay_within_their_instruction_budgets(built_lib, tmp_pat
     assert counts.size in (240, 250)
     warm = counts[1:].max()
     assert warm <= budget_warm and np.median(counts) <= budget_median, (int(warm), float(np.median(counts)))
-    assert counts[0] <= 130_000, int(counts[0])
+    assert counts[0] <= 112_000, int(counts[0])
 
 
 def test_qp_warm_start_by_fixing_bounds_gives_the_qp_s_solution(built_lib):

@@ -39,8 +39,8 @@ typedef double pcs_real;
 #define PCS_NSTATUS 13 /* status codes */
 #define PCS_TS_MS 3000 /* control period, ms */
 #define PCS_SQP_MAX_ITER 20 /* most SQP iterations a calibration may ask for */
-#define PCS_WORKSPACE_BYTES 58496 /* bytes of pcs_workspace (the caller's storage) */
-#define PCS_HEADER_TAG 9904634 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
+#define PCS_WORKSPACE_BYTES 55104 /* bytes of pcs_workspace (the caller's storage) */
+#define PCS_HEADER_TAG 560923 /* 24-bit tag of this generated header (problem, field table, statuses, workspace size): part of PCS_CONFIG_TAG */
 
 /*
  * Status of pcs_init / pcs_step (design/status.py).  OK and ACCEPTABLE: fresh solution; others: fallback.

@@ -124,13 +124,22 @@ pcs_qp_workspace *pcs_sqp_last_qp(pcs_workspace *ws)
     return (ws != NULL && pcs_is_initialised(PCS_WS(ws))) ? &PCS_WS(ws)->sqp.qp : NULL;
 }
 
+#if PCS_QP_N != (PCS_NV + 1)
+#error "the QP's variables are the plan's and one slack: sqp_eval writes its H and g in place"
+#endif
+
+/* Evaluate the generated sqp_eval at v: the objective, the QP's scaled gradient and Hessian written in
+   place (qp->g's first PCS_NV entries; qp->H whole, the slack's row and column zero), the constraints and
+   their scaled Jacobian (design/nlp.py renders the scaling). */
 static int eval_sqp(pcs_ws *ws, const pcs_real *v)
 {
+    pcs_qp_workspace *qp = &ws->sqp.qp;
+    qp->prefactored = 0; /* new data: pcs_qp_factor's work no longer fits */
     ws->arg[0] = v;
     ws->arg[1] = ws->p;
     ws->res[0] = &ws->sqp.f;
-    ws->res[1] = ws->sqp.grad;
-    ws->res[2] = ws->sqp.H;
+    ws->res[1] = qp->g;
+    ws->res[2] = qp->H;
     ws->res[3] = ws->sqp.g;
     ws->res[4] = ws->sqp.jac;
     return PCS_FN(ws, sqp_eval)(ws->arg, ws->res, ws->iw, ws->w, 0);
@@ -173,25 +182,18 @@ static pcs_real clip_to(pcs_real x, pcs_real lo, pcs_real hi)
     return (x < lo) ? lo : ((x > hi) ? hi : x);
 }
 
-/* Fill the QP of one SQP iteration at v (scaling D in ws->sqp.D).
-   sqp_jac holds the constraint Jacobian transposed (row i contiguous). */
+/* Complete the QP of one SQP iteration at v, whose gradient, Hessian and scaled constraint Jacobian
+   eval_sqp wrote (scaling D in ws->sqp.D): the Levenberg term, the slack's entries, the bounds and the
+   rows.  sqp_jac holds the scaled constraint Jacobian transposed (row i contiguous). */
 static void build_qp(pcs_ws *ws, const pcs_real *v)
 {
     pcs_qp_workspace *qp = &ws->sqp.qp;
     const pcs_real *D = ws->sqp.D;
     const int n = PCS_QP_N, s_ix = PCS_NV;
-    int i, j, row;
+    int j, row;
     pcs_real hmax = (pcs_real)0;
-    qp->prefactored = 0; /* new data: pcs_qp_factor's work no longer fits */
     for (j = 0; j < PCS_NV; ++j) {
-        const pcs_real *hj = ws->sqp.H + j * PCS_NV;
-        pcs_real *qj = qp->H + j * n;
-        for (i = 0; i < PCS_NV; ++i) {
-            qj[i] = D[i] * hj[i] * D[j];
-        }
-        hmax = qj[j] > hmax ? qj[j] : hmax;
-        qj[s_ix] = 0;
-        qp->H[s_ix * n + j] = 0;
+        hmax = (qp->H[(j * n) + j] > hmax) ? qp->H[(j * n) + j] : hmax;
     }
     /* Levenberg term: the move penalties give the scaled Hessian a curvature of
        at least 2 min(rho_dW, rho_dT) along the flat direction of the paper's
@@ -210,27 +212,33 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
     }
     qp->H[s_ix * n + s_ix] = (pcs_real)ws->calib.soft_l2_W;
     for (j = 0; j < PCS_NV; ++j) {
-        qp->g[j] = D[j] * ws->sqp.grad[j];
         qp->lb[j] = (ws->lbv[j] - v[j]) / D[j];
         qp->ub[j] = (ws->ubv[j] - v[j]) / D[j];
     }
     qp->g[s_ix] = (pcs_real)ws->calib.soft_penalty_W;
     qp->lb[s_ix] = 0;
     qp->ub[s_ix] = PCS_QP_INF;
-    /* the one-sided soft rows c'x >= b of row_layout; all NV columns copied (a fixed trip count: the
-       compiler vectorises it), those from row_len on are the Jacobian's structural zeros and never read */
+    /* the one-sided soft rows c'x >= b of row_layout: the scaled Jacobian's row, negated for an upper side;
+       all NV columns copied (a fixed trip count: the compiler vectorises it), those from row_len on are
+       the Jacobian's structural zeros and never read */
     for (row = 0; row < PCS_QP_M1; ++row) {
         const int gi = ws->sqp.row_g[row];
         if (gi >= 0) {
             const int side = ws->sqp.row_side[row];
-            const pcs_real f = ((side == 0) ? PCS_R(1) : PCS_R(-1)) / pcs_g_scale[gi];
             const pcs_real *jr = &ws->sqp.jac[gi * PCS_NV];
             pcs_real *c = &qp->C[row * n];
-            for (j = 0; j < PCS_NV; ++j) {
-                c[j] = f * jr[j] * D[j];
+            if (side == 0) {
+                for (j = 0; j < PCS_NV; ++j) {
+                    c[j] = jr[j];
+                }
+                qp->b[row] = (ws->lbg[gi] - ws->sqp.g[gi]) / pcs_g_scale[gi];
+            } else {
+                for (j = 0; j < PCS_NV; ++j) {
+                    c[j] = -jr[j];
+                }
+                qp->b[row] = (ws->sqp.g[gi] - ws->ubg[gi]) / pcs_g_scale[gi];
             }
             c[s_ix] = 1;
-            qp->b[row] = f * (((side == 0) ? ws->lbg[gi] : ws->ubg[gi]) - ws->sqp.g[gi]);
         }
     }
 }

@@ -170,7 +170,7 @@ def run_simple_loop(controller, gamma, scenario=None, n_steps=None, label=None):
     return out
 
 
-def tracking_report(run, calib, settle_steps=5):
+def tracking_report(run, calib, settle_steps=5, tol=1e-6):
     """Tracking and constraint figures of a simple-loop run.
 
     Parameters
@@ -181,15 +181,16 @@ def tracking_report(run, calib, settle_steps=5):
         Bounds (``T_evap_min_C``, ``W_bl_min_kgps``, ...).
     settle_steps : int
         Steps at the start of each segment excluded from the tracking check.
+    tol : float
+        A bound counts as violated beyond it, in the bound's own unit (K, kg/s).
 
     Returns
     -------
     dict
         ``max_rel_err_after_settle`` (per segment and overall, -),
-        ``constraint_violations`` (count of steps with any bound violated,
-        1e-6 tolerance), ``statuses`` (count per status), solve times.
+        ``constraint_violations`` (count of steps with any bound violated
+        beyond ``tol``), ``statuses`` (count per status), solve times.
     """
-    tol = 1e-6
     seg = run["segment_steps"]
     n = len(run["DACP_W"])
     errs = []

@@ -155,6 +155,9 @@ extern "C" {
 
 /* Version of this API (semantic: MAJOR changes break callers, MINOR adds, PATCH fixes).
    CMake's package version (find_package(pcs), pkg-config) is read from these lines.
+   3.4.2: PCS_WORKSPACE_BYTES 55,104 (was 58,496): the generated code writes the SQP's scaled gradient
+   and Hessian into the QP in place, so the SQP keeps no copy; callers rebuild (a stale header gets
+   BAD_CONFIG).
    3.4.0: the economic steady-state coil target: preview T_coil_econ_C and calibration rho_Tecon_W_K2
    (economic mode), each appended to its record (callers rebuild: a stale header gets BAD_CONFIG).
    3.3.0: the front-end fan duty request pcs_output.u_fan_req and the calibrations edf_request and
@@ -174,7 +177,7 @@ extern "C" {
    PCS_STATUS_BAD_CONFIG, fault injection only with PCS_TEST_HOOKS (1.x: int/long/double). */
 #define PCS_API_VERSION_MAJOR 3
 #define PCS_API_VERSION_MINOR 4
-#define PCS_API_VERSION_PATCH 1
+#define PCS_API_VERSION_PATCH 2
 
 /* Caller-owned workspace: opaque storage of PCS_WORKSPACE_BYTES, aligned
    for any member of the controller's internal state.  Declare it (static,

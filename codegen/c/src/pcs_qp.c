@@ -273,39 +273,47 @@ static pcs_real normal_dot(const pcs_qp_workspace *qp, int i, const pcs_real *z)
     }
 }
 
-/* Cholesky Hs = L L' in place (lower triangle, column-major, left-looking
-   with contiguous column updates).  Column j is updated in a local copy: first by
-   the j % 4 leading columns in the pass that copies it, then by blocks of four
-   columns.  0 on success. */
+/* Cholesky Hs = L L' (lower triangle, column-major, left-looking with contiguous column updates) of the
+   solved problem's Hessian: Hs itself, or, when reduce left the free variables in their own columns
+   (qp->hs_is_h), the QP's H read in place of the copy reduce did not make.  Column j is updated in a local
+   copy: first by the j % 4 leading columns in the pass that copies it, then by blocks of four columns.
+   The pass that stores column j also applies it to the forward substitution L y = gs (start_cold's first
+   triangular solve, the same operations in the same order): y in qp->d.  0 on success. */
 static int cholesky(pcs_qp_workspace *qp)
 {
+    pcs_real *y = qp->d;
     pcs_real *H = qp->Hs;
+    const pcs_real *src = (qp->hs_is_h != 0) ? qp->H : qp->Hs; /* (only the lower triangle is read) */
     const int n = qp->ns;
     pcs_real col[N]; /* column j, updated in a local copy: no aliasing with the columns it reads */
     int i, j, k;
+    for (k = 0; k < n; ++k) {
+        y[k] = qp->gs[k];
+    }
     for (j = 0; j < n; ++j) {
         pcs_real *cj = &H[j * N];
+        const pcs_real *sj = &src[j * N];
         const int r = j % 4;
         const pcs_real *c0 = H, *c1 = H + N, *c2 = H + (2 * N);
         pcs_real piv;
         if (r == 0) {
             for (i = j; i < n; ++i) {
-                col[i] = cj[i];
+                col[i] = sj[i];
             }
         } else if (r == 1) {
             const pcs_real a0 = c0[j];
             for (i = j; i < n; ++i) {
-                col[i] = cj[i] - (c0[i] * a0);
+                col[i] = sj[i] - (c0[i] * a0);
             }
         } else if (r == 2) {
             const pcs_real a0 = c0[j], a1 = c1[j];
             for (i = j; i < n; ++i) {
-                col[i] = cj[i] - ((c0[i] * a0) + (c1[i] * a1));
+                col[i] = sj[i] - ((c0[i] * a0) + (c1[i] * a1));
             }
         } else {
             const pcs_real a0 = c0[j], a1 = c1[j], a2 = c2[j];
             for (i = j; i < n; ++i) {
-                col[i] = cj[i] - (((c0[i] * a0) + (c1[i] * a1)) + (c2[i] * a2));
+                col[i] = sj[i] - (((c0[i] * a0) + (c1[i] * a1)) + (c2[i] * a2));
             }
         }
         for (k = r; k < j; k += 4) { /* four columns per pass over the column */
@@ -319,8 +327,14 @@ static int cholesky(pcs_qp_workspace *qp)
             return -1;
         }
         piv = (pcs_real)1 / PCS_SQRT(col[j]);
-        for (i = j; i < n; ++i) {
-            cj[i] = col[i] * piv;
+        cj[j] = col[j] * piv;
+        {
+            const pcs_real yj = y[j] / cj[j];
+            y[j] = yj;
+            for (i = j + 1; i < n; ++i) {
+                cj[i] = col[i] * piv;
+                y[i] -= cj[i] * yj;
+            }
         }
     }
     return 0;
@@ -329,8 +343,8 @@ static int cholesky(pcs_qp_workspace *qp)
 /* The unconstrained minimiser x = -Hs^-1 gs from the Cholesky factor (Hs = L L', L in Hs's lower triangle)
    by two triangular solves, O(ns^2); no constraint active, so the basis is the empty thin one.  Most QPs of
    a closed loop add no constraint at all (their unconstrained minimiser on the variables the warm bounds
-   leave free is the solution). */
-static void start_cold(pcs_qp_workspace *qp)
+   leave free is the solution).  have_y: the factorisation just made left the first solve's y in qp->d. */
+static void start_cold(pcs_qp_workspace *qp, bool have_y)
 {
     const pcs_real *L = qp->Hs;
     pcs_real *x = qp->xs;
@@ -338,14 +352,16 @@ static void start_cold(pcs_qp_workspace *qp)
     const int n = qp->ns;
     int i;
     int k;
-    for (k = 0; k < n; ++k) {
-        y[k] = qp->gs[k];
-    }
-    for (k = 0; k < n; ++k) { /* L y = gs, column by column (column k of L: L[(k * N) + i], i >= k) */
-        const pcs_real yk = y[k] / L[(k * N) + k];
-        y[k] = yk;
-        for (i = k + 1; i < n; ++i) {
-            y[i] -= L[(k * N) + i] * yk;
+    if (!have_y) {
+        for (k = 0; k < n; ++k) {
+            y[k] = qp->gs[k];
+        }
+        for (k = 0; k < n; ++k) { /* L y = gs, column by column (column k of L: L[(k * N) + i], i >= k) */
+            const pcs_real yk = y[k] / L[(k * N) + k];
+            y[k] = yk;
+            for (i = k + 1; i < n; ++i) {
+                y[i] -= L[(k * N) + i] * yk;
+            }
         }
     }
     for (i = n - 1; i >= 0; --i) { /* L' x = -y: row i of L' is column i of L */
@@ -748,7 +764,7 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l
             return PCS_QP_RC_NOT_CONVEX;
         }
     }
-    start_cold(qp);
+    start_cold(qp, !have_l); /* (with a factorisation of its own, the first triangular solve is done) */
     for (k = 0; k < n; ++k) {
         if (!isfinite(x[k])) {
             return PCS_QP_RC_NOT_CONVEX; /* non-finite data: nothing to solve */
@@ -760,7 +776,7 @@ static int solve_dual(pcs_qp_workspace *qp, int *iter, int max_iter, bool have_l
         if (start_warm(qp, iter, max_iter) == 0) {
             qp->warm_used = 1;
         } else {
-            start_cold(qp); /* (no active constraint: Q and R are empty again) */
+            start_cold(qp, false); /* (no active constraint: Q and R are empty again) */
         }
     } else {
         /* no warm set: the cold start above */
@@ -910,12 +926,20 @@ static void reduce(pcs_qp_workspace *qp, bool matrices)
         qp->slack_free = 1;
     }
     lim = (n < first) ? n : first;
+    if (matrices) {
+        /* free variables 0 .. n-1 in their own columns (none fixed, or only the last ones): the solved
+           problem's Hessian is H's leading block, which cholesky reads from H itself (no copy) */
+        qp->hs_is_h = 0;
+        if (lim == n) {
+            qp->hs_is_h = 1;
+        }
+    }
     for (a = 0; a < n; ++a) {
         const int va = qp->var[a];
         const pcs_real *hc = H + va * N; /* column va of H (= row va: symmetric) */
         pcs_real *hs = qp->Hs + a * N;
         pcs_real gk = qp->g[va];
-        if (matrices) {
+        if (matrices && (qp->hs_is_h == 0)) {
             for (j = 0; j < lim; ++j) {
                 hs[j] = hc[j]; /* the free variables before the first fixed one keep their index */
             }

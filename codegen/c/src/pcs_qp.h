@@ -82,6 +82,8 @@ typedef struct pcs_qp_workspace {
     int var[PCS_QP_N];
     int fixed[PCS_QP_N];                 /* per QP variable: 0 free, 1 at its lower bound, 2 at its upper */
     int ns;                              /* its number of variables */
+    int hs_is_h;                         /* 1: its Hessian is H's leading ns x ns block, which the
+                                            factorisation reads from H (Hs then holds only the factor) */
     int slack_free;                      /* 1: its last variable is the QP's last (the slack) */
     pcs_real J[PCS_QP_N * PCS_QP_N];     /* the basis: Q of L^-1 N = Q R (thin, column j for active constraint j),
                                             or Goldfarb and Idnani's J = L^-T [Q Q2] (full); rows >= ns zero */

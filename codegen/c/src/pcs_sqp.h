@@ -9,10 +9,9 @@
 
 typedef struct pcs_sqp_workspace {
     pcs_real f;                      /* objective */
-    pcs_real grad[PCS_NV];           /* gradient */
-    pcs_real H[PCS_NV * PCS_NV];     /* Gauss-Newton Hessian (column-major) */
-    pcs_real g[PCS_NG];              /* constraints */
-    pcs_real jac[PCS_NG * PCS_NV];   /* constraint Jacobian, transposed (row i contiguous) */
+    pcs_real g[PCS_NG];              /* constraints (the gradient and Hessian go to the QP's g and H) */
+    pcs_real jac[PCS_NG * PCS_NV];   /* constraint Jacobian scaled by D and each row's unit (pcs_g_scale),
+                                        transposed (row i contiguous) */
     pcs_real D[PCS_NV];              /* variable scaling */
     int row_of[2 * PCS_NG];          /* QP row of (constraint, side), -1 if none */
     int row_g[PCS_QP_M1];            /* constraint of each QP row */
