@@ -1055,7 +1055,8 @@ static int free_negative_bounds(pcs_qp_workspace *qp)
 /* Double precision only: the bordering is the Cholesky factorisation's own arithmetic with v ordered last,
    but in single precision that other order (then with J bordered too) rounded one state of the
    simplified-model loop 1.2e-6 K past its bound (inside the float QP's 1e-5, outside that loop's test
-   tolerance 1e-6), so the float build keeps the rebuild (docs/solver.md). */
+   tolerance of then, 1e-6), so the float build keeps the rebuild (docs/solver.md; not re-tried since the
+   test holds the float build to the float QP's 1e-5). */
 /* Append the freed variable v (not the slack) to the solved problem as its last variable, m = ns, without
    refactorising (the slack is fixed, so no column is reserved for it).  The Cholesky factor is bordered,
    H_new = [Hs h; h' eta] -> L_new = [L 0; l' delta] with l = L^-1 h and delta^2 = eta - l'l (the next pass

@@ -26,7 +26,8 @@ typedef struct pcs_sqp_workspace {
 } pcs_sqp_workspace;
 
 /* The QP of the last SQP iteration of a workspace (evaluation tools:
-   pcs.eval.qp_compare); NULL for an uninitialised workspace. */
+   pcs.eval.qp_compare); NULL for an uninitialised workspace.  After a step
+   whose evaluation failed, its H and g are that evaluation's (written in place). */
 pcs_qp_workspace *pcs_sqp_last_qp(pcs_workspace *ws);
 
 #endif /* PCS_SQP_H */

@@ -69,7 +69,7 @@ typedef struct pcs_qp_workspace {
     /* The problem the dual method solves: the QP itself, or the QP on the variables that the
        warm start's bounds leave free, the others fixed at those bounds (its variable k is the
        QP's variable var[k]; rows compacted to its columns, the slack last if it is free). */
-    pcs_real Hs[PCS_QP_N * PCS_QP_N];    /* its Hessian, factorised in place */
+    pcs_real Hs[PCS_QP_N * PCS_QP_N];    /* its Hessian, factorised in place (with hs_is_h: the factor alone) */
     pcs_real gs[PCS_QP_N];
     pcs_real lbs[PCS_QP_N];
     pcs_real ubs[PCS_QP_N];

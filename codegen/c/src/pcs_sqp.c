@@ -284,7 +284,7 @@ static void shift_warm_set(pcs_ws *ws)
 static void start_step(pcs_ws *ws)
 {
     int j;
-    for (j = 0; j < PCS_NV; ++j) {
+    for (j = 0; j < PCS_NV; ++j) { /* (the generated sqp_eval scales by the same D, from p's calibration) */
         ws->sqp.D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max_kgps : ws->calib.T_targ_max_C - ws->calib.T_targ_min_C);
     }
     if (ws->have_plan == 0) {
