@@ -583,8 +583,6 @@ static int preview_ok(const pcs_ws *w, const pcs_preview *preview, int phase)
     return pcs_preview_ok(preview, &w->calib);
 }
 
-/* The step shell of pcs_step and pcs_feedback: checks, plausibility, the solve, the fallback
-   chain, the output and the monitor's and pcs_prepare's memory of this step. */
 /* A preparation used up by anything but its pcs_feedback (a pcs_step, or a call rejected for a NULL argument):
    its active set, which belongs to the preparation's preview and plan, goes with it. */
 static void use_up_preparation(pcs_ws *w)
@@ -596,6 +594,8 @@ static void use_up_preparation(pcs_ws *w)
     w->prepared = 0;
 }
 
+/* The step shell of pcs_step and pcs_feedback: checks, plausibility, the solve, the fallback
+   chain, the output and the monitor's and pcs_prepare's memory of this step. */
 static int32_t step_shell(pcs_workspace *ws, const pcs_measurement *meas, const pcs_preview *preview, pcs_output *out,
                           int phase)
 {

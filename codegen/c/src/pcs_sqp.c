@@ -104,7 +104,13 @@ static void row_layout(pcs_ws *ws)
 
 int pcs_backend_init(pcs_ws *ws)
 {
+    int j;
     row_layout(ws); /* (pcs_init filled the bounds first) */
+    /* the variable scaling, fixed by the calibration like the rows (the generated sqp_eval scales by the same
+       D, from p's calibration) */
+    for (j = 0; j < PCS_NV; ++j) {
+        ws->sqp.D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max_kgps : ws->calib.T_targ_max_C - ws->calib.T_targ_min_C);
+    }
     return 0;
 }
 
@@ -226,7 +232,7 @@ static void build_qp(pcs_ws *ws, const pcs_real *v)
             const int side = ws->sqp.row_side[row];
             const pcs_real *jr = &ws->sqp.jac[gi * PCS_NV];
             pcs_real *c = &qp->C[row * n];
-            if (side == 0) {
+            if (side == 0) { /* (a copy, a negation: a multiply by the side's sign measured 200-340 more an iteration) */
                 for (j = 0; j < PCS_NV; ++j) {
                     c[j] = jr[j];
                 }
@@ -279,14 +285,10 @@ static void shift_warm_set(pcs_ws *ws)
     qp->n_warm = m;
 }
 
-/* Variable scaling and the first QP's warm start: the previous active set shifted like the plan
-   (kept as it is after pcs_warm_up or pcs_prepare, which left it for this step; none on a cold start). */
+/* The first QP's warm start, the previous active set shifted like the plan (kept as it is after pcs_warm_up
+   or pcs_prepare, which left it for this step; none on a cold start), and the call's work units. */
 static void start_step(pcs_ws *ws)
 {
-    int j;
-    for (j = 0; j < PCS_NV; ++j) { /* (the generated sqp_eval scales by the same D, from p's calibration) */
-        ws->sqp.D[j] = (pcs_real)((j % 2 == 0) ? ws->calib.dW_bl_max_kgps : ws->calib.T_targ_max_C - ws->calib.T_targ_min_C);
-    }
     if (ws->have_plan == 0) {
         ws->sqp.qp.n_warm = 0; /* cold start: no previous active set */
     } else if (ws->warm_now == 0) {

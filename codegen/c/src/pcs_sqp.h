@@ -12,7 +12,7 @@ typedef struct pcs_sqp_workspace {
     pcs_real g[PCS_NG];              /* constraints (the gradient and Hessian go to the QP's g and H) */
     pcs_real jac[PCS_NG * PCS_NV];   /* constraint Jacobian scaled by D and each row's unit (pcs_g_scale),
                                         transposed (row i contiguous) */
-    pcs_real D[PCS_NV];              /* variable scaling */
+    pcs_real D[PCS_NV];              /* variable scaling (pcs_backend_init: fixed by the calibration) */
     int row_of[2 * PCS_NG];          /* QP row of (constraint, side), -1 if none */
     int row_g[PCS_QP_M1];            /* constraint of each QP row */
     int row_side[PCS_QP_M1];         /* side (0 lower, 1 upper) of each QP row */
