@@ -77,6 +77,13 @@ COND_SMOOTH_KG2 = 1e-12
 #: Ipopt's iteration cap per plan (the plan's status reports a solve stopped there).
 IPOPT_MAX_ITER = 500
 
+#: Ipopt's options of the plan. ``max_soc`` 0: no second-order corrections. With Ipopt's default (4) the solves
+#: cycled between a corrected and a plain step at mu 10^-2.5 (dual infeasibility ~0.3) until the cap, most of them
+#: at 25 and 30 degC (3000 iterations did not help); without them 252 of the twelve-cell record's 254 solves
+#: converge, on the test cell to the figure that turning Ipopt's NLP scaling off also reaches (docs/measurements.md
+#: "The plan's solves converge").
+IPOPT_OPTIONS = {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-7, "ipopt.max_soc": 0}
+
 #: The offset searched stays within +-this, K.
 DELTA_MAX_K = 2.0
 
@@ -295,7 +302,7 @@ def plan(g0, res, lin, SET_ref, speed_kmh, T_amb_C, mode, delta_K, m, calib, RH_
         U0 = np.vstack([np.zeros(K), np.full(K, calib["T_targ_min_C"])])
         guess = np.concatenate([X0.ravel(order="F"), U0.ravel(order="F"), np.zeros(S.numel())])
     solver = ca.nlpsol("hindsight", "ipopt", {"x": v, "f": f, "g": ca.vertcat(*cons)},
-                       {"ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": IPOPT_MAX_ITER, "ipopt.tol": 1e-7})
+                       {**IPOPT_OPTIONS, "ipopt.max_iter": IPOPT_MAX_ITER})
     sol = solver(x0=guess, lbx=lbx, ubx=ubx, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
     xs = np.asarray(sol["x"]).ravel()
     Xs = xs[:nX].reshape(K + 1, nx).T
@@ -410,7 +417,11 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
         ``delta_K``, ``metric_K``, ``E_all_kJ``, ``E_all_vs_benchmark_pct``, ``model_E_all_vs_benchmark_pct``,
         SET views, ``RH_cab_max_pct``, ``fog_margin_min_K``, ``T_evap_min_C``, ``status``), and at equal
         comfort ``E_all_equal_comfort_vs_benchmark_pct``, ``delta_K``, ``converged`` (nearest run within
-        :data:`SET_TOL_K`), ``model_E_all_vs_benchmark_pct`` (the model's saving at the nearest run).
+        :data:`SET_TOL_K`), ``model_E_all_vs_benchmark_pct`` (the model's saving at the nearest run), and
+        ``cheapest_replay_at_equal_comfort``: of all the plant runs (learning passes included) whose metric is at
+        or below the benchmark's, the cheapest (``run``: its index in ``runs``, from 0; ``learned``, ``metric_K``,
+        ``E_all_vs_benchmark_pct``), or None. The learning passes need not improve monotonically: a plan can
+        exploit what the model learned from the pass before, so a pass can be cheaper than the last.
     """
     from pcs.hil.equal_comfort import _at_equal_comfort
     from pcs.hil.loop import run_controller
@@ -520,6 +531,13 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
         if abs(x_new - x) < 1e-9:
             break  # at the offset's limit: no new information
         x_prev, f_prev, x = x, f, x_new
+    # every replay is a command sequence run on the plant: the cheapest one at or below the benchmark's comfort
+    # (any pass, learning or search) is a saving the plant gives at no comfort cost, without interpolation
+    feasible = [i for i, x in enumerate(runs) if x["metric_K"] <= 0.0]
+    i_cheap = min(feasible, key=lambda i: runs[i]["E_all_kJ"]) if feasible else None
+    cheapest = None if i_cheap is None else {"run": i_cheap, "learned": runs[i_cheap]["learned"],
+                                             "metric_K": runs[i_cheap]["metric_K"],
+                                             "E_all_vs_benchmark_pct": runs[i_cheap]["E_all_vs_benchmark_pct"]}
     i_best = min(range(len(hist)), key=lambda i: abs(hist[i][1]))
     best = hist[i_best]
     delta, metric, e_all, model_pct = _at_equal_comfort([h[:4] for h in hist], 0.0)
@@ -530,7 +548,7 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
                           "RH_cab_max_pct": bs["RH_cab_max_pct"], "model_E_all_kJ": m_bench},
             "runs": runs, "delta_K": delta, "converged": abs(best[1]) <= SET_TOL_K,
             "E_all_equal_comfort_vs_benchmark_pct": 100.0 * (e_all / E_b - 1.0),
-            "model_E_all_vs_benchmark_pct": model_pct,
+            "model_E_all_vs_benchmark_pct": model_pct, "cheapest_replay_at_equal_comfort": cheapest,
             "series": {"benchmark": _series({"ts": bench["ts"], "comfort_series": b_series}, None, stride),
                        "plan": series[i_best]}}
 
@@ -592,8 +610,9 @@ def hindsight_markdown(results):
     """A table of hindsight results (one row per cell and mode)."""
     lines = ["| cycle | climate | mode | E_all at equal comfort (plant) | model's saving | offset | "
              "SET last 300 s / whole run vs benchmark | SET above benchmark at most | end: T_cab / T_int / RH vs "
-             "benchmark | RH max | fog margin min | coil min | runs (plans converged) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "benchmark | RH max | fog margin min | coil min | runs (plans converged) | cheapest replay at or below "
+             "the benchmark's comfort (run, its metric) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         c = r["conditions"]
         near = min((x for x in r["runs"] if not x["learned"]), key=lambda x: abs(x["metric_K"]))
@@ -607,8 +626,16 @@ def hindsight_markdown(results):
                      f"{near['T_cab_end_above_benchmark_K']:+.2f} / {near['T_int_end_above_benchmark_K']:+.2f} K / "
                      f"{near['RH_end_above_benchmark_pct']:+.1f} % | "
                      f"{near['RH_cab_max_pct']:.1f} % | {near['fog_margin_min_K']:.1f} K | {near['T_evap_min_C']:.2f} °C | "
-                     f"{len(r['runs'])} ({sum(x['status'] == 'Solve_Succeeded' for x in r['runs'])}) |")
+                     f"{len(r['runs'])} ({sum(x['status'] == 'Solve_Succeeded' for x in r['runs'])}) | "
+                     f"{_cheapest_cell(r.get('cheapest_replay_at_equal_comfort'))} |")
     return "\n".join(lines)
+
+
+def _cheapest_cell(c):
+    if c is None:
+        return "none"
+    return f"{c['E_all_vs_benchmark_pct']:+.2f} % (run {c['run'] + 1}{', learning' if c['learned'] else ''}, " \
+           f"{c['metric_K']:+.4f} K)"
 
 
 def plot_series(results, path):

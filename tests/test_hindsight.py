@@ -80,6 +80,20 @@ def test_the_plan_keeps_the_bounds_and_its_comfort_constraint(bench, models):
     assert np.all(np.isfinite(p["P_all_W"]))
 
 
+def test_the_whole_cycle_plan_converges_where_the_default_ipopt_cycled():
+    """SC03 at 25 degC / 50 %, mode ``both``: with Ipopt's second-order corrections this first plan cycled to the
+    iteration cap (dual infeasibility ~0.3 at 500 and at 3000 iterations); without them it converges."""
+    config = HilConfig(conditions={**SC03_CONDITIONS, "T_amb_C": 25.0, "RH_amb": 0.5})
+    g = H._grid(run_controller("benchmark", load_cycle("sc03"), config)["ts"], STRIDE)
+    models = H._Models()
+    lin = H._linearise(g, config.conditions["solar_Wm2"])
+    end = (float(g["T_cab_C"][-1]), float(g["T_int_C"][-1]), float(g["w_kgkg"][-1]))
+    p = H.plan(H._state0(g), H.residuals(g, models, 25.0), lin, lin["SET_C"], g["speed_kmh"], 25.0, "both", 0.0,
+               models, _calib(config), config.humidity.RH_max, end_ref=end)
+    assert p["status"] == "Solve_Succeeded"
+    assert p["slack_max_K"] <= 1e-6 and max(p["end_slack"].values()) <= 1e-6
+
+
 def test_a_looser_comfort_constraint_never_costs_more(bench, models):
     strict = _plan(bench, models, "every-step", 0.0)
     loose = _plan(bench, models, "every-step", 0.5)
@@ -110,6 +124,13 @@ def test_the_study_matches_the_benchmark_s_comfort_on_the_plant():
     if r["converged"]:
         assert abs(near["metric_K"]) <= H.SET_TOL_K
     assert near["T_evap_min_C"] > 0.0
+    cheap = r["cheapest_replay_at_equal_comfort"]
+    at_or_below = [x for x in r["runs"] if x["metric_K"] <= 0.0]
+    if at_or_below:
+        assert cheap["E_all_vs_benchmark_pct"] == min(x["E_all_vs_benchmark_pct"] for x in at_or_below)
+        assert r["runs"][cheap["run"]]["metric_K"] == cheap["metric_K"] <= 0.0
+    else:
+        assert cheap is None
     assert near["SET_above_benchmark_max_K"] >= near["SET_mean_above_benchmark_K"] - 1e-9
     s = r["series"]
     assert len(s["plan"]["t_s"]) == len(s["benchmark"]["t_s"]) == 50
