@@ -421,7 +421,8 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
         ``cheapest_replay_at_equal_comfort``: of all the plant runs (learning passes included) whose metric is at
         or below the benchmark's, the cheapest (``run``: its index in ``runs``, from 0; ``learned``, ``metric_K``,
         ``E_all_vs_benchmark_pct``), or None. The learning passes need not improve monotonically: a plan can
-        exploit what the model learned from the pass before, so a pass can be cheaper than the last.
+        exploit what the model learned from the pass before, so a pass can be cheaper than the last. (The last
+        learning pass is the search's first point, so it counts as a search run, ``learned`` False.)
     """
     from pcs.hil.equal_comfort import _at_equal_comfort
     from pcs.hil.loop import run_controller
@@ -627,11 +628,15 @@ def hindsight_markdown(results):
                      f"{near['RH_end_above_benchmark_pct']:+.1f} % | "
                      f"{near['RH_cab_max_pct']:.1f} % | {near['fog_margin_min_K']:.1f} K | {near['T_evap_min_C']:.2f} °C | "
                      f"{len(r['runs'])} ({sum(x['status'] == 'Solve_Succeeded' for x in r['runs'])}) | "
-                     f"{_cheapest_cell(r.get('cheapest_replay_at_equal_comfort'))} |")
+                     f"{_cheapest_cell(r)} |")
     return "\n".join(lines)
 
 
-def _cheapest_cell(c):
+def _cheapest_cell(r):
+    """The markdown cell of a result's cheapest replay at equal comfort (run numbered from 1)."""
+    if "cheapest_replay_at_equal_comfort" not in r:
+        return "n/a"  # a result written before the field existed
+    c = r["cheapest_replay_at_equal_comfort"]
     if c is None:
         return "none"
     return f"{c['E_all_vs_benchmark_pct']:+.2f} % (run {c['run'] + 1}{', learning' if c['learned'] else ''}, " \
