@@ -119,11 +119,6 @@ def workspace_bytes(problem, sizes):
     return -(-total // 64) * 64
 
 
-def _g_scale(problem, nlp):
-    """Unit of violation per constraint row (:func:`pcs.design.nlp.g_scale`)."""
-    return g_scale(problem, nlp.g.numel())
-
-
 def _g_row_len(nlp):
     """Per constraint row: 1 + the last input column with a structural nonzero."""
     jac = nlp.functions["nlp_jac_g"].sparsity_out(1)
@@ -289,7 +284,7 @@ def _problem_data(problem, nlp):
         + ",\n    ".join(json.dumps(msg) for _, _, msg in STATUSES) + "\n};",
         f"const double pcs_ipopt_tol = {w.c_number(problem.ipopt_tol)};",
         f"const int pcs_ipopt_max_iter = {problem.ipopt_max_iter};",
-        w.c_array("pcs_real", "pcs_g_scale", _g_scale(problem, nlp)),
+        w.c_array("pcs_real", "pcs_g_scale", g_scale(problem, nlp.g.numel())),
         f"const pcs_real pcs_sqp_step_tol = {w.c_real(problem.sqp.step_tol)};",
         w.c_array("int", "pcs_g_row_len", _g_row_len(nlp), 16),
         w.c_array("pcs_real", "pcs_safe_rule", [SAFE_RULE[k] for k in _SAFE_RULE_KEYS]),
