@@ -225,7 +225,7 @@ def cmd_simulate(args):
         raise PcsError(f"--fmu: {args.fmu}: no such file (write one with `pcs export-fmu FILE.fmu`)")
     config = HilConfig(backend=args.backend, gamma_preset=args.preset, beta_map=beta, degradation=deg,
                        duration_s=args.duration, bias_gain=args.bias_gain, conditions=cond, params=params,
-                       humidity=humidity, fmu=args.fmu, split=args.split)
+                       humidity=humidity, fmu=args.fmu, split=args.split, fresh_air=args.fresh_air)
     if args.split and args.fmu is not None:
         raise PcsError("--split: not with --fmu (the FMU's doStep is one whole step)")
     from pcs.hil.faults import check_faults, parse_faults
@@ -333,6 +333,12 @@ def register(sub):
     p.add_argument("--refrigerant", default=REFRIGERANTS[0], choices=REFRIGERANTS,
                    help=f"refrigerant of the plant: {', '.join(REFRIGERANTS)} (default {REFRIGERANTS[0]})")
     p.add_argument("--rh-max", type=number(10.0, 100.0), default=None, help="cabin humidity limit of the coil bound, %% (default 60)")
+    from pcs.plant.intake import FRESH_AIR_POLICIES
+
+    p.add_argument("--fresh-air", default="recirc", choices=FRESH_AIR_POLICIES,
+                   help="the intake door's policy, the same for every controller: recirc (default, the paper's "
+                        "condition) or economizer (fresh air while the outside air's enthalpy is below the cabin's; "
+                        "pcs.plant.intake)")
     p.add_argument("--format", default="csv", choices=("csv", "mdf", "parquet"),
                    help="format of the time series: csv (timeseries.csv, default), mdf (MDF4, timeseries.mf4, for "
                         "measurement tools) or parquet (timeseries.parquet)")
@@ -391,6 +397,12 @@ def register(sub):
                         "pcs-eco does)")
     q.add_argument("--duration", type=number(0.0, DURATION_MAX_S, lo_open=True), default=None,
                    help="simulated time, s (default: each cycle's)")
+    q.add_argument("--door", action="store_true",
+                   help="the intake door's fresh-air fraction is a lever of the plan (default: recirculation)")
+    from pcs.plant.intake import FRESH_AIR_POLICIES
+
+    q.add_argument("--fresh-air", default="recirc", choices=FRESH_AIR_POLICIES,
+                   help="the benchmark's intake door: recirc (default) or economizer (pcs.plant.intake)")
     q.add_argument("--out", default="out/hindsight", help="output folder (default out/hindsight)")
     add_force_argument(q)
     q.set_defaults(func=cmd_hindsight)
@@ -503,12 +515,12 @@ def cmd_hindsight(args):
         for cyc in cycles:
             for t, rh in climates:
                 config = HilConfig(conditions={**SC03_CONDITIONS, "T_amb_C": t, "RH_amb": rh / 100.0},
-                                   duration_s=args.duration)
+                                   duration_s=args.duration, fresh_air=args.fresh_air)
                 bench = run_controller("benchmark", cyc, config)  # one benchmark run per cell, for every mode
                 for m in modes:
                     results.append(hindsight(cyc, config, m, learn=args.learn, keep_end=not args.coast,
                                              fan_request=not args.no_fan_request, progress=say,
-                                             bench=bench))
+                                             bench=bench, door=args.door))
                     b.update(1)
     md = hindsight_markdown(results)
     with atomic_dir(args.out, args.force) as tmp:

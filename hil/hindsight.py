@@ -71,6 +71,10 @@ MAX_RUNS = 6
 #: small against the ~1-3 kW the plan minimises, enough to keep the plan from chattering.
 RHO_DT_W_K2, RHO_DW_W = 2.0, 2.0
 
+#: Move penalty of the plan's intake door (W per unit fresh-air fraction squared, per step): keeps the door from
+#: chattering where the plan is indifferent to it.
+RHO_DF_W = 2.0
+
 #: Smoothing of the wet/dry switch of the plan's condensate, (kg/kg)^2 (error <= 5e-7 kg/kg; the controller's).
 COND_SMOOTH_KG2 = 1e-12
 
@@ -117,9 +121,10 @@ def _grid(ts, stride):
     sp = np.asarray(ts["speed_kmh"], dtype=float)[:K * stride].reshape(K, stride).mean(axis=1)
     cmd = np.asarray(ts["T_evap_targ_cmd_C"], dtype=float)[idx[:K]]
     P = sum(np.asarray(ts[k], dtype=float)[:K * stride] for k in ("P_comp_W", "P_EDF_W", "P_blower_W"))
+    f = np.asarray(ts["f_fresh"], dtype=float)[:K * stride].reshape(K, stride).mean(axis=1)
     return {"K": K, "T_evap_C": at("T_evap_C"), "W_bl_kgps": at("W_bl_kgps"), "T_cab_C": T_cab,
             "T_int_C": at("T_int_C"), "w_kgkg": w, "speed_kmh": sp, "T_targ_C": cmd,
-            "P_all_W": P.reshape(K, stride).mean(axis=1)}
+            "P_all_W": P.reshape(K, stride).mean(axis=1), "f_fresh": f}
 
 
 class _Models:
@@ -145,7 +150,21 @@ def _cond(mo, T_e, W, w, smooth):
     return m, latent_heat_W(m, T_e)
 
 
-def residuals(g, m, T_amb_C, Ts_s=3.0):
+def _coil(m, T_e, W, tc, w, f, T_amb_C, w_amb, smooth):
+    """The coil with the intake door at ``f`` (0: recirculation): the coil's DACP (eq. 0/3 on the mixed inlet
+    ``T_in = T_cab + f (T_amb - T_cab)``, the paper's fresh-air form at f = 1), the cabin's cooling
+    ``c_p (T_cab - T_discharge) W``, the condensate of the mixed air (kg/s) and its latent heat (W); floats or
+    CasADi symbols (``smooth``: the NLP's form). At f = 0 the four are the recirculation model's exactly."""
+    from pcs.design import model
+
+    T_in = tc + f * (T_amb_C - tc)
+    d = model.dacp(m.gamma, T_e, W, T_in)
+    d_cab = d - model.CP_AIR * W * f * (T_amb_C - tc)
+    mc, ql = _cond(m.moisture, T_e, W, w + f * (w_amb - w), smooth)
+    return d, d_cab, mc, ql
+
+
+def residuals(g, m, T_amb_C, Ts_s=3.0, w_amb=0.0):
     """Per-step residuals of the model along a recorded run (its 3-s grid): heat gains and moisture source.
 
     Returns
@@ -154,7 +173,9 @@ def residuals(g, m, T_amb_C, Ts_s=3.0):
         ``q_cab_K``, ``q_int_K`` (K per step: what the cabin model leaves out: sun, occupants, shell) and
         ``m_src_kgps`` (the moisture source, kg/s), ``e_evap_K`` (the coil's: eq. 1's error with the run's
         own target commands) and ``p_ratio`` (the plant's electric power over the power model's, clipped to
-        :data:`P_RATIO_BOUNDS`), one per control step.
+        :data:`P_RATIO_BOUNDS`), one per control step. The run's intake door (``g["f_fresh"]``) is the model's
+        (:func:`_coil`; ``w_amb``, the outside air's humidity ratio, kg/kg); the fresh air's moisture is not
+        in ``m_src_kgps``.
     """
     from pcs.design import model
 
@@ -165,19 +186,19 @@ def residuals(g, m, T_amb_C, Ts_s=3.0):
         dW = g["W_bl_kgps"][k + 1] - g["W_bl_kgps"][k]
         e_ev[k] = g["T_evap_C"][k + 1] - float(model.t_evap_next(m.gamma, g["T_evap_C"][k], g["W_bl_kgps"][k], dW,
                                                                   g["T_targ_C"][k], T_amb_C))
-        d = float(model.dacp(m.gamma, g["T_evap_C"][k], g["W_bl_kgps"][k], g["T_cab_C"][k]))
+        f, w = g["f_fresh"][k], g["w_kgkg"][k]
+        _, d_cab, mc, _ = _coil(m, g["T_evap_C"][k], g["W_bl_kgps"][k], g["T_cab_C"][k], w, f, T_amb_C, w_amb, False)
         tc = g["T_cab_C"][k] + c.c_amb * (T_amb_C - g["T_cab_C"][k]) + c.c_int * (g["T_int_C"][k] - g["T_cab_C"][k]) \
-            - c.c_hvac * d / 1000.0
+            - c.c_hvac * float(d_cab) / 1000.0
         ti = g["T_int_C"][k] + c.i_cab * (g["T_cab_C"][k] - g["T_int_C"][k])
         q_cab[k], q_int[k] = g["T_cab_C"][k + 1] - tc, g["T_int_C"][k + 1] - ti
-        mc, _ = _cond(m.moisture, g["T_evap_C"][k], g["W_bl_kgps"][k], g["w_kgkg"][k], False)
-        m_src[k] = m.moisture.M_kg * (g["w_kgkg"][k + 1] - g["w_kgkg"][k]) / Ts_s + mc
-    ratio = _power_ratio(g, _model_power(g, m, T_amb_C))
+        m_src[k] = m.moisture.M_kg * (g["w_kgkg"][k + 1] - w) / Ts_s + mc - f * g["W_bl_kgps"][k] * (w_amb - w)
+    ratio = _power_ratio(g, _model_power(g, m, T_amb_C, w_amb))
     return {"q_cab_K": q_cab, "q_int_K": q_int, "m_src_kgps": m_src, "e_evap_K": e_ev, "p_ratio": ratio}
 
 
 def plan(g0, res, lin, SET_ref, speed_kmh, T_amb_C, mode, delta_K, m, calib, RH_max=0.60, Ts_s=3.0, guess=None,
-         end_ref=None):
+         end_ref=None, door=False, w_amb=0.0):
     """The whole-cycle plan of least model energy at the comfort constraint of ``mode`` (one Ipopt solve).
 
     Parameters
@@ -205,11 +226,14 @@ def plan(g0, res, lin, SET_ref, speed_kmh, T_amb_C, mode, delta_K, m, calib, RH_
     calib : dict
         ``T_targ_min_C``, ``T_targ_max_C``, ``T_evap_min_C``, ``dW_bl_max_kgps``, ``W_bl_min_kgps``,
         ``W_bl_max_kgps``.
+    door : bool
+        The intake door's fresh-air fraction is a lever of the plan (0..1 per step, :func:`_coil`; ``w_amb``:
+        the outside air's humidity ratio, kg/kg); False: recirculation throughout.
 
     Returns
     -------
     dict
-        ``T_targ_C`` and ``W_cmd_kgps`` (the commands, one per step), the predicted ``T_cab_C``, ``SET_C``,
+        ``T_targ_C`` and ``W_cmd_kgps`` (the commands, one per step), ``f_fresh`` (the door, one per step), the predicted ``T_cab_C``, ``SET_C``,
         ``RH`` and ``P_all_W`` (per state / step), ``E_all_kJ`` (the model's), ``status``, ``x`` (the
         solution, the next solve's start).
     """
@@ -220,20 +244,20 @@ def plan(g0, res, lin, SET_ref, speed_kmh, T_amb_C, mode, delta_K, m, calib, RH_
     K = len(res["q_cab_K"])
     if K < 2:
         raise ValueError(f"hindsight: the run has {K} control step(s); at least 2 are needed")
-    nx = 5
+    nx, nu = 5, 3 if door else 2
     X = ca.MX.sym("X", nx, K + 1)  # T_evap, W_bl, T_cab, T_int, w (g/kg)
-    U = ca.MX.sym("U", 2, K)  # dW_bl, T_targ
+    U = ca.MX.sym("U", nu, K)  # dW_bl, T_targ (, the door's fresh-air fraction)
     # one stage as a CasADi function, mapped over the horizon (a compact graph)
-    x, u, pk = ca.SX.sym("x", nx), ca.SX.sym("u", 2), ca.SX.sym("p", 6)  # q_cab, q_int, m_src, speed, e_evap, p_ratio
+    x, u, pk = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", 6)  # q_cab, q_int, m_src, speed, e_evap, p_ratio
     T_e, W, tc, ti, wg = x[0], x[1], x[2], x[3], x[4]
-    d = model.dacp(m.gamma, T_e, W, tc)
-    mc, ql = _cond(m.moisture, T_e, W, wg / 1000.0, True)
+    f_d = u[2] if door else 0.0
+    d, d_cab, mc, ql = _coil(m, T_e, W, tc, wg / 1000.0, f_d, T_amb_C, w_amb, True)
     P = pk[5] * m.power.P_total_W(d, ql, T_e, T_amb_C, pk[3], W)
     c = m.cabin
     nxt = ca.vertcat(model.t_evap_next(m.gamma, T_e, W, u[0], u[1], T_amb_C) + pk[4], W + u[0],
-                     tc + c.c_amb * (T_amb_C - tc) + c.c_int * (ti - tc) - c.c_hvac * d / 1000.0 + pk[0],
+                     tc + c.c_amb * (T_amb_C - tc) + c.c_int * (ti - tc) - c.c_hvac * d_cab / 1000.0 + pk[0],
                      ti + c.i_cab * (tc - ti) + pk[1],
-                     wg + 1000.0 * Ts_s * (pk[2] - mc) / m.moisture.M_kg)
+                     wg + 1000.0 * Ts_s * (pk[2] + f_d * W * (w_amb - wg / 1000.0) - mc) / m.moisture.M_kg)
     P_edf = m.power.P_EDF_W(d, ql, T_amb_C, pk[3], W)  # the priced fan map: the duty requested (as pcs-eco's)
     stage = ca.Function("stage", [x, u, pk], [nxt, P, P_edf]).map(K)
     Pk = ca.DM(np.vstack([res["q_cab_K"], res["q_int_K"], res["m_src_kgps"], speed_kmh[:K], res["e_evap_K"],
@@ -242,6 +266,8 @@ def plan(g0, res, lin, SET_ref, speed_kmh, T_amb_C, mode, delta_K, m, calib, RH_
     span_T = 1.0
     move_T = ca.horzcat(U[1, 0] - U[1, 0], U[1, 1:] - U[1, :-1])
     f = (ca.sum2(P_all) + RHO_DT_W_K2 * ca.sumsqr(move_T / span_T) + RHO_DW_W * ca.sumsqr(U[0, :] / 0.01)) * Ts_s / 1e3
+    if door:
+        f = f + RHO_DF_W * ca.sumsqr(U[2, 1:] - U[2, :-1]) * Ts_s / 1e3
     SET = (ca.DM(lin["SET_C"]).T + ca.DM(lin["s_Tcab"]).T * (X[2, :] - ca.DM(lin["T_cab_C"]).T)
            + ca.DM(lin["s_Tint"]).T * (X[3, :] - ca.DM(lin["T_int_C"]).T)
            + ca.DM(lin["s_w_K_gkg"]).T * (X[4, :] - 1000.0 * ca.DM(lin["w_kgkg"]).T))
@@ -293,21 +319,23 @@ def plan(g0, res, lin, SET_ref, speed_kmh, T_amb_C, mode, delta_K, m, calib, RH_
     v = ca.veccat(X, U, S)
     lbx = np.full(v.numel(), -math.inf)
     ubx = np.full(v.numel(), math.inf)
-    nX = nx * (K + 1)
-    lbx[nX:nX + 2 * K:2], ubx[nX:nX + 2 * K:2] = -calib["dW_bl_max_kgps"], calib["dW_bl_max_kgps"]
-    lbx[nX + 1:nX + 2 * K:2], ubx[nX + 1:nX + 2 * K:2] = calib["T_targ_min_C"], calib["T_targ_max_C"]
-    lbx[nX + 2 * K:] = 0.0
+    nX, nU = nx * (K + 1), nu * K
+    lbx[nX:nX + nU:nu], ubx[nX:nX + nU:nu] = -calib["dW_bl_max_kgps"], calib["dW_bl_max_kgps"]
+    lbx[nX + 1:nX + nU:nu], ubx[nX + 1:nX + nU:nu] = calib["T_targ_min_C"], calib["T_targ_max_C"]
+    if door:
+        lbx[nX + 2:nX + nU:nu], ubx[nX + 2:nX + nU:nu] = 0.0, 1.0
+    lbx[nX + nU:] = 0.0
     if guess is None or len(guess) != v.numel():
         X0 = np.tile(np.asarray(x0).ravel()[:, None], (1, K + 1))
-        U0 = np.vstack([np.zeros(K), np.full(K, calib["T_targ_min_C"])])
+        U0 = np.vstack([np.zeros(K), np.full(K, calib["T_targ_min_C"])] + ([np.zeros(K)] if door else []))
         guess = np.concatenate([X0.ravel(order="F"), U0.ravel(order="F"), np.zeros(S.numel())])
     solver = ca.nlpsol("hindsight", "ipopt", {"x": v, "f": f, "g": ca.vertcat(*cons)},
                        {**IPOPT_OPTIONS, "ipopt.max_iter": IPOPT_MAX_ITER})
     sol = solver(x0=guess, lbx=lbx, ubx=ubx, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
     xs = np.asarray(sol["x"]).ravel()
     Xs = xs[:nX].reshape(K + 1, nx).T
-    Us = xs[nX:nX + 2 * K].reshape(K, 2).T
-    slack = xs[nX + 2 * K:]
+    Us = xs[nX:nX + nU].reshape(K, nu).T
+    slack = xs[nX + nU:]
     end_slack = slack[n_c:]
     slack = slack[:n_c]
     _, Ps, Pe = stage(ca.DM(Xs[:, :K]), ca.DM(Us), Pk)
@@ -316,6 +344,7 @@ def plan(g0, res, lin, SET_ref, speed_kmh, T_amb_C, mode, delta_K, m, calib, RH_
     setv = np.asarray(ca.Function("s", [X], [SET])(ca.DM(Xs))).ravel()
     rh = np.array([_rh(t, wg / 1000.0) for t, wg in zip(Xs[2], Xs[4])])
     return {"T_targ_C": Us[1].copy(), "W_cmd_kgps": Xs[1, 1:].copy(),
+            "f_fresh": np.clip(Us[2], 0.0, 1.0) if door else np.zeros(K),
             "u_fan_req": u_fan if calib.get("fan_request", True) else None, "T_cab_C": Xs[2].copy(), "SET_C": setv,
             "RH": rh, "P_all_W": Ps, "E_all_kJ": float(Ps.sum() * Ts_s / 1e3),
             "status": solver.stats()["return_status"], "x": xs, "slack_max_K": float(np.max(slack)),
@@ -341,16 +370,18 @@ def _rh(T_C, w):
 class _Schedule:
     """Open-loop replay of a plan: one command per control interval (the plant's loops do the rest)."""
 
-    def __init__(self, T_targ_C, W_cmd_kgps, Ts_s, u_fan_req=None):
+    def __init__(self, T_targ_C, W_cmd_kgps, Ts_s, u_fan_req=None, f_fresh=None):
         self.T, self.W, self.dt_s, self.k = list(T_targ_C), list(W_cmd_kgps), Ts_s, 0
         self.u = None if u_fan_req is None else list(u_fan_req)
+        self.f = [0.0] * len(self.T) if f_fresh is None else [min(max(float(x), 0.0), 1.0) for x in f_fresh]
 
     def step(self, measurement, preview=None):
         from pcs.plant.plant import PlantCommand
 
         k = min(self.k, len(self.T) - 1)
         self.k += 1
-        return PlantCommand(float(self.T[k]), float(self.W[k]), None if self.u is None else float(self.u[k]))
+        return PlantCommand(float(self.T[k]), float(self.W[k]), None if self.u is None else float(self.u[k]),
+                            self.f[k])
 
 
 def replay(p, cycle, config):
@@ -359,7 +390,8 @@ def replay(p, cycle, config):
     from pcs.plant.params import DEFAULT_PARAMS, SC03_SOAK
     from pcs.plant.run import run_cycle
 
-    r = run_cycle(_Schedule(p["T_targ_C"], p["W_cmd_kgps"], config.problem.Ts_s, p.get("u_fan_req")), cycle, params=config.params,
+    r = run_cycle(_Schedule(p["T_targ_C"], p["W_cmd_kgps"], config.problem.Ts_s, p.get("u_fan_req"), p.get("f_fresh")),
+                  cycle, params=config.params,
                   soak=SC03_SOAK, conditions=config.conditions, duration_s=config.duration_s)
     cs = comfort_series(r["ts"], config.conditions)
     s = comfort_summary(cs, r["ts"], DEFAULT_PARAMS.dt_s)
@@ -381,7 +413,7 @@ def _linearise(g, solar):
 
 
 def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep_end=True, fan_request=True,
-              progress=None, bench=None):
+              progress=None, bench=None, door=False):
     """E_all at equal comfort of the best whole-cycle plan, on the plant and in pcs-eco's model.
 
     Parameters
@@ -409,6 +441,9 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
     bench : dict, optional
         The benchmark's run on this cycle and config (:func:`pcs.hil.loop.run_controller`), when the caller
         has it (several modes of one cell); default: run it here.
+    door : bool
+        The intake door is a lever of the plan (its fresh-air fraction per step, :func:`plan`); False (default):
+        recirculation, the paper's condition. The benchmark's door is ``config.fresh_air``'s.
 
     Returns
     -------
@@ -438,6 +473,9 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
     solar = float(config.conditions.get("solar_Wm2", 0.0))
     calib = plan_bounds(config, fan_request)
     RH_max = config.humidity.RH_max
+    from pcs.design.moisture import w_from_rh
+
+    w_amb = w_from_rh(T_amb, float(config.conditions["RH_amb"]))
     m = _Models()
     bench = bench or run_controller("benchmark", cycle, config)
     b_series = comfort_series(bench["ts"], config.conditions)
@@ -456,8 +494,8 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
 
     def one(delta, record):
         nonlocal guess, g_fit, lin
-        pl = plan(_state0(gb), residuals(g_fit, m, T_amb, Ts), lin, SET_ref, gb["speed_kmh"], T_amb, mode, delta, m,
-                  calib, RH_max, Ts, guess, end_ref)
+        pl = plan(_state0(gb), residuals(g_fit, m, T_amb, Ts, w_amb), lin, SET_ref, gb["speed_kmh"], T_amb, mode,
+                  delta, m, calib, RH_max, Ts, guess, end_ref, door, w_amb)
         guess = pl["x"]
         r = replay(pl, cycle, config)
         g_fit = _grid(r["ts"], stride)  # every run teaches the model the plant along its path (iterative learning)
@@ -476,7 +514,7 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
                "T_cab_end_above_benchmark_K": float(r["ts"]["T_cab_C"][-1] - bench["ts"]["T_cab_C"][-1]),
                "T_int_end_above_benchmark_K": float(r["ts"]["T_int_C"][-1] - bench["ts"]["T_int_C"][-1]),
                "RH_end_above_benchmark_pct": 100.0 * float(r["ts"]["RH_cab"][-1] - bench["ts"]["RH_cab"][-1]),
-               "learned": not record}
+               "fresh_air_s": float(np.sum(r["ts"]["f_fresh"]) * DEFAULT_PARAMS.dt_s), "learned": not record}
         runs.append(row)
         say(f"{mode}: offset {delta:+.3f} K -> plant SET {row['metric_K']:+.4f} K vs the benchmark, E_all "
             f"{row['E_all_vs_benchmark_pct']:+.2f} % (model {row['model_E_all_vs_benchmark_pct']:+.2f} %), "
@@ -488,7 +526,7 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
 
     # the model's energy of the benchmark, with the power ratio learned along it (the plant's, except where the
     # ratio is clipped: the compressor's start, which no static power model has)
-    P_b = _model_power(gb, m, T_amb)
+    P_b = _model_power(gb, m, T_amb, w_amb)
     m_bench = float(np.sum(_power_ratio(gb, P_b) * P_b) * Ts / 1e3)
     prev, last, learned = None, None, False
     for _ in range(int(learn)):  # until the replayed plan stops changing (energy and comfort), at most ``learn``
@@ -544,9 +582,11 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
     delta, metric, e_all, model_pct = _at_equal_comfort([h[:4] for h in hist], 0.0)
     return {"mode": mode, "cycle": cycle.name, "conditions": dict(config.conditions), "learn": int(learn),
             "learning_converged": learned, "keep_end": bool(keep_end), "fan_request": bool(fan_request),
+            "door": bool(door), "benchmark_fresh_air": config.fresh_air,
             "set_tolerance_K": SET_TOL_K, "RH_max": RH_max,
             "benchmark": {"E_all_kJ": E_b, "SET_last300s_C": bs["SET_last300s_C"], "SET_mean_C": bs["SET_mean_C"],
-                          "RH_cab_max_pct": bs["RH_cab_max_pct"], "model_E_all_kJ": m_bench},
+                          "RH_cab_max_pct": bs["RH_cab_max_pct"], "model_E_all_kJ": m_bench,
+                          "fresh_air_s": float(np.sum(bench["ts"]["f_fresh"]) * DEFAULT_PARAMS.dt_s)},
             "runs": runs, "delta_K": delta, "converged": abs(best[1]) <= SET_TOL_K,
             "E_all_equal_comfort_vs_benchmark_pct": 100.0 * (e_all / E_b - 1.0),
             "model_E_all_vs_benchmark_pct": model_pct, "cheapest_replay_at_equal_comfort": cheapest,
@@ -575,7 +615,7 @@ def _series(r, pl, stride):
     m = set3.size // per * per
     out = {"t_s": np.round(np.asarray(ts["t_s"], dtype=float)[:n:stride], 3).tolist(),
            "T_evap_targ_C": mean3("T_evap_targ_cmd_C"), "W_bl_kgps": mean3("W_bl_kgps"), "T_cab_C": mean3("T_cab_C"),
-           "RH_cab": mean3("RH_cab"),
+           "RH_cab": mean3("RH_cab"), "f_fresh": mean3("f_fresh"),
            "P_all_W": np.round((np.asarray(ts["P_comp_W"], dtype=float) + np.asarray(ts["P_EDF_W"], dtype=float)
                                 + np.asarray(ts["P_blower_W"], dtype=float))[:n].reshape(-1, stride).mean(axis=1),
                                3).tolist(),
@@ -595,14 +635,12 @@ def _power_ratio(g, P_model_W):
     return np.clip(g["P_all_W"] / np.maximum(P_model_W, 1.0), P_RATIO_BOUNDS[0], P_RATIO_BOUNDS[1])
 
 
-def _model_power(g, m, T_amb_C):
+def _model_power(g, m, T_amb_C, w_amb=0.0):
     """The power model's electric power at a recorded run's 3-s states, W (one per control step)."""
-    from pcs.design import model
-
     out = np.empty(g["K"])
     for k in range(g["K"]):
-        d = float(model.dacp(m.gamma, g["T_evap_C"][k], g["W_bl_kgps"][k], g["T_cab_C"][k]))
-        _, ql = _cond(m.moisture, g["T_evap_C"][k], g["W_bl_kgps"][k], g["w_kgkg"][k], False)
+        d, _, _, ql = _coil(m, g["T_evap_C"][k], g["W_bl_kgps"][k], g["T_cab_C"][k], g["w_kgkg"][k], g["f_fresh"][k],
+                            T_amb_C, w_amb, False)
         out[k] = float(m.power.P_total_W(d, ql, g["T_evap_C"][k], T_amb_C, g["speed_kmh"][k], g["W_bl_kgps"][k]))
     return out
 

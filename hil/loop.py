@@ -105,6 +105,10 @@ class HilConfig:
         (:class:`pcs.bindings.fmu.FmuController`) instead of the ``backend`` library.
     split : bool
         Run each PCS step as ``pcs_prepare`` then ``pcs_feedback`` (``Controller(split=True)``).
+    fresh_air : {"recirc", "economizer"}
+        The intake door's policy, the same for every controller (:mod:`pcs.plant.intake`): ``recirc`` (the
+        default, the paper's condition) or ``economizer`` (fresh air while the outside air's enthalpy is below
+        the cabin's).
     """
 
     backend: str = "sqp"
@@ -124,6 +128,7 @@ class HilConfig:
     eco_calib: dict = field(default_factory=dict)
     fmu: str = None
     split: bool = False
+    fresh_air: str = "recirc"
 
     def calibration(self, warm=False, eco=False):
         """The controller's calibration: the problem's, γ of ``gamma_preset``, the overrides.
@@ -207,15 +212,19 @@ def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None, comfort
     else:
         raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
     step = ctl.step
+    if config.fresh_air != "recirc":
+        step = _with_door(step, config)
     if progress is not None:
         n_k = -(-int(round((config.duration_s or cycle.duration_s) / dt)) // ctl.stride)
         calls = [0]
+
+        inner = step
 
         def step(m, pv):
             if calls[0] % ctl.stride == 0:
                 progress(name, calls[0] // ctl.stride, n_k)
             calls[0] += 1
-            return ctl.step(m, pv)
+            return inner(m, pv)
 
     r = run_cycle(SimpleNamespace(step=step), cycle, params=config.params, soak=SC03_SOAK, conditions=config.conditions,
                   preview_horizon=ctl.stride * problem.N + 1, duration_s=config.duration_s)
@@ -227,6 +236,23 @@ def run_controller(name, cycle, config, p_targ_3s_W=None, progress=None, comfort
 
     release_freed_heap()  # the run's working buffers (pcs.memory)
     return out
+
+
+def _with_door(step, config):
+    """``step`` with the intake door of ``config.fresh_air`` applied at every plant step (a vehicle function)."""
+    from pcs.plant.intake import FRESH_AIR_POLICIES, Economizer
+
+    if config.fresh_air not in FRESH_AIR_POLICIES:
+        raise ValueError(f"HilConfig.fresh_air: unknown policy {config.fresh_air!r}; choose from "
+                         f"{', '.join(FRESH_AIR_POLICIES)}")
+    eco = Economizer(config.conditions.get("RH_amb", SC03_CONDITIONS["RH_amb"]))
+
+    def door_step(m, pv):
+        cmd = step(m, pv)
+        cmd.f_fresh = eco.door(m)  # every step: a held command carries the door's latest position
+        return cmd
+
+    return door_step
 
 
 def run_hil(cycle, controllers=PAPER_CONTROLLERS, config=None, progress=None):

@@ -174,6 +174,7 @@ def summarize(result, calib):
         s["mean_T_evap_C"] = float(np.mean(ts["T_evap_C"]))
         s["T_evap_lowest_C"] = float(np.min(ts["T_evap_C"]))  # the plant's coil (freeze protection)
         s["mean_W_bl_kgps"] = float(np.mean(ts["W_bl_kgps"]))
+        s["fresh_air_s"] = float(np.sum(ts["f_fresh"]) * dt)  # the intake door's fresh-air time (0: recirculation)
         s.update(comfort_summary(comfort[name], ts, dt, COMFORT))
         out[name] = s
     for name, s in out.items():
@@ -192,7 +193,7 @@ def summarize(result, calib):
             "gamma_preset": cfg.gamma_preset, "beta_map": cfg.beta_map.describe(),
             "T_evap_max_policy": cfg.humidity.describe(),
             "speed_preview": cfg.degradation.describe(), "conditions": cfg.conditions,
-            "refrigerant": cfg.params.fluid, "occupants": cfg.params.n_occupants,
+            "refrigerant": cfg.params.fluid, "occupants": cfg.params.n_occupants, "fresh_air": cfg.fresh_air,
             "dacp_bias_gain": cfg.bias_gain, "calib_overrides": cfg.calib,
             "comfort_model": COMFORT.to_dict(),
         },

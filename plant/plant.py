@@ -1,15 +1,18 @@
 """The physics-based A/C plant (stand-in for ACSim), stepped at 0.1 s.
 
-Recirculation mode.  Dynamic states: cabin air ``T_cab`` and interior mass
+Recirculation mode by default (the paper's simulation condition); the intake
+door's fresh-air fraction ``f_fresh`` (:class:`PlantCommand`) mixes outside air
+into the coil's inlet, ``T_in = T_cab + f (T_amb - T_cab)`` and likewise the
+humidity ratio, and the same flow of cabin air leaves through the vents.  Dynamic states: cabin air ``T_cab`` and interior mass
 ``T_int`` (degC), cabin humidity ratio ``w_cab`` (kg/kg), evaporator and
 condenser wall temperatures (degC), blower flow (kg/s), compressor speed
 (rpm), EDF duty (0..1), and the compressor PI integrator.  The refrigerant
 loop is solved quasi-statically each step (:mod:`pcs.plant.refrigerant`).
 
 Air side of the evaporator (lumped wall at ``T_evap``; ε-NTU with
-``UA = UA_ref (W / W_ref)^0.6``):
+``UA = UA_ref (W / W_ref)^0.6``; inlet ``T_in``, ``h_in``, ``w_in``):
 
-* dry coil: ``Q = ε W c_p (T_cab - T_evap)``, ``ε = 1 - exp(-NTU)``;
+* dry coil: ``Q = ε W c_p (T_in - T_evap)``, ``ε = 1 - exp(-NTU)``;
 * wet coil (wall below the inlet dew point, Lewis number 1): the enthalpy
   potential drives heat and mass, ``Q = ε W (h_in - h_sat(T_evap))`` and
   ``w_out = w_sat + (w_in - w_sat) exp(-NTU)`` (ACHP's treatment for a
@@ -20,7 +23,10 @@ until the compressor PI catches up (the transient behind γ2, γ3 of eq. 1).
 
 Discharge air: coil outlet plus blower heat, then the duct exchanges heat with
 the cabin (``T_dis = T_cab + (T_x - T_cab) exp(-UA_duct / (W c_p))``).  The
-plant reports ``DACP = c_p (T_cab - T_discharge) W_bl`` (eq. 0).
+plant reports ``DACP = c_p (T_in - T_discharge) W_bl`` (eq. 0; the paper:
+``T_cab`` in recirculation, ``T_amb`` with fresh air).  The cabin gains
+``W c_p (T_x - T_cab)`` from the supply whatever the door, and its moisture
+``W f (w_amb - w_cab)`` from the exchange, less the condensate.
 
 Low-level loops, as in the vehicle: a PI on compressor speed makes T_evap
 track the target (conditional-integration anti-windup, 800-8600 rpm, an
@@ -56,11 +62,15 @@ class PlantCommand:
         for the plant's own head-pressure map.  As in a vehicle, the powertrain keeps its high-pressure
         protection: above ``p_fan_prot_MPa_g`` the map's duty blends in (the larger of the request and the
         blend), in full at ``p_fan_hi_MPa_g``.
+    f_fresh : float
+        Intake door: the fresh-air fraction of the blower's flow, 0..1 (0, the default: recirculation, the
+        paper's condition; 1: outside air only).  Outside the range (or NaN) is an error.
     """
 
     T_evap_targ_C: float
     W_bl_cmd_kgps: float
     u_fan_req: float | None = None
+    f_fresh: float = 0.0
 
 
 @dataclass(slots=True)
@@ -139,6 +149,8 @@ class Measurement:
         Ambient temperature, degC.
     speed_kmh : float
         Vehicle speed, km/h.
+    f_fresh : float
+        Intake door's fresh-air fraction of the step, 0..1 (0: recirculation).
     """
 
     t_s: float
@@ -166,6 +178,7 @@ class Measurement:
     Q_latent_W: float
     T_amb_C: float
     speed_kmh: float
+    f_fresh: float
 
 
 class Plant:
@@ -336,11 +349,17 @@ class Plant:
         P_comp = cyc.P_shaft_W / p.eta_motor
 
         # ---- evaporator air side ----------------------------------------
-        w_in = self.w_cab
+        f_fr = cmd.f_fresh
+        if not 0.0 <= f_fr <= 1.0:
+            raise ValueError(f"PlantCommand.f_fresh is {f_fr!r}; give a fresh-air fraction 0..1")
+        w_cab = self.w_cab
+        w_amb = w_from_rh(T_amb, cond.RH_amb)
+        T_in = T_cab + f_fr * (T_amb - T_cab)
+        w_in = w_cab + f_fr * (w_amb - w_cab)
         NTU = p.UA_evap_air_W_K * (W / p.W_ref_UA_kgps) ** p.UA_exp / (W * cp)
         ex = math.exp(-NTU)
-        h_in = h_moist(T_cab, w_in)
-        Q_dry = (1.0 - ex) * W * cp * (T_cab - T_we)
+        h_in = h_moist(T_in, w_in)
+        Q_dry = (1.0 - ex) * W * cp * (T_in - T_we)
         pws = p_ws(T_we)
         w_sat = 0.621945 * pws / (P_ATM - pws)
         if w_in > w_sat:
@@ -356,18 +375,18 @@ class Plant:
             Q_air = Q_wet
         else:
             w_out = w_in
-            T_co = T_cab - Q_dry / (W * cp)
+            T_co = T_in - Q_dry / (W * cp)
             m_cond = 0.0
             Q_lat = 0.0
             Q_air = Q_dry
         # sensible part with the moist-air heat capacity (sens + lat = Q_air exactly on a wet coil)
-        Q_sens = W * (1006.0 + CP_V * w_in) * (T_cab - T_co)
+        Q_sens = W * (1006.0 + CP_V * w_in) * (T_in - T_co)
 
         # ---- discharge air -------------------------------------------------
         P_bl = p.P_bl_max_W * (W / p.W_bl_max_kgps) ** 3
         T_x = T_co + P_bl / (W * cp)
         T_dis = T_cab + (T_x - T_cab) * math.exp(-p.UA_duct_W_K / (W * cp))
-        DACP = cp * (T_cab - T_dis) * W
+        DACP = cp * (T_in - T_dis) * W
         # the cabin gets the supply air and loses the duct heat
         Q_hvac_cab = W * cp * (T_x - T_cab)
 
@@ -376,8 +395,7 @@ class Plant:
         Q_shell, Q_sa, Q_int, Q_occ, Q_inf, Q_si = cabin_fluxes(p, T_cab, T_int, T_amb, G, cond.Q_cabin_aux_W)
         dT_cab = (Q_shell + Q_sa + Q_int + Q_occ + Q_inf + Q_hvac_cab) * dt / p.C_air_J_K
         dT_int = (Q_si - Q_int) * dt / p.C_int_J_K
-        w_amb = w_from_rh(T_amb, cond.RH_amb)
-        dw = (p.n_occupants * p.m_occ_water_kgps + p.m_inf_kgps * (w_amb - w_in) - m_cond) * dt / (
+        dw = (p.n_occupants * p.m_occ_water_kgps + (p.m_inf_kgps + f_fr * W) * (w_amb - w_cab) - m_cond) * dt / (
             p.m_air_cab_kg * p.moisture_buffer)
 
         # ---- walls -----------------------------------------------------------
@@ -394,8 +412,8 @@ class Plant:
         meas = Measurement(
             self.t, T_cab, T_int, T_we, T_targ, T_co, T_dis, W, DACP, P_comp, P_EDF, P_bl,
             (Q_ref_e / P_comp) if P_comp > 1.0 else 0.0,
-            pg_new, (cyc.p_e_Pa - P_ATM) * 1e-6, rh_from_w(T_cab, w_in), N, u, m_air_c,
-            cyc.m_dot_kgps, Q_air, Q_ref_e, Q_lat, T_amb, cond.speed_kmh,
+            pg_new, (cyc.p_e_Pa - P_ATM) * 1e-6, rh_from_w(T_cab, w_cab), N, u, m_air_c,
+            cyc.m_dot_kgps, Q_air, Q_ref_e, Q_lat, T_amb, cond.speed_kmh, f_fr,
         )
 
         # ---- ledger (J) ------------------------------------------------------
@@ -422,7 +440,7 @@ class Plant:
         # ---- integrate -------------------------------------------------------
         self.T_cab = T_cab + dT_cab
         self.T_int = T_int + dT_int
-        self.w_cab = w_in + dw
+        self.w_cab = w_cab + dw
         self.T_we = T_we + dT_we
         self.T_wc = T_wc + dT_wc
         self.W_bl = W + dt / p.tau_bl_s * (W_cmd - W)

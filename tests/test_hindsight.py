@@ -187,3 +187,47 @@ def test_cli_writes_the_study(tmp_path):
     res = json.loads((out / "hindsight.json").read_text())
     assert [r["mode"] for r in res] == ["run"] and res[0]["keep_end"] is True
     assert "| sc03 | 35 °C / 40 % | run |" in (out / "hindsight.md").read_text()
+
+
+@pytest.fixture(scope="module")
+def mild_economizer():
+    """The benchmark at 25 degC / 50 % with the intake economizer: its door opens on the soaked cabin."""
+    from pcs.design.moisture import w_from_rh
+
+    config = HilConfig(conditions={**SC03_CONDITIONS, "T_amb_C": 25.0, "RH_amb": 0.5}, duration_s=150.0,
+                       fresh_air="economizer")
+    r = run_controller("benchmark", load_cycle("sc03"), config)
+    return config, r, H._grid(r["ts"], STRIDE), w_from_rh(25.0, 0.5)
+
+
+def test_the_residuals_reproduce_a_run_with_the_door_open(mild_economizer, models):
+    """With fresh air the model's coil sees the mixed inlet, the cabin its own cooling, and the cabin's moisture
+    the exchange with outside (:func:`pcs.hil.hindsight._coil`): the residuals close the recorded run exactly."""
+    config, _, g, w_amb = mild_economizer
+    assert g["f_fresh"][0] == 1.0 and g["f_fresh"][-1] == 0.0
+    res = H.residuals(g, models, 25.0, w_amb=w_amb)
+    c, mo = models.cabin, models.moisture
+    for k in range(g["K"]):
+        f, w = g["f_fresh"][k], g["w_kgkg"][k]
+        d, d_cab, m_c, _ = H._coil(models, g["T_evap_C"][k], g["W_bl_kgps"][k], g["T_cab_C"][k], w, f, 25.0, w_amb,
+                                   False)
+        if f == 0.0:
+            assert d_cab == d
+        tc = (g["T_cab_C"][k] + c.c_amb * (25.0 - g["T_cab_C"][k]) + c.c_int * (g["T_int_C"][k] - g["T_cab_C"][k])
+              - c.c_hvac * d_cab / 1000.0)
+        assert tc + res["q_cab_K"][k] == pytest.approx(g["T_cab_C"][k + 1], abs=1e-9)
+        w1 = w + 3.0 * (res["m_src_kgps"][k] + f * g["W_bl_kgps"][k] * (w_amb - w) - m_c) / mo.M_kg
+        assert w1 == pytest.approx(g["w_kgkg"][k + 1], abs=1e-12)
+
+
+def test_the_door_as_a_lever_purges_the_soaked_cabin_and_never_costs_more(mild_economizer, models):
+    config, _, g, w_amb = mild_economizer
+    lin = H._linearise(g, config.conditions["solar_Wm2"])
+    res = H.residuals(g, models, 25.0, w_amb=w_amb)
+    p = {door: H.plan(H._state0(g), res, lin, lin["SET_C"], g["speed_kmh"], 25.0, "every-step", 0.0, models,
+                      _calib(config), door=door, w_amb=w_amb) for door in (False, True)}
+    assert p[True]["status"] == "Solve_Succeeded"
+    assert np.all(p[False]["f_fresh"] == 0.0)
+    f = p[True]["f_fresh"]
+    assert np.all((f >= 0.0) & (f <= 1.0)) and np.mean(f[:10]) > 0.5  # outside air at 25 degC, the cabin at 45
+    assert p[True]["E_all_kJ"] <= p[False]["E_all_kJ"] + 1e-3

@@ -175,3 +175,55 @@ def test_the_fan_follows_a_duty_request_inside_its_range_and_keeps_its_high_pres
     assert m.p_high_MPa_g > p.p_fan_hi_MPa_g and m.u_fan > 0.99
     with pytest.raises(ValueError, match="u_fan_req is NaN"):
         Plant(soak=soak).step(PlantCommand(5.0, 0.1, float("nan")), Conditions(40.0, 30.0))
+
+
+class Door:
+    """Constant command with the intake door at ``f`` (fresh-air fraction)."""
+
+    dt_s = 0.1
+
+    def __init__(self, targ, w, f):
+        self.cmd = PlantCommand(targ, w, f_fresh=f)
+
+    def step(self, m, pv):
+        return self.cmd
+
+
+def test_fresh_air_the_coil_cools_the_outside_air_and_the_balances_still_close():
+    """The intake door (f_fresh): the coil's inlet is the outside air, the cabin's moisture moves to the
+    outside air's, the cabin and evaporator balances close as in recirculation, and DACP is the paper's
+    fresh-air form c_p (T_amb - T_discharge) W."""
+    from pcs.plant.cabin import w_from_rh
+
+    cond = {"T_amb_C": 25.0, "RH_amb": 0.50, "solar_Wm2": 850.0}
+    runs = {f: run_cycle(Door(15.0, 0.12, f), constant_cycle(30.0, 200.0), conditions=cond, duration_s=120.0)
+            for f in (0.0, 1.0)}
+    fresh, recirc = runs[1.0], runs[0.0]
+    ts = fresh["ts"]
+    assert np.all(ts["f_fresh"] == 1.0) and np.all(recirc["ts"]["f_fresh"] == 0.0)
+    # DACP is the cooling of the outside air to the discharge
+    T_dis, W = ts["T_discharge_C"], ts["W_bl_kgps"]
+    assert np.allclose(ts["DACP_W"], DEFAULT_PARAMS.cp_air_J_kgK * (ts["T_amb_C"] - T_dis) * W, rtol=1e-12, atol=1e-9)
+    # a coil at 15 degC, mostly above the outside air's dew point (13.9 degC): the cabin's moisture goes from
+    # the soak's 14.1 g/kg to about the outside air's 9.9 g/kg (the exchange, W f (w_amb - w_cab))
+    w0, w1 = (w_from_rh(t, h) for t, h in zip(ts["T_cab_C"][[0, -1]], ts["RH_cab"][[0, -1]]))
+    w_amb = w_from_rh(25.0, 0.50)
+    assert abs(w1 - w_amb) < 0.1 * (w0 - w_amb)
+    assert np.all(ts["Q_latent_W"][ts["T_evap_C"] > 14.0] == 0.0)
+    # the 45 degC cabin is purged with 25 degC air: cooler than recirculation at the same coil and flow
+    assert ts["T_cab_C"][-1] < recirc["ts"]["T_cab_C"][-1] - 0.5
+    pl = fresh["plant"]
+    L, p, soak = pl.ledger, pl.p, SoakState()
+    dU = p.C_air_J_K * (pl.T_cab - soak.T_cab_C) + p.C_int_J_K * (pl.T_int - soak.T_int_C)
+    inflow = L["cab_shell"] + L["cab_solar_air"] + L["cab_occ"] + L["cab_inf"] + L["cab_hvac"] + L["int_solar"]
+    assert abs(inflow - dU) <= 0.01 * abs(L["cab_hvac"])
+    dU_e = p.C_evap_J_K * (pl.T_we - soak.T_evap_C)
+    assert abs(L["evap_air"] - L["evap_ref"] - dU_e) <= 0.01 * L["evap_air"]
+    assert abs(L["evap_sens"] + L["evap_latent"] - L["evap_air"]) <= 0.01 * L["evap_air"]
+
+
+@pytest.mark.parametrize("f", [-0.1, 1.5, float("nan")])
+def test_a_fresh_air_fraction_outside_0_to_1_is_refused_by_name(f):
+    pl = Plant()
+    with pytest.raises(ValueError, match="f_fresh"):
+        pl.step(PlantCommand(5.0, 0.1, f_fresh=f), Conditions(0.0))
