@@ -44,7 +44,7 @@ from pcs.design.cabin import load_cabin
 from pcs.design.moisture import cabin_w, load_moisture
 from pcs.design.power import load_power
 from pcs.hil.comfort import set_sensitivities
-from pcs.hil.estimator import CabinObserver
+from pcs.hil.estimator import CabinObserver, cabin_cooling_W
 
 __all__ = ["ECO_CALIB", "LEVERS", "eco_calibration", "EcoInputs", "economic_coil_target", "comfort_reference",
            "lever_study", "lever_markdown", "plot_levers"]
@@ -238,8 +238,9 @@ class EcoInputs:
         self._dacp_last = 0.0
 
     def add(self, m):
-        """Accumulate one plant-rate measurement (the DACP of the control period)."""
-        self._sum += m.DACP_W
+        """Accumulate one plant-rate measurement (the cabin's cooling of the control period,
+        :func:`pcs.hil.estimator.cabin_cooling_W`)."""
+        self._sum += cabin_cooling_W(m.T_cab_C, m.T_discharge_C, m.W_bl_kgps)
         self._n += 1
 
     def update(self, m, m_src_kgps, T_cmd_C=None):
@@ -285,7 +286,8 @@ def comfort_reference(ts, stride, solar_Wm2, n_occupants, cabin=None):
     Parameters
     ----------
     ts : dict of numpy.ndarray
-        The benchmark's plant-rate series (``T_cab_C``, ``RH_cab``, ``DACP_W``, ``T_amb_C``).
+        The benchmark's plant-rate series (``T_cab_C``, ``RH_cab``, ``T_discharge_C``, ``W_bl_kgps``,
+        ``T_amb_C``).
     stride : int
         Plant steps per control step.
     solar_Wm2, n_occupants : float
@@ -298,7 +300,8 @@ def comfort_reference(ts, stride, solar_Wm2, n_occupants, cabin=None):
     """
     cab = cabin or load_cabin()
     obs = CabinObserver(cab)
-    T_cab, RH, dacp, T_amb = (np.asarray(ts[k], dtype=float) for k in ("T_cab_C", "RH_cab", "DACP_W", "T_amb_C"))
+    T_cab, RH, T_amb = (np.asarray(ts[k], dtype=float) for k in ("T_cab_C", "RH_cab", "T_amb_C"))
+    dacp = cabin_cooling_W(T_cab, np.asarray(ts["T_discharge_C"], dtype=float), np.asarray(ts["W_bl_kgps"], dtype=float))
     n = T_cab.size
     tc_k, ti_k, w_k = [], [], []
     last = 0.0

@@ -28,7 +28,7 @@ import numpy as np
 from pcs.design import model
 from pcs.design.moisture import cabin_w
 
-__all__ = ["CopEstimator", "DacpBias", "MoistureSource", "CoilBias", "CabinObserver"]
+__all__ = ["CopEstimator", "DacpBias", "MoistureSource", "CoilBias", "CabinObserver", "cabin_cooling_W"]
 
 
 class CopEstimator:
@@ -161,6 +161,20 @@ class CoilBias:
         """The controller's prediction of the next wall temperature (``valid`` False or None: none;
         the C writes 0 predictions when its inputs were rejected)."""
         self._pred = float(T_evap_pred_1_C) if (valid and T_evap_pred_1_C is not None) else math.nan
+
+
+def cabin_cooling_W(T_cab_C, T_discharge_C, W_bl_kgps):
+    """The cooling the HVAC supply gives the cabin, W: ``c_p (T_cab - T_discharge) W_bl`` from the cabin, discharge
+    and blower-flow sensors (floats or numpy arrays).
+
+    In recirculation it is the DACP (eq. 0). With the intake door open the DACP is the paper's fresh-air form,
+    ``c_p (T_amb - T_discharge) W_bl``, the coil's side; the cabin's heat balance (:class:`CabinObserver`, the
+    economic mode's) needs this one, or it reads the fresh air's cooling as a heat gain that the flow does not
+    change.
+    """
+    from pcs.design.model import CP_AIR
+
+    return CP_AIR * (T_cab_C - T_discharge_C) * W_bl_kgps
 
 
 class CabinObserver:

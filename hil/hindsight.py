@@ -164,7 +164,18 @@ def _coil(m, T_e, W, tc, w, f, T_amb_C, w_amb, smooth):
     return d, d_cab, mc, ql
 
 
-def residuals(g, m, T_amb_C, Ts_s=3.0, w_amb=0.0):
+def _outside_w(w_amb, door_open, where):
+    """The outside air's humidity ratio where a door is open (kg/kg); a run with fresh air and none given is an
+    error (dry outside air would be a silent guess)."""
+    if w_amb is None:
+        if door_open:
+            raise ValueError(f"hindsight.{where}: the intake door is open (f_fresh > 0) but w_amb, the outside "
+                             "air's humidity ratio (kg/kg), is not given")
+        return 0.0
+    return float(w_amb)
+
+
+def residuals(g, m, T_amb_C, Ts_s=3.0, w_amb=None):
     """Per-step residuals of the model along a recorded run (its 3-s grid): heat gains and moisture source.
 
     Returns
@@ -180,6 +191,7 @@ def residuals(g, m, T_amb_C, Ts_s=3.0, w_amb=0.0):
     from pcs.design import model
 
     K = g["K"]
+    w_amb = _outside_w(w_amb, np.any(g["f_fresh"][:K] > 0.0), "residuals")
     q_cab, q_int, m_src, e_ev = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
     c = m.cabin
     for k in range(K):
@@ -198,7 +210,7 @@ def residuals(g, m, T_amb_C, Ts_s=3.0, w_amb=0.0):
 
 
 def plan(g0, res, lin, SET_ref, speed_kmh, T_amb_C, mode, delta_K, m, calib, RH_max=0.60, Ts_s=3.0, guess=None,
-         end_ref=None, door=False, w_amb=0.0):
+         end_ref=None, door=False, w_amb=None):
     """The whole-cycle plan of least model energy at the comfort constraint of ``mode`` (one Ipopt solve).
 
     Parameters
@@ -244,6 +256,7 @@ def plan(g0, res, lin, SET_ref, speed_kmh, T_amb_C, mode, delta_K, m, calib, RH_
     K = len(res["q_cab_K"])
     if K < 2:
         raise ValueError(f"hindsight: the run has {K} control step(s); at least 2 are needed")
+    w_amb = _outside_w(w_amb, door, "plan")
     nx, nu = 5, 3 if door else 2
     X = ca.MX.sym("X", nx, K + 1)  # T_evap, W_bl, T_cab, T_int, w (g/kg)
     U = ca.MX.sym("U", nu, K)  # dW_bl, T_targ (, the door's fresh-air fraction)
@@ -475,7 +488,9 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
     RH_max = config.humidity.RH_max
     from pcs.design.moisture import w_from_rh
 
-    w_amb = w_from_rh(T_amb, float(config.conditions["RH_amb"]))
+    from pcs.plant.params import SC03_CONDITIONS
+
+    w_amb = w_from_rh(T_amb, float(config.conditions.get("RH_amb", SC03_CONDITIONS["RH_amb"])))
     m = _Models()
     bench = bench or run_controller("benchmark", cycle, config)
     b_series = comfort_series(bench["ts"], config.conditions)
@@ -635,8 +650,9 @@ def _power_ratio(g, P_model_W):
     return np.clip(g["P_all_W"] / np.maximum(P_model_W, 1.0), P_RATIO_BOUNDS[0], P_RATIO_BOUNDS[1])
 
 
-def _model_power(g, m, T_amb_C, w_amb=0.0):
+def _model_power(g, m, T_amb_C, w_amb=None):
     """The power model's electric power at a recorded run's 3-s states, W (one per control step)."""
+    w_amb = _outside_w(w_amb, np.any(g["f_fresh"][:g["K"]] > 0.0), "_model_power")
     out = np.empty(g["K"])
     for k in range(g["K"]):
         d, _, _, ql = _coil(m, g["T_evap_C"][k], g["W_bl_kgps"][k], g["T_cab_C"][k], g["w_kgkg"][k], g["f_fresh"][k],

@@ -9,6 +9,7 @@ the file, the table and the field)::
     backends = ["sqp"]                           # default ["sqp"]
     duration_s = 600                             # optional: simulated time (default: each cycle's)
     equal_comfort = "set"                        # optional: set | pmv | tcab | set-run
+    fresh_air = "economizer"                     # optional: recirc (default) | economizer (pcs.plant.intake)
 
     [[climate]]                                  # one table per climate (at least one)
     name = "hot-dry"                             # optional (default from the values)
@@ -54,7 +55,7 @@ __all__ = ["Study", "Climate", "load_study", "runs_of", "run_cell", "run_sweep",
 METRICS = ("E_all_equal_comfort_vs_benchmark_pct", "E_all_vs_benchmark_pct", "E_tot_vs_benchmark_pct",
            "SET_last300s_C", "RH_cab_final_pct", "fog_margin_min_K")
 
-_STUDY_KEYS = {"cycles", "controllers", "backends", "duration_s", "equal_comfort"}
+_STUDY_KEYS = {"cycles", "controllers", "backends", "duration_s", "equal_comfort", "fresh_air"}
 _CLIMATE_KEYS = {"name", "T_amb_C", "RH_pct", "solar_Wm2", "occupants"}
 _TABLES = {"study", "climate", "calibration"}
 
@@ -82,6 +83,7 @@ class Study:
     duration_s: float = None
     equal_comfort: str = None
     calibration: dict = field(default_factory=dict)
+    fresh_air: str = "recirc"
 
     def to_dict(self):
         d = asdict(self)
@@ -177,6 +179,11 @@ def load_study(path):
 
     if eq is not None and eq not in METRICS:
         raise _err(path, "[study]", f"field 'equal_comfort': {eq!r}; choose {', '.join(METRICS)}")
+    from pcs.plant.intake import FRESH_AIR_POLICIES
+
+    door = st.get("fresh_air", "recirc")
+    if door not in FRESH_AIR_POLICIES:
+        raise _err(path, "[study]", f"field 'fresh_air': {door!r}; choose {', '.join(FRESH_AIR_POLICIES)}")
     clim = doc.get("climate")
     if not isinstance(clim, list) or not clim:
         raise _err(path, "[[climate]]", "at least one [[climate]] table is needed")
@@ -215,7 +222,8 @@ def load_study(path):
         check_calibration(merged)
     except Exception as exc:
         raise _err(path, "[calibration]", str(exc)) from None
-    return Study(os.path.relpath(path), tuple(resolved), controllers, backends, tuple(climates), duration, eq, dict(calib))
+    return Study(os.path.relpath(path), tuple(resolved), controllers, backends, tuple(climates), duration, eq, dict(calib),
+                 door)
 
 
 def _cycle_path(study_path, c):
@@ -250,7 +258,7 @@ def runs_of(study, study_path=None):
                 out.append({"id": f"{cname}-{clim.name}-{backend}", "cycle": path, "cycle_name": cname,
                             "climate": asdict(clim), "backend": backend, "controllers": list(study.controllers),
                             "duration_s": study.duration_s, "equal_comfort": study.equal_comfort,
-                            "calibration": dict(study.calibration)})
+                            "calibration": dict(study.calibration), "fresh_air": study.fresh_air})
     return out
 
 
@@ -276,7 +284,8 @@ def run_cell(run, cell_dir, cycle=None):
     config = HilConfig(backend=run["backend"], duration_s=run["duration_s"], calib=calib,
                        conditions={"T_amb_C": clim["T_amb_C"], "RH_amb": clim["RH_pct"] / 100.0,
                                    "solar_Wm2": clim["solar_Wm2"]},
-                       params=replace(DEFAULT_PARAMS, n_occupants=clim["occupants"]))
+                       params=replace(DEFAULT_PARAMS, n_occupants=clim["occupants"]),
+                       fresh_air=run.get("fresh_air", "recirc"))
     cell_dir = Path(cell_dir)
     summary = simulate(load_cycle(cycle or run["cycle"]), run["controllers"], config, cell_dir,
                        equal_comfort=run["equal_comfort"])

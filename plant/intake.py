@@ -18,8 +18,12 @@ sensors (temperature and RH) and the outside air's temperature and humidity
 (an intake humidity sensor; here the run's conditions, exact).
 
 Not modelled: CO2 and odour (recirculation's limits in service), the door
-actuator's travel time (a few seconds), ram air through the intake at speed.
+actuator's travel time (a few seconds), ram air through the intake at speed,
+the cabin's pressurisation with fresh air (the plant's body leakage stays as in
+recirculation).
 """
+
+import math
 
 from pcs.design.moisture import w_from_rh
 from pcs.plant.cabin import h_moist
@@ -49,12 +53,15 @@ class Economizer:
     -----
     The defaults, 1 kJ/kg to open and 0 to close, keep the door from chattering on sensor noise of about
     0.2 K (0.2 kJ/kg).  Measured on SC03 and HWFET with the benchmark (docs/measurements.md, "The fresh-air
-    door"): a wider band (3 or 8 kJ/kg) purges for a shorter time and saves less.
+    door"): opening and closing at a higher gap (3 or 8 kJ/kg) purges for a shorter time and saves less.
     """
 
     def __init__(self, RH_amb, dh_open_J_kg=1000.0, dh_close_J_kg=0.0):
         if not 0.0 <= RH_amb <= 1.0:
             raise ValueError(f"Economizer: RH_amb is {RH_amb!r}; give the outside air's RH as a fraction 0..1")
+        for name, x in (("dh_open_J_kg", dh_open_J_kg), ("dh_close_J_kg", dh_close_J_kg)):
+            if not math.isfinite(x):
+                raise ValueError(f"Economizer: {name} is {x!r}; give a finite enthalpy difference, J/kg")
         if not dh_open_J_kg >= dh_close_J_kg:
             raise ValueError(f"Economizer: dh_open_J_kg {dh_open_J_kg!r} is below dh_close_J_kg {dh_close_J_kg!r}")
         self.RH_amb = float(RH_amb)

@@ -257,6 +257,9 @@ class Plant:
         Measurement
             Sensors at the start of the step and the step's powers.
         """
+        f_fr = cmd.f_fresh
+        if not (isinstance(f_fr, (int, float)) and 0.0 <= f_fr <= 1.0):  # before any state moves
+            raise ValueError(f"PlantCommand.f_fresh is {f_fr!r}; give a fresh-air fraction 0..1")
         p = self.p
         dt = self.dt
         cp = p.cp_air_J_kgK
@@ -349,9 +352,6 @@ class Plant:
         P_comp = cyc.P_shaft_W / p.eta_motor
 
         # ---- evaporator air side ----------------------------------------
-        f_fr = cmd.f_fresh
-        if not 0.0 <= f_fr <= 1.0:
-            raise ValueError(f"PlantCommand.f_fresh is {f_fr!r}; give a fresh-air fraction 0..1")
         w_cab = self.w_cab
         w_amb = w_from_rh(T_amb, cond.RH_amb)
         T_in = T_cab + f_fr * (T_amb - T_cab)

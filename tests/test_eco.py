@@ -285,3 +285,26 @@ def test_the_economic_coil_target_is_finite_on_implausible_inputs():
         assert x["T_coil_econ_C"] == 4.0 and x["feasible"] == 0
     x = economic_coil_target(math.nan, math.nan, 35.0, 40.0, 0.05, 0.02, 1.2e-5, 0.25, 0.3, 0.2, **args)
     assert 2.0 <= x["T_coil_econ_C"] <= 10.0 and math.isfinite(x["T_coil_econ_C"])
+
+
+def test_with_the_economizer_pcs_eco_follows_the_benchmark_s_pull_down(built_lib):
+    """SC03 at 25 degC / 50 %, the first 240 s, every controller with the intake economizer: the cabin observer
+    takes the cabin's cooling c_p (T_cab - T_discharge) W (pcs.hil.estimator.cabin_cooling_W), not the fresh-air
+    DACP, so pcs-eco does not read the purge as a free heat sink (with the DACP its door stayed open ~345 s on
+    the whole cycle, its flow fell to 0.05 kg/s and its SET ran ~1 K above the benchmark's at 240-300 s)."""
+    from pcs.hil.comfort import comfort_series
+    from pcs.hil.estimator import cabin_cooling_W
+    from pcs.plant.params import SC03_CONDITIONS
+
+    cond = {**SC03_CONDITIONS, "T_amb_C": 25.0, "RH_amb": 0.5}
+    cfg = HilConfig(backend="sqp", duration_s=240.0, conditions=cond, fresh_air="economizer")
+    r = run_hil(load_cycle("sc03"), ["benchmark", "pcs-eco"], cfg)
+    b, e = r["runs"]["benchmark"]["ts"], r["runs"]["pcs-eco"]["ts"]
+    # recirculation: the cabin's cooling is the DACP, bit for bit; fresh air: the DACP is the coil's side
+    shut, warm = b["f_fresh"] == 0.0, (b["f_fresh"] == 1.0) & (b["T_cab_C"] > b["T_amb_C"])
+    cool = cabin_cooling_W(b["T_cab_C"], b["T_discharge_C"], b["W_bl_kgps"])
+    assert np.array_equal(cool[shut], b["DACP_W"][shut])
+    assert np.any(warm) and np.all(cool[warm] > b["DACP_W"][warm])  # a cabin warmer than the outside air
+    assert np.sum(e["f_fresh"]) * 0.1 < 1.3 * np.sum(b["f_fresh"]) * 0.1
+    s_b, s_e = (comfort_series(ts, cond)["SET_C"] for ts in (b, e))
+    assert np.max(s_e[-60:] - s_b[-60:]) < 0.3

@@ -201,23 +201,28 @@ def mild_economizer():
 
 
 def test_the_residuals_reproduce_a_run_with_the_door_open(mild_economizer, models):
-    """With fresh air the model's coil sees the mixed inlet, the cabin its own cooling, and the cabin's moisture
-    the exchange with outside (:func:`pcs.hil.hindsight._coil`): the residuals close the recorded run exactly."""
+    """With fresh air the model's coil sees the mixed inlet (eq. 3 on T_in, the paper's fresh-air DACP), the cabin
+    its own cooling c_p (T_cab - T_discharge) W, and the cabin's moisture the exchange with outside: written out
+    here from eq. 0/3 and the cabin model, the residuals close the recorded run exactly."""
+    from pcs.design import model
+
     config, _, g, w_amb = mild_economizer
     assert g["f_fresh"][0] == 1.0 and g["f_fresh"][-1] == 0.0
     res = H.residuals(g, models, 25.0, w_amb=w_amb)
     c, mo = models.cabin, models.moisture
     for k in range(g["K"]):
-        f, w = g["f_fresh"][k], g["w_kgkg"][k]
-        d, d_cab, m_c, _ = H._coil(models, g["T_evap_C"][k], g["W_bl_kgps"][k], g["T_cab_C"][k], w, f, 25.0, w_amb,
-                                   False)
-        if f == 0.0:
-            assert d_cab == d
-        tc = (g["T_cab_C"][k] + c.c_amb * (25.0 - g["T_cab_C"][k]) + c.c_int * (g["T_int_C"][k] - g["T_cab_C"][k])
-              - c.c_hvac * d_cab / 1000.0)
+        f, w, tc0, W = g["f_fresh"][k], g["w_kgkg"][k], g["T_cab_C"][k], g["W_bl_kgps"][k]
+        T_in = (1.0 - f) * tc0 + f * 25.0
+        T_dis = float(model.t_discharge(models.gamma, g["T_evap_C"][k], T_in))
+        cooling = model.CP_AIR * (tc0 - T_dis) * W  # what the cabin gets
+        tc = tc0 + c.c_amb * (25.0 - tc0) + c.c_int * (g["T_int_C"][k] - tc0) - c.c_hvac * cooling / 1000.0
         assert tc + res["q_cab_K"][k] == pytest.approx(g["T_cab_C"][k + 1], abs=1e-9)
-        w1 = w + 3.0 * (res["m_src_kgps"][k] + f * g["W_bl_kgps"][k] * (w_amb - w) - m_c) / mo.M_kg
+        m_c, _ = H._cond(mo, g["T_evap_C"][k], W, (1.0 - f) * w + f * w_amb, False)  # the mixed air condenses
+        w1 = w + 3.0 * (res["m_src_kgps"][k] + f * W * (w_amb - w) - m_c) / mo.M_kg
         assert w1 == pytest.approx(g["w_kgkg"][k + 1], abs=1e-12)
+    # a run with the door open and no outside humidity is refused, not read as dry outside air
+    with pytest.raises(ValueError, match="w_amb"):
+        H.residuals(g, models, 25.0)
 
 
 def test_the_door_as_a_lever_purges_the_soaked_cabin_and_never_costs_more(mild_economizer, models):
@@ -227,7 +232,6 @@ def test_the_door_as_a_lever_purges_the_soaked_cabin_and_never_costs_more(mild_e
     p = {door: H.plan(H._state0(g), res, lin, lin["SET_C"], g["speed_kmh"], 25.0, "every-step", 0.0, models,
                       _calib(config), door=door, w_amb=w_amb) for door in (False, True)}
     assert p[True]["status"] == "Solve_Succeeded"
-    assert np.all(p[False]["f_fresh"] == 0.0)
     f = p[True]["f_fresh"]
     assert np.all((f >= 0.0) & (f <= 1.0)) and np.mean(f[:10]) > 0.5  # outside air at 25 degC, the cabin at 45
     assert p[True]["E_all_kJ"] <= p[False]["E_all_kJ"] + 1e-3

@@ -15,10 +15,10 @@ def _measurement(T_cab_C, RH_cab, T_amb_C):
 
 def test_the_door_opens_on_the_enthalpy_gap_with_hysteresis():
     e = Economizer(0.50, dh_open_J_kg=1000.0, dh_close_J_kg=0.0)
-    # hand-computed: h = 1006 T + w (2.501e6 + 1860 T); outside 25 degC / 50 % (w 9.88 g/kg): 50.3 kJ/kg;
-    # a soaked cabin at 45 degC / 23 % (w 14.0 g/kg): 81.2 kJ/kg
+    # hand-computed: h = 1006 T + w (2.501e6 + 1860 T); outside 25 degC / 50 % (w 9.857 g/kg): 50.26 kJ/kg;
+    # a soaked cabin at 45 degC / 23 % (w 13.84 g/kg): 81.04 kJ/kg
     soaked = _measurement(45.0, 0.23, 25.0)
-    assert e.enthalpy_gap_J_kg(soaked) == pytest.approx(81.2e3 - 50.3e3, abs=400.0)
+    assert e.enthalpy_gap_J_kg(soaked) == pytest.approx(81.04e3 - 50.26e3, abs=20.0)
     assert e.door(soaked) == 1.0
     # the cabin at the outside air's state: the gap is 0 -> the door closes, and stays shut inside the band
     same = _measurement(25.0, 0.50, 25.0)
@@ -32,7 +32,8 @@ def test_the_door_opens_on_the_enthalpy_gap_with_hysteresis():
     assert Economizer(0.70).door(_measurement(27.0, 0.35, 30.0)) == 0.0
 
 
-@pytest.mark.parametrize("kw, field", [({"RH_amb": 1.2}, "RH_amb"), ({"RH_amb": 0.5, "dh_open_J_kg": -1.0}, "dh_open")])
+@pytest.mark.parametrize("kw, field", [({"RH_amb": 1.2}, "RH_amb"), ({"RH_amb": 0.5, "dh_open_J_kg": -1.0}, "dh_open"),
+                                       ({"RH_amb": 0.5, "dh_open_J_kg": float("nan")}, "dh_open_J_kg")])
 def test_bad_economizer_settings_are_refused_by_name(kw, field):
     with pytest.raises(ValueError, match=field):
         Economizer(**kw)

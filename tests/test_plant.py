@@ -205,7 +205,7 @@ def test_fresh_air_the_coil_cools_the_outside_air_and_the_balances_still_close()
     T_dis, W = ts["T_discharge_C"], ts["W_bl_kgps"]
     assert np.allclose(ts["DACP_W"], DEFAULT_PARAMS.cp_air_J_kgK * (ts["T_amb_C"] - T_dis) * W, rtol=1e-12, atol=1e-9)
     # a coil at 15 degC, mostly above the outside air's dew point (13.9 degC): the cabin's moisture goes from
-    # the soak's 14.1 g/kg to about the outside air's 9.9 g/kg (the exchange, W f (w_amb - w_cab))
+    # the soak's 13.8 g/kg to about the outside air's 9.9 g/kg (the exchange, W f (w_amb - w_cab))
     w0, w1 = (w_from_rh(t, h) for t, h in zip(ts["T_cab_C"][[0, -1]], ts["RH_cab"][[0, -1]]))
     w_amb = w_from_rh(25.0, 0.50)
     assert abs(w1 - w_amb) < 0.1 * (w0 - w_amb)
@@ -222,8 +222,10 @@ def test_fresh_air_the_coil_cools_the_outside_air_and_the_balances_still_close()
     assert abs(L["evap_sens"] + L["evap_latent"] - L["evap_air"]) <= 0.01 * L["evap_air"]
 
 
-@pytest.mark.parametrize("f", [-0.1, 1.5, float("nan")])
-def test_a_fresh_air_fraction_outside_0_to_1_is_refused_by_name(f):
+@pytest.mark.parametrize("f", [-0.1, 1.5, float("nan"), None, "open"])
+def test_a_fresh_air_fraction_outside_0_to_1_is_refused_by_name_before_the_plant_moves(f):
     pl = Plant()
+    before = (pl.t, pl.N, pl.I_N, pl.u_fan, pl.T_cab, pl.W_bl)
     with pytest.raises(ValueError, match="f_fresh"):
         pl.step(PlantCommand(5.0, 0.1, f_fresh=f), Conditions(0.0))
+    assert (pl.t, pl.N, pl.I_N, pl.u_fan, pl.T_cab, pl.W_bl) == before

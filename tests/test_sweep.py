@@ -7,7 +7,7 @@ import json
 import pytest
 
 from pcs.errors import InputFileError
-from pcs.hil.sweep import load_study, run_sweep
+from pcs.hil.sweep import load_study, run_sweep, runs_of
 
 STUDY = """
 [study]
@@ -58,6 +58,8 @@ def _write(tmp_path, text, name="study.toml"):
     ("[study]\ncycles = ['sc03']\ncontrollers = [pcs-const]\n", "not valid TOML: .*line 3"),
     ("[study]\ncycles = ['sc03']\ncontrollers = ['pcs-const']\nequal_comfort = 'joy'\n[[climate]]\nT_amb_C = 35\n"
      "RH_pct = 40\n", "field 'equal_comfort'"),
+    ("[study]\ncycles = ['sc03']\ncontrollers = ['pcs-const']\nfresh_air = 'open'\n[[climate]]\nT_amb_C = 35\n"
+     "RH_pct = 40\n", r"\[study\]: field 'fresh_air': 'open'; choose recirc, economizer"),
 ])
 def test_bad_study_files_name_the_file_table_and_field(tmp_path, text, match):
     p = _write(tmp_path, text)
@@ -116,3 +118,17 @@ def test_a_study_through_a_scheduler_address_reports_a_failed_run(tmp_path, buil
     failed = json.loads((tmp_path / "res" / "failed.json").read_text())
     assert sorted(failed) == sorted(res["failed"])
     assert "Failed runs" in (tmp_path / "res" / "summary.md").read_text()
+
+
+def test_a_study_s_intake_policy_reaches_its_runs(tmp_path):
+    """``fresh_air = "economizer"`` in [study]: every run's HIL configuration has it (the benchmark's door opens
+    on the soaked cabin at 25 degC), and a study without it recirculates."""
+    from pcs.hil.sweep import run_cell
+
+    text = STUDY.replace('duration_s = 30', 'duration_s = 30\nfresh_air = "economizer"').replace("T_amb_C = 35", "T_amb_C = 25")
+    study = load_study(_write(tmp_path, text))
+    assert study.fresh_air == "economizer" and load_study(_write(tmp_path, STUDY, "plain.toml")).fresh_air == "recirc"
+    run = dict(runs_of(study)[0], controllers=["benchmark"])
+    assert run["fresh_air"] == "economizer"
+    s = run_cell(run, tmp_path / "cell")
+    assert s["settings"]["fresh_air"] == "economizer" and s["controllers"]["benchmark"]["fresh_air_s"] == pytest.approx(30.0)
