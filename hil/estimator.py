@@ -165,16 +165,14 @@ class CoilBias:
 
 def cabin_cooling_W(T_cab_C, T_discharge_C, W_bl_kgps):
     """The cooling the HVAC supply gives the cabin, W: ``c_p (T_cab - T_discharge) W_bl`` from the cabin, discharge
-    and blower-flow sensors (floats or numpy arrays).
+    and blower-flow sensors (floats, numpy arrays or CasADi symbols: the hindsight plan's model uses it too).
 
     In recirculation it is the DACP (eq. 0). With the intake door open the DACP is the paper's fresh-air form,
     ``c_p (T_amb - T_discharge) W_bl``, the coil's side; the cabin's heat balance (:class:`CabinObserver`, the
     economic mode's) needs this one, or it reads the fresh air's cooling as a heat gain that the flow does not
     change.
     """
-    from pcs.design.model import CP_AIR
-
-    return CP_AIR * (T_cab_C - T_discharge_C) * W_bl_kgps
+    return model.CP_AIR * (T_cab_C - T_discharge_C) * W_bl_kgps
 
 
 class CabinObserver:

@@ -156,10 +156,11 @@ def _coil(m, T_e, W, tc, w, f, T_amb_C, w_amb, smooth):
     ``c_p (T_cab - T_discharge) W``, the condensate of the mixed air (kg/s) and its latent heat (W); floats or
     CasADi symbols (``smooth``: the NLP's form). At f = 0 the four are the recirculation model's exactly."""
     from pcs.design import model
+    from pcs.hil.estimator import cabin_cooling_W
 
     T_in = tc + f * (T_amb_C - tc)
     d = model.dacp(m.gamma, T_e, W, T_in)
-    d_cab = d - model.CP_AIR * W * f * (T_amb_C - tc)
+    d_cab = cabin_cooling_W(tc, model.t_discharge(m.gamma, T_e, T_in), W)
     mc, ql = _cond(m.moisture, T_e, W, w + f * (w_amb - w), smooth)
     return d, d_cab, mc, ql
 
@@ -386,7 +387,7 @@ class _Schedule:
     def __init__(self, T_targ_C, W_cmd_kgps, Ts_s, u_fan_req=None, f_fresh=None):
         self.T, self.W, self.dt_s, self.k = list(T_targ_C), list(W_cmd_kgps), Ts_s, 0
         self.u = None if u_fan_req is None else list(u_fan_req)
-        self.f = [0.0] * len(self.T) if f_fresh is None else [min(max(float(x), 0.0), 1.0) for x in f_fresh]
+        self.f = [0.0] * len(self.T) if f_fresh is None else [float(x) for x in f_fresh]  # plan() clipped it
 
     def step(self, measurement, preview=None):
         from pcs.plant.plant import PlantCommand
@@ -472,10 +473,11 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
         exploit what the model learned from the pass before, so a pass can be cheaper than the last. (The last
         learning pass is the search's first point, so it counts as a search run, ``learned`` False.)
     """
+    from pcs.design.moisture import w_from_rh
     from pcs.hil.equal_comfort import _at_equal_comfort
     from pcs.hil.loop import run_controller
     from pcs.hil.comfort import comfort_series, comfort_summary
-    from pcs.plant.params import DEFAULT_PARAMS
+    from pcs.plant.params import DEFAULT_PARAMS, SC03_CONDITIONS
 
     if mode not in MODES:
         raise ValueError(f"hindsight: unknown mode {mode!r}; choose from {', '.join(MODES)}")
@@ -486,10 +488,6 @@ def hindsight(cycle, config, mode="every-step", learn=8, max_runs=MAX_RUNS, keep
     solar = float(config.conditions.get("solar_Wm2", 0.0))
     calib = plan_bounds(config, fan_request)
     RH_max = config.humidity.RH_max
-    from pcs.design.moisture import w_from_rh
-
-    from pcs.plant.params import SC03_CONDITIONS
-
     w_amb = w_from_rh(T_amb, float(config.conditions.get("RH_amb", SC03_CONDITIONS["RH_amb"])))
     m = _Models()
     bench = bench or run_controller("benchmark", cycle, config)
