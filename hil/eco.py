@@ -61,7 +61,7 @@ __all__ = ["ECO_CALIB", "LEVERS", "eco_calibration", "EcoInputs", "economic_coil
 #: cap ``sqp_iter`` stays 4, the cap its studies were measured with (the paper's mode's default is 3: docs/solver.md).
 #: The blower's move penalty ``rho_dW_W`` is 100 W (300 before; the coil's ``rho_dT_W`` stays 300): a search on the
 #: plant itself showed the blower held back in the pull-down at 43 degC, and on the twelve cells 100 W saves 0.14-0.57
-#: points more at 43 degC with the whole run's SET no higher, and within 0.02 points elsewhere (30 W ties it;
+#: points more at 43 degC with the whole run's SET at most 0.002 K higher, and within 0.06 points elsewhere (30 W ties it;
 #: docs/measurements.md "The blower's move penalty").
 ECO_CALIB = {"economic": 1.0, "edf_request": 1.0, "alpha_W_kW2": 10.0, "kappa_T_W_K": 0.0, "rho_SET_W_K2": 1e6,
              "rho_dT_W": 300.0, "rho_dW_W": 100.0, "rho_Tecon_W_K2": 5.0, "sqp_iter": 4.0}
